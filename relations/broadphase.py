@@ -1,0 +1,39 @@
+"""Broad phase: candidate pairs whose axis-aligned boxes overlap (sweep and prune)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def aabbs(vertices: np.ndarray, margin: float) -> tuple[np.ndarray, np.ndarray]:
+    """Axis-aligned bounds (n, 3), (n, 3) of corner sets (n, 8, 3), grown by margin."""
+    return vertices.min(axis=1) - margin, vertices.max(axis=1) + margin
+
+
+def overlapping_pairs(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """Index pairs (m, 2), i < j, whose boxes [lo, hi] overlap on all three axes.
+
+    Sorts along the axis where the box centres spread most and sweeps: each box
+    is compared only with boxes that start before it ends along that axis, so
+    the cost is O(n log n + n k) for k overlaps per box instead of O(n^2).
+    """
+    n = len(lo)
+    if n < 2:
+        return np.zeros((0, 2), dtype=int)
+    axis = int(np.argmax(((lo + hi) / 2).var(axis=0)))
+    order = np.argsort(lo[:, axis], kind="stable")
+    lo_s, hi_s = lo[order], hi[order]
+    starts = lo_s[:, axis]
+    ends = np.searchsorted(starts, hi_s[:, axis], side="right")
+    pairs = []
+    for i in range(n - 1):
+        if ends[i] <= i + 1:
+            continue
+        js = np.arange(i + 1, ends[i])
+        ok = np.all(lo_s[js] <= hi_s[i], axis=1) & np.all(hi_s[js] >= lo_s[i], axis=1)
+        for j in js[ok]:
+            pairs.append((order[i], order[j]))
+    if not pairs:
+        return np.zeros((0, 2), dtype=int)
+    out = np.sort(np.array(pairs, dtype=int), axis=1)
+    return out[np.lexsort((out[:, 1], out[:, 0]))]

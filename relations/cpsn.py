@@ -1,0 +1,64 @@
+"""The contact point-set network (CPSN) of a scene: every contact, with checks that the scene is static."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from relations.broadphase import aabbs, overlapping_pairs
+from relations.contacts import Box, Contact, Interpenetration, contact
+from relations.errors import SceneError
+from relations.scene import Scene, id_key
+
+
+def _block_key(scene: Scene, block_id: str) -> str:
+    for i, b in enumerate(scene.blocks):
+        if b.id == block_id:
+            return f"blocks[{i}]"
+    return block_id  # the ground
+
+
+def contact_network(scene: Scene, *, require_support: bool = True) -> tuple[Contact, ...]:
+    """All contacts of the scene, the ground and static blocks included.
+
+    Each contact has a < b in natural id order, its normal pointing from a to b;
+    the tuple is sorted by (a, b). Raises SceneError naming both blocks when two
+    interpenetrate deeper than the tolerance, and (require_support) naming a
+    movable block that touches nothing, which cannot be at rest.
+    """
+    blocks = scene.all_blocks()
+    boxes = [Box.of(b) for b in blocks]
+    tol = scene.tolerances
+    if len(boxes) < 2:
+        pairs = np.zeros((0, 2), dtype=int)
+    else:
+        lo, hi = aabbs(np.stack([b.V for b in boxes]), tol.distance / 2 + 1e-9)
+        pairs = overlapping_pairs(lo, hi)
+    contacts = []
+    for i, j in pairs:
+        A, B = boxes[i], boxes[j]
+        if blocks[i].static and blocks[j].static:
+            continue  # walls against walls or the floor: never part of any relation
+        if id_key(B.id) < id_key(A.id):
+            A, B = B, A
+        try:
+            c = contact(A, B, tol)
+        except Interpenetration as exc:
+            raise SceneError(
+                scene.source,
+                f"{_block_key(scene, exc.a)}, {_block_key(scene, exc.b)}",
+                f"blocks '{exc.a}' and '{exc.b}' interpenetrate by {exc.depth * 1000:.1f} mm "
+                f"(tolerance {tol.distance * 1000:.1f} mm): not a static configuration",
+            ) from None
+        if c is not None:
+            contacts.append(c)
+    contacts.sort(key=lambda c: (id_key(c.a), id_key(c.b)))
+    if require_support:
+        touched = {c.a for c in contacts} | {c.b for c in contacts}
+        for i, b in enumerate(scene.blocks):
+            if not b.static and b.id not in touched:
+                raise SceneError(
+                    scene.source,
+                    f"blocks[{i}]",
+                    f"block '{b.id}' touches nothing: a movable block in the air cannot be static",
+                )
+    return tuple(contacts)

@@ -1,0 +1,34 @@
+"""The one error hierarchy of relscene.
+
+Every error a user can cause derives from :class:`RelsceneError`; the CLI turns
+each into a single stderr line and exit code 2 (planner failures: exit 1).
+"""
+
+from __future__ import annotations
+
+
+class RelsceneError(Exception):
+    """Root of every error relscene raises on purpose."""
+
+
+class SceneError(RelsceneError):
+    """A scene file (or scene data) is not a valid static configuration.
+
+    The message reads ``<path>: <key>: <what was expected>``, e.g.
+    ``scene.yaml: blocks[2].size: expected 3 positive numbers, got [0.1, -0.2]``.
+    """
+
+    def __init__(self, path: str, key: str, message: str):
+        self.path = str(path)
+        self.key = key
+        self.message = message
+        where = f"{self.path}: {key}: " if key else f"{self.path}: "
+        super().__init__(where + message)
+
+
+class SolverError(RelsceneError):
+    """An equilibrium solver could not be set up or run."""
+
+
+class PlannerError(RelsceneError):
+    """A planner failed, refused the problem, or is not installed."""

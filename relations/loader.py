@@ -1,0 +1,239 @@
+"""Load and validate scene files (YAML).
+
+Every problem in a file raises :class:`SceneError` naming the file, the key path
+and what was expected. YAML is read with a safe loader that also refuses
+aliases, so a few hundred bytes cannot expand into gigabytes.
+"""
+
+from __future__ import annotations
+
+import difflib
+import math
+import os
+from typing import Any
+
+import numpy as np
+import yaml
+
+from relations.errors import SceneError
+from relations.rotation import quat_wxyz_to_matrix, quat_xyzw_to_matrix, rpy_to_matrix
+from relations.scene import GROUND_ID, Block, Scene
+from relations.tolerances import Tolerances
+
+MAX_FILE_BYTES = 64 * 2**20
+
+SCENE_KEYS = ("name", "mu_max", "tolerance", "ground", "blocks")
+BLOCK_KEYS = ("id", "size", "position", "quat_wxyz", "quat_xyzw", "rpy", "static")
+GROUND_KEYS = ("z",)
+ORIENTATION_KEYS = ("quat_wxyz", "quat_xyzw", "rpy")
+
+
+class _NoAliasLoader(yaml.SafeLoader):
+    """Safe loader that rejects anchors/aliases (alias bombs) outright."""
+
+    def compose_node(self, parent, index):
+        if self.check_event(yaml.AliasEvent):
+            event = self.peek_event()
+            raise yaml.composer.ComposerError(
+                None, None, "aliases (*name) are not allowed in scene files", event.start_mark
+            )
+        return super().compose_node(parent, index)
+
+
+def _fmt(value: Any) -> str:
+    text = repr(value) if isinstance(value, str) else str(value)
+    return text if len(text) <= 60 else text[:57] + "..."
+
+
+class _Checker:
+    """Validates one file's data; every method raises SceneError(path, key, ...)."""
+
+    def __init__(self, path: str):
+        self.path = path
+
+    def fail(self, key: str, message: str):
+        raise SceneError(self.path, key, message)
+
+    def mapping(self, value, key: str, allowed: tuple[str, ...]) -> dict:
+        if not isinstance(value, dict):
+            self.fail(key or "top level", f"expected a mapping, got {_fmt(value)}")
+        for k in value:
+            if not isinstance(k, str) or k not in allowed:
+                near = difflib.get_close_matches(str(k), allowed, n=1)
+                hint = f" (did you mean '{near[0]}'?)" if near else f" (allowed: {', '.join(allowed)})"
+                self.fail(f"{key}.{k}" if key else str(k), f"unknown key{hint}")
+        return value
+
+    def number(self, value, key: str, *, positive=False, nonnegative=False) -> float:
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            self.fail(key, f"expected a number, got {_fmt(value)}")
+        x = float(value)
+        if not math.isfinite(x):
+            self.fail(key, f"expected a finite number, got {_fmt(value)}")
+        if positive and x <= 0:
+            self.fail(key, f"expected a positive number, got {_fmt(value)}")
+        if nonnegative and x < 0:
+            self.fail(key, f"expected a number >= 0, got {_fmt(value)}")
+        return x
+
+    def vector(self, value, key: str, n: int, what: str = "numbers", positive=False) -> np.ndarray:
+        expected = f"expected {n} {'positive ' if positive else ''}{what}"
+        ok = isinstance(value, list) and len(value) == n
+        ok = ok and all(not isinstance(v, bool) and isinstance(v, (int, float)) for v in value)
+        if ok:
+            arr = np.array(value, dtype=float)
+            ok = bool(np.all(np.isfinite(arr))) and (not positive or bool(np.all(arr > 0)))
+        if not ok:
+            self.fail(key, f"{expected}, got {_fmt(value)}")
+        return arr
+
+    def boolean(self, value, key: str) -> bool:
+        if not isinstance(value, bool):
+            self.fail(key, f"expected true or false, got {_fmt(value)}")
+        return value
+
+
+def _orientation(c: _Checker, raw: dict, key: str) -> np.ndarray:
+    given = [k for k in ORIENTATION_KEYS if k in raw]
+    if len(given) > 1:
+        c.fail(f"{key}.{given[1]}", f"give one orientation key at most, got {' and '.join(given)}")
+    if not given:
+        return np.eye(3)
+    k = given[0]
+    if k == "rpy":
+        return rpy_to_matrix(c.vector(raw[k], f"{key}.rpy", 3, "angles in radians"))
+    q = c.vector(raw[k], f"{key}.{k}", 4)
+    if np.linalg.norm(q) < 1e-9:
+        c.fail(f"{key}.{k}", f"expected a non-zero quaternion, got {_fmt(raw[k])}")
+    return quat_wxyz_to_matrix(q) if k == "quat_wxyz" else quat_xyzw_to_matrix(q)
+
+
+def _block(c: _Checker, raw, index: int) -> Block:
+    key = f"blocks[{index}]"
+    c.mapping(raw, key, BLOCK_KEYS)
+    for required in ("id", "size", "position"):
+        if required not in raw:
+            c.fail(f"{key}.{required}", "missing")
+    bid = raw["id"]
+    if isinstance(bid, bool) or not isinstance(bid, (str, int)) or (isinstance(bid, str) and not bid.strip()):
+        c.fail(f"{key}.id", f"expected a non-empty string or an integer, got {_fmt(bid)}")
+    bid = str(bid)
+    if bid == GROUND_ID:
+        c.fail(f"{key}.id", f"'{GROUND_ID}' is reserved for the flat ground")
+    size = c.vector(raw["size"], f"{key}.size", 3, positive=True)
+    position = c.vector(raw["position"], f"{key}.position", 3)
+    R = _orientation(c, raw, key)
+    static = c.boolean(raw.get("static", False), f"{key}.static")
+    return Block(bid, size, R, position, static)
+
+
+def scene_from_data(data, path: str = "<scene>") -> Scene:
+    """Validate parsed YAML data and build the Scene; raises SceneError."""
+    c = _Checker(path)
+    if data is None:
+        c.fail("", "empty file: expected a mapping with a 'blocks' list")
+    c.mapping(data, "", SCENE_KEYS)
+    if "blocks" not in data:
+        c.fail("blocks", "missing: expected a list of blocks")
+    raw_blocks = data["blocks"]
+    if not isinstance(raw_blocks, list) or not raw_blocks:
+        c.fail("blocks", f"expected a non-empty list of blocks, got {_fmt(raw_blocks)}")
+    blocks = [_block(c, raw, i) for i, raw in enumerate(raw_blocks)]
+    seen: dict[str, int] = {}
+    for i, b in enumerate(blocks):
+        if b.id in seen:
+            c.fail(f"blocks[{i}].id", f"duplicate id '{b.id}' (also blocks[{seen[b.id]}])")
+        seen[b.id] = i
+
+    name = data.get("name", os.path.splitext(os.path.basename(path))[0])
+    if isinstance(name, bool) or not isinstance(name, (str, int, float)):
+        c.fail("name", f"expected a string, got {_fmt(name)}")
+    mu_max = c.number(data.get("mu_max", 0.5), "mu_max", positive=True)
+    tolerance = c.number(data.get("tolerance", 0.002), "tolerance", nonnegative=True)
+    ground_z: float | None = 0.0
+    if "ground" in data:
+        g = data["ground"]
+        if g is None or (isinstance(g, str) and g.lower() == "none"):
+            ground_z = None
+        else:
+            c.mapping(g, "ground", GROUND_KEYS)
+            ground_z = c.number(g.get("z", 0.0), "ground.z")
+    return Scene(
+        blocks=tuple(blocks),
+        ground_z=ground_z,
+        mu_max=mu_max,
+        tolerances=Tolerances(distance=tolerance),
+        name=str(name),
+        source=str(path),
+    )
+
+
+def parse_yaml(text: str, path: str):
+    """Parse YAML text safely (no tags beyond the standard ones, no aliases)."""
+    try:
+        return yaml.load(text, Loader=_NoAliasLoader)  # noqa: S506 - a SafeLoader subclass
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f"line {mark.line + 1}, column {mark.column + 1}" if mark else "YAML"
+        problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
+        raise SceneError(path, where, f"invalid YAML: {problem}") from None
+
+
+def read_text(path: str) -> str:
+    """Read a (small) text file, turning OS errors into SceneError."""
+    try:
+        if os.path.getsize(path) > MAX_FILE_BYTES:
+            raise SceneError(path, "", f"file larger than {MAX_FILE_BYTES // 2**20} MiB")
+        with open(path, encoding="utf-8") as f:
+            return f.read()
+    except FileNotFoundError:
+        raise SceneError(path, "", "no such file") from None
+    except IsADirectoryError:
+        raise SceneError(path, "", "is a directory, expected a scene file") from None
+    except UnicodeDecodeError:
+        raise SceneError(path, "", "not a UTF-8 text file") from None
+    except OSError as exc:
+        raise SceneError(path, "", exc.strerror or str(exc)) from None
+
+
+def load_scene(path: str) -> Scene:
+    """Load a scene file; raises SceneError with file, key and expectation."""
+    path = str(path)
+    return scene_from_data(parse_yaml(read_text(path), path), path)
+
+
+def _num(x: float) -> float:
+    """A float rounded for stable text output (-0.0 becomes 0.0)."""
+    return float(round(float(x), 9)) + 0.0
+
+
+def scene_to_data(scene: Scene) -> dict:
+    """The scene as the YAML file's data (orientation as quat_wxyz); load(dump(s)) == s."""
+    from relations.rotation import matrix_to_quat_wxyz
+
+    blocks = []
+    for b in scene.blocks:
+        raw = {"id": b.id, "size": [_num(v) for v in b.size], "position": [_num(v) for v in b.p_WB]}
+        if not np.allclose(b.R_WB, np.eye(3), atol=1e-12):
+            raw["quat_wxyz"] = [_num(v) for v in matrix_to_quat_wxyz(b.R_WB)]
+        if b.static:
+            raw["static"] = True
+        blocks.append(raw)
+    return {
+        "name": scene.name,
+        "mu_max": _num(scene.mu_max),
+        "tolerance": _num(scene.tolerances.distance),
+        "ground": "none" if scene.ground_z is None else {"z": _num(scene.ground_z)},
+        "blocks": blocks,
+    }
+
+
+def dump_scene(scene: Scene) -> str:
+    """YAML text of a scene, one block per line."""
+    data = scene_to_data(scene)
+    head = {k: v for k, v in data.items() if k != "blocks"}
+    text = yaml.safe_dump(head, sort_keys=False, default_flow_style=None)
+    lines = ["blocks:"] + [
+        "  - " + yaml.safe_dump(b, sort_keys=False, default_flow_style=True, width=10**6).strip() for b in data["blocks"]
+    ]
+    return text + "\n".join(lines) + "\n"

@@ -1,0 +1,119 @@
+"""The scene model: box-shaped blocks with poses, the flat ground, friction and tolerance.
+
+Frames follow ROS REP 103: world frame W with z up, gravity along -z, metres.
+``R_WB`` rotates block-frame vectors into the world, ``p_WB`` is the block's
+centroid (= centre of mass, as in the paper) in the world.
+"""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from relations.tolerances import Tolerances
+
+GROUND_ID = "ground"
+GROUND_THICKNESS = 1.0  # metres below the ground plane; only its top face matters
+GROUND_MARGIN = 1.0  # metres the ground extends beyond every block
+
+
+def _frozen(a) -> np.ndarray:
+    a = np.array(a, dtype=float)
+    a.setflags(write=False)
+    return a
+
+
+def id_key(block_id: str):
+    """Natural sort key of an id: "2" before "10", "box2" before "box10"."""
+    return [(0, int(t), "") if t.isdigit() else (1, 0, t) for t in re.split(r"(\d+)", block_id) if t]
+
+
+@dataclass(frozen=True, eq=False)
+class Block:
+    """A rigid cuboid.
+
+    id : str
+    size : (3,) float, full edge lengths along the block's own x, y, z (m)
+    R_WB : (3, 3) float, orientation in the world
+    p_WB : (3,) float, centroid in the world (m)
+    static : bool, never moved and never removed (container walls, the ground)
+    """
+
+    id: str
+    size: np.ndarray
+    R_WB: np.ndarray
+    p_WB: np.ndarray
+    static: bool = False
+
+    def __post_init__(self):
+        object.__setattr__(self, "size", _frozen(self.size))
+        object.__setattr__(self, "R_WB", _frozen(self.R_WB))
+        object.__setattr__(self, "p_WB", _frozen(self.p_WB))
+
+    @property
+    def half(self) -> np.ndarray:
+        """(3,) half edge lengths."""
+        return self.size / 2.0
+
+    @property
+    def vertices_W(self) -> np.ndarray:
+        """(8, 3) corners in the world; corner i has sign bit k of i set for +x_k."""
+        signs = np.array([[1 if i >> k & 1 else -1 for k in range(3)] for i in range(8)], dtype=float)
+        return self.p_WB + (signs * self.half) @ self.R_WB.T
+
+    @property
+    def volume(self) -> float:
+        return float(np.prod(self.size))
+
+
+@dataclass(frozen=True, eq=False)
+class Scene:
+    """A static configuration: movable and static blocks, optionally a flat ground.
+
+    blocks : tuple of Block, without the ground
+    ground_z : height of the flat ground plane, or None for no ground
+    mu_max : the paper's maximal friction factor
+    tolerances : contact tolerances (distance from the scene file)
+    """
+
+    blocks: tuple[Block, ...]
+    ground_z: float | None = 0.0
+    mu_max: float = 0.5
+    tolerances: Tolerances = field(default_factory=Tolerances)
+    name: str = "scene"
+    source: str = "<scene>"
+
+    def block(self, block_id: str) -> Block:
+        for b in self.all_blocks():
+            if b.id == block_id:
+                return b
+        raise KeyError(block_id)
+
+    def ground_block(self) -> Block | None:
+        """The flat ground as a static box whose top face is the plane z = ground_z."""
+        if self.ground_z is None:
+            return None
+        if self.blocks:
+            corners = np.vstack([b.vertices_W for b in self.blocks])
+            lo, hi = corners.min(axis=0)[:2], corners.max(axis=0)[:2]
+        else:
+            lo = hi = np.zeros(2)
+        lo, hi = lo - GROUND_MARGIN, hi + GROUND_MARGIN
+        centre = np.array([(lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, self.ground_z - GROUND_THICKNESS / 2])
+        size = np.array([hi[0] - lo[0], hi[1] - lo[1], GROUND_THICKNESS])
+        return Block(GROUND_ID, size, np.eye(3), centre, static=True)
+
+    def all_blocks(self) -> tuple[Block, ...]:
+        """The blocks followed by the ground block, if any."""
+        g = self.ground_block()
+        return self.blocks + ((g,) if g is not None else ())
+
+    @property
+    def static_ids(self) -> frozenset[str]:
+        return frozenset(b.id for b in self.all_blocks() if b.static)
+
+    @property
+    def movable_ids(self) -> tuple[str, ...]:
+        return tuple(sorted((b.id for b in self.blocks if not b.static), key=id_key))

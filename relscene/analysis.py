@@ -1,0 +1,45 @@
+"""The analysis pipeline: scene -> CPSN -> ACT -> SUPP, with stage timings."""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+from relations.act import act_relations
+from relations.contacts import Contact
+from relations.cpsn import contact_network
+from relations.scene import Scene
+from solvers.problem import target_problems
+from solvers.supp import SuppResult, decide_supp
+
+
+@dataclass(frozen=True, eq=False)
+class Analysis:
+    scene: Scene
+    contacts: tuple[Contact, ...]
+    act: tuple[tuple[str, str], ...]
+    supp: SuppResult | None
+    model: str
+    mu_max: float
+    timing: dict = field(default_factory=dict)
+
+
+def analyze(scene: Scene, *, model: str = "paper", mu_max: float | None = None, jobs: int | None = None, supp: bool = True) -> Analysis:
+    """Contacts, ACT and (supp=True) SUPP relations of a scene.
+
+    mu_max overrides the scene's maximal friction factor.
+    """
+    mu = scene.mu_max if mu_max is None else float(mu_max)
+    timing = {}
+    t0 = time.perf_counter()
+    contacts = contact_network(scene)
+    t1 = time.perf_counter()
+    act = act_relations(contacts, scene.tolerances)
+    t2 = time.perf_counter()
+    timing["contacts_s"] = t1 - t0
+    timing["act_s"] = t2 - t1
+    result = None
+    if supp:
+        result = decide_supp(target_problems(scene, contacts, act), model, mu, jobs)
+        timing["supp_s"] = time.perf_counter() - t2
+    return Analysis(scene, contacts, act, result, model, mu, timing)

@@ -1,0 +1,64 @@
+"""Benchmarks (not tests): CPSN + ACT and SUPP stage times on generated walls."""
+
+from __future__ import annotations
+
+import statistics
+import time
+
+from relations.act import act_relations
+from relations.cpsn import contact_network
+from relscene.wall import wall_scene
+from solvers.problem import target_problems
+from solvers.supp import decide_supp
+
+
+def bench_contacts(sizes=(100, 500, 2000), repeats: int = 5, seed: int = 0, jitter: float = 0.0004):
+    """Rows of (blocks, contacts, act, median seconds of CPSN + ACT)."""
+    rows = []
+    for n in sizes:
+        scene = wall_scene(n, seed, jitter=jitter)
+        times = []
+        for _ in range(repeats):
+            t0 = time.perf_counter()
+            contacts = contact_network(scene)
+            act = act_relations(contacts, scene.tolerances)
+            times.append(time.perf_counter() - t0)
+        rows.append({"blocks": n, "contacts": len(contacts), "act": len(act), "seconds": statistics.median(times)})
+    return rows
+
+
+def bench_supp(sizes=(20, 50, 100, 200), models=("paper", "cone"), jobs=None, seed: int = 0, jitter: float = 0.0004):
+    """Rows of (blocks, contacts, model, #SUPP, Ipopt solves, seconds of the SUPP stage)."""
+    rows = []
+    for n in sizes:
+        scene = wall_scene(n, seed, jitter=jitter)
+        contacts = contact_network(scene)
+        act = act_relations(contacts, scene.tolerances)
+        problems = target_problems(scene, contacts, act)
+        for model in models:
+            t0 = time.perf_counter()
+            result = decide_supp(problems, model, scene.mu_max, jobs)
+            rows.append(
+                {
+                    "blocks": n,
+                    "contacts": len(contacts),
+                    "model": model,
+                    "supp": len(result.supp),
+                    "inconsistent": len(result.inconsistent),
+                    "ipopt_solves": result.ipopt_solves,
+                    "seconds": time.perf_counter() - t0,
+                }
+            )
+    return rows
+
+
+def table(rows) -> str:
+    """Rows of dicts as an aligned text table."""
+    if not rows:
+        return ""
+    keys = list(rows[0])
+    cells = [[f"{r[k]:.4f}" if isinstance(r[k], float) else str(r[k]) for k in keys] for r in rows]
+    widths = [max(len(k), *(len(c[i]) for c in cells)) for i, k in enumerate(keys)]
+    lines = ["  ".join(k.rjust(w) for k, w in zip(keys, widths))]
+    lines += ["  ".join(c.rjust(w) for c, w in zip(row, widths)) for row in cells]
+    return "\n".join(lines) + "\n"

@@ -1,0 +1,138 @@
+"""The relscene command line: parse, call one library function, print or write."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from relations.errors import PlannerError, RelsceneError
+from relations.loader import dump_scene, load_scene
+from relations.graph import graph_to_dot, graph_to_graphml
+from relscene import __version__
+from relscene.files import write_atomic
+from solvers.supp import MODELS
+
+
+def _emit(text: str, out: str | None) -> None:
+    if out:
+        write_atomic(out, text)
+    else:
+        sys.stdout.write(text)
+
+
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}")
+    return value
+
+
+def _positive_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a positive number, got {text!r}") from None
+    if not value > 0 or value == float("inf"):
+        raise argparse.ArgumentTypeError(f"expected a positive number, got {text!r}")
+    return value
+
+
+def _add_model_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--model", choices=MODELS, default="paper", help="equilibrium model for SUPP (default: paper)")
+    p.add_argument("--mu-max", type=_positive_float, help="maximal friction factor (default: the scene's mu_max)")
+    p.add_argument("--jobs", type=_positive_int, help="worker processes for SUPP (default: all cores)")
+
+
+def cmd_analyze(args) -> int:
+    from relscene.analysis import analyze
+    from relscene.report import document, dumps, graph, summary
+
+    scene = load_scene(args.scene)
+    a = analyze(scene, model=args.model, mu_max=args.mu_max, jobs=args.jobs)
+    if args.format == "graphml":
+        text = graph_to_graphml(graph(a))
+    elif args.format == "dot":
+        text = graph_to_dot(graph(a), scene.name)
+    elif args.json or args.format == "json":
+        text = dumps(document(a))
+    else:
+        text = summary(a)
+    _emit(text, args.output)
+    return 0
+
+
+def cmd_generate(args) -> int:
+    if args.kind == "wall":
+        from relscene.wall import wall_scene
+
+        scene = wall_scene(args.blocks, args.seed, jitter=args.jitter)
+    _emit(dump_scene(scene), args.output)
+    return 0
+
+
+def cmd_bench(args) -> int:
+    from relscene import bench
+
+    if args.what == "contacts":
+        sizes = args.sizes or [100, 500, 2000]
+        rows = bench.bench_contacts(sizes, repeats=args.repeats)
+    else:
+        sizes = args.sizes or [20, 50, 100, 200]
+        rows = bench.bench_supp(sizes, jobs=args.jobs)
+    _emit(bench.table(rows), args.output)
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="relscene",
+        description="Contacts, ACT/SUPP relations and safe unloading plans for scenes of boxes.",
+    )
+    parser.add_argument("--version", action="version", version=f"relscene {__version__}")
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    p = sub.add_parser("analyze", help="contacts, ACT and SUPP relations of a scene")
+    p.add_argument("scene", help="scene file (YAML)")
+    p.add_argument("--json", action="store_true", help="print the JSON document")
+    p.add_argument("--format", choices=("text", "json", "graphml", "dot"), help="output format (graphml/dot: the relation graph)")
+    p.add_argument("-o", "--output", help="write to this file instead of standard output")
+    _add_model_options(p)
+    p.set_defaults(func=cmd_analyze)
+
+    p = sub.add_parser("generate", help="generate a scene file")
+    p.add_argument("--kind", choices=("wall",), default="wall")
+    p.add_argument("--blocks", type=_positive_int, required=True, help="number of blocks")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--jitter", type=float, default=0.0, help="pose noise in metres (keep below tolerance/4)")
+    p.add_argument("-o", "--output", help="scene file to write (default: standard output)")
+    p.set_defaults(func=cmd_generate)
+
+    p = sub.add_parser("bench", help="benchmarks: contacts (CPSN + ACT) or supp")
+    p.add_argument("what", choices=("contacts", "supp"))
+    p.add_argument("--sizes", type=_positive_int, nargs="+", help="scene sizes in blocks")
+    p.add_argument("--repeats", type=_positive_int, default=5)
+    p.add_argument("--jobs", type=_positive_int)
+    p.add_argument("-o", "--output")
+    p.set_defaults(func=cmd_bench)
+    return parser
+
+
+def main(argv=None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return args.func(args)
+    except PlannerError as exc:
+        print(f"relscene: {exc}", file=sys.stderr)
+        return 1
+    except RelsceneError as exc:
+        print(f"relscene: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

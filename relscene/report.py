@@ -1,0 +1,95 @@
+"""The analysis as a JSON document, a relation graph and a readable summary."""
+
+from __future__ import annotations
+
+import json
+from collections import Counter
+
+from relations.contacts import ContactType
+from relations.graph import relation_graph
+from relations.scene import id_key
+from relscene.analysis import Analysis
+
+
+def _num(x) -> float:
+    return float(round(float(x), 9)) + 0.0
+
+
+def _pairs(pairs):
+    return [list(p) for p in sorted(pairs, key=lambda p: (id_key(p[0]), id_key(p[1])))]
+
+
+def document(a: Analysis, *, timing: bool = True) -> dict:
+    """The analyze JSON document: ids as strings, every list sorted."""
+    blocks = sorted(a.scene.all_blocks(), key=lambda b: id_key(b.id))
+    doc = {
+        "scene": a.scene.name,
+        "model": a.model,
+        "mu_max": _num(a.mu_max),
+        "tolerance": _num(a.scene.tolerances.distance),
+        "blocks": [{"id": b.id, "static": bool(b.static)} for b in blocks],
+        "contacts": [
+            {
+                "a": c.a,
+                "b": c.b,
+                "type": c.type.value,
+                "points": [[_num(v) for v in p] for p in c.p_WC],
+                "normal": [_num(v) for v in c.n_W],
+            }
+            for c in a.contacts
+        ],
+        "act": _pairs(a.act),
+        "supp": _pairs(a.supp.supp) if a.supp else [],
+        "inconsistent": [{"block": t, "reason": r} for t, r in a.supp.inconsistent] if a.supp else [],
+        "supp_detail": [
+            {
+                "supporter": d.supporter,
+                "target": d.target,
+                "supp": d.supp,
+                "model": d.model,
+                "decided_by": d.decided_by,
+                "detail": d.detail,
+            }
+            for d in a.supp.decisions
+        ]
+        if a.supp
+        else [],
+    }
+    if timing:
+        doc["timing"] = {k: round(v, 6) for k, v in a.timing.items()}
+    return doc
+
+
+def dumps(doc: dict) -> str:
+    return json.dumps(doc, indent=1, ensure_ascii=False) + "\n"
+
+
+def graph(a: Analysis):
+    """The ACT/SUPP relation graph of an analysis."""
+    blocks = [(b.id, b.static) for b in a.scene.all_blocks()]
+    return relation_graph(blocks, a.act, a.supp.supp if a.supp else ())
+
+
+def summary(a: Analysis) -> str:
+    """A readable multi-line summary: contacts by type, relations, timings."""
+    counts = Counter(c.type for c in a.contacts)
+    lines = [
+        f"scene {a.scene.name}: {len(a.scene.blocks)} blocks"
+        + (", ground" if a.scene.ground_z is not None else ", no ground"),
+        f"contacts: {len(a.contacts)} ("
+        + ", ".join(f"{counts.get(t, 0)} {t.value}" for t in ContactType)
+        + ")",
+        "ACT (acting -> reacting): " + (", ".join(f"{x}->{y}" for x, y in _pairs(a.act)) or "none"),
+    ]
+    if a.supp is not None:
+        lines.append(
+            f"SUPP (supporter -> supported, {a.model} model, mu_max {a.mu_max:g}): "
+            + (", ".join(f"{z}->{x}" for z, x in _pairs(a.supp.supp)) or "none")
+        )
+        undecided = [d for d in a.supp.decisions if d.supp is None]
+        if undecided:
+            lines.append("undecided: " + ", ".join(f"{d.supporter}->{d.target}" for d in undecided))
+        for t, reason in a.supp.inconsistent:
+            lines.append(f"inconsistent {t}: {reason}")
+    lines.append("timing: " + ", ".join(f"{k[:-2]} {v * 1000:.1f} ms" for k, v in a.timing.items()))
+    return "\n".join(lines) + "\n"

@@ -1,0 +1,82 @@
+"""Equilibrium problems of target blocks, built from the CPSN and ACT relations (paper III-C).
+
+A target block X has unit weight at its centroid. Each neighbour Y contributes
+one *force group* with one force point per contact point (polygon vertices,
+segment end points or the single point). Units: forces in multiples of X's
+weight, lengths in metres, torques about X's centroid.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from enum import Enum
+
+import numpy as np
+
+from relations.contacts import Contact
+from relations.scene import Scene, id_key
+
+
+class GroupKind(str, Enum):
+    """How the paper models a force group (its cases a, b, c)."""
+
+    X_ACTS = "x-acts"  # (a) X acts on Y: normal + bounded friction, one friction angle per group
+    Y_ACTS = "y-acts"  # (b) Y acts on X: a vertical weight (0, 0, -w) per point
+    NO_ACT = "no-act"  # (c) vertical separating plane: normal forces only
+
+
+@dataclass(frozen=True, eq=False)
+class ForceGroup:
+    """Forces neighbour ``other`` may exert on the target.
+
+    r : (k, 3) float, force points relative to the target's centroid (m)
+    n : (3,) float, unit normal of the separating plane pointing into the target
+    removable : bool, whether ``other`` is movable (static blocks are never removed)
+    """
+
+    other: str
+    kind: GroupKind
+    r: np.ndarray
+    n: np.ndarray
+    removable: bool
+
+
+@dataclass(frozen=True, eq=False)
+class TargetProblem:
+    """Everything the equilibrium programs of one target need; picklable for worker processes.
+
+    scale : float, the target's half diagonal (m); torques are divided by it so
+        that force and torque residuals share one tolerance.
+    """
+
+    target: str
+    groups: tuple[ForceGroup, ...]
+    scale: float
+
+    @property
+    def removable(self) -> tuple[str, ...]:
+        return tuple(g.other for g in self.groups if g.removable)
+
+
+def target_problems(scene: Scene, contacts: tuple[Contact, ...], act) -> tuple[TargetProblem, ...]:
+    """One TargetProblem per movable block, groups sorted by neighbour id."""
+    acts = set(act)
+    static = scene.static_ids
+    by_target: dict[str, list[ForceGroup]] = {bid: [] for bid in scene.movable_ids}
+    for c in contacts:
+        for x, y, into_x in ((c.a, c.b, -c.n_W), (c.b, c.a, c.n_W)):
+            if x not in by_target:
+                continue
+            if (x, y) in acts:
+                kind = GroupKind.X_ACTS
+            elif (y, x) in acts:
+                kind = GroupKind.Y_ACTS
+            else:
+                kind = GroupKind.NO_ACT
+            p = scene.block(x).p_WB
+            by_target[x].append(ForceGroup(y, kind, c.p_WC - p, into_x, y not in static))
+    out = []
+    for x in scene.movable_ids:
+        groups = sorted(by_target[x], key=lambda g: id_key(g.other))
+        out.append(TargetProblem(x, tuple(groups), float(np.linalg.norm(scene.block(x).half))))
+    return tuple(out)

@@ -31,10 +31,11 @@ import numpy as np
 from relations.errors import RelsceneError
 from relations.polygon import (
     ccw_order,
-    clip_polygon,
+    ccw_order_batch,
+    clean_batch,
+    clip_batch,
     clip_segment,
-    dedupe,
-    min_width,
+    min_width_batch,
     point_in_polygon,
     segment_crossing,
 )
@@ -101,48 +102,160 @@ class Box:
 
 
 _BITS = np.array([[i >> k & 1 for k in range(3)] for i in range(8)], dtype=bool)
-_FACE_VERTS = {(k, s): np.flatnonzero(_BITS[:, k] == (s > 0)) for k in range(3) for s in (-1, 1)}
+# _FACES[k, s] : the 4 corner indices of the face with outward normal (2 s - 1) * axis k
+_FACES = np.array([[np.flatnonzero(_BITS[:, k] == bool(s)) for s in (0, 1)] for k in range(3)])
+FACE, EDGE, VERTEX = 0, 1, 2
 
 
-def _sat(A: Box, B: Box):
-    """Best separating axis: (separation, unit axis from A to B, is_face_axis)."""
-    cross = np.cross(A.R.T[:, None, :], B.R.T[None, :, :]).reshape(9, 3)
-    norms = np.linalg.norm(cross, axis=1)
-    keep = norms > 1e-6
-    axes = np.vstack([A.R.T, B.R.T, cross[keep] / norms[keep, None]])
-    d = B.p - A.p
-    dist = axes @ d
-    rA = np.abs(axes @ A.R) @ A.h
-    rB = np.abs(axes @ B.R) @ B.h
-    sep = np.abs(dist) - rA - rB
-    return sep, axes, np.sign(dist)
+def _unit(v: np.ndarray) -> np.ndarray:
+    return v / np.linalg.norm(v, axis=-1, keepdims=True)
 
 
-def _feature(box: Box, d: np.ndarray, tol: Tolerances):
-    """The feature of box furthest along direction d: ("face"|"edge"|"vertex", vertex indices, outward normal)."""
-    s = box.V @ d
-    smax = s.max()
-    near = s >= smax - tol.distance
-    c = box.R.T @ d
-    k = int(np.argmax(np.abs(c)))
-    sign = 1 if c[k] > 0 else -1
-    face = _FACE_VERTS[(k, sign)]
-    if abs(c[k]) >= tol.cos_angle or near[face].all():
-        return "face", face, sign * box.R[:, k]
-    i0 = int(np.argmax(s))
-    k_edge = int(np.argmin(np.abs(c)))
+def _sat(pA, RA, hA, pB, RB, hB):
+    """Separating-axis test of m box pairs: separations (m, 15), unit axes (m, 15, 3), signs (m, 15).
+
+    Axes 0-5 are the boxes' face normals, 6-14 the edge cross products; a
+    degenerate cross product (parallel edges) gets separation -inf.
+    """
+    fa, fb = np.swapaxes(RA, 1, 2), np.swapaxes(RB, 1, 2)  # rows = box axes
+    cross = np.cross(fa[:, :, None, :], fb[:, None, :, :]).reshape(-1, 9, 3)
+    norms = np.linalg.norm(cross, axis=2)
+    ok = norms > 1e-6
+    cross = np.where(ok[..., None], cross / np.where(ok, norms, 1.0)[..., None], 0.0)
+    axes = np.concatenate([fa, fb, cross], axis=1)
+    dist = np.einsum("mkj,mj->mk", axes, pB - pA)
+    rA = np.abs(np.einsum("mkj,mji->mki", axes, RA)) @ hA[..., None]
+    rB = np.abs(np.einsum("mkj,mji->mki", axes, RB)) @ hB[..., None]
+    sep = np.abs(dist) - rA[..., 0] - rB[..., 0]
+    sep[:, 6:][~ok] = -np.inf
+    return sep, axes, np.where(dist < 0, -1.0, 1.0)
+
+
+def _features(V, R, d, tol: Tolerances):
+    """Feature of each box furthest along d (m, 3): kind (m,), corner indices (m, 4), face normal (m, 3).
+
+    A face when its normal is within tol.angle_deg of d or all its corners are
+    within tol.distance of the extreme; else an edge when it is within the angle
+    of perpendicular to d or both ends are within the distance; else a vertex.
+    Unused index slots repeat the first index.
+    """
+    m = len(d)
+    rows = np.arange(m)
+    s = np.einsum("mvj,mj->mv", V, d)
+    near = s >= s.max(axis=1, keepdims=True) - tol.distance
+    c = np.einsum("mji,mj->mi", R, d)  # d in box coordinates
+    k = np.argmax(np.abs(c), axis=1)
+    up = c[rows, k] > 0
+    face = _FACES[k, up.astype(int)]
+    normal = np.where(up, 1.0, -1.0)[:, None] * R[rows, :, k]
+    is_face = (np.abs(c[rows, k]) >= tol.cos_angle) | near[rows[:, None], face].all(axis=1)
+    i0 = np.argmax(s, axis=1)
+    k_edge = np.argmin(np.abs(c), axis=1)
     j = i0 ^ (1 << k_edge)
-    if near[j] or abs(c[k_edge]) <= tol.sin_angle:
-        return "edge", np.array([i0, j]), None
-    return "vertex", np.array([i0]), None
+    is_edge = ~is_face & (near[rows, j] | (np.abs(c[rows, k_edge]) <= tol.sin_angle))
+    kind = np.where(is_face, FACE, np.where(is_edge, EDGE, VERTEX))
+    idx = np.where(
+        is_face[:, None], face, np.where(is_edge[:, None], np.stack([i0, j, i0, i0], 1), i0[:, None].repeat(4, 1))
+    )
+    return kind, idx, normal
 
 
 def _basis(n: np.ndarray):
-    """Two unit vectors completing n to a right-handed orthonormal frame."""
-    helper = np.array([1.0, 0, 0]) if abs(n[0]) < 0.9 else np.array([0, 1.0, 0])
-    e1 = np.cross(n, helper)
-    e1 /= np.linalg.norm(e1)
+    """Unit vectors (m, 3), (m, 3) completing normals n (m, 3) to right-handed frames."""
+    helper = np.where((np.abs(n[:, 0]) < 0.9)[:, None], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0])
+    e1 = _unit(np.cross(n, helper))
     return e1, np.cross(n, e1)
+
+
+def _point_contact(kind_a, kind_b, Pa, Pb, eps):
+    """Contact set of a face/edge, face/vertex or edge/edge feature pair in plane coordinates."""
+    if kind_a == FACE or kind_b == FACE:
+        face2, other2, other = (Pa, Pb, kind_b) if kind_a == FACE else (Pb, Pa, kind_a)
+        face2 = ccw_order(face2)
+        if other == EDGE:
+            seg = clip_segment(other2[0], other2[1], face2)
+            if seg is None:  # touching just outside the face: within tolerance still
+                seg = clip_segment(other2[0], other2[1], face2, eps)
+            if seg is None:
+                return None
+            if np.linalg.norm(seg[1] - seg[0]) > eps:
+                return ContactType.EDGE_ON_FACE, seg
+            return ContactType.VERTEX_ON_FACE, seg.mean(axis=0, keepdims=True)
+        if point_in_polygon(other2[0], face2, eps):
+            return ContactType.VERTEX_ON_FACE, other2[:1]
+        return None
+    x = segment_crossing(Pa[0], Pa[1], Pb[0], Pb[1], eps)
+    return None if x is None else (ContactType.EDGE_CROSS_EDGE, x[None, :])
+
+
+def contacts_between(A: list[Box], B: list[Box], tol: Tolerances = Tolerances()) -> list[Contact | None]:
+    """Contacts of the box pairs (A[i], B[i]), vectorised over the pairs.
+
+    Each entry is a Contact (normal from A[i] to B[i]) or None when the pair is
+    apart (gap > tol.distance) or touches only unstably. Raises Interpenetration
+    for the first pair that overlaps deeper than tol.distance.
+    """
+    m = len(A)
+    if m == 0:
+        return []
+    pA, RA, hA, VA = (np.stack([getattr(b, f) for b in A]) for f in "pRhV")
+    pB, RB, hB, VB = (np.stack([getattr(b, f) for b in B]) for f in "pRhV")
+    rows = np.arange(m)
+    sep, axes, signs = _sat(pA, RA, hA, pB, RB, hB)
+    best = np.argmax(sep, axis=1)
+    best_sep = sep[rows, best]
+    deep = np.flatnonzero(best_sep < -tol.distance)
+    if len(deep):
+        i = int(deep[0])
+        raise Interpenetration(A[i].id, B[i].id, -float(best_sep[i]))
+    face_best = np.argmax(sep[:, :6], axis=1)
+    prefer = sep[rows, face_best] >= best_sep - max(tol.distance, 1e-9)
+    best = np.where(prefer, face_best, best)
+    n = axes[rows, best] * signs[rows, best][:, None]
+
+    kind_a, idx_a, m_a = _features(VA, RA, n, tol)
+    kind_b, idx_b, m_b = _features(VB, RB, -n, tol)
+    face_a, face_b = kind_a == FACE, kind_b == FACE
+    # the separating plane: from the face(s) where there is one, else the crossed edges
+    ea = VA[rows, idx_a[:, 1]] - VA[rows, idx_a[:, 0]]
+    eb = VB[rows, idx_b[:, 1]] - VB[rows, idx_b[:, 0]]
+    cr = np.cross(ea, eb)
+    crn = np.linalg.norm(cr, axis=1)
+    crossed = (kind_a == EDGE) & (kind_b == EDGE)
+    crossed &= crn > tol.sin_angle * np.linalg.norm(ea, axis=1) * np.linalg.norm(eb, axis=1)
+    cr = np.where(crossed[:, None], cr / np.where(crn > 0, crn, 1.0)[:, None], n)
+    cr *= np.where(np.einsum("mj,mj->m", cr, pB - pA) < 0, -1.0, 1.0)[:, None]
+    n = np.where((face_a & face_b)[:, None], _unit(m_a - m_b), np.where(face_a[:, None], m_a, np.where(face_b[:, None], -m_b, cr)))
+    usable = (best_sep <= tol.distance) & (face_a | face_b | crossed)
+
+    hi_a = np.einsum("mvj,mj->mv", VA, n).max(axis=1)
+    lo_b = np.einsum("mvj,mj->mv", VB, n).min(axis=1)
+    offset = (hi_a + lo_b) / 2
+    e1, e2 = _basis(n)
+    E = np.stack([e1, e2], axis=2)  # (m, 3, 2)
+    Pa = np.einsum("mvj,mjk->mvk", VA[rows[:, None], idx_a], E)
+    Pb = np.einsum("mvj,mjk->mvk", VB[rows[:, None], idx_b], E)
+    eps = max(tol.distance, 1e-9)
+
+    sets: dict[int, tuple[ContactType, np.ndarray]] = {}
+    ff = np.flatnonzero(usable & face_a & face_b)
+    if len(ff):
+        poly, count = clip_batch(ccw_order_batch(Pa[ff]), ccw_order_batch(Pb[ff]))
+        poly, count = clean_batch(poly, count, 1e-9)
+        wide = min_width_batch(poly, count) > eps  # thinner strips: parallel edges touching
+        for i, P, c, w in zip(ff, poly, count, wide):
+            if w:
+                sets[int(i)] = (ContactType.FACE_ON_FACE, P[:c])
+    for i in np.flatnonzero(usable & ~(face_a & face_b)):
+        found = _point_contact(kind_a[i], kind_b[i], Pa[i], Pb[i], eps)
+        if found is not None:
+            sets[int(i)] = found
+
+    out: list[Contact | None] = [None] * m
+    for i, (kind, pts) in sets.items():
+        p_WC = pts @ E[i].T + offset[i] * n[i]
+        out[i] = Contact(A[i].id, B[i].id, kind, p_WC, n[i], float(lo_b[i] - hi_a[i]))
+    return out
 
 
 def contact(a: Block | Box, b: Block | Box, tol: Tolerances = Tolerances()) -> Contact | None:
@@ -152,74 +265,4 @@ def contact(a: Block | Box, b: Block | Box, tol: Tolerances = Tolerances()) -> C
     """
     A = a if isinstance(a, Box) else Box.of(a)
     B = b if isinstance(b, Box) else Box.of(b)
-    sep, axes, signs = _sat(A, B)
-    best = int(np.argmax(sep))
-    if sep[best] > tol.distance:
-        return None
-    if sep[best] < -tol.distance:
-        raise Interpenetration(A.id, B.id, -float(sep[best]))
-    face_best = int(np.argmax(sep[:6]))
-    if sep[face_best] >= sep[best] - max(tol.distance, 1e-9):
-        best = face_best
-    n = axes[best] * (signs[best] if signs[best] != 0 else 1.0)
-
-    fa, ia, ma = _feature(A, n, tol)
-    fb, ib, mb = _feature(B, -n, tol)
-    if fa == "face" and fb == "face":
-        n = ma - mb
-        n /= np.linalg.norm(n)
-    elif fa == "face":
-        n = ma
-    elif fb == "face":
-        n = -mb
-    elif fa == "edge" and fb == "edge":
-        da = A.V[ia[1]] - A.V[ia[0]]
-        db = B.V[ib[1]] - B.V[ib[0]]
-        cr = np.cross(da, db)
-        if np.linalg.norm(cr) <= tol.sin_angle * np.linalg.norm(da) * np.linalg.norm(db):
-            return None  # parallel edges: a line touch, unstable
-        n = cr / np.linalg.norm(cr)
-        if n @ (B.p - A.p) < 0:
-            n = -n
-    else:
-        return None  # vertex-on-vertex or vertex-on-edge
-
-    hi_a = float((A.V @ n).max())
-    lo_b = float((B.V @ n).min())
-    gap = lo_b - hi_a
-    offset = (hi_a + lo_b) / 2
-    e1, e2 = _basis(n)
-    E = np.column_stack([e1, e2])
-    Pa, Pb = A.V[ia] @ E, B.V[ib] @ E
-    eps = max(tol.distance, 1e-9)
-
-    if fa == "face" and fb == "face":
-        poly = dedupe(clip_polygon(ccw_order(Pa), ccw_order(Pb)), 1e-9)
-        if len(poly) < 3 or min_width(poly) <= eps:
-            return None  # disjoint, or a strip thinner than tol: parallel edges touching
-        kind, pts = ContactType.FACE_ON_FACE, poly
-    elif "face" in (fa, fb):
-        face2, other2, other = (Pa, Pb, fb) if fa == "face" else (Pb, Pa, fa)
-        face2 = ccw_order(face2)
-        if other == "edge":
-            seg = clip_segment(other2[0], other2[1], face2)
-            if seg is None:  # touching just outside the face: within tolerance still
-                seg = clip_segment(other2[0], other2[1], face2, eps)
-            if seg is None:
-                return None
-            if np.linalg.norm(seg[1] - seg[0]) > eps:
-                kind, pts = ContactType.EDGE_ON_FACE, seg
-            else:
-                kind, pts = ContactType.VERTEX_ON_FACE, seg.mean(axis=0, keepdims=True)
-        else:
-            if not point_in_polygon(other2[0], face2, eps):
-                return None
-            kind, pts = ContactType.VERTEX_ON_FACE, other2[:1]
-    else:
-        x = segment_crossing(Pa[0], Pa[1], Pb[0], Pb[1], eps)
-        if x is None:
-            return None
-        kind, pts = ContactType.EDGE_CROSS_EDGE, x[None, :]
-
-    p_WC = pts @ E.T + offset * n
-    return Contact(A.id, B.id, kind, p_WC, n, gap)
+    return contacts_between([A], [B], tol)[0]

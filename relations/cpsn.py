@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from relations.broadphase import aabbs, overlapping_pairs
-from relations.contacts import Box, Contact, Interpenetration, contact
+from relations.contacts import Box, Contact, Interpenetration, contacts_between
 from relations.errors import SceneError
 from relations.scene import Scene, id_key
 
@@ -33,24 +33,18 @@ def contact_network(scene: Scene, *, require_support: bool = True) -> tuple[Cont
     else:
         lo, hi = aabbs(np.stack([b.V for b in boxes]), tol.distance / 2 + 1e-9)
         pairs = overlapping_pairs(lo, hi)
-    contacts = []
-    for i, j in pairs:
-        A, B = boxes[i], boxes[j]
-        if blocks[i].static and blocks[j].static:
-            continue  # walls against walls or the floor: never part of any relation
-        if id_key(B.id) < id_key(A.id):
-            A, B = B, A
-        try:
-            c = contact(A, B, tol)
-        except Interpenetration as exc:
-            raise SceneError(
-                scene.source,
-                f"{_block_key(scene, exc.a)}, {_block_key(scene, exc.b)}",
-                f"blocks '{exc.a}' and '{exc.b}' interpenetrate by {exc.depth * 1000:.1f} mm "
-                f"(tolerance {tol.distance * 1000:.1f} mm): not a static configuration",
-            ) from None
-        if c is not None:
-            contacts.append(c)
+    pairs = [(i, j) for i, j in pairs if not (blocks[i].static and blocks[j].static)]  # walls vs floor: no relation
+    pairs = [(i, j) if id_key(blocks[i].id) < id_key(blocks[j].id) else (j, i) for i, j in pairs]
+    try:
+        found = contacts_between([boxes[i] for i, _ in pairs], [boxes[j] for _, j in pairs], tol)
+    except Interpenetration as exc:
+        raise SceneError(
+            scene.source,
+            f"{_block_key(scene, exc.a)}, {_block_key(scene, exc.b)}",
+            f"blocks '{exc.a}' and '{exc.b}' interpenetrate by {exc.depth * 1000:.1f} mm "
+            f"(tolerance {tol.distance * 1000:.1f} mm): not a static configuration",
+        ) from None
+    contacts = [c for c in found if c is not None]
     contacts.sort(key=lambda c: (id_key(c.a), id_key(c.b)))
     if require_support:
         touched = {c.a for c in contacts} | {c.b for c in contacts}

@@ -14,66 +14,90 @@ def _cross(a: np.ndarray, b: np.ndarray) -> float:
 
 def ccw_order(P: np.ndarray) -> np.ndarray:
     """Vertices of a convex point set (n, 2) sorted counter-clockwise around their centroid."""
-    c = P.mean(axis=0)
-    angles = np.arctan2(P[:, 1] - c[1], P[:, 0] - c[0])
-    return P[np.argsort(angles, kind="stable")]
+    return ccw_order_batch(P[None])[0]
 
 
-def clip_polygon(subject: np.ndarray, clip: np.ndarray) -> np.ndarray:
-    """Intersection of two convex CCW polygons (Sutherland-Hodgman); (m, 2), m may be 0."""
-    out = [p for p in subject]
-    n = len(clip)
-    for i in range(n):
-        if not out:
-            break
-        a, b = clip[i], clip[(i + 1) % n]
-        edge = b - a
-        inp, out = out, []
-        for j in range(len(inp)):
-            p, q = inp[j], inp[(j + 1) % len(inp)]
-            dp, dq = _cross(edge, p - a), _cross(edge, q - a)
-            if dp >= 0:
-                out.append(p)
-            if (dp >= 0) != (dq >= 0):
-                t = dp / (dp - dq)
-                out.append(p + t * (q - p))
-    return np.array(out).reshape(-1, 2)
+def _cross2(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    return a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
 
 
-def dedupe(P: np.ndarray, eps: float) -> np.ndarray:
-    """Drop consecutive (cyclic) vertices closer than eps and vertices on a straight line."""
-    pts: list[np.ndarray] = []
-    for p in P:
-        if not pts or np.linalg.norm(p - pts[-1]) > eps:
-            pts.append(p)
-    if len(pts) > 1 and np.linalg.norm(pts[0] - pts[-1]) <= eps:
-        pts.pop()
-    changed = True
-    while changed and len(pts) > 2:
-        changed = False
-        for i in range(len(pts)):
-            a, b, c = pts[i - 1], pts[i], pts[(i + 1) % len(pts)]
-            ab, ac = b - a, c - a
-            # distance of b from the line a-c
-            if abs(_cross(ac, ab)) <= eps * max(np.linalg.norm(ac), eps):
-                pts.pop(i)
-                changed = True
-                break
-    return np.array(pts).reshape(-1, 2)
+MAX_VERTICES = 8  # two convex quadrilaterals intersect in at most 8 vertices
 
 
-def min_width(P: np.ndarray) -> float:
-    """Smallest width of a convex polygon (n >= 3): min over edges of the extent normal to it."""
-    best = np.inf
-    for i in range(len(P)):
-        e = P[(i + 1) % len(P)] - P[i]
-        length = np.linalg.norm(e)
-        if length == 0:
-            continue
-        normal = np.array([-e[1], e[0]]) / length
-        d = (P - P[i]) @ normal
-        best = min(best, float(d.max() - d.min()))
-    return best
+def ccw_order_batch(P: np.ndarray) -> np.ndarray:
+    """(m, k, 2) convex point sets, each sorted counter-clockwise around its centroid."""
+    c = P.mean(axis=1, keepdims=True)
+    angles = np.arctan2(P[..., 1] - c[..., 1], P[..., 0] - c[..., 0])
+    return np.take_along_axis(P, np.argsort(angles, axis=1, kind="stable")[..., None], axis=1)
+
+
+def _compact(P: np.ndarray, keep: np.ndarray, width: int):
+    order = np.argsort(~keep, axis=1, kind="stable")[:, :width]
+    return np.take_along_axis(P, order[..., None], axis=1), keep.sum(axis=1)
+
+
+def _next(P: np.ndarray, count: np.ndarray) -> np.ndarray:
+    """Each polygon's vertices shifted by one (cyclic within its own count)."""
+    idx = (np.arange(P.shape[1])[None, :] + 1) % np.maximum(count, 1)[:, None]
+    return np.take_along_axis(P, idx[..., None], axis=1)
+
+
+def clip_batch(subject: np.ndarray, clip: np.ndarray):
+    """Intersections of m pairs of convex CCW polygons (Sutherland-Hodgman, vectorised).
+
+    subject : (m, k, 2), clip : (m, c, 2), all vertices valid; k + c <= 2 * MAX_VERTICES.
+    Returns vertices (m, MAX_VERTICES, 2) and counts (m,); vertex i of polygon j
+    is valid for i < counts[j].
+    """
+    m, k, _ = subject.shape
+    P = np.zeros((m, MAX_VERTICES, 2))
+    P[:, :k] = subject
+    count = np.full(m, k)
+    for e in range(clip.shape[1]):
+        a = clip[:, e][:, None, :]
+        edge = clip[:, (e + 1) % clip.shape[1]][:, None, :] - a
+        valid = np.arange(MAX_VERTICES)[None, :] < count[:, None]
+        Q = _next(P, count)
+        dp, dq = _cross2(edge, P - a), _cross2(edge, Q - a)
+        keep = valid & (dp >= 0)
+        crossing = valid & ((dp >= 0) != (dq >= 0))
+        with np.errstate(divide="ignore", invalid="ignore"):
+            t = np.where(crossing, dp / np.where(crossing, dp - dq, 1.0), 0.0)
+        X = P + t[..., None] * (Q - P)
+        out = np.stack([P, X], axis=2).reshape(m, 2 * MAX_VERTICES, 2)
+        mask = np.stack([keep, crossing], axis=2).reshape(m, 2 * MAX_VERTICES)
+        P, count = _compact(out, mask, MAX_VERTICES)
+    return P, count
+
+
+def clean_batch(P: np.ndarray, count: np.ndarray, eps: float):
+    """Drop vertices within eps of the next one, then vertices on a straight line (batched)."""
+    valid = np.arange(P.shape[1])[None, :] < count[:, None]
+    close = np.linalg.norm(_next(P, count) - P, axis=2) <= eps
+    P, count = _compact(P, valid & ~close, P.shape[1])
+    valid = np.arange(P.shape[1])[None, :] < count[:, None]
+    prev_idx = (np.arange(P.shape[1])[None, :] - 1) % np.maximum(count, 1)[:, None]
+    prev = np.take_along_axis(P, prev_idx[..., None], axis=1)
+    nxt = _next(P, count)
+    span = nxt - prev
+    off = np.abs(_cross2(span, P - prev))
+    keep = valid & ((off > eps * np.maximum(np.linalg.norm(span, axis=2), eps)) | (count[:, None] < 3))
+    return _compact(P, keep, P.shape[1])
+
+
+def min_width_batch(P: np.ndarray, count: np.ndarray) -> np.ndarray:
+    """Smallest width (m,) of convex polygons: min over edges of the extent normal to it (0 if < 3 vertices)."""
+    m, K, _ = P.shape
+    valid = np.arange(K)[None, :] < count[:, None]
+    e = _next(P, count) - P
+    length = np.linalg.norm(e, axis=2)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        normal = np.stack([-e[..., 1], e[..., 0]], axis=2) / length[..., None]
+    d = np.einsum("mkj,mvj->mkv", np.nan_to_num(normal), P)  # edge k, vertex v
+    hi = np.where(valid[:, None, :], d, -np.inf).max(axis=2)
+    lo = np.where(valid[:, None, :], d, np.inf).min(axis=2)
+    extent = np.where(valid & (length > 0), hi - lo, np.inf)
+    return np.where(count >= 3, extent.min(axis=1), 0.0)
 
 
 def clip_segment(p: np.ndarray, q: np.ndarray, poly: np.ndarray, margin: float = 0.0):

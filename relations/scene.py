@@ -7,6 +7,7 @@ centroid (= centre of mass, as in the paper) in the world.
 
 from __future__ import annotations
 
+import functools
 import re
 from dataclasses import dataclass, field
 
@@ -25,9 +26,10 @@ def _frozen(a) -> np.ndarray:
     return a
 
 
-def id_key(block_id: str):
+@functools.lru_cache(maxsize=65536)
+def id_key(block_id: str) -> tuple:
     """Natural sort key of an id: "2" before "10", "box2" before "box10"."""
-    return [(0, int(t), "") if t.isdigit() else (1, 0, t) for t in re.split(r"(\d+)", block_id) if t]
+    return tuple((0, int(t), "") if t.isdigit() else (1, 0, t) for t in re.split(r"(\d+)", block_id) if t)
 
 
 @dataclass(frozen=True, eq=False)

@@ -64,10 +64,6 @@ def _basis(n: np.ndarray):
     return e1, np.cross(n, e1)
 
 
-def _skew(r: np.ndarray) -> np.ndarray:
-    return np.array([[0, -r[2], r[1]], [r[2], 0, -r[0]], [-r[1], r[0], 0]])
-
-
 _SETTINGS = None
 
 
@@ -80,108 +76,108 @@ def _settings():
     return _SETTINGS
 
 
-def solve_conic(problem: TargetProblem, model: str, mu_max: float, removed: frozenset[str] = frozenset()) -> ConicResult:
-    """Whether the target can be in equilibrium with ``removed`` neighbours gone.
+class ConicProgram:
+    """One target's convex program, set up once and solved per set of removed neighbours.
 
     model : "cone" or "relaxation" (see the module docstring).
+
+    Variables per force point: (fn, t1, t2) in the frame (n, e1, e2) of its
+    plane for a Coulomb cone, one magnitude for a ray. The relaxation also
+    minimises the total friction, sum_j ||t_j||, through epigraph variables
+    tau_j >= ||t_j|| (a second cone per point), so that friction appears only
+    where equilibrium needs it and a solution mostly has one friction direction
+    per group, as the paper's program wants. A 1e-6 * ||x||^2 regulariser keeps
+    every optimum unique and bounded.
     """
-    # Each point contributes a (3, m) map from its variables to its force.
-    maps, cones_spec, owners = [], [], []
-    for g in problem.groups:
-        if g.other in removed:
-            continue
-        coulomb = model == "cone" or g.kind == GroupKind.X_ACTS
-        if coulomb:
-            e1, e2 = _basis(g.n)
-            M = np.column_stack([g.n, e1, e2])
-        else:
-            d = GRAVITY_W if g.kind == GroupKind.Y_ACTS else g.n
-            M = d[:, None]
-        for r in g.r:
-            maps.append((r, M))
-            cones_spec.append("soc" if coulomb else "ray")
-            owners.append(g.other)
-    if not maps:
-        return ConicResult(Status.INFEASIBLE, "no contacts left", {})
 
-    nvar = sum(M.shape[1] for _, M in maps)
-    A_eq = np.zeros((6, nvar))
-    col = 0
-    for r, M in maps:
-        m = M.shape[1]
-        A_eq[:3, col : col + m] = M
-        A_eq[3:, col : col + m] = _skew(r) @ M / problem.scale
-        col += m
-    b_eq = np.concatenate([-GRAVITY_W, np.zeros(3)])
+    def __init__(self, problem: TargetProblem, model: str, mu_max: float):
+        if model not in ("cone", "relaxation"):
+            raise ValueError(f"unknown convex model {model!r}")
+        self.problem, self.mu_max = problem, mu_max
+        self.min_friction = model == "relaxation"
+        self.parts = []  # per group: (other, coulomb, maps (k, 3, m), columns (6, k * m))
+        for g in problem.groups:
+            coulomb = model == "cone" or g.kind == GroupKind.X_ACTS
+            if coulomb:
+                e1, e2 = _basis(g.n)
+                M = np.column_stack([g.n, e1, e2])
+            else:
+                M = (GRAVITY_W if g.kind == GroupKind.Y_ACTS else g.n)[:, None]
+            k, m = len(g.r), M.shape[1]
+            torque = np.cross(g.r[:, None, :], M.T[None, :, :])  # (k, m, 3)
+            cols = np.vstack([np.tile(M, (1, k)), torque.reshape(k * m, 3).T / problem.scale])
+            self.parts.append((g.other, coulomb, k, M, cols))
 
-    rows, cones = [A_eq], [clarabel.ZeroConeT(6)]
-    b = [b_eq]
-    col = 0
-    ray_cols = []
-    for (r, M), kind in zip(maps, cones_spec):
-        if kind == "ray":
-            ray_cols.append(col)
-        col += M.shape[1]
-    if ray_cols:
-        G = np.zeros((len(ray_cols), nvar))
-        G[np.arange(len(ray_cols)), ray_cols] = -1.0
-        rows.append(G)
-        b.append(np.zeros(len(ray_cols)))
-        cones.append(clarabel.NonnegativeConeT(len(ray_cols)))
-    col = 0
-    for (r, M), kind in zip(maps, cones_spec):
-        if kind == "soc":
-            G = np.zeros((3, nvar))
-            G[0, col] = -mu_max
-            G[1, col + 1] = -1.0
-            G[2, col + 2] = -1.0
-            rows.append(G)
-            b.append(np.zeros(3))
-            cones.append(clarabel.SecondOrderConeT(3))
-        col += M.shape[1]
+    def solve(self, removed: frozenset[str] = frozenset()) -> ConicResult:
+        """Whether the target can be in equilibrium with ``removed`` neighbours gone."""
+        parts = [p for p in self.parts if p[0] not in removed]
+        if not parts:
+            return ConicResult(Status.INFEASIBLE, "no contacts left", {})
+        A_eq = np.hstack([p[4] for p in parts])
+        b_eq = np.concatenate([-GRAVITY_W, np.zeros(3)])
+        nvar = A_eq.shape[1]
 
-    # Objective: least total friction, sum_j ||t_j||, through epigraph variables
-    # tau_j >= ||t_j|| (one more second-order cone per Coulomb point), plus a
-    # 1e-6 * ||forces||^2 regulariser that keeps the optimum unique and bounded.
-    # Friction then appears only where equilibrium needs it, so a solution
-    # mostly has one friction direction per group, as the paper's program wants.
-    n_soc = cones_spec.count("soc")
-    ntot = nvar + n_soc
-    A_full = np.zeros((sum(r.shape[0] for r in rows) + 3 * n_soc, ntot))
-    at = 0
-    for block in rows:
-        A_full[at : at + block.shape[0], :nvar] = block
-        at += block.shape[0]
-    col, k = 0, 0
-    for (r, M), kind in zip(maps, cones_spec):
-        if kind == "soc":
-            A_full[at, nvar + k] = -1.0
-            A_full[at + 1, col + 1] = -1.0
-            A_full[at + 2, col + 2] = -1.0
-            at += 3
-            k += 1
-            cones.append(clarabel.SecondOrderConeT(3))
-            b.append(np.zeros(3))
-        col += M.shape[1]
-    A = sparse.csc_matrix(A_full)
-    P = sparse.diags(np.concatenate([np.full(nvar, 1e-6), np.zeros(n_soc)]), format="csc")
-    q = np.concatenate([np.zeros(nvar), np.ones(n_soc)])
-    sol = clarabel.DefaultSolver(P, q, A, np.concatenate(b), cones, _settings()).solve()
-    status_text = str(sol.status)
-    if sol.status in (clarabel.SolverStatus.PrimalInfeasible, clarabel.SolverStatus.AlmostPrimalInfeasible):
-        return ConicResult(Status.INFEASIBLE, status_text, {})
-    if sol.status not in (clarabel.SolverStatus.Solved, clarabel.SolverStatus.AlmostSolved):
-        return ConicResult(Status.UNKNOWN, status_text, {})
-    x = np.array(sol.x)[:nvar]
-    if np.abs(A_eq @ x - b_eq).max() > RESIDUAL_TOL:
-        return ConicResult(Status.UNKNOWN, status_text + " (residual too large)", {})
-    forces: dict[str, list] = {}
-    col = 0
-    for (r, M), owner in zip(maps, owners):
-        m = M.shape[1]
-        forces.setdefault(owner, []).append(M @ x[col : col + m])
-        col += m
-    return ConicResult(Status.FEASIBLE, status_text, {k: np.array(v) for k, v in forces.items()})
+        # The six equilibrium equations are often dependent (all force points on
+        # one line, say). Where they are inconsistent even without cones, linear
+        # algebra alone proves infeasibility; otherwise keep an independent set
+        # of rows, which interior-point solvers need to converge.
+        U, S, Vt = np.linalg.svd(A_eq, full_matrices=False)
+        rank = int(np.sum(S > 1e-9 * S.max()))
+        coeff = U[:, :rank].T @ b_eq
+        if np.linalg.norm(b_eq - U[:, :rank] @ coeff) > RESIDUAL_TOL:
+            return ConicResult(Status.INFEASIBLE, "equilibrium equations inconsistent", {})
+
+        starts = np.cumsum([0] + [p[2] * p[3].shape[1] for p in parts])
+        ray_cols = np.concatenate([np.arange(s0, s0 + p[2]) for s0, p in zip(starts, parts) if not p[1]] or [[]])
+        soc_cols = np.concatenate([np.arange(s0, s0 + 3 * p[2], 3) for s0, p in zip(starts, parts) if p[1]] or [[]])
+        ray_cols, soc_cols = ray_cols.astype(int), soc_cols.astype(int)
+        n_soc = len(soc_cols) if self.min_friction else 0
+        ntot = nvar + n_soc
+
+        rows_i, cols_i, vals = [], [], []
+        dense = S[:rank, None] * Vt[:rank]
+        r_eq, c_eq = np.nonzero(np.ones_like(dense, dtype=bool))
+        rows_i.append(r_eq), cols_i.append(c_eq), vals.append(dense.ravel())
+        row = rank
+        cones = [clarabel.ZeroConeT(rank)]
+        if len(ray_cols):
+            rows_i.append(row + np.arange(len(ray_cols))), cols_i.append(ray_cols), vals.append(-np.ones(len(ray_cols)))
+            row += len(ray_cols)
+            cones.append(clarabel.NonnegativeConeT(len(ray_cols)))
+        for heads in ([self.mu_max, "friction"], [1.0, "epigraph"])[: 1 + bool(n_soc)]:
+            scale_head, which = heads
+            q = len(soc_cols)
+            base = row + 3 * np.arange(q)
+            head_cols = soc_cols if which == "friction" else nvar + np.arange(q)
+            rows_i += [base, base + 1, base + 2]
+            cols_i += [head_cols, soc_cols + 1, soc_cols + 2]
+            vals += [np.full(q, -scale_head), -np.ones(q), -np.ones(q)]
+            row += 3 * q
+            cones += [clarabel.SecondOrderConeT(3)] * q
+        A = sparse.csc_matrix((np.concatenate(vals), (np.concatenate(rows_i), np.concatenate(cols_i))), shape=(row, ntot))
+        b = np.zeros(row)
+        b[:rank] = coeff
+        P = sparse.diags(np.concatenate([np.full(nvar, 1e-6), np.zeros(n_soc)]), format="csc")
+        q_obj = np.concatenate([np.zeros(nvar), np.ones(n_soc)])
+        sol = clarabel.DefaultSolver(P, q_obj, A, b, cones, _settings()).solve()
+        status_text = str(sol.status)
+        if sol.status in (clarabel.SolverStatus.PrimalInfeasible, clarabel.SolverStatus.AlmostPrimalInfeasible):
+            return ConicResult(Status.INFEASIBLE, status_text, {})
+        if sol.status not in (clarabel.SolverStatus.Solved, clarabel.SolverStatus.AlmostSolved):
+            return ConicResult(Status.UNKNOWN, status_text, {})
+        x = np.array(sol.x)[:nvar]
+        if np.abs(A_eq @ x - b_eq).max() > RESIDUAL_TOL:
+            return ConicResult(Status.UNKNOWN, status_text + " (residual too large)", {})
+        forces = {}
+        for s0, (other, _, k, M, _) in zip(starts, parts):
+            m = M.shape[1]
+            forces[other] = x[s0 : s0 + k * m].reshape(k, m) @ M.T
+        return ConicResult(Status.FEASIBLE, status_text, forces)
+
+
+def solve_conic(problem: TargetProblem, model: str, mu_max: float, removed: frozenset[str] = frozenset()) -> ConicResult:
+    """One-off solve of a target's convex program (see ConicProgram)."""
+    return ConicProgram(problem, model, mu_max).solve(removed)
 
 
 def residual(problem: TargetProblem, forces: dict) -> float:

@@ -58,7 +58,7 @@ class IpoptResult:
 class PaperProgram:
     """The paper's program for one target, built once, re-solved per removal."""
 
-    def __init__(self, problem: TargetProblem, mu_max: float):
+    def __init__(self, problem: TargetProblem, mu_max: float, options: dict | None = None):
         self.problem = problem
         self.mu_max = mu_max
         x_parts, lb, ub = [], [], []
@@ -119,7 +119,9 @@ class PaperProgram:
         self.lbg = -np.inf * np.ones(g_all.shape[0])
         self.ubg = np.zeros(g_all.shape[0])
         self.residual_fn = ca.Function("residual", [x], [residual])
-        self.solver = ca.nlpsol("paper", "ipopt", {"x": x, "f": ca.sum1(S), "g": g_all}, IPOPT_OPTIONS)
+        self.solver = ca.nlpsol(
+            "paper", "ipopt", {"x": x, "f": ca.sum1(S), "g": g_all}, {**IPOPT_OPTIONS, **(options or {})}
+        )
 
     # -- conversions from the convex relaxation ---------------------------------
 

@@ -27,7 +27,7 @@ from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 
 from relations.scene import id_key
-from solvers.conic import RESIDUAL_TOL, Status, coherent_friction, residual, solve_conic
+from solvers.conic import RESIDUAL_TOL, ConicProgram, Status, coherent_friction, residual
 from solvers.problem import TargetProblem
 
 MODELS = ("paper", "cone")
@@ -66,11 +66,12 @@ class _PaperTarget:
 
     def __init__(self, problem: TargetProblem, mu_max: float):
         self.problem, self.mu_max = problem, mu_max
+        self.relaxation = ConicProgram(problem, "relaxation", mu_max)
         self.program = None
         self.ipopt_solves = 0
 
     def feasible(self, removed: frozenset[str]) -> tuple[bool | None, str, str]:
-        rel = solve_conic(self.problem, "relaxation", self.mu_max, removed)
+        rel = self.relaxation.solve(removed)
         if rel.status == Status.INFEASIBLE:
             return False, "certificate", f"convex relaxation infeasible ({rel.solver_status})"
         if rel.status == Status.FEASIBLE:
@@ -90,11 +91,17 @@ class _PaperTarget:
         return result.feasible, "ipopt", text
 
 
-def _cone_feasible(problem: TargetProblem, mu_max: float, removed: frozenset[str]):
-    res = solve_conic(problem, "cone", mu_max, removed)
-    if res.status == Status.UNKNOWN:
-        return None, "unknown", f"cone SOCP: {res.solver_status}"
-    return res.status == Status.FEASIBLE, "certificate", f"cone SOCP: {res.solver_status}"
+class _ConeTarget:
+    """The cone model for one target: one exact SOCP per removal."""
+
+    def __init__(self, problem: TargetProblem, mu_max: float):
+        self.program = ConicProgram(problem, "cone", mu_max)
+
+    def feasible(self, removed: frozenset[str]) -> tuple[bool | None, str, str]:
+        res = self.program.solve(removed)
+        if res.status == Status.UNKNOWN:
+            return None, "unknown", f"cone SOCP: {res.solver_status}"
+        return res.status == Status.FEASIBLE, "certificate", f"cone SOCP: {res.solver_status}"
 
 
 def decide_target(problem: TargetProblem, model: str, mu_max: float) -> TargetOutcome:
@@ -104,9 +111,13 @@ def decide_target(problem: TargetProblem, model: str, mu_max: float) -> TargetOu
     inconsistent = None
     paper = _PaperTarget(problem, mu_max) if model == "paper" else None
 
-    def cone(removed):
-        return _cone_feasible(problem, mu_max, removed)
 
+    def cone(removed):  # built on first use: the paper model needs it only for inconsistent targets
+        nonlocal cone_target
+        cone_target = cone_target or _ConeTarget(problem, mu_max)
+        return cone_target.feasible(removed)
+
+    cone_target = None
     feasible_fn, used = (paper.feasible, "paper") if paper else (cone, "cone")
     ok, how, detail = feasible_fn(frozenset())
     if ok is not True and used == "paper":

@@ -1,0 +1,34 @@
+"""Shared helpers: small hand-built scenes and paths."""
+
+from __future__ import annotations
+
+import pathlib
+
+import numpy as np
+import pytest
+
+from relations.scene import Block, Scene
+from relations.tolerances import Tolerances
+
+ROOT = pathlib.Path(__file__).resolve().parent.parent
+EXAMPLES = ROOT / "examples"
+
+
+def box(bid, size, position, R=None, static=False) -> Block:
+    return Block(str(bid), size, np.eye(3) if R is None else R, position, static)
+
+
+def scene(*blocks, ground_z=0.0, mu_max=0.5, tol=0.002) -> Scene:
+    return Scene(tuple(blocks), ground_z, mu_max, Tolerances(distance=tol), name="test")
+
+
+@pytest.fixture
+def write(tmp_path):
+    """Write text to a file in tmp_path and return its path."""
+
+    def _write(text: str, name: str = "scene.yaml") -> str:
+        p = tmp_path / name
+        p.write_text(text)
+        return str(p)
+
+    return _write

@@ -1,0 +1,124 @@
+"""The command line: outputs, determinism, and bad input (exit 2, one line, nothing written)."""
+
+import json
+import os
+import subprocess
+import sys
+
+import networkx as nx
+import pytest
+
+from conftest import EXAMPLES, ROOT
+from relscene.cli import main
+
+
+def run(capsys, *argv):
+    code = main(list(argv))
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def test_analyze_summary(capsys):
+    code, out, err = run(capsys, "analyze", str(EXAMPLES / "counterweight.yaml"), "--jobs", "1")
+    assert code == 0 and err == ""
+    assert "contacts: 3 (3 face-on-face" in out
+    assert "ACT (acting -> reacting): A->B, B->D, D->ground" in out
+    assert "SUPP (supporter -> supported, paper model, mu_max 0.5): A->B, B->A, D->B" in out
+
+
+def test_analyze_json_document(capsys):
+    code, out, _ = run(capsys, "analyze", str(EXAMPLES / "counterweight.yaml"), "--json", "--model", "cone")
+    doc = json.loads(out)
+    assert code == 0 and doc["scene"] == "counterweight" and doc["model"] == "cone"
+    assert doc["blocks"] == [{"id": "A", "static": False}, {"id": "B", "static": False}, {"id": "D", "static": False}, {"id": "ground", "static": True}]
+    assert doc["act"] == [["A", "B"], ["B", "D"], ["D", "ground"]]
+    assert doc["supp"] == [["A", "B"], ["B", "A"], ["D", "B"]]
+    ab = doc["contacts"][0]
+    assert ab["a"] == "A" and ab["b"] == "B" and ab["type"] == "face-on-face" and ab["normal"] == [0.0, 0.0, -1.0]
+    assert sorted(map(tuple, ab["points"])) == [(-0.15, -0.2, 0.5), (-0.15, 0.2, 0.5), (0.05, -0.2, 0.5), (0.05, 0.2, 0.5)]
+    assert set(doc["timing"]) == {"contacts_s", "act_s", "supp_s"}
+    assert all(d["decided_by"] in ("certificate", "ipopt", "unknown") for d in doc["supp_detail"])
+
+
+def _without_timing(text):
+    doc = json.loads(text)
+    doc.pop("timing")
+    return doc
+
+
+def test_json_is_byte_identical_between_runs_and_hash_seeds(tmp_path):
+    outs = []
+    for seed in ("0", "12345"):
+        env = {**os.environ, "PYTHONHASHSEED": seed}
+        out = subprocess.run(
+            [sys.executable, "-m", "relscene.cli", "analyze", str(EXAMPLES / "two-on-one.yaml"), "--json"],
+            capture_output=True, text=True, env=env, cwd=ROOT, check=True,
+        ).stdout
+        doc = _without_timing(out)
+        outs.append(json.dumps(doc))
+    assert outs[0] == outs[1]
+
+
+def test_graph_formats(tmp_path, capsys):
+    gml = tmp_path / "g.graphml"
+    dot = tmp_path / "g.dot"
+    assert run(capsys, "analyze", str(EXAMPLES / "stack.yaml"), "--format", "graphml", "-o", str(gml))[0] == 0
+    assert run(capsys, "analyze", str(EXAMPLES / "stack.yaml"), "--format", "dot", "-o", str(dot))[0] == 0
+    g = nx.read_graphml(gml)
+    edges = {(u, v, d["relation"]) for u, v, d in g.edges(data=True)}
+    assert ("1", "0", "act") in edges and ("0", "1", "supp") in edges and ("0", "ground", "act") in edges
+    text = dot.read_text()
+    assert '"0" -> "1" [style=dashed' in text and '"ground" [shape=box' in text
+
+
+def test_generate_is_deterministic(tmp_path, capsys):
+    a, b = tmp_path / "a.yaml", tmp_path / "b.yaml"
+    for p in (a, b):
+        assert run(capsys, "generate", "--kind", "wall", "--blocks", "25", "--seed", "4", "--jitter", "0.0004", "-o", str(p))[0] == 0
+    assert a.read_bytes() == b.read_bytes()
+    code, out, _ = run(capsys, "analyze", str(a))
+    assert code == 0 and "scene wall-25-4: 25 blocks" in out
+
+
+def test_bench_runs_small(capsys):
+    code, out, _ = run(capsys, "bench", "contacts", "--sizes", "10", "--repeats", "1")
+    assert code == 0 and out.splitlines()[0].split() == ["blocks", "contacts", "act", "seconds"]
+
+
+BAD_FILES = {
+    "typo.yaml": ("blocks:\n  - {id: A, size: [1, 1, 1], positon: [0, 0, 0.5]}\n", "blocks[0].positon: unknown key (did you mean 'position'?)"),
+    "penetrating.yaml": (
+        "blocks:\n  - {id: A, size: [1, 1, 1], position: [0, 0, 0.5]}\n  - {id: B, size: [1, 1, 1], position: [0, 0, 1.4]}\n",
+        "'A' and 'B' interpenetrate",
+    ),
+    "syntax.yaml": ("blocks: [\n", "invalid YAML"),
+}
+
+
+@pytest.mark.parametrize("name", sorted(BAD_FILES))
+def test_bad_input_exits_2_with_one_line_and_writes_nothing(tmp_path, name):
+    text, message = BAD_FILES[name]
+    scene = tmp_path / name
+    scene.write_text(text)
+    out = tmp_path / "out.json"
+    proc = subprocess.run(
+        [sys.executable, "-m", "relscene.cli", "analyze", str(scene), "--json", "-o", str(out)],
+        capture_output=True, text=True, cwd=ROOT,
+    )
+    assert proc.returncode == 2
+    assert proc.stdout == ""
+    lines = proc.stderr.splitlines()
+    assert len(lines) == 1 and lines[0].startswith(f"relscene: {scene}: ") and message in lines[0]
+    assert not out.exists() and os.listdir(tmp_path) == [name]
+
+
+def test_missing_file_via_cli(capsys, tmp_path):
+    code, out, err = run(capsys, "analyze", str(tmp_path / "none.yaml"))
+    assert code == 2 and out == "" and err.strip().endswith("none.yaml: no such file")
+
+
+def test_console_script_is_installed():
+    exe = os.path.join(os.path.dirname(sys.executable), "relscene")  # beside this interpreter, in its venv
+    assert os.path.exists(exe), "the relscene console script is not installed"
+    proc = subprocess.run([exe, "analyze", str(EXAMPLES / "bridge.yaml")], capture_output=True, text=True)
+    assert proc.returncode == 0 and "L->P, R->P" in proc.stdout

@@ -1,0 +1,141 @@
+"""Scene files: what loads, and every bad-input branch with its message."""
+
+import math
+import time
+
+import numpy as np
+import pytest
+
+from relations.errors import SceneError
+from relations.loader import dump_scene, load_scene, scene_from_data, parse_yaml
+
+GOOD = """\
+name: demo
+mu_max: 0.4
+tolerance: 0.001
+ground: {z: 0.1}
+blocks:
+  - {id: 1, size: [0.4, 0.4, 0.4], position: [0, 0, 0.3]}
+  - {id: B, size: [0.2, 0.2, 0.2], position: [0, 0, 0.6], quat_wxyz: [2, 0, 0, 0], static: true}
+  - {id: C, size: [0.2, 0.2, 0.2], position: [1, 0, 0.2], quat_xyzw: [0, 0, 0.7071068, 0.7071068]}
+  - {id: D, size: [0.2, 0.2, 0.2], position: [2, 0, 0.2], rpy: [0, 0, 1.5707963]}
+"""
+
+BLOCK = "{id: A, size: [0.4, 0.4, 0.4], position: [0, 0, 0.2]}"
+
+
+def test_good_scene_loads(write):
+    sc = load_scene(write(GOOD))
+    assert sc.name == "demo" and sc.mu_max == 0.4 and sc.tolerances.distance == 0.001 and sc.ground_z == 0.1
+    assert [b.id for b in sc.blocks] == ["1", "B", "C", "D"]
+    assert sc.blocks[1].static and np.allclose(sc.blocks[1].R_WB, np.eye(3))  # normalised quaternion
+    quarter_turn = np.array([[0, -1, 0], [1, 0, 0], [0, 0, 1]])
+    assert np.allclose(sc.blocks[2].R_WB, quarter_turn, atol=1e-6)  # xyzw order
+    assert np.allclose(sc.blocks[3].R_WB, quarter_turn, atol=1e-6)  # yaw
+    assert sc.block("ground").static and sc.block("ground").p_WB[2] + 0.5 == pytest.approx(0.1)
+
+
+def test_defaults_and_no_ground(write):
+    sc = load_scene(write(f"ground: none\nblocks:\n  - {BLOCK}\n", "plain.yaml"))
+    assert sc.name == "plain" and sc.mu_max == 0.5 and sc.tolerances.distance == 0.002 and sc.ground_z is None
+    assert sc.ground_block() is None
+
+
+def test_dump_round_trip(write):
+    sc = load_scene(write(GOOD))
+    again = load_scene(write(dump_scene(sc), "again.yaml"))
+    for a, b in zip(sc.blocks, again.blocks):
+        assert a.id == b.id and a.static == b.static
+        assert np.allclose(a.p_WB, b.p_WB) and np.allclose(a.size, b.size) and np.allclose(a.R_WB, b.R_WB, atol=1e-8)
+
+
+def blocks(*lines):
+    return "blocks:\n" + "".join(f"  - {x}\n" for x in lines)
+
+
+BAD = [
+    ("", r": empty file: expected a mapping with a 'blocks' list"),
+    ("blocks: [\n", r": line \d+, column \d+: invalid YAML"),
+    ("- 1\n- 2\n", r": top level: expected a mapping"),
+    ("name: x\n", r": blocks: missing: expected a list of blocks"),
+    ("blocks: []\n", r": blocks: expected a non-empty list of blocks"),
+    ("blokcs: []\n", r": blokcs: unknown key \(did you mean 'blocks'\?\)"),
+    (blocks("{id: A, sise: [1, 1, 1], position: [0, 0, 0.5]}"), r": blocks\[0\]\.sise: unknown key \(did you mean 'size'\?\)"),
+    (blocks("3"), r": blocks\[0\]: expected a mapping, got 3"),
+    (blocks("{size: [1, 1, 1], position: [0, 0, 0.5]}"), r": blocks\[0\]\.id: missing"),
+    (blocks("{id: A, position: [0, 0, 0.5]}"), r": blocks\[0\]\.size: missing"),
+    (blocks("{id: true, size: [1, 1, 1], position: [0, 0, 0.5]}"), r": blocks\[0\]\.id: expected a non-empty string or an integer"),
+    (blocks("{id: ground, size: [1, 1, 1], position: [0, 0, 0.5]}"), r": blocks\[0\]\.id: 'ground' is reserved"),
+    (blocks(BLOCK, "{id: B, size: [0.1, -0.2], position: [0, 0, 0.5]}"), r"blocks\[1\]\.size: expected 3 positive numbers, got \[0\.1, -0\.2\]"),
+    (blocks("{id: A, size: [1, 1, 0], position: [0, 0, 0.5]}"), r"blocks\[0\]\.size: expected 3 positive numbers"),
+    (blocks("{id: A, size: big, position: [0, 0, 0.5]}"), r"blocks\[0\]\.size: expected 3 positive numbers, got 'big'"),
+    (blocks("{id: A, size: [1, 1, 1], position: [0, a, 0.5]}"), r"blocks\[0\]\.position: expected 3 numbers"),
+    (blocks("{id: A, size: [1, 1, 1], position: [0, .nan, 0.5]}"), r"blocks\[0\]\.position: expected 3 numbers, got \[0, nan, 0\.5\]"),
+    (blocks("{id: A, size: [1, .inf, 1], position: [0, 0, 0.5]}"), r"blocks\[0\]\.size: expected 3 positive numbers"),
+    (blocks("{id: A, size: [1, 1, 1], position: [0, 0, 0.5], quat_wxyz: [0, 0, 0, 0]}"), r"blocks\[0\]\.quat_wxyz: expected a non-zero quaternion"),
+    (blocks("{id: A, size: [1, 1, 1], position: [0, 0, 0.5], quat_xyzw: [0, 0, 1]}"), r"blocks\[0\]\.quat_xyzw: expected 4 numbers"),
+    (blocks("{id: A, size: [1, 1, 1], position: [0, 0, 0.5], rpy: [0, 0, 0], quat_wxyz: [1, 0, 0, 0]}"), r"blocks\[0\]\.rpy: give one orientation key at most, got quat_wxyz and rpy"),
+    (blocks("{id: A, size: [1, 1, 1], position: [0, 0, 0.5], static: yes please}"), r"blocks\[0\]\.static: expected true or false"),
+    (blocks("{id: 1, size: [1, 1, 1], position: [0, 0, 0.5]}", "{id: '1', size: [1, 1, 1], position: [0, 0, 1.5]}"), r"blocks\[1\]\.id: duplicate id '1' \(also blocks\[0\]\)"),
+    ("mu_max: -1\n" + blocks(BLOCK), r": mu_max: expected a positive number, got -1"),
+    ("mu_max: .nan\n" + blocks(BLOCK), r": mu_max: expected a finite number"),
+    ("tolerance: -0.1\n" + blocks(BLOCK), r": tolerance: expected a number >= 0"),
+    ("ground: {z: low}\n" + blocks(BLOCK), r": ground\.z: expected a number, got 'low'"),
+    ("ground: {height: 0}\n" + blocks(BLOCK), r": ground\.height: unknown key"),
+    ("!!python/object/apply:os.system ['echo hacked']\n", r": line \d+, column \d+: invalid YAML"),
+    ("blocks: !!python/name:os.system\n", r"invalid YAML"),
+    ("a: &x [1]\nblocks: *x\n", r"aliases \(\*name\) are not allowed"),
+    (blocks(BLOCK, "{id: B, size: [0.4, 0.4, 0.4], position: [0, 0, 0.59]}"), r": blocks\[0\], blocks\[1\]: blocks 'A' and 'B' interpenetrate by 10\.0 mm \(tolerance 2\.0 mm\)"),
+    (blocks(BLOCK, "{id: F, size: [0.4, 0.4, 0.4], position: [0, 0, 2]}"), r": blocks\[1\]: block 'F' touches nothing"),
+]
+
+
+def load_checked(path):
+    """Load and run the contact checks that need geometry (interpenetration, support)."""
+    from relations.cpsn import contact_network
+
+    sc = load_scene(path)
+    contact_network(sc)
+    return sc
+
+
+@pytest.mark.parametrize("text,message", BAD, ids=[m[:40] for _, m in BAD])
+def test_bad_scene_raises_scene_error_naming_file_and_key(write, text, message):
+    path = write(text)
+    with pytest.raises(SceneError, match=message) as info:
+        load_checked(path)
+    assert str(info.value).startswith(path + ": ")
+    assert "\n" not in str(info.value)
+
+
+def test_missing_file_and_directory(tmp_path):
+    with pytest.raises(SceneError, match=r"nope\.yaml: no such file"):
+        load_scene(str(tmp_path / "nope.yaml"))
+    with pytest.raises(SceneError, match=r"is a directory"):
+        load_scene(str(tmp_path))
+
+
+def test_binary_file(tmp_path):
+    p = tmp_path / "bin.yaml"
+    p.write_bytes(b"\xff\xfe\x00blocks")
+    with pytest.raises(SceneError, match=r"not a UTF-8 text file"):
+        load_scene(str(p))
+
+
+def test_alias_bomb_is_refused_fast(write):
+    lines = ["a: &a [x, x, x, x, x, x, x, x, x, x]"]
+    lines += [f"{chr(98 + i)}: &{chr(98 + i)} [{', '.join(['*' + chr(97 + i)] * 10)}]" for i in range(8)]
+    text = "\n".join(lines) + "\nblocks: *i\n"
+    assert len(text) < 600
+    t0 = time.perf_counter()
+    with pytest.raises(SceneError, match="aliases"):
+        load_scene(write(text))
+    assert time.perf_counter() - t0 < 1.0  # a refusal, not an expansion: far below any real limit
+
+
+def test_scene_from_data_without_a_file():
+    sc = scene_from_data({"blocks": [{"id": 7, "size": [1, 1, 1], "position": [0, 0, 0.5]}]}, "inline")
+    assert sc.blocks[0].id == "7" and not math.isnan(sc.blocks[0].p_WB[2])
+    with pytest.raises(SceneError, match=r"^inline: blocks\[0\]\.size"):
+        scene_from_data({"blocks": [{"id": 7, "size": [1, 1], "position": [0, 0, 0.5]}]}, "inline")
+    assert parse_yaml("x: 1", "t") == {"x": 1}

@@ -1,0 +1,112 @@
+"""SUPP on the paper's scenes, both models, certificates checked against Ipopt."""
+
+import pytest
+
+from conftest import EXAMPLES
+from relations.act import act_relations
+from relations.cpsn import contact_network
+from relations.loader import load_scene
+from relscene.analysis import analyze
+from relscene.wall import wall_scene
+from solvers.conic import Status, solve_conic
+from solvers.paper import PaperProgram
+from solvers.problem import GroupKind, target_problems
+from solvers.supp import decide_supp, decide_target
+
+EXPECTED = {
+    "stack": {("0", "1"), ("1", "2")},  # Fig. 7a
+    "two-on-one": {("0", "3"), ("3", "1"), ("3", "2")},  # Fig. 7b
+    "leaning-pair": {("A", "B"), ("B", "A")},  # Fig. 7c
+    "counterweight": {("A", "B"), ("B", "A"), ("D", "B")},  # Fig. 3
+    "bridge": {("L", "P"), ("R", "P")},
+    "leaning-slab": {("C", "S")},
+    "side-by-side": set(),
+}
+
+
+def problems_of(name):
+    sc = load_scene(EXAMPLES / f"{name}.yaml")
+    cs = contact_network(sc)
+    return sc, target_problems(sc, cs, act_relations(cs, sc.tolerances))
+
+
+@pytest.mark.parametrize("model", ["paper", "cone"])
+@pytest.mark.parametrize("name", sorted(EXPECTED))
+def test_example_supp_sets(name, model):
+    a = analyze(load_scene(EXAMPLES / f"{name}.yaml"), model=model, jobs=1)
+    assert set(a.supp.supp) == EXPECTED[name]
+    assert all(d.supp is not None for d in a.supp.decisions)
+    assert {d.decided_by for d in a.supp.decisions} <= {"certificate", "ipopt", "unknown"}
+
+
+def test_stack_every_act_has_its_supp():
+    a = analyze(load_scene(EXAMPLES / "stack.yaml"), jobs=1)
+    movable = set(a.scene.movable_ids)
+    assert {(y, x) for x, y in a.act if y in movable} == set(a.supp.supp)
+
+
+def test_leaning_pair_is_inconsistent_for_the_paper_model_only():
+    paper = analyze(load_scene(EXAMPLES / "leaning-pair.yaml"), model="paper", jobs=1)
+    cone = analyze(load_scene(EXAMPLES / "leaning-pair.yaml"), model="cone", jobs=1)
+    assert [t for t, _ in paper.supp.inconsistent] == ["A"]
+    assert "decided with the cone model" in paper.supp.inconsistent[0][1]
+    assert cone.supp.inconsistent == ()
+    # A's decisions came from the cone model, B's from the paper's
+    assert {d.target: d.model for d in paper.supp.decisions} == {"A": "cone", "B": "paper"}
+
+
+def test_vertical_push_on_a_steep_plane_lies_outside_the_cone():
+    # B leans on A across a plane tilted 65 deg from horizontal, steeper than
+    # atan(0.5): the paper's vertical push is outside A's friction cone, so the
+    # plain cone model is no certificate for the paper model there.
+    _, problems = problems_of("leaning-pair")
+    A = next(p for p in problems if p.target == "A")
+    assert {g.other: g.kind for g in A.groups}["B"] == GroupKind.Y_ACTS
+    assert solve_conic(A, "relaxation", 0.5).status == Status.INFEASIBLE
+    assert solve_conic(A, "cone", 0.5).status == Status.FEASIBLE
+
+
+@pytest.mark.parametrize("name", sorted(EXPECTED))
+def test_certificates_agree_with_ipopt(name):
+    """Every certified paper-model decision is what Ipopt finds on the paper's program, cold-started."""
+    sc, problems = problems_of(name)
+    for problem in problems:
+        outcome = decide_target(problem, "paper", sc.mu_max)
+        program = PaperProgram(problem, sc.mu_max)
+        observed = program.solve(frozenset())
+        assert observed.feasible is (outcome.inconsistent is None)
+        for d in outcome.decisions:
+            if d.model != "paper":
+                continue
+            result = program.solve(frozenset([d.supporter]))
+            assert result.feasible is (not d.supp), (d, result)
+
+
+def test_ipopt_status_is_read_not_assumed():
+    _, problems = problems_of("counterweight")
+    B = next(p for p in problems if p.target == "B")
+    starved = PaperProgram(B, 0.5, options={"ipopt.max_iter": 1})
+    result = starved.solve(frozenset())
+    assert result.feasible is None and result.return_status == "Maximum_Iterations_Exceeded"
+    full = PaperProgram(B, 0.5)
+    assert full.solve(frozenset()).feasible is True
+    assert full.solve(frozenset(["A"])).feasible is False  # the counterweight holds the plank
+    assert full.solve(frozenset(["A"])).residual > 1e-3
+
+
+def test_mu_max_changes_the_answer_on_the_leaning_slab():
+    # the slab needs friction at its foot: about tan(30 deg) * ... > 0.05
+    sc = load_scene(EXAMPLES / "leaning-slab.yaml")
+    low = analyze(sc, model="cone", mu_max=0.05, jobs=1)
+    assert [t for t, _ in low.supp.inconsistent] == ["S"]
+    assert analyze(sc, model="cone", mu_max=0.5, jobs=1).supp.inconsistent == ()
+
+
+def test_parallel_equals_serial():
+    sc = wall_scene(30, 3, jitter=0.0004)
+    cs = contact_network(sc)
+    problems = target_problems(sc, cs, act_relations(cs, sc.tolerances))
+    for model in ("paper", "cone"):
+        serial = decide_supp(problems, model, sc.mu_max, jobs=1)
+        parallel = decide_supp(problems, model, sc.mu_max, jobs=2)
+        assert serial == parallel

@@ -22,7 +22,8 @@ from relations.tolerances import Tolerances
 
 MAX_FILE_BYTES = 64 * 2**20
 
-SCENE_KEYS = ("name", "mu_max", "tolerance", "ground", "blocks")
+SCENE_KEYS = ("name", "mu_max", "tolerance", "ground", "open_side", "blocks")
+OPEN_SIDES = ("+x", "-x", "+y", "-y")
 BLOCK_KEYS = ("id", "size", "position", "quat_wxyz", "quat_xyzw", "rpy", "static")
 GROUND_KEYS = ("z",)
 ORIENTATION_KEYS = ("quat_wxyz", "quat_xyzw", "rpy")
@@ -45,7 +46,7 @@ def _fmt(value: Any) -> str:
     return text if len(text) <= 60 else text[:57] + "..."
 
 
-class _Checker:
+class Checker:
     """Validates one file's data; every method raises SceneError(path, key, ...)."""
 
     def __init__(self, path: str):
@@ -93,7 +94,7 @@ class _Checker:
         return value
 
 
-def _orientation(c: _Checker, raw: dict, key: str) -> np.ndarray:
+def _orientation(c: Checker, raw: dict, key: str) -> np.ndarray:
     given = [k for k in ORIENTATION_KEYS if k in raw]
     if len(given) > 1:
         c.fail(f"{key}.{given[1]}", f"give one orientation key at most, got {' and '.join(given)}")
@@ -108,7 +109,7 @@ def _orientation(c: _Checker, raw: dict, key: str) -> np.ndarray:
     return quat_wxyz_to_matrix(q) if k == "quat_wxyz" else quat_xyzw_to_matrix(q)
 
 
-def _block(c: _Checker, raw, index: int) -> Block:
+def _block(c: Checker, raw, index: int) -> Block:
     key = f"blocks[{index}]"
     c.mapping(raw, key, BLOCK_KEYS)
     for required in ("id", "size", "position"):
@@ -129,7 +130,7 @@ def _block(c: _Checker, raw, index: int) -> Block:
 
 def scene_from_data(data, path: str = "<scene>") -> Scene:
     """Validate parsed YAML data and build the Scene; raises SceneError."""
-    c = _Checker(path)
+    c = Checker(path)
     if data is None:
         c.fail("", "empty file: expected a mapping with a 'blocks' list")
     c.mapping(data, "", SCENE_KEYS)
@@ -158,8 +159,12 @@ def scene_from_data(data, path: str = "<scene>") -> Scene:
         else:
             c.mapping(g, "ground", GROUND_KEYS)
             ground_z = c.number(g.get("z", 0.0), "ground.z")
+    open_side = data.get("open_side")
+    if open_side is not None and open_side not in OPEN_SIDES:
+        c.fail("open_side", f"expected one of {', '.join(OPEN_SIDES)}, got {_fmt(open_side)}")
     return Scene(
         blocks=tuple(blocks),
+        open_side=open_side,
         ground_z=ground_z,
         mu_max=mu_max,
         tolerances=Tolerances(distance=tolerance),
@@ -224,6 +229,7 @@ def scene_to_data(scene: Scene) -> dict:
         "mu_max": _num(scene.mu_max),
         "tolerance": _num(scene.tolerances.distance),
         "ground": "none" if scene.ground_z is None else {"z": _num(scene.ground_z)},
+        **({"open_side": scene.open_side} if scene.open_side else {}),
         "blocks": blocks,
     }
 

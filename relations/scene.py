@@ -78,6 +78,7 @@ class Scene:
     ground_z : height of the flat ground plane, or None for no ground
     mu_max : the paper's maximal friction factor
     tolerances : contact tolerances (distance from the scene file)
+    open_side : the open side of a container ("+x", "-x", "+y", "-y") or None
     """
 
     blocks: tuple[Block, ...]
@@ -86,6 +87,7 @@ class Scene:
     tolerances: Tolerances = field(default_factory=Tolerances)
     name: str = "scene"
     source: str = "<scene>"
+    open_side: str | None = None  # "+x", "-x", "+y" or "-y": the container's door, where a robot reaches in
 
     def block(self, block_id: str) -> Block:
         for b in self.all_blocks():

@@ -52,6 +52,43 @@ def bench_supp(sizes=(20, 50, 100, 200), models=("paper", "cone"), jobs=None, se
     return rows
 
 
+def bench_plan(sizes=(100, 500, 2000), planner=None, seed: int = 0, jitter: float = 0.0004, jobs=None):
+    """Rows of (blocks, #SUPP, planner seconds, validation seconds, networkx topological-order seconds)."""
+    import networkx as nx
+
+    from pddl.unloading import plan_unloading
+    from relscene.analysis import analyze
+    from relscene.planning import task_of
+
+    rows = []
+    for n in sizes:
+        a = analyze(wall_scene(n, seed, jitter=jitter), jobs=jobs)
+        task = task_of(a)
+        t0 = time.perf_counter()
+        plan = plan_unloading(task, planner)
+        total = time.perf_counter() - t0
+        t1 = time.perf_counter()
+        g = nx.DiGraph()
+        g.add_nodes_from(task.movable)
+        g.add_edges_from((x, z) for z, x in task.supp)  # supported blocks go first
+        order = list(nx.topological_sort(g))
+        topo = time.perf_counter() - t1
+        rows.append(
+            {
+                "blocks": n,
+                "supp": len(task.supp),
+                "status": plan.status,
+                "plan": len(plan.plan),
+                "planner_s": plan.time_s.get("planner_s", 0.0),
+                "validate_s": plan.time_s.get("validate_s", 0.0),
+                "plan_total_s": total,
+                "networkx_topo_s": topo,
+                "topo_len": len(order),
+            }
+        )
+    return rows
+
+
 def table(rows) -> str:
     """Rows of dicts as an aligned text table."""
     if not rows:

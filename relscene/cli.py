@@ -64,6 +64,65 @@ def cmd_analyze(args) -> int:
     return 0
 
 
+def _analysis(args):
+    from relscene.analysis import analyze
+
+    scene = load_scene(args.scene)
+    return analyze(scene, model=args.model, mu_max=args.mu_max, jobs=args.jobs)
+
+
+def cmd_export(args) -> int:
+    import os
+
+    from relscene.planning import export_files, task_of
+
+    a = _analysis(args)
+    files = export_files(a, task_of(a, args.goal or ()))
+    for name, text in files.items():
+        write_atomic(os.path.join(args.output, name), text)
+    print(f"wrote {', '.join(os.path.join(args.output, n) for n in files)}")
+    return 0
+
+
+EXIT_NO_SAFE_SEQUENCE = 3
+
+
+def cmd_plan(args) -> int:
+    from pddl.unloading import plan_unloading
+    from relscene.planning import plan_document, task_of
+    from relscene.report import dumps
+
+    a = _analysis(args)
+    plan = plan_unloading(task_of(a, args.goal or ()), args.planner)
+    doc = plan_document(a, plan)
+    if args.json:
+        text = dumps(doc)
+    else:
+        lines = [f"status: {plan.status} ({plan.planner or 'no planner needed'}, validated: {str(plan.validated).lower()})"]
+        lines.append("safe unloading order (first removed first): " + (", ".join(plan.plan) or "nothing to remove"))
+        if plan.status != "solved":
+            lines.append("support cycles: " + "; ".join(" <-> ".join(c) for c in plan.cycles))
+            lines.append("cannot be removed safely: " + ", ".join(plan.blocked))
+        text = "\n".join(lines) + "\n"
+    _emit(text, args.output)
+    return 0 if plan.status == "solved" else EXIT_NO_SAFE_SEQUENCE
+
+
+def cmd_batch(args) -> int:
+    from relscene.batch import run_batch
+
+    return run_batch(args.batch, args.output, jobs=args.jobs, progress=sys.stderr.isatty())
+
+
+def _planner_name(text: str) -> str:
+    from pddl.planners import installed_planners
+
+    names = installed_planners()
+    if text not in names:
+        raise argparse.ArgumentTypeError(f"invalid choice: {text!r} (installed planners: {', '.join(names)})")
+    return text
+
+
 def cmd_generate(args) -> int:
     if args.kind == "wall":
         from relscene.wall import wall_scene
@@ -79,6 +138,8 @@ def cmd_bench(args) -> int:
     if args.what == "contacts":
         sizes = args.sizes or [100, 500, 2000]
         rows = bench.bench_contacts(sizes, repeats=args.repeats)
+    elif args.what == "plan":
+        rows = bench.bench_plan(args.sizes or [100, 500, 2000], jobs=args.jobs)
     else:
         sizes = args.sizes or [20, 50, 100, 200]
         rows = bench.bench_supp(sizes, jobs=args.jobs)
@@ -102,6 +163,28 @@ def build_parser() -> argparse.ArgumentParser:
     _add_model_options(p)
     p.set_defaults(func=cmd_analyze)
 
+    p = sub.add_parser("export", help="write domain.pddl, problem.pddl and relations.json")
+    p.add_argument("scene", help="scene file (YAML)")
+    p.add_argument("-o", "--output", required=True, help="output folder")
+    p.add_argument("--goal", nargs="+", metavar="ID", help="blocks to remove (default: every movable block)")
+    _add_model_options(p)
+    p.set_defaults(func=cmd_export)
+
+    p = sub.add_parser("plan", help="a safe unloading sequence from a planner")
+    p.add_argument("scene", help="scene file (YAML)")
+    p.add_argument("--planner", type=_planner_name, help="unified-planning engine (default: fast-downward; fast-downward-opt with --goal)")
+    p.add_argument("--goal", nargs="+", metavar="ID", help="extract these blocks, removing only what must go first")
+    p.add_argument("--json", action="store_true", help="print the plan JSON document")
+    p.add_argument("-o", "--output", help="write to this file instead of standard output")
+    _add_model_options(p)
+    p.set_defaults(func=cmd_plan)
+
+    p = sub.add_parser("batch", help="analyse, export and plan many scenes")
+    p.add_argument("batch", help="BATCH.yaml (scene files or globs and shared options) or a folder of *.yaml scenes")
+    p.add_argument("-o", "--output", required=True, help="output folder")
+    p.add_argument("--jobs", type=_positive_int, help="scenes in parallel (default: all cores)")
+    p.set_defaults(func=cmd_batch)
+
     p = sub.add_parser("generate", help="generate a scene file")
     p.add_argument("--kind", choices=("wall",), default="wall")
     p.add_argument("--blocks", type=_positive_int, required=True, help="number of blocks")
@@ -110,8 +193,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("-o", "--output", help="scene file to write (default: standard output)")
     p.set_defaults(func=cmd_generate)
 
-    p = sub.add_parser("bench", help="benchmarks: contacts (CPSN + ACT) or supp")
-    p.add_argument("what", choices=("contacts", "supp"))
+    p = sub.add_parser("bench", help="benchmarks: contacts (CPSN + ACT), supp, or plan")
+    p.add_argument("what", choices=("contacts", "supp", "plan"))
     p.add_argument("--sizes", type=_positive_int, nargs="+", help="scene sizes in blocks")
     p.add_argument("--repeats", type=_positive_int, default=5)
     p.add_argument("--jobs", type=_positive_int)

@@ -1,0 +1,103 @@
+"""The safe-unloading domain and problems as unified-planning models.
+
+``build_problem`` is the lifted model of domains/safe-unloading.pddl (a test
+parses the file and compares). ``ground_problem`` compiles its universal
+precondition away with unified-planning's own compilers, for engines that
+cannot take it (pyperplan; Fast Downward's optimal configurations, which
+refuse the axioms its translator makes of it).
+"""
+
+from __future__ import annotations
+
+from unified_planning.engines import CompilationKind
+from unified_planning.shortcuts import (
+    And,
+    BoolType,
+    Compiler,
+    Fluent,
+    Forall,
+    Implies,
+    InstantaneousAction,
+    Not,
+    Object,
+    Problem,
+    UserType,
+    Variable,
+    get_environment,
+)
+
+from pddl.names import pddl_names
+from pddl.task import UnloadingTask
+from relations.scene import id_key
+
+get_environment().credits_stream = None  # engines print banners otherwise
+DOMAIN_NAME = "safe-unloading"
+
+
+def _domain(problem_name: str):
+    block = UserType("block")
+    present = Fluent("present", BoolType(), b=block)
+    static = Fluent("static", BoolType(), b=block)
+    supports = Fluent("supports", BoolType(), z=block, x=block)
+    acts_on = Fluent("acts-on", BoolType(), a=block, b=block)
+    remove = InstantaneousAction("remove", x=block)
+    x = remove.parameter("x")
+    y = Variable("y", block)
+    # one conjunction, as the domain file has it, so that the parsed file equals this model
+    remove.add_precondition(And(present(x), Not(static(x)), Forall(Implies(supports(x, y), Not(present(y))), y)))
+    remove.add_effect(present(x), False)
+    problem = Problem(problem_name)
+    for f in (present, static, supports, acts_on):
+        problem.add_fluent(f, default_initial_value=False)
+    problem.add_action(remove)
+    return problem, block, present, static, supports, acts_on
+
+
+def build_domain() -> Problem:
+    """The domain alone: a problem with types, predicates and the remove action."""
+    return _domain(DOMAIN_NAME)[0]
+
+
+def build_problem(task: UnloadingTask, names: dict[str, str] | None = None) -> Problem:
+    """The lifted unified-planning problem of a task (objects and facts sorted)."""
+    names = names or pddl_names(task.blocks)
+    problem, block, present, static, supports, acts_on = _domain(task.name)
+    objects = {b: Object(names[b], block) for b in sorted(task.blocks, key=id_key)}
+    problem.add_objects(objects.values())
+    for b, o in objects.items():
+        problem.set_initial_value(present(o), True)
+        if b in task.static:
+            problem.set_initial_value(static(o), True)
+    for z, x in sorted(task.supp, key=lambda p: (id_key(p[0]), id_key(p[1]))):
+        problem.set_initial_value(supports(objects[z], objects[x]), True)
+    for a, b in sorted(task.act, key=lambda p: (id_key(p[0]), id_key(p[1]))):
+        problem.set_initial_value(acts_on(objects[a], objects[b]), True)
+    problem.add_goal(And(*(Not(present(objects[b])) for b in task.goal_blocks)))
+    return problem
+
+
+def ground_problem(problem: Problem):
+    """Compile the universal precondition away (UP compilers: quantifiers, grounding).
+
+    Returns (compiled problem, map_back) where map_back turns a plan of the
+    compiled problem into one of the lifted problem. Negative conditions are
+    compiled away too when an engine needs that (see pddl.planners).
+    """
+    steps = [("up_quantifiers_remover", CompilationKind.QUANTIFIERS_REMOVING), ("up_grounder", CompilationKind.GROUNDING)]
+    return compile_chain(problem, steps)
+
+
+def compile_chain(problem: Problem, steps):
+    """Apply (compiler name, kind) steps in order; returns (problem, map_back(plan))."""
+    results = []
+    for name, kind in steps:
+        with Compiler(name=name) as compiler:
+            results.append(compiler.compile(problem, kind))
+        problem = results[-1].problem
+
+    def map_back(plan):
+        for r in reversed(results):
+            plan = plan.replace_action_instances(r.map_back_action_instance)
+        return plan
+
+    return problem, map_back

@@ -1,0 +1,123 @@
+"""Planner calls through unified-planning: engine discovery, kind checks, solving, validation."""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+from unified_planning.engines import CompilationKind, PlanGenerationResultStatus, ValidationResultStatus
+from unified_planning.plans import ActionInstance, SequentialPlan
+from unified_planning.shortcuts import MinimizeSequentialPlanLength, OneshotPlanner, PlanValidator, get_environment
+
+from pddl.model import compile_chain
+from relations.errors import PlannerError
+
+DEFAULT_PLANNER = "fast-downward"  # lama-first; takes the lifted domain (its translator makes axioms of the forall)
+DEFAULT_OPTIMAL_PLANNER = "fast-downward-opt"
+
+SOLVED = (PlanGenerationResultStatus.SOLVED_SATISFICING, PlanGenerationResultStatus.SOLVED_OPTIMALLY)
+UNSOLVABLE = (PlanGenerationResultStatus.UNSOLVABLE_PROVEN, PlanGenerationResultStatus.UNSOLVABLE_INCOMPLETELY)
+
+# tried in order until the engine supports the problem's kind
+COMPILATIONS = (
+    (),
+    (("up_quantifiers_remover", CompilationKind.QUANTIFIERS_REMOVING), ("up_grounder", CompilationKind.GROUNDING)),
+    (
+        ("up_quantifiers_remover", CompilationKind.QUANTIFIERS_REMOVING),
+        ("up_grounder", CompilationKind.GROUNDING),
+        ("up_negative_conditions_remover", CompilationKind.NEGATIVE_CONDITIONS_REMOVING),
+    ),
+)
+
+
+def installed_planners() -> tuple[str, ...]:
+    """Names of the installed unified-planning engines that are one-shot planners."""
+    factory = get_environment().factory
+    names = []
+    for name in factory.engines:
+        if "[" in name:  # meta engines such as oversubscription[...]
+            continue
+        try:
+            if factory.engine(name).is_oneshot_planner():
+                names.append(name)
+        except Exception:  # an engine package that fails to import is not installed for us
+            continue
+    return tuple(sorted(names))
+
+
+@dataclass(frozen=True)
+class PlannerOutcome:
+    """What an engine returned: status "solved" or "unsolvable", the removed objects in order."""
+
+    status: str
+    objects: tuple[str, ...]
+    planner: str
+    optimal: bool
+    compiled: tuple[str, ...]
+    time_s: float
+
+
+def _variants(problem, optimal: bool):
+    """(compilation steps, problem, map_back) to try in order, compiled lazily.
+
+    With optimal, first with a plan-length metric, then without (a satisficing
+    engine the user named still plans). Compiled for real: the kinds that
+    compilers predict (resulting_problem_kind) are too conservative.
+    """
+    variants = [problem]
+    if optimal:
+        with_metric = problem.clone()
+        with_metric.add_quality_metric(MinimizeSequentialPlanLength())
+        variants.insert(0, with_metric)
+    for variant in variants:
+        for steps in COMPILATIONS:
+            compiled, map_back = compile_chain(variant, steps) if steps else (variant, lambda plan: plan)
+            yield steps, compiled, map_back
+
+
+def solve(problem, planner: str = DEFAULT_PLANNER, *, optimal: bool = False) -> PlannerOutcome:
+    """Solve a safe-unloading problem with the named engine.
+
+    optimal: ask for a plan of minimal length (a quality metric the engine must
+    support optimally). Where the engine cannot take the problem's kind, its
+    universal precondition (and negative conditions) are compiled away with
+    unified-planning's compilers first. Raises PlannerError on failure.
+    """
+    if planner not in installed_planners():
+        raise PlannerError(f"planner '{planner}' is not installed (installed: {', '.join(installed_planners())})")
+    engine = get_environment().factory.engine(planner)
+    result = None
+    t0 = time.perf_counter()
+    for steps, compiled, map_back in _variants(problem, optimal):
+        if not engine.supports(compiled.kind):
+            continue
+        with OneshotPlanner(name=planner) as engine_instance:
+            result = engine_instance.solve(compiled)
+        # engines may claim a kind and refuse it at run time (fast-downward-opt: axioms)
+        if result.status != PlanGenerationResultStatus.UNSUPPORTED_PROBLEM:
+            break
+    if result is None or result.status == PlanGenerationResultStatus.UNSUPPORTED_PROBLEM:
+        raise PlannerError(f"planner '{planner}' cannot take this problem (kind: {', '.join(sorted(problem.kind.features))})")
+    elapsed = time.perf_counter() - t0
+    names = tuple(n for n, _ in steps)
+    if result.status in UNSOLVABLE:
+        return PlannerOutcome("unsolvable", (), planner, optimal, names, elapsed)
+    if result.status not in SOLVED or result.plan is None:
+        log = " ".join(str(m.message).strip().splitlines()[-1] for m in result.log_messages or [] if str(m.message).strip())
+        raise PlannerError(f"planner '{planner}' failed: {result.status.name}{': ' + log[:300] if log else ''}")
+    plan = map_back(result.plan)
+    objects = tuple(a.actual_parameters[0].object().name for a in plan.actions)
+    proven = result.status == PlanGenerationResultStatus.SOLVED_OPTIMALLY
+    return PlannerOutcome("solved", objects, planner, proven, names, elapsed)
+
+
+def removal_plan(problem, objects) -> SequentialPlan:
+    """The plan that removes the named objects in order."""
+    remove = problem.action("remove")
+    return SequentialPlan([ActionInstance(remove, (problem.object(o),)) for o in objects])
+
+
+def validate(problem, objects) -> bool:
+    """Whether removing the objects in this order is a valid plan, by unified-planning's validator."""
+    with PlanValidator(name="sequential_plan_validator") as validator:
+        return validator.validate(problem, removal_plan(problem, objects)).status == ValidationResultStatus.VALID

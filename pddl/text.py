@@ -1,0 +1,49 @@
+"""PDDL text of the safe-unloading domain and of problems: pure functions returning strings."""
+
+from __future__ import annotations
+
+import json
+
+from domains import domain_text
+from pddl.model import DOMAIN_NAME
+from pddl.names import pddl_names
+from pddl.task import UnloadingTask
+from relations.scene import id_key
+
+
+def print_domain() -> str:
+    """The domain file, exactly as shipped in domains/safe-unloading.pddl."""
+    return domain_text()
+
+
+def _problem_name(name: str) -> str:
+    import re
+
+    clean = re.sub(r"[^a-z0-9_-]", "_", name.lower())
+    return clean if clean[:1].isalpha() else "scene-" + clean
+
+
+def print_problem(task: UnloadingTask, names: dict[str, str] | None = None) -> str:
+    """The problem file of a task; every list sorted, so the text is the same on every run.
+
+    A comment block maps the PDDL object names back to the block ids.
+    """
+    names = names or pddl_names(task.blocks)
+    ids = sorted(task.blocks, key=id_key)
+
+    def pairs(ps):
+        return sorted(ps, key=lambda p: (id_key(p[0]), id_key(p[1])))
+
+    lines = [f"; relscene safe-unloading problem for scene {json.dumps(task.name)}", "; object -> block id"]
+    lines += [f";   {names[b]} = {json.dumps(b)}" for b in ids]
+    lines += [f"(define (problem {_problem_name(task.name)})", f"  (:domain {DOMAIN_NAME})", "  (:objects"]
+    lines += [f"    {names[b]}" for b in ids]
+    lines += ["    - block)", "  (:init"]
+    lines += [f"    (present {names[b]})" for b in ids]
+    lines += [f"    (static {names[b]})" for b in ids if b in task.static]
+    lines += [f"    (supports {names[z]} {names[x]})" for z, x in pairs(task.supp)]
+    lines += [f"    (acts-on {names[a]} {names[b]})" for a, b in pairs(task.act)]
+    lines += ["  )", "  (:goal (and"]
+    lines += [f"    (not (present {names[b]}))" for b in task.goal_blocks]
+    lines += ["  )))"]
+    return "\n".join(lines) + "\n"

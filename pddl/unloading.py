@@ -1,0 +1,180 @@
+"""Safe unloading sequences: support cycles, blocked blocks, the planner call and the removal order.
+
+A block may go when no block it supports is still present. Support cycles
+(SUPP both ways, as in the paper's Fig. 3 and 7c) can never go, and neither can
+any block that supports a cycle, directly or through other blocks: the cycle
+rests on it. Those are *blocked*; relscene plans the longest safe sequence for
+the rest.
+
+Order. Every plan that empties the scene removes the same blocks, so static
+action costs cannot prefer one order over another (their sum is the same). The
+planner decides which blocks go (a minimal set with an optimal engine); relscene
+then orders them as a topological order of the support constraints that takes,
+among the removals allowed at each step, the one first in the task's preference
+(highest top first, then nearest the door), and checks that order with
+unified-planning's plan validator.
+"""
+
+from __future__ import annotations
+
+import heapq
+import time
+from dataclasses import dataclass
+
+import networkx as nx
+
+from pddl.model import build_problem
+from pddl.names import pddl_names
+from pddl.planners import DEFAULT_OPTIMAL_PLANNER, DEFAULT_PLANNER, solve, validate
+from pddl.task import UnloadingTask
+from relations.errors import PlannerError
+from relations.scene import id_key
+
+
+@dataclass(frozen=True)
+class UnloadingPlan:
+    status: str  # "solved" | "no-safe-sequence"
+    plan: tuple[str, ...]  # block ids, first removed first
+    planner: str | None
+    optimal: bool
+    validated: bool
+    cycles: tuple[tuple[str, ...], ...]
+    blocked: tuple[str, ...]
+    goal: tuple[str, ...]
+    time_s: dict
+
+
+def supp_graph(task: UnloadingTask) -> nx.DiGraph:
+    g = nx.DiGraph()
+    g.add_nodes_from(sorted(task.movable, key=id_key))
+    g.add_edges_from(sorted(task.supp, key=lambda p: (id_key(p[0]), id_key(p[1]))))
+    return g
+
+
+def support_cycles(task: UnloadingTask) -> tuple[tuple[str, ...], ...]:
+    """Strongly connected components of the SUPP graph with a cycle, each and all sorted."""
+    g = supp_graph(task)
+    cycles = [sorted(c, key=id_key) for c in nx.strongly_connected_components(g) if len(c) > 1 or g.has_edge(*(list(c) * 2))]
+    return tuple(tuple(c) for c in sorted(cycles, key=lambda c: id_key(c[0])))
+
+
+def blocked_blocks(task: UnloadingTask, cycles) -> tuple[str, ...]:
+    """Cycle members and every block that supports one of them, directly or transitively."""
+    g = supp_graph(task)
+    blocked = set()
+    for c in cycles:
+        for b in c:
+            blocked.add(b)
+            blocked |= nx.ancestors(g, b)
+    return tuple(sorted(blocked, key=id_key))
+
+
+def must_go_first(task: UnloadingTask, goal) -> set[str]:
+    """The goal blocks and every block they support, transitively: what removing them requires."""
+    g = supp_graph(task)
+    need = set(goal)
+    for b in goal:
+        need |= nx.descendants(g, b)
+    return need
+
+
+def order_removals(task: UnloadingTask, removals) -> tuple[str, ...]:
+    """A safe order of a set of removals, preferred blocks first at every step.
+
+    A block can go once every block it supports is gone; raises ValueError if
+    the set is not closed under that (some supported block is not removed).
+    """
+    removals = set(removals)
+    waits_for = {b: set() for b in removals}  # b waits for the blocks it supports
+    for z, x in task.supp:
+        if z in removals:
+            if x not in removals:
+                raise ValueError(f"removing '{z}' needs '{x}' removed first")
+            waits_for[z].add(x)
+    unlocks: dict[str, list[str]] = {b: [] for b in removals}
+    for z, xs in waits_for.items():
+        for x in xs:
+            unlocks[x].append(z)
+
+    def key(b):
+        return (task.preference.get(b, ()), id_key(b), b)
+
+    ready = [key(b) for b, xs in waits_for.items() if not xs]
+    heapq.heapify(ready)
+    order = []
+    while ready:
+        b = heapq.heappop(ready)[-1]
+        order.append(b)
+        for z in unlocks[b]:
+            waits_for[z].discard(b)
+            if not waits_for[z]:
+                heapq.heappush(ready, key(z))
+    if len(order) != len(removals):
+        raise ValueError("support cycle among the removals")
+    return tuple(order)
+
+
+def violations(task: UnloadingTask, order) -> list[str]:
+    """Every step of an order that removes a block while a block it supports is present (or a static one)."""
+    removed: set[str] = set()
+    problems = []
+    for b in order:
+        if b in task.static:
+            problems.append(f"'{b}' is static")
+        for z, x in task.supp:
+            if z == b and x not in removed:
+                problems.append(f"'{b}' removed while '{x}', which it supports, is present")
+        removed.add(b)
+    return problems
+
+
+def plan_unloading(task: UnloadingTask, planner: str | None = None) -> UnloadingPlan:
+    """The safe unloading plan of a task (goal: task.goal, or every movable block).
+
+    With an explicit goal the plan is minimal in the number of removals: the
+    default planner is then Fast Downward's optimal configuration with a
+    plan-length metric.
+    """
+    explicit = bool(task.goal)
+    planner = planner or (DEFAULT_OPTIMAL_PLANNER if explicit else DEFAULT_PLANNER)
+    times = {}
+    t0 = time.perf_counter()
+    cycles = support_cycles(task)
+    blocked = blocked_blocks(task, cycles)
+    goal = task.goal_blocks
+    reachable = tuple(b for b in goal if b not in blocked)
+    times["cycles_s"] = time.perf_counter() - t0
+
+    names = pddl_names(task.blocks)
+    by_name = {v: k for k, v in names.items()}
+    objects: tuple[str, ...] = ()
+    optimal = False
+    if reachable:
+        problem = build_problem(task.with_goal(reachable), names)
+        outcome = solve(problem, planner, optimal=explicit)
+        times["planner_s"] = outcome.time_s
+        optimal = outcome.optimal
+        if outcome.status != "solved":
+            raise PlannerError(f"planner '{planner}' found no plan for blocks that no support cycle holds (a bug)")
+        try:
+            ordered = order_removals(task, [by_name[o] for o in outcome.objects])
+        except ValueError as exc:
+            raise PlannerError(f"planner '{planner}' returned an unsafe plan: {exc}") from None
+        objects = tuple(names[b] for b in ordered)
+        t1 = time.perf_counter()
+        valid = validate(problem, objects)
+        times["validate_s"] = time.perf_counter() - t1
+    else:
+        valid = True  # the empty plan
+    status = "solved" if len(reachable) == len(goal) else "no-safe-sequence"
+    return UnloadingPlan(
+        status=status,
+        plan=tuple(by_name[o] for o in objects),
+        planner=planner if reachable else None,
+        optimal=optimal,
+        validated=valid,
+        cycles=cycles,
+        blocked=tuple(b for b in blocked if b in must_go_first(task, goal)),
+        goal=goal,
+        time_s=times,
+    )

@@ -1,0 +1,219 @@
+"""Batch processing: analyse, export and plan many scenes, resumably and in parallel.
+
+OUT/<stem>/ gets domain.pddl, problem.pddl, relations.json and, last, plan.json;
+every file is written atomically. A scene whose plan.json records the same
+options and scene-file digest is complete and skipped on a re-run, so a killed
+batch resumes where it stopped. OUT/summary.csv is written at the end.
+"""
+
+from __future__ import annotations
+
+import csv
+import glob
+import hashlib
+import io
+import json
+import os
+import sys
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import dataclass, field
+
+from relations.errors import PlannerError, RelsceneError, SceneError
+from relations.loader import Checker, load_scene, parse_yaml, read_text
+from relscene.files import write_atomic
+from solvers.supp import MODELS, default_jobs
+
+BATCH_KEYS = ("scenes", "model", "mu_max", "planner", "goal")
+COLUMNS = (
+    "scene", "blocks", "face-on-face", "edge-on-face", "vertex-on-face", "edge-cross-edge",
+    "act", "supp", "inconsistent", "status", "plan_length", "analysis_s", "plan_s", "message",
+)
+
+
+@dataclass(frozen=True)
+class BatchOptions:
+    model: str = "paper"
+    mu_max: float | None = None
+    planner: str | None = None
+    goal: tuple[str, ...] = ()
+
+    def as_dict(self) -> dict:
+        return {"model": self.model, "mu_max": self.mu_max, "planner": self.planner, "goal": list(self.goal)}
+
+
+@dataclass(frozen=True)
+class Batch:
+    scenes: tuple[str, ...]
+    options: BatchOptions = field(default_factory=BatchOptions)
+
+
+def read_batch(path: str) -> Batch:
+    """A batch from BATCH.yaml or a folder of *.yaml scenes; raises SceneError naming the key."""
+    if os.path.isdir(path):
+        scenes = sorted(glob.glob(os.path.join(path, "*.yaml")))
+        if not scenes:
+            raise SceneError(path, "", "no *.yaml scene files in this folder")
+        return _checked(Batch(tuple(scenes)), path)
+    data = parse_yaml(read_text(path), path)
+    c = Checker(path)
+    if data is None:
+        c.fail("", "empty file: expected a mapping with a 'scenes' list")
+    c.mapping(data, "", BATCH_KEYS)
+    raw = data.get("scenes")
+    if not isinstance(raw, list) or not raw or not all(isinstance(s, str) and s for s in raw):
+        c.fail("scenes", f"expected a non-empty list of scene files or globs, got {raw!r}")
+    base = os.path.dirname(os.path.abspath(path))
+    scenes: list[str] = []
+    for i, pattern in enumerate(raw):
+        full = pattern if os.path.isabs(pattern) else os.path.join(base, pattern)
+        matches = sorted(glob.glob(full)) if glob.has_magic(full) else [full]
+        if not matches:
+            c.fail(f"scenes[{i}]", f"no file matches {pattern!r}")
+        scenes += [m for m in matches if m not in scenes]
+    model = data.get("model", "paper")
+    if model not in MODELS:
+        c.fail("model", f"expected one of {', '.join(MODELS)}, got {model!r}")
+    mu_max = c.number(data["mu_max"], "mu_max", positive=True) if "mu_max" in data else None
+    planner = data.get("planner")
+    if planner is not None:
+        from pddl.planners import installed_planners
+
+        if planner not in installed_planners():
+            c.fail("planner", f"expected an installed planner ({', '.join(installed_planners())}), got {planner!r}")
+    goal = data.get("goal", [])
+    if not isinstance(goal, list) or not all(isinstance(g, (str, int)) and not isinstance(g, bool) for g in goal):
+        c.fail("goal", f"expected a list of block ids, got {goal!r}")
+    return _checked(Batch(tuple(scenes), BatchOptions(model, mu_max, planner, tuple(str(g) for g in goal))), path)
+
+
+def stem(path: str) -> str:
+    name = os.path.basename(path)
+    return name[: -len(".yaml")] if name.endswith(".yaml") else os.path.splitext(name)[0]
+
+
+def _checked(batch: Batch, path: str) -> Batch:
+    seen: dict[str, str] = {}
+    for s in batch.scenes:
+        if stem(s) in seen:
+            raise SceneError(path, "scenes", f"two scenes share the output name '{stem(s)}': {seen[stem(s)]} and {s}")
+        seen[stem(s)] = s
+    return batch
+
+
+def _digest(path: str) -> str | None:
+    try:
+        with open(path, "rb") as f:
+            return hashlib.sha256(f.read()).hexdigest()
+    except OSError:
+        return None
+
+
+def _row_from_outputs(name: str, relations: dict, plan: dict) -> dict:
+    types = {}
+    for c in relations["contacts"]:
+        types[c["type"]] = types.get(c["type"], 0) + 1
+    time_s = plan.get("time_s", {})
+    return {
+        "scene": name,
+        "blocks": sum(1 for b in relations["blocks"] if b["id"] != "ground"),
+        **{t: types.get(t, 0) for t in COLUMNS[2:6]},
+        "act": len(relations["act"]),
+        "supp": len(relations["supp"]),
+        "inconsistent": len(relations["inconsistent"]),
+        "status": plan["status"],
+        "plan_length": len(plan["plan"]),
+        "analysis_s": round(sum(v for k, v in time_s.items() if k in ("contacts_s", "act_s", "supp_s")), 6),
+        "plan_s": round(sum(v for k, v in time_s.items() if k not in ("contacts_s", "act_s", "supp_s")), 6),
+        "message": "",
+    }
+
+
+def _complete(out_dir: str, stamp: dict):
+    """The saved (relations, plan) documents if the scene's outputs are complete for this stamp."""
+    try:
+        with open(os.path.join(out_dir, "plan.json"), encoding="utf-8") as f:
+            plan = json.load(f)
+        with open(os.path.join(out_dir, "relations.json"), encoding="utf-8") as f:
+            relations = json.load(f)
+    except (OSError, ValueError):
+        return None
+    if plan.get("batch") != stamp:
+        return None
+    if not all(os.path.exists(os.path.join(out_dir, n)) for n in ("domain.pddl", "problem.pddl")):
+        return None
+    return relations, plan
+
+
+def process_scene(scene_path: str, out_root: str, options: BatchOptions) -> dict:
+    """Analyse, export and plan one scene into out_root/<stem>/; returns its summary row."""
+    from pddl.unloading import plan_unloading
+    from relscene.analysis import analyze
+    from relscene.planning import export_files, plan_document, task_of
+    from relscene.report import dumps
+
+    name = stem(scene_path)
+    out_dir = os.path.join(out_root, name)
+    stamp = {"options": options.as_dict(), "scene_sha256": _digest(scene_path)}
+    saved = _complete(out_dir, stamp)
+    if saved:
+        return {**_row_from_outputs(name, *saved), "resumed": True}
+    try:
+        a = analyze(load_scene(scene_path), model=options.model, mu_max=options.mu_max, jobs=1)
+        task = task_of(a, options.goal)
+        files = export_files(a, task)
+        plan = plan_unloading(task, options.planner)
+        plan_doc = {**plan_document(a, plan), "batch": stamp}
+    except (RelsceneError, Exception) as exc:  # a bad scene never stops the batch
+        kind = "bad-input" if isinstance(exc, SceneError) else "planner-failed" if isinstance(exc, PlannerError) else "error"
+        message = str(exc) if isinstance(exc, RelsceneError) else f"{scene_path}: {type(exc).__name__}: {exc}"
+        return {"scene": name, "status": kind, "message": message}
+    for file_name, text in files.items():
+        write_atomic(os.path.join(out_dir, file_name), text)
+    write_atomic(os.path.join(out_dir, "plan.json"), dumps(plan_doc))  # last: marks the scene complete
+    return _row_from_outputs(name, json.loads(files["relations.json"]), plan_doc)
+
+
+def summary_csv(rows) -> str:
+    buf = io.StringIO()
+    writer = csv.DictWriter(buf, fieldnames=COLUMNS, extrasaction="ignore", lineterminator="\n")
+    writer.writeheader()
+    for row in rows:
+        writer.writerow({k: row.get(k, "") for k in COLUMNS})
+    return buf.getvalue()
+
+
+def run_batch(batch_path: str, out_root: str, *, jobs: int | None = None, progress: bool = False) -> int:
+    """Run a batch; returns the exit code (0 all fine, 2 a bad scene, 1 another failure)."""
+    batch = read_batch(batch_path)
+    jobs = default_jobs() if jobs is None else jobs
+    os.makedirs(out_root, exist_ok=True)
+    for stale in glob.glob(os.path.join(out_root, "**", ".tmp-*"), recursive=True):
+        os.unlink(stale)  # temporary files of a killed run; the files they were for were never written
+    rows: dict[str, dict] = {}
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=len(batch.scenes), unit="scene", file=sys.stderr)
+
+    def done(row):
+        rows[row["scene"]] = row
+        if row.get("message"):
+            print(f"relscene: {row['message']}", file=sys.stderr)
+        if bar:
+            bar.update(1)
+
+    if jobs == 1 or len(batch.scenes) == 1:
+        for s in batch.scenes:
+            done(process_scene(s, out_root, batch.options))
+    else:
+        with ProcessPoolExecutor(max_workers=jobs) as pool:
+            futures = [pool.submit(process_scene, s, out_root, batch.options) for s in batch.scenes]
+            for f in as_completed(futures):
+                done(f.result())
+    if bar:
+        bar.close()
+    ordered = [rows[stem(s)] for s in batch.scenes]
+    write_atomic(os.path.join(out_root, "summary.csv"), summary_csv(sorted(ordered, key=lambda r: r["scene"])))
+    statuses = {r["status"] for r in ordered}
+    return 2 if "bad-input" in statuses else 1 if statuses & {"planner-failed", "error"} else 0

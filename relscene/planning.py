@@ -1,0 +1,86 @@
+"""From an analysis to unloading tasks, PDDL files and plans."""
+
+from __future__ import annotations
+
+import math
+
+from pddl.names import pddl_names
+from pddl.task import UnloadingTask
+from relations.errors import SceneError
+from relscene.analysis import Analysis
+
+_SIDE_AXIS = {"+x": (0, 1.0), "-x": (0, -1.0), "+y": (1, 1.0), "-y": (1, -1.0)}
+
+
+def removal_preference(a: Analysis) -> dict:
+    """id -> sort key: highest top first (in steps of 5 tolerances), then nearest the open side."""
+    scene = a.scene
+    step = max(5 * scene.tolerances.distance, 0.005)
+    prefs = {}
+    for b in scene.blocks:
+        V = b.vertices_W
+        key = [-math.floor(V[:, 2].max() / step + 1e-9)]
+        if scene.open_side:
+            axis, sign = _SIDE_AXIS[scene.open_side]
+            reach = V[:, axis].max() if sign > 0 else -V[:, axis].min()  # how far out towards the door
+            key.append(-round(float(reach), 6))
+        prefs[b.id] = tuple(key)
+    return prefs
+
+
+def task_of(a: Analysis, goal=()) -> UnloadingTask:
+    """The unloading task of an analysis; goal ids are checked against the scene (SceneError)."""
+    ids = [b.id for b in a.scene.all_blocks()]
+    static = a.scene.static_ids
+    for g in goal:
+        if g not in ids:
+            raise SceneError(a.scene.source, "--goal", f"no block '{g}' in the scene")
+        if g in static:
+            raise SceneError(a.scene.source, "--goal", f"block '{g}' is static and is never removed")
+    supp = a.supp.supp if a.supp else ()
+    return UnloadingTask(a.scene.name, tuple(ids), static, tuple(supp), tuple(a.act), tuple(dict.fromkeys(goal)), removal_preference(a))
+
+
+def names_of(task: UnloadingTask) -> dict[str, str]:
+    return pddl_names(task.blocks)
+
+
+def plan_document(a: Analysis, plan) -> dict:
+    """The plan JSON document."""
+    doc = {
+        "scene": a.scene.name,
+        "status": plan.status,
+        "plan": list(plan.plan),
+        "goal": list(plan.goal),
+        "planner": plan.planner,
+        "optimal": plan.optimal,
+        "validated": plan.validated,
+    }
+    if plan.status != "solved":
+        doc["blocked"] = list(plan.blocked)
+        doc["cycles"] = [list(c) for c in plan.cycles]
+    timing = {k: round(v, 6) for k, v in a.timing.items()}
+    timing.update({k: round(v, 6) for k, v in plan.time_s.items()})
+    doc["time_s"] = timing
+    return doc
+
+
+def relations_document(a: Analysis, task: UnloadingTask) -> dict:
+    """The analyze JSON without timings (so files stay byte-identical) plus the PDDL name map."""
+    from relscene.report import document
+
+    doc = document(a, timing=False)
+    doc["pddl_names"] = names_of(task)
+    return doc
+
+
+def export_files(a: Analysis, task: UnloadingTask) -> dict[str, str]:
+    """File name -> text of the export: domain.pddl, problem.pddl, relations.json."""
+    from pddl.text import print_domain, print_problem
+    from relscene.report import dumps
+
+    return {
+        "domain.pddl": print_domain(),
+        "problem.pddl": print_problem(task, names_of(task)),
+        "relations.json": dumps(relations_document(a, task)),
+    }

@@ -1,0 +1,113 @@
+"""Batches: a broken file in the middle, duplicate names, and a killed run resumed."""
+
+import csv
+import json
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+
+from conftest import EXAMPLES, ROOT
+from relscene.cli import main
+from relscene.wall import wall_scene
+from relations.loader import dump_scene
+
+
+def rows(out):
+    with open(out / "summary.csv", newline="") as f:
+        return {r["scene"]: r for r in csv.DictReader(f)}
+
+
+def test_batch_with_a_broken_file_in_the_middle(tmp_path, capsys):
+    scenes = tmp_path / "scenes"
+    scenes.mkdir()
+    shutil.copy(EXAMPLES / "stack.yaml", scenes / "a-stack.yaml")
+    (scenes / "b-broken.yaml").write_text("blocks:\n  - {id: A, size: [1, 1], position: [0, 0, 0.5]}\n")
+    shutil.copy(EXAMPLES / "counterweight.yaml", scenes / "c-counterweight.yaml")
+    out = tmp_path / "out"
+    code = main(["batch", str(scenes), "-o", str(out), "--jobs", "2"])
+    err = capsys.readouterr().err.splitlines()
+    assert code == 2
+    assert len(err) == 1 and "b-broken.yaml: blocks[0].size: expected 3 positive numbers" in err[0]
+    r = rows(out)
+    assert r["a-stack"]["status"] == "solved" and r["a-stack"]["plan_length"] == "3" and r["a-stack"]["supp"] == "2"
+    assert r["b-broken"]["status"] == "bad-input" and "blocks[0].size" in r["b-broken"]["message"]
+    assert r["c-counterweight"]["status"] == "no-safe-sequence" and r["c-counterweight"]["face-on-face"] == "3"
+    assert sorted(os.listdir(out)) == ["a-stack", "c-counterweight", "summary.csv"]
+    assert sorted(os.listdir(out / "a-stack")) == ["domain.pddl", "plan.json", "problem.pddl", "relations.json"]
+    assert json.loads((out / "a-stack" / "plan.json").read_text())["plan"] == ["2", "1", "0"]
+
+
+def test_batch_file_with_globs_and_options(tmp_path):
+    (tmp_path / "s").mkdir()
+    for name in ("stack", "bridge"):
+        shutil.copy(EXAMPLES / f"{name}.yaml", tmp_path / "s" / f"{name}.yaml")
+    batch = tmp_path / "batch.yaml"
+    batch.write_text("scenes: [s/*.yaml]\nmodel: cone\nmu_max: 0.4\nplanner: fast-downward\n")
+    assert main(["batch", str(batch), "-o", str(tmp_path / "out"), "--jobs", "1"]) == 0
+    doc = json.loads((tmp_path / "out" / "bridge" / "relations.json").read_text())
+    assert doc["model"] == "cone" and doc["mu_max"] == 0.4 and set(rows(tmp_path / "out")) == {"bridge", "stack"}
+
+
+def test_duplicate_stems_fail_before_anything_runs(tmp_path, capsys):
+    for d in ("x", "y"):
+        (tmp_path / d).mkdir()
+        shutil.copy(EXAMPLES / "stack.yaml", tmp_path / d / "stack.yaml")
+    batch = tmp_path / "batch.yaml"
+    batch.write_text("scenes: [x/stack.yaml, y/stack.yaml]\n")
+    out = tmp_path / "out"
+    assert main(["batch", str(batch), "-o", str(out)]) == 2
+    assert "two scenes share the output name 'stack'" in capsys.readouterr().err
+    assert not out.exists()
+
+
+def test_bad_batch_file_keys(tmp_path, capsys):
+    batch = tmp_path / "batch.yaml"
+    batch.write_text("scenes: [a.yaml]\nmodle: cone\n")
+    assert main(["batch", str(batch), "-o", str(tmp_path / "out")]) == 2
+    assert "batch.yaml: modle: unknown key (did you mean 'model'?)" in capsys.readouterr().err
+
+
+def comparable(out):
+    """Every output file, timings removed (they are the only part that may differ)."""
+    files = {}
+    for root, _, names in os.walk(out):
+        for n in names:
+            p = os.path.join(root, n)
+            rel = os.path.relpath(p, out)
+            text = open(p).read()
+            if n == "plan.json":
+                doc = json.loads(text)
+                doc.pop("time_s")
+                text = json.dumps(doc, sort_keys=True)
+            if n == "summary.csv":
+                text = "\n".join(",".join(line.split(",")[:11]) for line in text.splitlines())
+            files[rel] = text
+    return files
+
+
+def test_killed_batch_resumes_to_the_same_outputs(tmp_path):
+    scenes = tmp_path / "scenes"
+    scenes.mkdir()
+    for i in range(6):
+        (scenes / f"wall{i}.yaml").write_text(dump_scene(wall_scene(25, i, jitter=0.0004)))
+    cmd = [sys.executable, "-m", "relscene.cli", "batch", str(scenes), "--jobs", "1", "-o"]
+    full = tmp_path / "full"
+    subprocess.run(cmd + [str(full)], check=True, cwd=ROOT, capture_output=True)
+
+    part = tmp_path / "part"
+    proc = subprocess.Popen(cmd + [str(part)], cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.time() + 120
+    while not (part / "wall1" / "plan.json").exists() and time.time() < deadline:
+        time.sleep(0.02)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    done_before = sorted(d for d in os.listdir(part) if (part / d / "plan.json").exists())
+    assert 2 <= len(done_before) < 6 and not (part / "summary.csv").exists()
+    stamp = (part / "wall0" / "plan.json").stat().st_mtime_ns
+
+    subprocess.run(cmd + [str(part)], check=True, cwd=ROOT, capture_output=True)
+    assert (part / "wall0" / "plan.json").stat().st_mtime_ns == stamp  # skipped, not redone
+    assert comparable(part) == comparable(full)

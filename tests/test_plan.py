@@ -1,0 +1,133 @@
+"""Safe unloading plans: valid orders, cycles and the longest safe sequence, minimal extraction."""
+
+import json
+
+import pytest
+
+from conftest import EXAMPLES
+from pddl.model import build_problem
+from pddl.planners import validate
+from pddl.task import UnloadingTask
+from pddl.unloading import blocked_blocks, order_removals, plan_unloading, support_cycles, violations
+from relations.loader import load_scene
+from relscene.analysis import analyze
+from relscene.cli import main
+from relscene.planning import task_of
+
+
+def task(path, goal=()):
+    return task_of(analyze(load_scene(path), jobs=1), goal)
+
+
+SOLVABLE = ["stack", "two-on-one", "bridge", "leaning-slab", "side-by-side"]
+
+
+@pytest.mark.parametrize("name", SOLVABLE)
+def test_full_unloading_is_valid_and_consistent_with_supp(name):
+    t = task(EXAMPLES / f"{name}.yaml")
+    plan = plan_unloading(t)
+    assert plan.status == "solved" and plan.validated
+    assert sorted(plan.plan) == sorted(t.movable)
+    assert violations(t, plan.plan) == []  # checked here, independently of the planner
+
+
+def test_stack_order_and_reverse_rejected():
+    t = task(EXAMPLES / "stack.yaml")
+    assert plan_unloading(t).plan == ("2", "1", "0")
+    assert violations(t, ["0", "1", "2"]) and not validate(build_problem(t), ["b-0", "b-1", "b-2"])
+
+
+def test_highest_first_among_allowed_removals():
+    # side by side, nothing supports anything: the taller A (0.4 m) before B (0.3 m)
+    assert plan_unloading(task(EXAMPLES / "side-by-side.yaml")).plan == ("A", "B")
+    t = UnloadingTask("t", ("a", "b", "c"), frozenset(), (("c", "a"),), preference={"a": (1,), "b": (0,), "c": (2,)})
+    assert order_removals(t, {"a", "b", "c"}) == ("b", "a", "c")
+    with pytest.raises(ValueError, match="needs 'a' removed first"):
+        order_removals(t, {"c"})
+
+
+@pytest.mark.parametrize("name,cycle,blocked", [("leaning-pair", ("A", "B"), ("A", "B")), ("counterweight", ("A", "B"), ("A", "B", "D"))])
+def test_support_cycles_are_reported(name, cycle, blocked):
+    t = task(EXAMPLES / f"{name}.yaml")
+    assert support_cycles(t) == (cycle,)
+    assert blocked_blocks(t, support_cycles(t)) == blocked
+    plan = plan_unloading(t)
+    assert plan.status == "no-safe-sequence" and plan.plan == () and plan.blocked == blocked and plan.cycles == (cycle,)
+
+
+COUNTERWEIGHT_TOPPED = """\
+name: counterweight-topped
+blocks:
+  - {id: D, size: [0.4, 0.4, 0.4], position: [0.0, 0.0, 0.2]}
+  - {id: B, size: [1.0, 0.4, 0.1], position: [0.35, 0.0, 0.45]}
+  - {id: A, size: [0.2, 0.4, 0.2], position: [-0.05, 0.0, 0.6]}
+  - {id: E, size: [0.15, 0.3, 0.1], position: [-0.05, 0.0, 0.75]}
+  - {id: F, size: [0.3, 0.3, 0.3], position: [1.5, 0.0, 0.15]}
+  - {id: G, size: [0.2, 0.2, 0.2], position: [1.5, 0.0, 0.4]}
+"""
+
+
+def test_longest_safe_sequence_around_a_cycle(write, capsys):
+    path = write(COUNTERWEIGHT_TOPPED)
+    plan = plan_unloading(task(path))
+    assert plan.status == "no-safe-sequence" and plan.validated
+    assert plan.cycles == (("A", "B"),) and plan.blocked == ("A", "B", "D")
+    assert plan.plan == ("E", "G", "F")  # everything the cycle does not hold, highest first
+    code = main(["plan", path, "--json", "--jobs", "1"])
+    doc = json.loads(capsys.readouterr().out)
+    assert code == 3 and doc["status"] == "no-safe-sequence" and doc["plan"] == ["E", "G", "F"]
+    assert doc["cycles"] == [["A", "B"]] and doc["blocked"] == ["A", "B", "D"] and doc["validated"] is True
+
+
+TWO_STACKS = """\
+name: two-stacks
+blocks:
+  - {id: a1, size: [0.4, 0.4, 0.3], position: [0.0, 0.0, 0.15]}
+  - {id: a2, size: [0.4, 0.4, 0.3], position: [0.0, 0.0, 0.45]}
+  - {id: a3, size: [0.4, 0.4, 0.3], position: [0.0, 0.0, 0.75]}
+  - {id: c1, size: [0.4, 0.4, 0.5], position: [1.0, 0.0, 0.25]}
+  - {id: c2, size: [0.4, 0.4, 0.5], position: [1.0, 0.0, 0.75]}
+"""
+
+
+def greedy_top_down(t, goal):
+    """Remove the highest removable block until the goal can go: the plain baseline."""
+    removed = []
+    while goal not in removed:
+        allowed = [b for b in t.movable if b not in removed and not violations(t, removed + [b])]
+        if goal in allowed:
+            removed.append(goal)
+        else:
+            removed.append(min(allowed, key=lambda b: t.preference[b]))
+    return removed
+
+
+def test_goal_extraction_is_minimal_where_greedy_is_not(write, capsys):
+    t = task(write(TWO_STACKS), ("a2",))
+    greedy = greedy_top_down(t, "a2")
+    assert len(greedy) > 2  # the greedy order takes c2 (top at 1.0 m) before a3 (0.9 m)
+    plan = plan_unloading(t)
+    assert plan.status == "solved" and plan.optimal and plan.validated
+    assert plan.plan == ("a3", "a2") and plan.planner == "fast-downward-opt"
+    code = main(["plan", write(TWO_STACKS), "--goal", "a2", "--json"])
+    assert code == 0 and json.loads(capsys.readouterr().out)["plan"] == ["a3", "a2"]
+
+
+def test_goal_errors(write, capsys):
+    path = write(TWO_STACKS)
+    assert main(["plan", path, "--goal", "zz"]) == 2
+    assert "--goal: no block 'zz' in the scene" in capsys.readouterr().err
+    assert main(["plan", path, "--goal", "ground"]) == 2
+    assert "is static and is never removed" in capsys.readouterr().err
+
+
+def test_unknown_planner_is_an_argument_error(capsys):
+    with pytest.raises(SystemExit) as info:
+        main(["plan", str(EXAMPLES / "stack.yaml"), "--planner", "nope"])
+    assert info.value.code == 2 and "installed planners: fast-downward" in capsys.readouterr().err
+
+
+def test_pyperplan_through_the_cli(capsys):
+    code = main(["plan", str(EXAMPLES / "two-on-one.yaml"), "--planner", "pyperplan", "--json"])
+    doc = json.loads(capsys.readouterr().out)
+    assert code == 0 and doc["planner"] == "pyperplan" and doc["validated"] and doc["plan"][-1] == "0"

@@ -76,6 +76,44 @@ def build_problem(task: UnloadingTask, names: dict[str, str] | None = None) -> P
     return problem
 
 
+def build_grounded(task: UnloadingTask, names: dict[str, str] | None = None) -> tuple[Problem, dict[str, str]]:
+    """The task grounded by relscene: one action per movable block, from the SUPP graph.
+
+    ``remove_<name>`` needs the block present and every block it supports
+    removed; its effect makes it absent and removed. Two positive fluents keep
+    it plain STRIPS, which every engine takes. It is what unified-planning's
+    quantifier remover and grounder make of the lifted problem once the static
+    ``supports`` facts are simplified away (a test checks both accept the same
+    orders), built directly in O(#SUPP) instead of O(#blocks^2).
+
+    Returns the problem and the map action name -> block id.
+    """
+    names = names or pddl_names(task.blocks)
+    block = UserType("block")
+    present = Fluent("present", BoolType(), b=block)
+    removed = Fluent("removed", BoolType(), b=block)
+    problem = Problem(task.name)
+    problem.add_fluent(present, default_initial_value=False)
+    problem.add_fluent(removed, default_initial_value=False)
+    objects = {b: Object(names[b], block) for b in sorted(task.blocks, key=id_key)}
+    problem.add_objects(objects.values())
+    for o in objects.values():
+        problem.set_initial_value(present(o), True)
+    supports: dict[str, list[str]] = {b: [] for b in task.movable}
+    for z, x in task.supp:
+        supports[z].append(x)
+    actions = {}
+    for b in task.movable:
+        action = InstantaneousAction(f"remove_{names[b]}")
+        action.add_precondition(And(present(objects[b]), *(removed(objects[x]) for x in sorted(supports[b], key=id_key))))
+        action.add_effect(present(objects[b]), False)
+        action.add_effect(removed(objects[b]), True)
+        problem.add_action(action)
+        actions[action.name] = b
+    problem.add_goal(And(*(removed(objects[g]) for g in task.goal_blocks)))
+    return problem, actions
+
+
 def ground_problem(problem: Problem):
     """Compile the universal precondition away (UP compilers: quantifiers, grounding).
 

@@ -47,10 +47,10 @@ def installed_planners() -> tuple[str, ...]:
 
 @dataclass(frozen=True)
 class PlannerOutcome:
-    """What an engine returned: status "solved" or "unsolvable", the removed objects in order."""
+    """What an engine returned: status "solved" or "unsolvable", the plan's actions (of the given problem)."""
 
     status: str
-    objects: tuple[str, ...]
+    actions: tuple
     planner: str
     optimal: bool
     compiled: tuple[str, ...]
@@ -101,23 +101,26 @@ def solve(problem, planner: str = DEFAULT_PLANNER, *, optimal: bool = False) -> 
     elapsed = time.perf_counter() - t0
     names = tuple(n for n, _ in steps)
     if result.status in UNSOLVABLE:
-        return PlannerOutcome("unsolvable", (), planner, optimal, names, elapsed)
+        return PlannerOutcome("unsolvable", (), planner, False, names, elapsed)
     if result.status not in SOLVED or result.plan is None:
         log = " ".join(str(m.message).strip().splitlines()[-1] for m in result.log_messages or [] if str(m.message).strip())
         raise PlannerError(f"planner '{planner}' failed: {result.status.name}{': ' + log[:300] if log else ''}")
-    plan = map_back(result.plan)
-    objects = tuple(a.actual_parameters[0].object().name for a in plan.actions)
     proven = result.status == PlanGenerationResultStatus.SOLVED_OPTIMALLY
-    return PlannerOutcome("solved", objects, planner, proven, names, elapsed)
+    return PlannerOutcome("solved", tuple(map_back(result.plan).actions), planner, proven, names, elapsed)
 
 
-def removal_plan(problem, objects) -> SequentialPlan:
-    """The plan that removes the named objects in order."""
-    remove = problem.action("remove")
-    return SequentialPlan([ActionInstance(remove, (problem.object(o),)) for o in objects])
-
-
-def validate(problem, objects) -> bool:
-    """Whether removing the objects in this order is a valid plan, by unified-planning's validator."""
+def validate(problem, actions) -> bool:
+    """Whether the actions, in this order, are a valid plan of the problem (unified-planning's validator)."""
     with PlanValidator(name="sequential_plan_validator") as validator:
-        return validator.validate(problem, removal_plan(problem, objects)).status == ValidationResultStatus.VALID
+        return validator.validate(problem, SequentialPlan(list(actions))).status == ValidationResultStatus.VALID
+
+
+def lifted_actions(problem, objects):
+    """remove(o) action instances of the lifted problem for PDDL object names."""
+    remove = problem.action("remove")
+    return [ActionInstance(remove, (problem.object(o),)) for o in objects]
+
+
+def grounded_actions(problem, action_names):
+    """Action instances of a grounded problem by action name."""
+    return [ActionInstance(problem.action(a)) for a in action_names]

@@ -23,9 +23,9 @@ from dataclasses import dataclass
 
 import networkx as nx
 
-from pddl.model import build_problem
+from pddl.model import build_grounded, build_problem
 from pddl.names import pddl_names
-from pddl.planners import DEFAULT_OPTIMAL_PLANNER, DEFAULT_PLANNER, solve, validate
+from pddl.planners import DEFAULT_OPTIMAL_PLANNER, DEFAULT_PLANNER, grounded_actions, lifted_actions, solve, validate
 from pddl.task import UnloadingTask
 from relations.errors import PlannerError
 from relations.scene import id_key
@@ -128,13 +128,22 @@ def violations(task: UnloadingTask, order) -> list[str]:
     return problems
 
 
-def plan_unloading(task: UnloadingTask, planner: str | None = None) -> UnloadingPlan:
+ENCODINGS = ("grounded", "lifted")
+
+
+def plan_unloading(task: UnloadingTask, planner: str | None = None, encoding: str = "grounded") -> UnloadingPlan:
     """The safe unloading plan of a task (goal: task.goal, or every movable block).
 
+    encoding: "grounded" (default) gives the planner relscene's grounding of the
+    task (pddl.model.build_grounded: plain STRIPS, linear in the relations);
+    "lifted" gives it the problem of the exported files, whose universal
+    precondition unified-planning compiles away for engines that need it.
     With an explicit goal the plan is minimal in the number of removals: the
     default planner is then Fast Downward's optimal configuration with a
     plan-length metric.
     """
+    if encoding not in ENCODINGS:
+        raise ValueError(f"unknown encoding {encoding!r}")
     explicit = bool(task.goal)
     planner = planner or (DEFAULT_OPTIMAL_PLANNER if explicit else DEFAULT_PLANNER)
     times = {}
@@ -147,29 +156,34 @@ def plan_unloading(task: UnloadingTask, planner: str | None = None) -> Unloading
 
     names = pddl_names(task.blocks)
     by_name = {v: k for k, v in names.items()}
-    objects: tuple[str, ...] = ()
+    order: tuple[str, ...] = ()
     optimal = False
+    valid = True  # the empty plan
     if reachable:
-        problem = build_problem(task.with_goal(reachable), names)
+        sub = task.with_goal(reachable)
+        if encoding == "grounded":
+            problem, action_block = build_grounded(sub, names)
+            block_of = lambda a: action_block[a.action.name]  # noqa: E731
+            actions_of = lambda bs: grounded_actions(problem, [f"remove_{names[b]}" for b in bs])  # noqa: E731
+        else:
+            problem = build_problem(sub, names)
+            block_of = lambda a: by_name[a.actual_parameters[0].object().name]  # noqa: E731
+            actions_of = lambda bs: lifted_actions(problem, [names[b] for b in bs])  # noqa: E731
         outcome = solve(problem, planner, optimal=explicit)
         times["planner_s"] = outcome.time_s
-        optimal = outcome.optimal
         if outcome.status != "solved":
             raise PlannerError(f"planner '{planner}' found no plan for blocks that no support cycle holds (a bug)")
+        optimal = outcome.optimal
         try:
-            ordered = order_removals(task, [by_name[o] for o in outcome.objects])
+            order = order_removals(task, [block_of(a) for a in outcome.actions])
         except ValueError as exc:
             raise PlannerError(f"planner '{planner}' returned an unsafe plan: {exc}") from None
-        objects = tuple(names[b] for b in ordered)
         t1 = time.perf_counter()
-        valid = validate(problem, objects)
+        valid = validate(problem, actions_of(order)) and not violations(task, order)
         times["validate_s"] = time.perf_counter() - t1
-    else:
-        valid = True  # the empty plan
-    status = "solved" if len(reachable) == len(goal) else "no-safe-sequence"
     return UnloadingPlan(
-        status=status,
-        plan=tuple(by_name[o] for o in objects),
+        status="solved" if len(reachable) == len(goal) else "no-safe-sequence",
+        plan=order,
         planner=planner if reachable else None,
         optimal=optimal,
         validated=valid,

@@ -93,7 +93,7 @@ def cmd_plan(args) -> int:
     from relscene.report import dumps
 
     a = _analysis(args)
-    plan = plan_unloading(task_of(a, args.goal or ()), args.planner)
+    plan = plan_unloading(task_of(a, args.goal or ()), args.planner, args.encoding)
     doc = plan_document(a, plan)
     if args.json:
         text = dumps(doc)
@@ -174,6 +174,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("scene", help="scene file (YAML)")
     p.add_argument("--planner", type=_planner_name, help="unified-planning engine (default: fast-downward; fast-downward-opt with --goal)")
     p.add_argument("--goal", nargs="+", metavar="ID", help="extract these blocks, removing only what must go first")
+    p.add_argument("--encoding", choices=("grounded", "lifted"), default="grounded",
+                   help="what the planner gets: relscene's grounding (default, fast) or the lifted domain of `export`")
     p.add_argument("--json", action="store_true", help="print the plan JSON document")
     p.add_argument("-o", "--output", help="write to this file instead of standard output")
     _add_model_options(p)

@@ -10,9 +10,11 @@ from unified_planning.io import PDDLReader
 from unified_planning.shortcuts import OneshotPlanner
 
 from conftest import EXAMPLES, ROOT
-from pddl.model import build_domain, build_problem, ground_problem
+import itertools
+
+from pddl.model import build_domain, build_grounded, build_problem, ground_problem
 from pddl.names import pddl_names
-from pddl.planners import installed_planners, solve, validate
+from pddl.planners import grounded_actions, installed_planners, lifted_actions, solve, validate
 from pddl.text import print_domain, print_problem
 from relations.loader import load_scene
 from relscene.analysis import analyze
@@ -102,9 +104,22 @@ def test_export_is_byte_identical_across_runs_and_hash_seeds(tmp_path):
 
 def test_validator_accepts_safe_and_rejects_unsafe_orders():
     problem = build_problem(task("stack"))
-    assert validate(problem, ["b-2", "b-1", "b-0"])
-    assert not validate(problem, ["b-0", "b-1", "b-2"])  # the bottom first: the stack falls
-    assert not validate(problem, ["b-2", "b-1"])  # goal not reached
+    assert validate(problem, lifted_actions(problem, ["b-2", "b-1", "b-0"]))
+    assert not validate(problem, lifted_actions(problem, ["b-0", "b-1", "b-2"]))  # the bottom first: the stack falls
+    assert not validate(problem, lifted_actions(problem, ["b-2", "b-1"]))  # goal not reached
+
+
+@pytest.mark.parametrize("name", ["two-on-one", "counterweight"])
+def test_grounded_encoding_accepts_exactly_the_orders_of_the_lifted_one(name):
+    t = task(name)
+    lifted = build_problem(t)
+    grounded, action_block = build_grounded(t)
+    names = pddl_names(t.blocks)
+    for k in range(len(t.movable) + 1):
+        for order in itertools.permutations(t.movable, k):
+            a = validate(lifted, lifted_actions(lifted, [names[b] for b in order]))
+            b = validate(grounded, grounded_actions(grounded, [f"remove_{names[b]}" for b in order]))
+            assert a == b, order
 
 
 def test_universal_precondition_is_compiled_away_for_pyperplan():
@@ -114,12 +129,12 @@ def test_universal_precondition_is_compiled_away_for_pyperplan():
     assert "UNIVERSAL_CONDITIONS" not in grounded.kind.features
     outcome = solve(problem, "pyperplan")
     assert outcome.compiled and outcome.status == "solved"
-    assert validate(problem, outcome.objects)
+    assert validate(problem, outcome.actions)
 
 
 def test_fast_downward_runs_from_the_repository_root():
     # the top-level package `pddl` must not shadow anything the planner imports
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
-    proc = subprocess.run([sys.executable, "-m", "relscene.cli", "plan", "examples/stack.yaml"], cwd=ROOT, env=env, capture_output=True, text=True)
+    proc = subprocess.run([sys.executable, "-m", "relscene.cli", "plan", "examples/stack.yaml", "--encoding", "lifted"], cwd=ROOT, env=env, capture_output=True, text=True)
     assert proc.returncode == 0, proc.stderr
     assert "safe unloading order (first removed first): 2, 1, 0" in proc.stdout

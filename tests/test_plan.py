@@ -6,7 +6,7 @@ import pytest
 
 from conftest import EXAMPLES
 from pddl.model import build_problem
-from pddl.planners import validate
+from pddl.planners import lifted_actions, validate
 from pddl.task import UnloadingTask
 from pddl.unloading import blocked_blocks, order_removals, plan_unloading, support_cycles, violations
 from relations.loader import load_scene
@@ -22,10 +22,11 @@ def task(path, goal=()):
 SOLVABLE = ["stack", "two-on-one", "bridge", "leaning-slab", "side-by-side"]
 
 
+@pytest.mark.parametrize("encoding", ["grounded", "lifted"])
 @pytest.mark.parametrize("name", SOLVABLE)
-def test_full_unloading_is_valid_and_consistent_with_supp(name):
+def test_full_unloading_is_valid_and_consistent_with_supp(name, encoding):
     t = task(EXAMPLES / f"{name}.yaml")
-    plan = plan_unloading(t)
+    plan = plan_unloading(t, encoding=encoding)
     assert plan.status == "solved" and plan.validated
     assert sorted(plan.plan) == sorted(t.movable)
     assert violations(t, plan.plan) == []  # checked here, independently of the planner
@@ -34,7 +35,8 @@ def test_full_unloading_is_valid_and_consistent_with_supp(name):
 def test_stack_order_and_reverse_rejected():
     t = task(EXAMPLES / "stack.yaml")
     assert plan_unloading(t).plan == ("2", "1", "0")
-    assert violations(t, ["0", "1", "2"]) and not validate(build_problem(t), ["b-0", "b-1", "b-2"])
+    problem = build_problem(t)
+    assert violations(t, ["0", "1", "2"]) and not validate(problem, lifted_actions(problem, ["b-0", "b-1", "b-2"]))
 
 
 def test_highest_first_among_allowed_removals():
@@ -127,7 +129,13 @@ def test_unknown_planner_is_an_argument_error(capsys):
     assert info.value.code == 2 and "installed planners: fast-downward" in capsys.readouterr().err
 
 
-def test_pyperplan_through_the_cli(capsys):
-    code = main(["plan", str(EXAMPLES / "two-on-one.yaml"), "--planner", "pyperplan", "--json"])
+@pytest.mark.parametrize("encoding", ["grounded", "lifted"])
+def test_pyperplan_through_the_cli(capsys, encoding):
+    code = main(["plan", str(EXAMPLES / "two-on-one.yaml"), "--planner", "pyperplan", "--encoding", encoding, "--json"])
     doc = json.loads(capsys.readouterr().out)
     assert code == 0 and doc["planner"] == "pyperplan" and doc["validated"] and doc["plan"][-1] == "0"
+
+
+def test_minimal_extraction_with_the_lifted_encoding(write):
+    plan = plan_unloading(task(write(TWO_STACKS), ("a2",)), encoding="lifted")
+    assert plan.plan == ("a3", "a2") and plan.optimal

@@ -210,9 +210,25 @@ def contacts_between(A: list[Box], B: list[Box], tol: Tolerances = Tolerances())
         raise Interpenetration(A[i].id, B[i].id, -float(best_sep[i]))
     face_best = np.argmax(sep[:, :6], axis=1)
     prefer = sep[rows, face_best] >= best_sep - max(tol.distance, 1e-9)
-    best = np.where(prefer, face_best, best)
-    n = axes[rows, best] * signs[rows, best][:, None]
+    chosen = np.where(prefer, face_best, best)
+    out = _along(A, B, VA, RA, pA, VB, RB, pB, axes[rows, chosen] * signs[rows, chosen][:, None], best_sep <= tol.distance, tol)
+    # A face axis within tolerance of the best can still miss a real edge-cross-edge
+    # touch (its features do not meet): those pairs get the best axis itself.
+    retry = np.flatnonzero((chosen != best) & (best_sep <= tol.distance) & np.array([c is None for c in out]))
+    if len(retry):
+        again = _along(
+            [A[i] for i in retry], [B[i] for i in retry], VA[retry], RA[retry], pA[retry], VB[retry], RB[retry], pB[retry],
+            axes[retry, best[retry]] * signs[retry, best[retry]][:, None], np.ones(len(retry), bool), tol,
+        )
+        for i, c in zip(retry, again):
+            out[i] = c
+    return out
 
+
+def _along(A, B, VA, RA, pA, VB, RB, pB, n, close, tol: Tolerances) -> list[Contact | None]:
+    """Contacts of box pairs given their separating axes n (m, 3), from A towards B."""
+    m = len(A)
+    rows = np.arange(m)
     kind_a, idx_a, m_a = _features(VA, RA, n, tol)
     kind_b, idx_b, m_b = _features(VB, RB, -n, tol)
     face_a, face_b = kind_a == FACE, kind_b == FACE
@@ -226,7 +242,7 @@ def contacts_between(A: list[Box], B: list[Box], tol: Tolerances = Tolerances())
     cr = np.where(crossed[:, None], cr / np.where(crn > 0, crn, 1.0)[:, None], n)
     cr *= np.where(np.einsum("mj,mj->m", cr, pB - pA) < 0, -1.0, 1.0)[:, None]
     n = np.where((face_a & face_b)[:, None], _unit(m_a - m_b), np.where(face_a[:, None], m_a, np.where(face_b[:, None], -m_b, cr)))
-    usable = (best_sep <= tol.distance) & (face_a | face_b | crossed)
+    usable = close & (face_a | face_b | crossed)
 
     hi_a = np.einsum("mvj,mj->mv", VA, n).max(axis=1)
     lo_b = np.einsum("mvj,mj->mv", VB, n).min(axis=1)

@@ -123,12 +123,109 @@ def _planner_name(text: str) -> str:
     return text
 
 
+def _pile_config(args):
+    from dataclasses import replace
+
+    from physics.pile import PileConfig
+
+    cfg = PileConfig()
+    if args.config:
+        from relations.loader import Checker, parse_yaml, read_text
+
+        data = parse_yaml(read_text(args.config), args.config)
+        c = Checker(args.config)
+        c.mapping(data, "", ("size", "mass", "friction", "tilt_deg", "per_round", "tolerance"))
+        values = {}
+        for key in ("size", "mass", "friction"):
+            if key in data:
+                lo, hi = c.vector(data[key], key, 2, "positive numbers (min, max)", positive=True)
+                if lo > hi:
+                    c.fail(key, f"expected min <= max, got {data[key]}")
+                values[key] = (float(lo), float(hi))
+        for key in ("tilt_deg", "tolerance"):
+            if key in data:
+                values[key] = c.number(data[key], key, nonnegative=True)
+        if "per_round" in data:
+            values["per_round"] = max(1, int(c.number(data["per_round"], "per_round", positive=True)))
+        cfg = replace(cfg, **values)
+    for key in ("size", "mass", "friction"):
+        if getattr(args, key):
+            lo, hi = getattr(args, key)
+            if not 0 < lo <= hi:
+                raise argparse.ArgumentTypeError(f"--{key}: expected 0 < min <= max, got {lo} {hi}")
+            cfg = replace(cfg, **{key: (lo, hi)})
+    return cfg
+
+
 def cmd_generate(args) -> int:
     if args.kind == "wall":
         from relscene.wall import wall_scene
 
         scene = wall_scene(args.blocks, args.seed, jitter=args.jitter)
+    else:
+        from physics.pile import pile_scene
+
+        try:
+            cfg = _pile_config(args)
+        except argparse.ArgumentTypeError as exc:
+            print(f"relscene: {exc}", file=sys.stderr)
+            return 2
+        scene = pile_scene(args.blocks, args.seed, cfg)
     _emit(dump_scene(scene), args.output)
+    return 0
+
+
+def cmd_validate(args) -> int:
+    from physics.validate import validate_scene
+    from relscene.report import dumps
+
+    scene = load_scene(args.scene)
+    if args.mu_max:
+        from dataclasses import replace
+
+        scene = replace(scene, mu_max=args.mu_max)
+    doc = validate_scene(scene, plan=args.plan, jobs=args.jobs)
+    if args.json:
+        text = dumps(doc)
+    else:
+        lines = [f"scene {doc['scene']}: {doc['pairs']} movable pairs in contact, physics SUPP: "
+                 + (", ".join(f"{z}->{x}" for z, x in doc["physics_supp"]) or "none")]
+        if doc["unstable"]:
+            lines.append("moving in physics even with every neighbour present (left out): " + ", ".join(doc["unstable"]))
+        for m, c in doc["models"].items():
+            lines.append(f"{m:5s}: TP {c['tp']} FP {c['fp']} FN {c['fn']} TN {c['tn']}  precision {c['precision']:.3f} "
+                         f"recall {c['recall']:.3f} F1 {c['f1']:.3f}")
+            if c["false_positives"]:
+                lines.append("       SUPP here, not in physics: " + ", ".join(f"{z}->{x}" for z, x in c["false_positives"]))
+            if c["false_negatives"]:
+                lines.append("       SUPP in physics, not here: " + ", ".join(f"{z}->{x}" for z, x in c["false_negatives"]))
+        if "plan" in doc:
+            p = doc["plan"]
+            lines.append(f"plan ({p['status']}): {', '.join(p['order']) or 'nothing'}; moved: {', '.join(p['moved']) or 'none'}")
+            lines.append(f"top-down baseline: moved: {', '.join(p['top_down']['moved']) or 'none'}")
+        text = "\n".join(lines) + "\n"
+    _emit(text, args.output)
+    return 0
+
+
+def cmd_show(args) -> int:
+    from relscene.analysis import analyze
+    from relscene.pictures import draw_graph, draw_scene
+
+    if not args.output.lower().endswith((".png", ".svg", ".pdf")):
+        print(f"relscene: -o {args.output}: expected a .png, .svg or .pdf file", file=sys.stderr)
+        return 2
+    a = analyze(load_scene(args.scene), model=args.model, mu_max=args.mu_max, jobs=args.jobs)
+    if args.graph:
+        draw_graph(a, args.output)
+    else:
+        order = None
+        if args.plan:
+            from pddl.unloading import plan_unloading
+            from relscene.planning import task_of
+
+            order = plan_unloading(task_of(a)).plan
+        draw_scene(a, args.output, order)
     return 0
 
 
@@ -187,13 +284,34 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--jobs", type=_positive_int, help="scenes in parallel (default: all cores)")
     p.set_defaults(func=cmd_batch)
 
-    p = sub.add_parser("generate", help="generate a scene file")
-    p.add_argument("--kind", choices=("wall",), default="wall")
+    p = sub.add_parser("generate", help="generate a scene file: a synthetic wall, or a pile simulated in MuJoCo")
+    p.add_argument("--kind", choices=("wall", "pile"), default="wall")
     p.add_argument("--blocks", type=_positive_int, required=True, help="number of blocks")
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--jitter", type=float, default=0.0, help="pose noise in metres (keep below tolerance/4)")
+    p.add_argument("--jitter", type=float, default=0.0, help="wall: pose noise in metres (keep below tolerance/4)")
+    p.add_argument("--size", type=_positive_float, nargs=2, metavar=("MIN", "MAX"), help="pile: box edge lengths (m)")
+    p.add_argument("--mass", type=_positive_float, nargs=2, metavar=("MIN", "MAX"), help="pile: box masses (kg)")
+    p.add_argument("--friction", type=_positive_float, nargs=2, metavar=("MIN", "MAX"), help="pile: friction factor")
+    p.add_argument("--config", help="pile: YAML file with size, mass, friction, tilt_deg, per_round, tolerance")
     p.add_argument("-o", "--output", help="scene file to write (default: standard output)")
     p.set_defaults(func=cmd_generate)
+
+    p = sub.add_parser("validate", help="SUPP and plans against MuJoCo physics")
+    p.add_argument("scene", help="scene file (YAML)")
+    p.add_argument("--plan", action="store_true", help="also replay the planned unloading order (and a top-down one)")
+    p.add_argument("--json", action="store_true")
+    p.add_argument("--mu-max", type=_positive_float, help="friction in the analysis and the simulation")
+    p.add_argument("--jobs", type=_positive_int, default=1)
+    p.add_argument("-o", "--output")
+    p.set_defaults(func=cmd_validate)
+
+    p = sub.add_parser("show", help="a picture of the scene (3-D) or of its relation graph")
+    p.add_argument("scene", help="scene file (YAML)")
+    p.add_argument("-o", "--output", required=True, help="picture file (.png, .svg or .pdf)")
+    p.add_argument("--plan", action="store_true", help="number the blocks by unloading order")
+    p.add_argument("--graph", action="store_true", help="draw the ACT/SUPP relation graph instead")
+    _add_model_options(p)
+    p.set_defaults(func=cmd_show)
 
     p = sub.add_parser("bench", help="benchmarks: contacts (CPSN + ACT), supp, or plan")
     p.add_argument("what", choices=("contacts", "supp", "plan"))

@@ -1,0 +1,71 @@
+"""Agreement of the relations with physics over many generated piles (paper IV, our headline table)."""
+
+from __future__ import annotations
+
+import os
+from concurrent.futures import ProcessPoolExecutor
+
+from physics.pile import pile_scene
+from physics.validate import Thresholds, validate_scene
+from relations.loader import dump_scene, load_scene
+from relscene.files import write_atomic
+
+
+def pile_path(folder: str, n: int, seed: int) -> str:
+    return os.path.join(folder, f"pile-{n:03d}-{seed:04d}.yaml")
+
+
+def ensure_pile(folder: str, n: int, seed: int) -> str:
+    """The scene file of pile (n, seed), generated once and kept (generation is deterministic)."""
+    path = pile_path(folder, n, seed)
+    if not os.path.exists(path):
+        write_atomic(path, dump_scene(pile_scene(n, seed)))
+    return path
+
+
+def _one(args):
+    folder, n, seed, models = args
+    path = ensure_pile(folder, n, seed)
+    doc = validate_scene(load_scene(path), models=models, plan=True, th=Thresholds())
+    row = {"scene": os.path.basename(path), "blocks": n, "pairs": doc["pairs"], "unstable": len(doc["unstable"])}
+    for m, c in doc["models"].items():
+        row.update({f"{m}_tp": c["tp"], f"{m}_fp": c["fp"], f"{m}_fn": c["fn"], f"{m}_tn": c["tn"]})
+    row["plan_status"] = doc["plan"]["status"]
+    row["plan_moved"] = len(doc["plan"]["moved"])
+    row["topdown_moved"] = len(doc["plan"]["top_down"]["moved"])
+    row.update(doc["time_s"])
+    return row, doc
+
+
+def agreement(folder: str, count: int = 100, sizes=(6, 30), seed: int = 0, models=("paper", "cone"), jobs: int = 1, progress=None):
+    """Rows per pile and the totals: micro-averaged precision, recall, F1; blocks moved by plans."""
+    lo, hi = sizes
+    tasks = [(folder, lo + (i * 7) % (hi - lo + 1), seed + i, models) for i in range(count)]
+    os.makedirs(folder, exist_ok=True)
+    if jobs > 1:
+        with ProcessPoolExecutor(max_workers=jobs) as pool:
+            results = []
+            for r in pool.map(_one, tasks):
+                results.append(r)
+                if progress:
+                    progress()
+    else:
+        results = []
+        for t in tasks:
+            results.append(_one(t))
+            if progress:
+                progress()
+    rows = [r for r, _ in results]
+    totals = {}
+    for m in models:
+        tp, fp, fn = (sum(r[f"{m}_{k}"] for r in rows) for k in ("tp", "fp", "fn"))
+        p = tp / (tp + fp) if tp + fp else 1.0
+        rc = tp / (tp + fn) if tp + fn else 1.0
+        totals[m] = {"tp": tp, "fp": fp, "fn": fn, "precision": p, "recall": rc, "f1": 2 * p * rc / (p + rc) if p + rc else 0.0}
+    totals["plan_moved"] = sum(r["plan_moved"] for r in rows)
+    totals["topdown_moved"] = sum(r["topdown_moved"] for r in rows)
+    totals["plan_scenes_moved"] = sum(1 for r in rows if r["plan_moved"])
+    totals["topdown_scenes_moved"] = sum(1 for r in rows if r["topdown_moved"])
+    totals["scenes"] = len(rows)
+    totals["no_safe_sequence"] = sum(1 for r in rows if r["plan_status"] != "solved")
+    return rows, totals, [d for _, d in results]

@@ -1,0 +1,199 @@
+"""Physics truth for SUPP and for unloading plans, by the paper's own definition.
+
+SUPP(Z, X) is true in physics when X, alone free under gravity with friction
+mu_max and every other block held fixed, moves once Z is taken away: by more
+than MOVE_M (1 cm) or TURN_DEG (5 deg) within DURATION_S (2 s) of simulated
+time. Those thresholds sit well above MuJoCo's creep of resting stacks (about a
+millimetre over seconds) and the settling of poses written to a millimetre. A
+target that moves even with every neighbour present is *unstable* in physics
+(the scene as written is not at rest for it) and is left out of the counts.
+
+Plan replay: every movable block free, blocks removed one at a time in the
+plan's order, REPLAY_STEP_S (1 s) simulated after each removal; a block counts
+as moved when it has moved by the thresholds from its pose at the start.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+from physics.mjcf import specs_of
+from physics.sim import World
+from relations.contacts import Contact
+from relations.scene import Scene, id_key
+
+DURATION_S = 2.0
+MOVE_M = 0.01
+TURN_DEG = 5.0
+REPLAY_STEP_S = 1.0
+
+
+@dataclass(frozen=True)
+class Thresholds:
+    duration_s: float = DURATION_S
+    move_m: float = MOVE_M
+    turn_deg: float = TURN_DEG
+    replay_step_s: float = REPLAY_STEP_S
+
+    def exceeded(self, motion: tuple[float, float]) -> bool:
+        return motion[0] > self.move_m or motion[1] > self.turn_deg
+
+
+@dataclass(frozen=True)
+class PhysicsTruth:
+    supp: frozenset[tuple[str, str]]  # (Z, X) pairs where X moves without Z
+    pairs: tuple[tuple[str, str], ...]  # every (Z, X) tested
+    unstable: tuple[str, ...]  # targets that move with every neighbour present
+    motion: dict = field(default_factory=dict, compare=False)  # (Z, X) -> (metres, degrees)
+
+
+def neighbour_pairs(scene: Scene, contacts: tuple[Contact, ...]) -> tuple[tuple[str, str], ...]:
+    """Every (Z, X) with X and Z movable and in contact, sorted."""
+    movable = set(scene.movable_ids)
+    pairs = set()
+    for c in contacts:
+        if c.a in movable and c.b in movable:
+            pairs |= {(c.a, c.b), (c.b, c.a)}
+    return tuple(sorted(pairs, key=lambda p: (id_key(p[1]), id_key(p[0]))))
+
+
+def physics_supp(scene: Scene, contacts: tuple[Contact, ...], th: Thresholds = Thresholds()) -> PhysicsTruth:
+    """SUPP in physics for every movable pair in contact (see the module docstring)."""
+    pairs = neighbour_pairs(scene, contacts)
+    by_target: dict[str, list[str]] = {}
+    for z, x in pairs:
+        by_target.setdefault(x, []).append(z)
+    supp, unstable, motion = set(), [], {}
+    for x, zs in by_target.items():
+        world = World(specs_of(scene, free={x}), scene.ground_z, scene.mu_max)
+        start = world.poses([x])
+        snap = world.snapshot()
+        world.step(th.duration_s)
+        if th.exceeded(world.moved(start, [x])[x]):
+            unstable.append(x)
+            continue
+        for z in zs:
+            world.restore(snap)
+            world.restore_contacts()
+            world.remove(z)
+            world.step(th.duration_s)
+            m = world.moved(start, [x])[x]
+            motion[(z, x)] = m
+            if th.exceeded(m):
+                supp.add((z, x))
+    kept = tuple(p for p in pairs if p[1] not in unstable)
+    return PhysicsTruth(frozenset(supp), kept, tuple(sorted(unstable, key=id_key)), motion)
+
+
+@dataclass(frozen=True)
+class Confusion:
+    tp: int
+    fp: int
+    fn: int
+    tn: int
+    false_positives: tuple[tuple[str, str], ...]
+    false_negatives: tuple[tuple[str, str], ...]
+
+    @property
+    def precision(self) -> float:
+        return self.tp / (self.tp + self.fp) if self.tp + self.fp else 1.0
+
+    @property
+    def recall(self) -> float:
+        return self.tp / (self.tp + self.fn) if self.tp + self.fn else 1.0
+
+    @property
+    def f1(self) -> float:
+        p, r = self.precision, self.recall
+        return 2 * p * r / (p + r) if p + r else 0.0
+
+    def as_dict(self) -> dict:
+        return {
+            "tp": self.tp, "fp": self.fp, "fn": self.fn, "tn": self.tn,
+            "precision": round(self.precision, 4), "recall": round(self.recall, 4), "f1": round(self.f1, 4),
+            "false_positives": [list(p) for p in self.false_positives],
+            "false_negatives": [list(p) for p in self.false_negatives],
+        }
+
+
+def confusion(predicted, truth: PhysicsTruth) -> Confusion:
+    """Predicted SUPP pairs against the physics truth, over the pairs physics tested."""
+    predicted = set(predicted)
+    tp = fp = fn = tn = 0
+    fps, fns = [], []
+    for p in truth.pairs:
+        if p in predicted and p in truth.supp:
+            tp += 1
+        elif p in predicted:
+            fp += 1
+            fps.append(p)
+        elif p in truth.supp:
+            fn += 1
+            fns.append(p)
+        else:
+            tn += 1
+    return Confusion(tp, fp, fn, tn, tuple(fps), tuple(fns))
+
+
+def replay(scene: Scene, order, th: Thresholds = Thresholds()) -> tuple[str, ...]:
+    """Blocks (other than the removed ones) that move while the order is carried out, in id order."""
+    world = World(specs_of(scene), scene.ground_z, scene.mu_max)
+    movable = list(scene.movable_ids)
+    start = world.poses(movable)
+    moved: set[str] = set()
+    removed: set[str] = set()
+    for b in order:
+        world.remove(b)
+        removed.add(b)
+        world.step(th.replay_step_s)
+        present = [m for m in movable if m not in removed]
+        for bid, motion in world.moved(start, present).items():
+            if th.exceeded(motion):
+                moved.add(bid)
+    return tuple(sorted(moved, key=id_key))
+
+
+def top_down_order(scene: Scene) -> tuple[str, ...]:
+    """The naive baseline: highest top first, whatever the relations say."""
+    return tuple(sorted(scene.movable_ids, key=lambda b: (-float(scene.block(b).vertices_W[:, 2].max()), id_key(b))))
+
+
+def validate_scene(scene: Scene, *, models=("paper", "cone"), plan: bool = False, th: Thresholds = Thresholds(), jobs=1) -> dict:
+    """The validate document: physics truth, confusion per model, optional plan replay."""
+    from relations.cpsn import contact_network
+    from relscene.analysis import analyze
+
+    t0 = time.perf_counter()
+    analyses = {m: analyze(scene, model=m, jobs=jobs) for m in models}
+    t1 = time.perf_counter()
+    contacts = contact_network(scene)
+    truth = physics_supp(scene, contacts, th)
+    t2 = time.perf_counter()
+    doc = {
+        "scene": scene.name,
+        "thresholds": {"duration_s": th.duration_s, "move_m": th.move_m, "turn_deg": th.turn_deg, "replay_step_s": th.replay_step_s},
+        "pairs": len(truth.pairs),
+        "physics_supp": [list(p) for p in sorted(truth.supp, key=lambda p: (id_key(p[0]), id_key(p[1])))],
+        "unstable": list(truth.unstable),
+        "models": {m: confusion(a.supp.supp, truth).as_dict() for m, a in analyses.items()},
+    }
+    times = {"analysis_s": round(t1 - t0, 4), "physics_s": round(t2 - t1, 4)}
+    if plan:
+        from pddl.unloading import plan_unloading
+        from relscene.planning import task_of
+
+        a = analyses[models[0]]
+        p = plan_unloading(task_of(a))
+        t3 = time.perf_counter()
+        naive = top_down_order(scene)
+        doc["plan"] = {
+            "model": models[0],
+            "status": p.status,
+            "order": list(p.plan),
+            "moved": list(replay(scene, p.plan, th)),
+            "top_down": {"order": list(naive), "moved": list(replay(scene, naive, th))},
+        }
+        times["replay_s"] = round(time.perf_counter() - t3, 4)
+    doc["time_s"] = times
+    return doc

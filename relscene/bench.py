@@ -99,3 +99,17 @@ def table(rows) -> str:
     lines = ["  ".join(k.rjust(w) for k, w in zip(keys, widths))]
     lines += ["  ".join(c.rjust(w) for c, w in zip(row, widths)) for row in cells]
     return "\n".join(lines) + "\n"
+
+
+def totals_text(totals: dict) -> str:
+    """The agreement totals as the README table."""
+    lines = ["| model | TP | FP | FN | precision | recall | F1 |", "| --- | ---: | ---: | ---: | ---: | ---: | ---: |"]
+    for m in ("paper", "cone"):
+        if m in totals:
+            t = totals[m]
+            lines.append(f"| {m} | {t['tp']} | {t['fp']} | {t['fn']} | {t['precision']:.3f} | {t['recall']:.3f} | {t['f1']:.3f} |")
+    lines.append("")
+    lines.append(f"scenes: {totals['scenes']}, without a full safe sequence: {totals['no_safe_sequence']}")
+    lines.append(f"blocks moved replaying the plans: {totals['plan_moved']} (in {totals['plan_scenes_moved']} scenes); "
+                 f"top-down order: {totals['topdown_moved']} (in {totals['topdown_scenes_moved']} scenes)")
+    return "\n".join(lines) + "\n"

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 
 from relations.errors import PlannerError, RelsceneError
@@ -237,6 +238,24 @@ def cmd_bench(args) -> int:
         rows = bench.bench_contacts(sizes, repeats=args.repeats)
     elif args.what == "plan":
         rows = bench.bench_plan(args.sizes or [100, 500, 2000], jobs=args.jobs)
+    elif args.what == "fig6":
+        from relscene import fig6
+
+        preset = fig6.QUICK if args.quick else fig6.FULL
+        out = args.output or "fig6"
+        rows = fig6.run(out, args.sizes or preset["sizes"], args.configs or preset["configs"],
+                        jobs=args.jobs or 1, progress=sys.stderr.isatty())
+        print(f"wrote {os.path.join(out, 'fig6.csv')} and {os.path.join(out, 'fig6.png')} ({len(rows)} configurations)")
+        return 0
+    elif args.what == "agreement":
+        from physics.study import agreement
+
+        out = args.output or "agreement"
+        rows, totals, _ = agreement(os.path.join(out, "scenes"), count=args.configs or 100, jobs=args.jobs or 1)
+        text = bench.table(rows) + "\n" + bench.totals_text(totals)
+        write_atomic(os.path.join(out, "agreement.txt"), text)
+        sys.stdout.write(text)
+        return 0
     else:
         sizes = args.sizes or [20, 50, 100, 200]
         rows = bench.bench_supp(sizes, jobs=args.jobs)
@@ -313,12 +332,14 @@ def build_parser() -> argparse.ArgumentParser:
     _add_model_options(p)
     p.set_defaults(func=cmd_show)
 
-    p = sub.add_parser("bench", help="benchmarks: contacts (CPSN + ACT), supp, or plan")
-    p.add_argument("what", choices=("contacts", "supp", "plan"))
+    p = sub.add_parser("bench", help="benchmarks: contacts, supp, plan; fig6 and agreement (MuJoCo piles)")
+    p.add_argument("what", choices=("contacts", "supp", "plan", "fig6", "agreement"))
+    p.add_argument("--quick", action="store_true", help="fig6: a minute-long preset (N = 5..20, 2 configurations)")
+    p.add_argument("--configs", type=_positive_int, help="fig6: configurations per N (default 20); agreement: piles (default 100)")
     p.add_argument("--sizes", type=_positive_int, nargs="+", help="scene sizes in blocks")
     p.add_argument("--repeats", type=_positive_int, default=5)
     p.add_argument("--jobs", type=_positive_int)
-    p.add_argument("-o", "--output")
+    p.add_argument("-o", "--output", help="output file; fig6 and agreement: output folder")
     p.set_defaults(func=cmd_bench)
     return parser
 

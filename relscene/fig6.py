@@ -1,0 +1,129 @@
+"""The paper's Fig. 6 reproduced on MuJoCo piles: stage times, contact types and relations against N."""
+
+from __future__ import annotations
+
+import csv
+import io
+import os
+import statistics
+import time
+
+from physics.study import ensure_pile
+from physics.validate import physics_supp
+from relations.act import act_relations
+from relations.contacts import ContactType
+from relations.cpsn import contact_network
+from relations.loader import load_scene
+from relscene.files import write_atomic
+from solvers.problem import target_problems
+from solvers.supp import decide_supp
+
+FULL = {"sizes": tuple(range(5, 101, 5)), "configs": 20}
+QUICK = {"sizes": (5, 10, 15, 20), "configs": 2}
+COLUMNS = (
+    "blocks", "seed", "contacts", "polygon", "segment", "point", "act", "supp_paper", "supp_cone",
+    "geometry_s", "supp_paper_s", "supp_cone_s", "physics_s",
+)
+
+
+def measure(path: str, n: int, seed: int, jobs: int = 1) -> dict:
+    """One configuration's row (times in seconds)."""
+    scene = load_scene(path)
+    t0 = time.perf_counter()
+    contacts = contact_network(scene)
+    act = act_relations(contacts, scene.tolerances)
+    t1 = time.perf_counter()
+    problems = target_problems(scene, contacts, act)
+    row = {"blocks": n, "seed": seed, "contacts": len(contacts), "act": len(act)}
+    kinds = [c.type for c in contacts]
+    row["polygon"] = kinds.count(ContactType.FACE_ON_FACE)
+    row["segment"] = kinds.count(ContactType.EDGE_ON_FACE)
+    row["point"] = kinds.count(ContactType.VERTEX_ON_FACE) + kinds.count(ContactType.EDGE_CROSS_EDGE)
+    row["geometry_s"] = t1 - t0
+    for model in ("paper", "cone"):
+        t = time.perf_counter()
+        result = decide_supp(problems, model, scene.mu_max, jobs)
+        row[f"supp_{model}_s"] = time.perf_counter() - t
+        row[f"supp_{model}"] = len(result.supp)
+    t = time.perf_counter()
+    physics_supp(scene, contacts)
+    row["physics_s"] = time.perf_counter() - t
+    return row
+
+
+def run(out: str, sizes, configs: int, seed: int = 0, jobs: int = 1, progress: bool = False) -> list[dict]:
+    """Measure every (N, configuration); writes out/fig6.csv and out/fig6.png; returns the rows."""
+    scenes = os.path.join(out, "scenes")
+    os.makedirs(scenes, exist_ok=True)
+    todo = [(n, seed + 1000 * n + k) for n in sizes for k in range(configs)]
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=len(todo), unit="scene")
+    rows = []
+    for n, s in todo:
+        rows.append(measure(ensure_pile(scenes, n, s), n, s, jobs))
+        if bar:
+            bar.update(1)
+    if bar:
+        bar.close()
+    buf = io.StringIO()
+    w = csv.DictWriter(buf, fieldnames=COLUMNS, lineterminator="\n")
+    w.writeheader()
+    for r in rows:
+        w.writerow({k: (round(v, 6) if isinstance(v, float) else v) for k, v in r.items()})
+    write_atomic(os.path.join(out, "fig6.csv"), buf.getvalue())
+    plot(rows, os.path.join(out, "fig6.png"))
+    return rows
+
+
+def averages(rows, key):
+    sizes = sorted({r["blocks"] for r in rows})
+    return sizes, [statistics.mean(r[key] for r in rows if r["blocks"] == n) for n in sizes]
+
+
+def plot(rows, path: str) -> None:
+    """Fig. 6 a-d (and e: physics check / analysis time) as one PNG."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(2, 3, figsize=(15, 8.5), dpi=100)
+    (a, b, c), (d, e, f) = axes
+    n, geo = averages(rows, "geometry_s")
+    a.plot(n, geo, "o-")
+    a.set_title("(a) geometric analysis (CPSN + ACT)")
+    a.set_ylabel("time (s)")
+    for model, style in (("paper", "o-"), ("cone", "s--")):
+        b.plot(*averages(rows, f"supp_{model}_s"), style, label=f"{model} model")
+    b.set_title("(b) static equilibrium analysis (SUPP)")
+    b.set_ylabel("time (s)")
+    b.legend()
+    for key, label in (("polygon", "polygon (face-on-face)"), ("segment", "segment (edge-on-face)"), ("point", "point (vertex-on-face, edge-cross-edge)")):
+        c.plot(*averages(rows, key), "o-", label=label)
+    c.set_title("(c) contacts by type")
+    c.set_ylabel("average number")
+    c.legend(fontsize=8)
+    for key, label in (("act", "ACT"), ("supp_paper", "SUPP, paper model"), ("supp_cone", "SUPP, cone model")):
+        d.plot(*averages(rows, key), "o-", label=label)
+    d.set_title("(d) relations")
+    d.set_ylabel("average number")
+    d.legend(fontsize=8)
+    _, phys = averages(rows, "physics_s")
+    _, supp = averages(rows, "supp_paper_s")
+    e.plot(n, [p / (g + s) for p, g, s in zip(phys, geo, supp)], "o-")
+    e.set_title("(e) physics check time / analysis time")
+    e.set_ylabel("ratio")
+    f.plot(n, phys, "o-", label="physics check (MuJoCo)")
+    f.plot(n, [g + s for g, s in zip(geo, supp)], "s--", label="analysis (paper model)")
+    f.set_title("(f) physics check against analysis")
+    f.set_ylabel("time (s)")
+    f.legend(fontsize=8)
+    for ax in axes.ravel():
+        ax.set_xlabel("blocks N")
+        ax.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)

@@ -1,0 +1,129 @@
+"""MuJoCo: generated piles at rest, physics SUPP on the paper's scenes, plan replay, pictures."""
+
+import json
+import struct
+
+import numpy as np
+import pytest
+
+from conftest import EXAMPLES
+from physics.mjcf import specs_of
+from physics.pile import pile_scene
+from physics.sim import World
+from physics.validate import confusion, physics_supp, replay, top_down_order
+from relations.cpsn import contact_network
+from relations.loader import dump_scene, load_scene
+from relscene.cli import main
+
+
+def truth(name):
+    sc = load_scene(EXAMPLES / f"{name}.yaml")
+    return physics_supp(sc, contact_network(sc))
+
+
+@pytest.fixture(scope="module")
+def pile(tmp_path_factory):
+    path = tmp_path_factory.mktemp("pile") / "pile.yaml"
+    path.write_text(dump_scene(pile_scene(8, 5)))
+    return path
+
+
+def test_generated_pile_is_deterministic_and_a_valid_scene(pile):
+    assert dump_scene(pile_scene(8, 5)) == pile.read_text()
+    sc = load_scene(pile)  # as written: parses, and contacts raise on interpenetration or floating blocks
+    contact_network(sc)
+    assert sc.open_side == "+x" and [b.id for b in sc.blocks if b.static] == ["wall-back", "wall-left", "wall-right"]
+    assert 0.5 <= sc.mu_max <= 0.8 and len(sc.movable_ids) == 8
+
+
+def test_generated_pile_stays_at_rest_when_simulated_again(pile):
+    sc = load_scene(pile)
+    world = World(specs_of(sc), sc.ground_z, sc.mu_max)
+    start = world.poses()
+    world.step(2.0)
+    motion = world.moved(start, start)
+    assert max(m for m, _ in motion.values()) < 0.01 and max(d for _, d in motion.values()) < 5.0
+
+
+def test_physics_finds_the_counterweight_supports():
+    t = truth("counterweight")
+    assert t.supp == {("A", "B"), ("B", "A"), ("D", "B")} and t.unstable == ()
+
+
+def test_physics_finds_no_support_between_side_by_side_blocks():
+    t = truth("side-by-side")
+    assert t.supp == frozenset() and set(t.pairs) == {("A", "B"), ("B", "A")}
+
+
+def test_confusion_counts():
+    t = truth("counterweight")
+    c = confusion({("A", "B"), ("B", "A"), ("B", "D")}, t)
+    assert (c.tp, c.fp, c.fn, c.tn) == (2, 1, 1, 0)
+    assert c.false_positives == (("B", "D"),) and c.false_negatives == (("D", "B"),)
+    assert c.precision == pytest.approx(2 / 3) and c.recall == pytest.approx(2 / 3)
+
+
+def test_stack_replay_top_down_moves_nothing_and_bottom_first_does():
+    sc = load_scene(EXAMPLES / "stack.yaml")
+    assert top_down_order(sc) == ("2", "1", "0")
+    assert replay(sc, ("2", "1", "0")) == ()
+    assert replay(sc, ("0", "1", "2")) == ("1", "2")
+
+
+def png_size(path):
+    with open(path, "rb") as f:
+        head = f.read(24)
+    assert head[:8] == b"\x89PNG\r\n\x1a\n"
+    return struct.unpack(">II", head[16:24])
+
+
+@pytest.mark.parametrize("flags", [[], ["--plan"], ["--graph"]])
+def test_show_writes_a_png_of_the_expected_size(tmp_path, flags):
+    out = tmp_path / "scene.png"
+    assert main(["show", str(EXAMPLES / "two-on-one.yaml"), "-o", str(out), "--jobs", "1"] + flags) == 0
+    assert png_size(out) == (800, 600) and out.stat().st_size > 10_000
+
+
+def test_show_refuses_an_unknown_picture_type(tmp_path, capsys):
+    assert main(["show", str(EXAMPLES / "stack.yaml"), "-o", str(tmp_path / "x.txt")]) == 2
+    assert "expected a .png, .svg or .pdf file" in capsys.readouterr().err
+
+
+def test_validate_cli_json(capsys):
+    assert main(["validate", str(EXAMPLES / "counterweight.yaml"), "--json", "--plan"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["models"]["paper"]["f1"] == 1.0 and doc["models"]["cone"]["f1"] == 1.0
+    assert doc["plan"]["status"] == "no-safe-sequence" and doc["plan"]["moved"] == []
+    assert doc["plan"]["top_down"]["moved"] == ["B"]  # taking the counterweight A first drops the plank
+
+
+def test_generate_pile_cli_with_a_config_file(tmp_path, capsys):
+    cfg = tmp_path / "pile.yaml"
+    cfg.write_text("size: [0.2, 0.3]\nfriction: [0.6, 0.6]\n")
+    out = tmp_path / "scene.yaml"
+    assert main(["generate", "--kind", "pile", "--blocks", "4", "--seed", "1", "--config", str(cfg), "-o", str(out)]) == 0
+    sc = load_scene(out)
+    assert sc.mu_max == pytest.approx(0.6)
+    assert all(0.2 <= s <= 0.3 for b in sc.blocks if not b.static for s in b.size)
+    cfg.write_text("size: [0.3, 0.2]\n")
+    assert main(["generate", "--kind", "pile", "--blocks", "4", "--config", str(cfg)]) == 2
+    assert "size: expected min <= max" in capsys.readouterr().err
+
+
+@pytest.mark.slow
+def test_pile_of_thirty_at_rest():
+    sc = pile_scene(30, 11)
+    contact_network(sc)
+    world = World(specs_of(sc), sc.ground_z, sc.mu_max)
+    start = world.poses()
+    world.step(2.0)
+    assert max(m for m, _ in world.moved(start, start).values()) < 0.01
+
+
+def test_fig6_writes_csv_and_png(tmp_path):
+    from relscene import fig6
+
+    rows = fig6.run(str(tmp_path), sizes=(5,), configs=1)
+    assert len(rows) == 1 and rows[0]["blocks"] == 5
+    assert (tmp_path / "fig6.csv").read_text().splitlines()[0].split(",") == list(fig6.COLUMNS)
+    assert png_size(tmp_path / "fig6.png") == (1500, 850)

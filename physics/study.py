@@ -26,18 +26,22 @@ def ensure_pile(folder: str, n: int, seed: int) -> str:
 def _one(args):
     folder, n, seed, models = args
     path = ensure_pile(folder, n, seed)
-    doc = validate_scene(load_scene(path), models=models, plan=True, th=Thresholds())
+    doc = validate_scene(load_scene(path), models=models, plan=True, plan_models=PLAN_MODELS, th=Thresholds())
     row = {"scene": os.path.basename(path), "blocks": n, "pairs": doc["pairs"], "unstable": len(doc["unstable"])}
     for m, c in doc["models"].items():
         row.update({f"{m}_tp": c["tp"], f"{m}_fp": c["fp"], f"{m}_fn": c["fn"], f"{m}_tn": c["tn"]})
-    row["plan_status"] = doc["plan"]["status"]
-    row["plan_moved"] = len(doc["plan"]["moved"])
-    row["topdown_moved"] = len(doc["plan"]["top_down"]["moved"])
+    for m, p in doc["plans"].items():
+        row[f"plan_{m}_status"] = p["status"]
+        row[f"plan_{m}_moved"] = len(p["moved"])
+    row["topdown_moved"] = len(doc["top_down"]["moved"])
     row.update(doc["time_s"])
     return row, doc
 
 
-def agreement(folder: str, count: int = 100, sizes=(6, 30), seed: int = 0, models=("paper", "cone"), jobs: int = 1, progress=None):
+PLAN_MODELS = ("paper", "elastic")
+
+
+def agreement(folder: str, count: int = 100, sizes=(6, 30), seed: int = 0, models=("paper", "cone", "elastic"), jobs: int = 1, progress=None):
     """Rows per pile and the totals: micro-averaged precision, recall, F1; blocks moved by plans."""
     lo, hi = sizes
     tasks = [(folder, lo + (i * 7) % (hi - lo + 1), seed + i, models) for i in range(count)]
@@ -62,10 +66,11 @@ def agreement(folder: str, count: int = 100, sizes=(6, 30), seed: int = 0, model
         p = tp / (tp + fp) if tp + fp else 1.0
         rc = tp / (tp + fn) if tp + fn else 1.0
         totals[m] = {"tp": tp, "fp": fp, "fn": fn, "precision": p, "recall": rc, "f1": 2 * p * rc / (p + rc) if p + rc else 0.0}
-    totals["plan_moved"] = sum(r["plan_moved"] for r in rows)
+    for m in PLAN_MODELS:
+        totals[f"plan_{m}_moved"] = sum(r[f"plan_{m}_moved"] for r in rows)
+        totals[f"plan_{m}_scenes_moved"] = sum(1 for r in rows if r[f"plan_{m}_moved"])
+        totals[f"plan_{m}_no_safe_sequence"] = sum(1 for r in rows if r[f"plan_{m}_status"] != "solved")
     totals["topdown_moved"] = sum(r["topdown_moved"] for r in rows)
-    totals["plan_scenes_moved"] = sum(1 for r in rows if r["plan_moved"])
     totals["topdown_scenes_moved"] = sum(1 for r in rows if r["topdown_moved"])
     totals["scenes"] = len(rows)
-    totals["no_safe_sequence"] = sum(1 for r in rows if r["plan_status"] != "solved")
     return rows, totals, [d for _, d in results]

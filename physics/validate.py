@@ -159,13 +159,18 @@ def top_down_order(scene: Scene) -> tuple[str, ...]:
     return tuple(sorted(scene.movable_ids, key=lambda b: (-float(scene.block(b).vertices_W[:, 2].max()), id_key(b))))
 
 
-def validate_scene(scene: Scene, *, models=("paper", "cone"), plan: bool = False, th: Thresholds = Thresholds(), jobs=1) -> dict:
-    """The validate document: physics truth, confusion per model, optional plan replay."""
+def validate_scene(scene: Scene, *, models=("paper", "cone", "elastic"), plan: bool = False, plan_models=("paper",),
+                   th: Thresholds = Thresholds(), jobs=1) -> dict:
+    """The validate document: physics truth, confusion per model, optional plan replays.
+
+    plan: replay the unloading order planned from each of plan_models' relations,
+    and the naive top-down order, counting the blocks that move.
+    """
     from relations.cpsn import contact_network
     from relscene.analysis import analyze
 
     t0 = time.perf_counter()
-    analyses = {m: analyze(scene, model=m, jobs=jobs) for m in models}
+    analyses = {m: analyze(scene, model=m, jobs=jobs) for m in dict.fromkeys(tuple(models) + (tuple(plan_models) if plan else ()))}
     t1 = time.perf_counter()
     contacts = contact_network(scene)
     truth = physics_supp(scene, contacts, th)
@@ -176,24 +181,20 @@ def validate_scene(scene: Scene, *, models=("paper", "cone"), plan: bool = False
         "pairs": len(truth.pairs),
         "physics_supp": [list(p) for p in sorted(truth.supp, key=lambda p: (id_key(p[0]), id_key(p[1])))],
         "unstable": list(truth.unstable),
-        "models": {m: confusion(a.supp.supp, truth).as_dict() for m, a in analyses.items()},
+        "models": {m: confusion(analyses[m].supp.supp, truth).as_dict() for m in models},
     }
     times = {"analysis_s": round(t1 - t0, 4), "physics_s": round(t2 - t1, 4)}
     if plan:
         from pddl.unloading import plan_unloading
         from relscene.planning import task_of
 
-        a = analyses[models[0]]
-        p = plan_unloading(task_of(a))
         t3 = time.perf_counter()
+        doc["plans"] = {}
+        for m in plan_models:
+            p = plan_unloading(task_of(analyses[m]))
+            doc["plans"][m] = {"status": p.status, "order": list(p.plan), "moved": list(replay(scene, p.plan, th))}
         naive = top_down_order(scene)
-        doc["plan"] = {
-            "model": models[0],
-            "status": p.status,
-            "order": list(p.plan),
-            "moved": list(replay(scene, p.plan, th)),
-            "top_down": {"order": list(naive), "moved": list(replay(scene, naive, th))},
-        }
+        doc["top_down"] = {"order": list(naive), "moved": list(replay(scene, naive, th))}
         times["replay_s"] = round(time.perf_counter() - t3, 4)
     doc["time_s"] = times
     return doc

@@ -20,6 +20,9 @@ GROUND_THICKNESS = 1.0  # metres below the ground plane; only its top face matte
 GROUND_MARGIN = 1.0  # metres the ground extends beyond every block
 
 
+_CORNER_SIGNS = np.array([[1 if i >> k & 1 else -1 for k in range(3)] for i in range(8)], dtype=float)
+
+
 def _frozen(a) -> np.ndarray:
     a = np.array(a, dtype=float)
     a.setflags(write=False)
@@ -59,11 +62,12 @@ class Block:
         """(3,) half edge lengths."""
         return self.size / 2.0
 
-    @property
+    @functools.cached_property
     def vertices_W(self) -> np.ndarray:
         """(8, 3) corners in the world; corner i has sign bit k of i set for +x_k."""
-        signs = np.array([[1 if i >> k & 1 else -1 for k in range(3)] for i in range(8)], dtype=float)
-        return self.p_WB + (signs * self.half) @ self.R_WB.T
+        V = self.p_WB + (_CORNER_SIGNS * self.half) @ self.R_WB.T
+        V.setflags(write=False)
+        return V
 
     @property
     def volume(self) -> float:
@@ -90,12 +94,18 @@ class Scene:
     open_side: str | None = None  # "+x", "-x", "+y" or "-y": the container's door, where a robot reaches in
 
     def block(self, block_id: str) -> Block:
-        for b in self.all_blocks():
-            if b.id == block_id:
-                return b
-        raise KeyError(block_id)
+        """The block (or the ground) with this id; KeyError if none."""
+        return self._by_id[block_id]
+
+    @functools.cached_property
+    def _by_id(self) -> dict[str, Block]:
+        return {b.id: b for b in self.all_blocks()}
 
     def ground_block(self) -> Block | None:
+        return self._ground
+
+    @functools.cached_property
+    def _ground(self) -> Block | None:
         """The flat ground as a static box whose top face is the plane z = ground_z."""
         if self.ground_z is None:
             return None
@@ -111,6 +121,10 @@ class Scene:
 
     def all_blocks(self) -> tuple[Block, ...]:
         """The blocks followed by the ground block, if any."""
+        return self._all
+
+    @functools.cached_property
+    def _all(self) -> tuple[Block, ...]:
         g = self.ground_block()
         return self.blocks + ((g,) if g is not None else ())
 

@@ -102,14 +102,19 @@ def table(rows) -> str:
 
 
 def totals_text(totals: dict) -> str:
-    """The agreement totals as the README table."""
+    """The agreement totals as the README tables."""
     lines = ["| model | TP | FP | FN | precision | recall | F1 |", "| --- | ---: | ---: | ---: | ---: | ---: | ---: |"]
-    for m in ("paper", "cone"):
+    for m in ("paper", "cone", "elastic"):
         if m in totals:
             t = totals[m]
             lines.append(f"| {m} | {t['tp']} | {t['fp']} | {t['fn']} | {t['precision']:.3f} | {t['recall']:.3f} | {t['f1']:.3f} |")
+    lines += ["", "| unloading order | blocks moved | scenes with a block moved | scenes without a full safe sequence |",
+              "| --- | ---: | ---: | ---: |"]
+    for m in ("paper", "elastic"):
+        if f"plan_{m}_moved" in totals:
+            lines.append(f"| planned ({m} relations) | {totals[f'plan_{m}_moved']} | {totals[f'plan_{m}_scenes_moved']} | "
+                         f"{totals[f'plan_{m}_no_safe_sequence']} |")
+    lines.append(f"| top-down (highest first) | {totals['topdown_moved']} | {totals['topdown_scenes_moved']} | - |")
     lines.append("")
-    lines.append(f"scenes: {totals['scenes']}, without a full safe sequence: {totals['no_safe_sequence']}")
-    lines.append(f"blocks moved replaying the plans: {totals['plan_moved']} (in {totals['plan_scenes_moved']} scenes); "
-                 f"top-down order: {totals['topdown_moved']} (in {totals['topdown_scenes_moved']} scenes)")
+    lines.append(f"scenes: {totals['scenes']}")
     return "\n".join(lines) + "\n"

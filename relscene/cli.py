@@ -185,7 +185,7 @@ def cmd_validate(args) -> int:
         from dataclasses import replace
 
         scene = replace(scene, mu_max=args.mu_max)
-    doc = validate_scene(scene, plan=args.plan, jobs=args.jobs)
+    doc = validate_scene(scene, plan=args.plan, plan_models=(args.model,), jobs=args.jobs)
     if args.json:
         text = dumps(doc)
     else:
@@ -200,10 +200,11 @@ def cmd_validate(args) -> int:
                 lines.append("       SUPP here, not in physics: " + ", ".join(f"{z}->{x}" for z, x in c["false_positives"]))
             if c["false_negatives"]:
                 lines.append("       SUPP in physics, not here: " + ", ".join(f"{z}->{x}" for z, x in c["false_negatives"]))
-        if "plan" in doc:
-            p = doc["plan"]
-            lines.append(f"plan ({p['status']}): {', '.join(p['order']) or 'nothing'}; moved: {', '.join(p['moved']) or 'none'}")
-            lines.append(f"top-down baseline: moved: {', '.join(p['top_down']['moved']) or 'none'}")
+        for m, p in doc.get("plans", {}).items():
+            lines.append(f"plan from the {m} relations ({p['status']}): {', '.join(p['order']) or 'nothing'}; "
+                         f"moved: {', '.join(p['moved']) or 'none'}")
+        if "top_down" in doc:
+            lines.append(f"top-down baseline: moved: {', '.join(doc['top_down']['moved']) or 'none'}")
         text = "\n".join(lines) + "\n"
     _emit(text, args.output)
     return 0
@@ -318,6 +319,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("validate", help="SUPP and plans against MuJoCo physics")
     p.add_argument("scene", help="scene file (YAML)")
     p.add_argument("--plan", action="store_true", help="also replay the planned unloading order (and a top-down one)")
+    p.add_argument("--model", choices=MODELS, default="paper", help="relations the replayed plan comes from")
     p.add_argument("--json", action="store_true")
     p.add_argument("--mu-max", type=_positive_float, help="friction in the analysis and the simulation")
     p.add_argument("--jobs", type=_positive_int, default=1)

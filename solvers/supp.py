@@ -13,11 +13,15 @@ yields no SUPP.
 
 ``cone`` model: the Coulomb-cone SOCP decides exactly (``certificate``).
 
+``elastic`` model: compliant contacts without pre-load (solvers.elastic), a
+local least-squares solve per decision (``elastic``).
+
 Observed-scene consistency: X is first checked with all neighbours present.
-Where the paper's model has no equilibrium even then (pose noise, or its case
-(b) letting an acting block push only straight down), X is listed as
-``inconsistent`` and its relations are decided with the cone model; where the
-cone model has none either, no SUPP is decided for X (``unknown``).
+Where the paper's (or the elastic) model has no equilibrium even then (pose
+noise, or the paper's case (b) letting an acting block push only straight
+down), X is listed as ``inconsistent`` and its relations are decided with the
+cone model; where the cone model has none either, no SUPP is decided for X
+(``unknown``).
 """
 
 from __future__ import annotations
@@ -30,7 +34,7 @@ from relations.scene import id_key
 from solvers.conic import RESIDUAL_TOL, ConicProgram, Status, coherent_friction, residual
 from solvers.problem import TargetProblem
 
-MODELS = ("paper", "cone")
+MODELS = ("paper", "cone", "elastic")
 
 
 @dataclass(frozen=True)
@@ -41,7 +45,7 @@ class Decision:
     target: str
     supp: bool | None
     model: str
-    decided_by: str  # "certificate" | "ipopt" | "unknown"
+    decided_by: str  # "certificate" | "ipopt" | "elastic" | "unknown"
     detail: str
 
 
@@ -104,12 +108,28 @@ class _ConeTarget:
         return res.status == Status.FEASIBLE, "certificate", f"cone SOCP: {res.solver_status}"
 
 
+class _ElasticTarget:
+    """The elastic (compliant, no pre-load) model for one target: a local solve per removal."""
+
+    def __init__(self, problem: TargetProblem, mu_max: float):
+        from solvers.elastic import ElasticProgram
+
+        self.program = ElasticProgram(problem, mu_max)
+
+    def feasible(self, removed: frozenset[str]) -> tuple[bool | None, str, str]:
+        res = self.program.solve(removed)
+        if res.status == Status.UNKNOWN:
+            return None, "unknown", f"elastic: {res.solver_status}"
+        return res.status == Status.FEASIBLE, "elastic", f"elastic: {res.solver_status}"
+
+
 def decide_target(problem: TargetProblem, model: str, mu_max: float) -> TargetOutcome:
     """Every SUPP decision for one target block."""
     if model not in MODELS:
         raise ValueError(f"unknown model {model!r}")
     inconsistent = None
     paper = _PaperTarget(problem, mu_max) if model == "paper" else None
+    elastic = _ElasticTarget(problem, mu_max) if model == "elastic" else None
 
 
     def cone(removed):  # built on first use: the paper model needs it only for inconsistent targets
@@ -118,10 +138,10 @@ def decide_target(problem: TargetProblem, model: str, mu_max: float) -> TargetOu
         return cone_target.feasible(removed)
 
     cone_target = None
-    feasible_fn, used = (paper.feasible, "paper") if paper else (cone, "cone")
+    feasible_fn, used = (paper.feasible, "paper") if paper else (elastic.feasible, "elastic") if elastic else (cone, "cone")
     ok, how, detail = feasible_fn(frozenset())
-    if ok is not True and used == "paper":
-        inconsistent = f"paper model has no equilibrium as observed ({detail}); decided with the cone model"
+    if ok is not True and used != "cone":
+        inconsistent = f"{used} model has no equilibrium as observed ({detail}); decided with the cone model"
         feasible_fn, used = cone, "cone"
         ok, how, detail = cone(frozenset())
     if ok is not True:

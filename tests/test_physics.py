@@ -92,9 +92,9 @@ def test_show_refuses_an_unknown_picture_type(tmp_path, capsys):
 def test_validate_cli_json(capsys):
     assert main(["validate", str(EXAMPLES / "counterweight.yaml"), "--json", "--plan"]) == 0
     doc = json.loads(capsys.readouterr().out)
-    assert doc["models"]["paper"]["f1"] == 1.0 and doc["models"]["cone"]["f1"] == 1.0
-    assert doc["plan"]["status"] == "no-safe-sequence" and doc["plan"]["moved"] == []
-    assert doc["plan"]["top_down"]["moved"] == ["B"]  # taking the counterweight A first drops the plank
+    assert all(doc["models"][m]["f1"] == 1.0 for m in ("paper", "cone", "elastic"))
+    assert doc["plans"]["paper"]["status"] == "no-safe-sequence" and doc["plans"]["paper"]["moved"] == []
+    assert doc["top_down"]["moved"] == ["B"]  # taking the counterweight A first drops the plank
 
 
 def test_generate_pile_cli_with_a_config_file(tmp_path, capsys):

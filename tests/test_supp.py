@@ -30,13 +30,13 @@ def problems_of(name):
     return sc, target_problems(sc, cs, act_relations(cs, sc.tolerances))
 
 
-@pytest.mark.parametrize("model", ["paper", "cone"])
+@pytest.mark.parametrize("model", ["paper", "cone", "elastic"])
 @pytest.mark.parametrize("name", sorted(EXPECTED))
 def test_example_supp_sets(name, model):
     a = analyze(load_scene(EXAMPLES / f"{name}.yaml"), model=model, jobs=1)
     assert set(a.supp.supp) == EXPECTED[name]
     assert all(d.supp is not None for d in a.supp.decisions)
-    assert {d.decided_by for d in a.supp.decisions} <= {"certificate", "ipopt", "unknown"}
+    assert {d.decided_by for d in a.supp.decisions} <= {"certificate", "ipopt", "elastic", "unknown"}
 
 
 def test_stack_every_act_has_its_supp():
@@ -110,3 +110,19 @@ def test_parallel_equals_serial():
         serial = decide_supp(problems, model, sc.mu_max, jobs=1)
         parallel = decide_supp(problems, model, sc.mu_max, jobs=2)
         assert serial == parallel
+
+
+def test_elastic_model_has_no_squeeze():
+    """A block between two fixed neighbours touching only its sides: the cone lets them squeeze it, physics does not."""
+    from conftest import box, scene
+
+    sc = scene(
+        box("L", [0.2, 0.4, 0.4], [-0.2, 0, 0.2]), box("R", [0.2, 0.4, 0.4], [0.2, 0, 0.2]),
+        box("X", [0.2, 0.4, 0.2], [0.0, 0, 0.3]), box("S", [0.2, 0.4, 0.2], [0.0, 0, 0.1]),
+    )
+    cs = contact_network(sc)
+    problems = {p.target: p for p in target_problems(sc, cs, act_relations(cs, sc.tolerances))}
+    cone = decide_target(problems["X"], "cone", 0.5)
+    elastic = decide_target(problems["X"], "elastic", 0.5)
+    assert {d.supporter: d.supp for d in cone.decisions}["S"] is False  # L and R squeeze X: "stays"
+    assert {d.supporter: d.supp for d in elastic.decisions}["S"] is True  # nothing presses into L or R: X falls

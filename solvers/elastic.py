@@ -1,0 +1,122 @@
+"""The elastic model: the contact forces that the target's own small motion under its weight produces.
+
+The convex models accept any force system in the friction cones that balances
+the target's weight. That includes *self-stress*: two neighbours squeezing the
+target, or a block above pressing it down, so hard that friction carries it.
+Blocks that merely rest on each other hold no such pre-load: in physics (MuJoCo
+and real piles) a contact pushes only where the target, settling under its
+own weight, presses into it. Against MuJoCo, most of the cone model's misses
+were such forces (see README, "Agreement with physics").
+
+This model makes contacts compliant, as physics does. Every force point is a
+linear spring, normal and tangential (stiffness 1: only force ratios matter),
+compression-only, with Coulomb's law capping the tangential force at
+mu_max times the normal one (beyond, the point slides and friction is that
+cap, against the slip). The target's small rigid displacement delta = (d, theta)
+must make the springs balance its weight:
+
+    sum_i J_i^T f_i(delta) = (0, 0, 1, 0, 0, 0),   J_i = [I, -[r_i]x]
+
+f_i(delta) is continuous and piecewise smooth (the tangential trial force is
+projected back onto the friction disk, a radial return), so the six equations
+are solved in the least-squares sense (scipy's Levenberg-Marquardt) from a few
+starting displacements. No zero residual means the target cannot stay: it
+tips, slides or falls. Like Ipopt, this is a local search: its "no solution"
+is not a proof, and the observed scene is checked first (solvers.supp).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from scipy.optimize import least_squares
+
+from solvers.conic import RESIDUAL_TOL, ConicResult, Status, _basis
+from solvers.problem import TargetProblem
+
+WEIGHT = np.array([0.0, 0.0, 1.0, 0.0, 0.0, 0.0])  # generalised force the contacts must supply
+
+
+def _skew(r: np.ndarray) -> np.ndarray:
+    return np.array([[0, -r[2], r[1]], [r[2], 0, -r[0]], [-r[1], r[0], 0]])
+
+
+class ElasticProgram:
+    """One target's compliant-contact equilibrium, solved per set of removed neighbours."""
+
+    def __init__(self, problem: TargetProblem, mu_max: float):
+        self.problem, self.mu_max = problem, mu_max
+        self.points = []  # (other, J (3, 6), n (3,), T (3, 2))
+        s = problem.scale
+        for g in problem.groups:
+            e1, e2 = _basis(g.n)
+            T = np.column_stack([e1, e2])
+            for r in g.r:
+                # theta scaled by the target's size keeps the 6x6 systems well conditioned
+                J = np.hstack([np.eye(3), -_skew(r) * s])
+                self.points.append((g.other, J, g.n, T))
+
+    def solve(self, removed: frozenset[str] = frozenset()) -> ConicResult:
+        pts = [p for p in self.points if p[0] not in removed]
+        if not pts:
+            return ConicResult(Status.INFEASIBLE, "no contacts left", {})
+        J = np.stack([p[1] for p in pts])  # (m, 3, 6)
+        N = np.stack([p[2] for p in pts])  # (m, 3)
+        T = np.stack([p[3] for p in pts])  # (m, 3, 2)
+        B = np.einsum("mi,mij->mj", N, J)  # compression p_i = -B_i . delta
+        JT = np.einsum("mik,mij->mkj", T, J)  # tangential displacement s_i = JT_i . delta
+        mu = self.mu_max
+
+        def point_forces(delta):
+            p = np.maximum(0.0, -B @ delta)
+            trial = -np.einsum("mkj,j->mk", JT, delta)  # elastic tangential force
+            norm = np.linalg.norm(trial, axis=1)
+            cap = mu * p
+            scale = np.where(norm > cap, cap / np.where(norm > 0, norm, 1.0), 1.0)  # radial return onto the disk
+            return p, trial * scale[:, None]
+
+        def residual(delta):
+            p, ft = point_forces(delta)
+            f = p[:, None] * N + np.einsum("mik,mk->mi", T, ft)
+            return np.einsum("mij,mi->j", J, f) - WEIGHT
+
+        def jacobian(delta):
+            pressed = (-B @ delta) > 0
+            p = np.where(pressed, -B @ delta, 0.0)
+            dp = np.where(pressed[:, None], -B, 0.0)  # (m, 6)
+            trial = -np.einsum("mkj,j->mk", JT, delta)
+            dtrial = -JT  # (m, 2, 6)
+            norm = np.linalg.norm(trial, axis=1)
+            cap = mu * p
+            slide = norm > cap
+            safe = np.where(norm > 0, norm, 1.0)
+            u = trial / safe[:, None]
+            # sliding: ft = cap u; d ft = u d cap + cap / |trial| (I - u u^T) d trial
+            proj = np.eye(2)[None] - np.einsum("mk,ml->mkl", u, u)
+            dslide = np.einsum("mk,mj->mkj", u, mu * dp) + (cap / safe)[:, None, None] * np.einsum("mkl,mlj->mkj", proj, dtrial)
+            dft = np.where(slide[:, None, None], dslide, dtrial)
+            df = np.einsum("mi,mj->mij", N, dp) + np.einsum("mik,mkj->mij", T, dft)  # (m, 3, 6)
+            return np.einsum("mik,mij->kj", J, df)
+
+        best = None
+        m = len(pts)
+        for start in _STARTS:
+            sol = least_squares(residual, start / m, jac=jacobian, method="lm", xtol=1e-14, ftol=1e-14, gtol=1e-14, max_nfev=200)
+            r = float(np.abs(sol.fun).max())
+            if best is None or r < best[0]:
+                best = (r, sol.x)
+            if r <= RESIDUAL_TOL:
+                break
+        r, delta = best
+        if r > RESIDUAL_TOL:
+            return ConicResult(Status.INFEASIBLE, f"no compliant equilibrium (residual {r:.1e})", {})
+        p, ft = point_forces(delta)
+        forces: dict[str, list] = {}
+        for i, (other, _, n, Ti) in enumerate(pts):
+            forces.setdefault(other, []).append(p[i] * n + Ti @ ft[i])
+        return ConicResult(Status.FEASIBLE, "compliant equilibrium", {k: np.array(v) for k, v in forces.items()})
+
+
+# starting displacements: straight down, then down with a small turn about each horizontal axis
+_STARTS = [np.array([0, 0, -1.0, 0, 0, 0]), np.array([0, 0, -1.0, 0.3, 0, 0]), np.array([0, 0, -1.0, 0, 0.3, 0]),
+           np.array([0, 0, -1.0, -0.3, 0, 0]), np.array([0, 0, -1.0, 0, -0.3, 0])]

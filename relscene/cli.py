@@ -47,12 +47,17 @@ def _add_model_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--jobs", type=_positive_int, help="worker processes for SUPP (default: all cores)")
 
 
-def cmd_analyze(args) -> int:
+def _analysis(args):
     from relscene.analysis import analyze
+
+    return analyze(load_scene(args.scene), model=args.model, mu_max=args.mu_max, jobs=args.jobs)
+
+
+def cmd_analyze(args) -> int:
     from relscene.report import document, dumps, graph, summary
 
-    scene = load_scene(args.scene)
-    a = analyze(scene, model=args.model, mu_max=args.mu_max, jobs=args.jobs)
+    a = _analysis(args)
+    scene = a.scene
     if args.format == "graphml":
         text = graph_to_graphml(graph(a))
     elif args.format == "dot":
@@ -63,13 +68,6 @@ def cmd_analyze(args) -> int:
         text = summary(a)
     _emit(text, args.output)
     return 0
-
-
-def _analysis(args):
-    from relscene.analysis import analyze
-
-    scene = load_scene(args.scene)
-    return analyze(scene, model=args.model, mu_max=args.mu_max, jobs=args.jobs)
 
 
 def cmd_export(args) -> int:
@@ -211,13 +209,12 @@ def cmd_validate(args) -> int:
 
 
 def cmd_show(args) -> int:
-    from relscene.analysis import analyze
     from relscene.pictures import draw_graph, draw_scene
 
     if not args.output.lower().endswith((".png", ".svg", ".pdf")):
         print(f"relscene: -o {args.output}: expected a .png, .svg or .pdf file", file=sys.stderr)
         return 2
-    a = analyze(load_scene(args.scene), model=args.model, mu_max=args.mu_max, jobs=args.jobs)
+    a = _analysis(args)
     if args.graph:
         draw_graph(a, args.output)
     else:

@@ -131,6 +131,30 @@ def violations(task: UnloadingTask, order) -> list[str]:
 ENCODINGS = ("grounded", "lifted")
 
 
+def _encode(task: UnloadingTask, names: dict[str, str], encoding: str):
+    """(problem, block id of a plan action, actions removing given blocks) for an encoding."""
+    if encoding == "grounded":
+        problem, action_block = build_grounded(task, names)
+
+        def block_of(action):
+            return action_block[action.action.name]
+
+        def actions_of(blocks):
+            return grounded_actions(problem, [f"remove_{names[b]}" for b in blocks])
+
+        return problem, block_of, actions_of
+    problem = build_problem(task, names)
+    by_name = {v: k for k, v in names.items()}
+
+    def block_of(action):  # noqa: F811 - one per encoding
+        return by_name[action.actual_parameters[0].object().name]
+
+    def actions_of(blocks):  # noqa: F811
+        return lifted_actions(problem, [names[b] for b in blocks])
+
+    return problem, block_of, actions_of
+
+
 def plan_unloading(task: UnloadingTask, planner: str | None = None, encoding: str = "grounded") -> UnloadingPlan:
     """The safe unloading plan of a task (goal: task.goal, or every movable block).
 
@@ -155,20 +179,12 @@ def plan_unloading(task: UnloadingTask, planner: str | None = None, encoding: st
     times["cycles_s"] = time.perf_counter() - t0
 
     names = pddl_names(task.blocks)
-    by_name = {v: k for k, v in names.items()}
     order: tuple[str, ...] = ()
     optimal = False
     valid = True  # the empty plan
     if reachable:
         sub = task.with_goal(reachable)
-        if encoding == "grounded":
-            problem, action_block = build_grounded(sub, names)
-            block_of = lambda a: action_block[a.action.name]  # noqa: E731
-            actions_of = lambda bs: grounded_actions(problem, [f"remove_{names[b]}" for b in bs])  # noqa: E731
-        else:
-            problem = build_problem(sub, names)
-            block_of = lambda a: by_name[a.actual_parameters[0].object().name]  # noqa: E731
-            actions_of = lambda bs: lifted_actions(problem, [names[b] for b in bs])  # noqa: E731
+        problem, block_of, actions_of = _encode(sub, names, encoding)
         outcome = solve(problem, planner, optimal=explicit)
         times["planner_s"] = outcome.time_s
         if outcome.status != "solved":

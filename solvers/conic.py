@@ -136,22 +136,27 @@ class ConicProgram:
 
         rows_i, cols_i, vals = [], [], []
         dense = S[:rank, None] * Vt[:rank]
-        r_eq, c_eq = np.nonzero(np.ones_like(dense, dtype=bool))
-        rows_i.append(r_eq), cols_i.append(c_eq), vals.append(dense.ravel())
+        r_eq, c_eq = np.indices(dense.shape)
+        rows_i.append(r_eq.ravel())
+        cols_i.append(c_eq.ravel())
+        vals.append(dense.ravel())
         row = rank
         cones = [clarabel.ZeroConeT(rank)]
         if len(ray_cols):
-            rows_i.append(row + np.arange(len(ray_cols))), cols_i.append(ray_cols), vals.append(-np.ones(len(ray_cols)))
+            rows_i.append(row + np.arange(len(ray_cols)))
+            cols_i.append(ray_cols)
+            vals.append(-np.ones(len(ray_cols)))
             row += len(ray_cols)
             cones.append(clarabel.NonnegativeConeT(len(ray_cols)))
-        for heads in ([self.mu_max, "friction"], [1.0, "epigraph"])[: 1 + bool(n_soc)]:
-            scale_head, which = heads
+        # one second-order cone (head, t1, t2) per Coulomb point: the friction cone
+        # (mu_max fn, t1, t2), and with min_friction the epigraph (tau, t1, t2)
+        heads = [(soc_cols, self.mu_max)] + ([(nvar + np.arange(len(soc_cols)), 1.0)] if n_soc else [])
+        for head_cols, head_scale in heads:
             q = len(soc_cols)
             base = row + 3 * np.arange(q)
-            head_cols = soc_cols if which == "friction" else nvar + np.arange(q)
             rows_i += [base, base + 1, base + 2]
             cols_i += [head_cols, soc_cols + 1, soc_cols + 2]
-            vals += [np.full(q, -scale_head), -np.ones(q), -np.ones(q)]
+            vals += [np.full(q, -head_scale), -np.ones(q), -np.ones(q)]
             row += 3 * q
             cones += [clarabel.SecondOrderConeT(3)] * q
         A = sparse.csc_matrix((np.concatenate(vals), (np.concatenate(rows_i), np.concatenate(cols_i))), shape=(row, ntot))

@@ -32,6 +32,8 @@ from relations.scene import id_key
 
 get_environment().credits_stream = None  # engines print banners otherwise
 DOMAIN_NAME = "safe-unloading"
+# unified-planning's compilers that take the universal precondition away
+GROUNDING_STEPS = (("up_quantifiers_remover", CompilationKind.QUANTIFIERS_REMOVING), ("up_grounder", CompilationKind.GROUNDING))
 
 
 def _domain(problem_name: str):
@@ -121,8 +123,7 @@ def ground_problem(problem: Problem):
     compiled problem into one of the lifted problem. Negative conditions are
     compiled away too when an engine needs that (see pddl.planners).
     """
-    steps = [("up_quantifiers_remover", CompilationKind.QUANTIFIERS_REMOVING), ("up_grounder", CompilationKind.GROUNDING)]
-    return compile_chain(problem, steps)
+    return compile_chain(problem, GROUNDING_STEPS)
 
 
 def compile_chain(problem: Problem, steps):

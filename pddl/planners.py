@@ -9,7 +9,7 @@ from unified_planning.engines import CompilationKind, PlanGenerationResultStatus
 from unified_planning.plans import ActionInstance, SequentialPlan
 from unified_planning.shortcuts import MinimizeSequentialPlanLength, OneshotPlanner, PlanValidator, get_environment
 
-from pddl.model import compile_chain
+from pddl.model import GROUNDING_STEPS, compile_chain
 from relations.errors import PlannerError
 
 DEFAULT_PLANNER = "fast-downward"  # lama-first; takes the lifted domain (its translator makes axioms of the forall)
@@ -21,12 +21,8 @@ UNSOLVABLE = (PlanGenerationResultStatus.UNSOLVABLE_PROVEN, PlanGenerationResult
 # tried in order until the engine supports the problem's kind
 COMPILATIONS = (
     (),
-    (("up_quantifiers_remover", CompilationKind.QUANTIFIERS_REMOVING), ("up_grounder", CompilationKind.GROUNDING)),
-    (
-        ("up_quantifiers_remover", CompilationKind.QUANTIFIERS_REMOVING),
-        ("up_grounder", CompilationKind.GROUNDING),
-        ("up_negative_conditions_remover", CompilationKind.NEGATIVE_CONDITIONS_REMOVING),
-    ),
+    GROUNDING_STEPS,
+    GROUNDING_STEPS + (("up_negative_conditions_remover", CompilationKind.NEGATIVE_CONDITIONS_REMOVING),),
 )
 
 

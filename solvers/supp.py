@@ -95,69 +95,52 @@ class _PaperTarget:
         return result.feasible, "ipopt", text
 
 
-class _ConeTarget:
-    """The cone model for one target: one exact SOCP per removal."""
+class _ProgramTarget:
+    """A model answered by one program per removal: the cone SOCP (exact) or the elastic solve (local)."""
 
-    def __init__(self, problem: TargetProblem, mu_max: float):
-        self.program = ConicProgram(problem, "cone", mu_max)
+    def __init__(self, program, label: str, decided_by: str):
+        self.program, self.label, self.decided_by = program, label, decided_by
 
     def feasible(self, removed: frozenset[str]) -> tuple[bool | None, str, str]:
         res = self.program.solve(removed)
         if res.status == Status.UNKNOWN:
-            return None, "unknown", f"cone SOCP: {res.solver_status}"
-        return res.status == Status.FEASIBLE, "certificate", f"cone SOCP: {res.solver_status}"
+            return None, "unknown", f"{self.label}: {res.solver_status}"
+        return res.status == Status.FEASIBLE, self.decided_by, f"{self.label}: {res.solver_status}"
 
 
-class _ElasticTarget:
-    """The elastic (compliant, no pre-load) model for one target: a local solve per removal."""
-
-    def __init__(self, problem: TargetProblem, mu_max: float):
+def _model_target(model: str, problem: TargetProblem, mu_max: float):
+    """The object that answers "can the target stay without these neighbours?" in a model."""
+    if model == "paper":
+        return _PaperTarget(problem, mu_max)
+    if model == "cone":
+        return _ProgramTarget(ConicProgram(problem, "cone", mu_max), "cone SOCP", "certificate")
+    if model == "elastic":
         from solvers.elastic import ElasticProgram
 
-        self.program = ElasticProgram(problem, mu_max)
-
-    def feasible(self, removed: frozenset[str]) -> tuple[bool | None, str, str]:
-        res = self.program.solve(removed)
-        if res.status == Status.UNKNOWN:
-            return None, "unknown", f"elastic: {res.solver_status}"
-        return res.status == Status.FEASIBLE, "elastic", f"elastic: {res.solver_status}"
+        return _ProgramTarget(ElasticProgram(problem, mu_max), "elastic", "elastic")
+    raise ValueError(f"unknown model {model!r}")
 
 
 def decide_target(problem: TargetProblem, model: str, mu_max: float) -> TargetOutcome:
     """Every SUPP decision for one target block."""
-    if model not in MODELS:
-        raise ValueError(f"unknown model {model!r}")
+    primary = _model_target(model, problem, mu_max)
+    target, used = primary, model
     inconsistent = None
-    paper = _PaperTarget(problem, mu_max) if model == "paper" else None
-    elastic = _ElasticTarget(problem, mu_max) if model == "elastic" else None
-
-
-    def cone(removed):  # built on first use: the paper model needs it only for inconsistent targets
-        nonlocal cone_target
-        cone_target = cone_target or _ConeTarget(problem, mu_max)
-        return cone_target.feasible(removed)
-
-    cone_target = None
-    feasible_fn, used = (paper.feasible, "paper") if paper else (elastic.feasible, "elastic") if elastic else (cone, "cone")
-    ok, how, detail = feasible_fn(frozenset())
+    ok, how, detail = target.feasible(frozenset())
     if ok is not True and used != "cone":
         inconsistent = f"{used} model has no equilibrium as observed ({detail}); decided with the cone model"
-        feasible_fn, used = cone, "cone"
-        ok, how, detail = cone(frozenset())
+        target, used = _model_target("cone", problem, mu_max), "cone"
+        ok, how, detail = target.feasible(frozenset())
     if ok is not True:
         reason = f"cone model has no equilibrium as observed ({detail}): pose noise or mu_max too small"
         inconsistent = reason if inconsistent is None else inconsistent + "; " + reason
-        decisions = tuple(
-            Decision(z, problem.target, None, used, "unknown", "target inconsistent") for z in problem.removable
-        )
-        return TargetOutcome(problem.target, inconsistent, decisions, paper.ipopt_solves if paper else 0)
-
-    decisions = []
-    for z in problem.removable:
-        ok, how, detail = feasible_fn(frozenset([z]))
-        supp = None if ok is None else not ok
-        decisions.append(Decision(z, problem.target, supp, used, how, detail))
-    return TargetOutcome(problem.target, inconsistent, tuple(decisions), paper.ipopt_solves if paper else 0)
+        decisions = [Decision(z, problem.target, None, used, "unknown", "target inconsistent") for z in problem.removable]
+    else:
+        decisions = []
+        for z in problem.removable:
+            ok, how, detail = target.feasible(frozenset([z]))
+            decisions.append(Decision(z, problem.target, None if ok is None else not ok, used, how, detail))
+    return TargetOutcome(problem.target, inconsistent, tuple(decisions), getattr(primary, "ipopt_solves", 0))
 
 
 def _decide_chunk(args):

@@ -207,8 +207,8 @@ def load_scene(path: str) -> Scene:
     return scene_from_data(parse_yaml(read_text(path), path), path)
 
 
-def _num(x: float) -> float:
-    """A float rounded for stable text output (-0.0 becomes 0.0)."""
+def stable_number(x: float) -> float:
+    """A float rounded for stable text output (9 decimals; -0.0 becomes 0.0)."""
     return float(round(float(x), 9)) + 0.0
 
 
@@ -218,17 +218,17 @@ def scene_to_data(scene: Scene) -> dict:
 
     blocks = []
     for b in scene.blocks:
-        raw = {"id": b.id, "size": [_num(v) for v in b.size], "position": [_num(v) for v in b.p_WB]}
+        raw = {"id": b.id, "size": [stable_number(v) for v in b.size], "position": [stable_number(v) for v in b.p_WB]}
         if not np.allclose(b.R_WB, np.eye(3), atol=1e-12):
-            raw["quat_wxyz"] = [_num(v) for v in matrix_to_quat_wxyz(b.R_WB)]
+            raw["quat_wxyz"] = [stable_number(v) for v in matrix_to_quat_wxyz(b.R_WB)]
         if b.static:
             raw["static"] = True
         blocks.append(raw)
     return {
         "name": scene.name,
-        "mu_max": _num(scene.mu_max),
-        "tolerance": _num(scene.tolerances.distance),
-        "ground": "none" if scene.ground_z is None else {"z": _num(scene.ground_z)},
+        "mu_max": stable_number(scene.mu_max),
+        "tolerance": stable_number(scene.tolerances.distance),
+        "ground": "none" if scene.ground_z is None else {"z": stable_number(scene.ground_z)},
         **({"open_side": scene.open_side} if scene.open_side else {}),
         "blocks": blocks,
     }

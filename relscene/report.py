@@ -7,12 +7,9 @@ from collections import Counter
 
 from relations.contacts import ContactType
 from relations.graph import relation_graph
+from relations.loader import stable_number
 from relations.scene import id_key
 from relscene.analysis import Analysis
-
-
-def _num(x) -> float:
-    return float(round(float(x), 9)) + 0.0
 
 
 def _pairs(pairs):
@@ -25,16 +22,16 @@ def document(a: Analysis, *, timing: bool = True) -> dict:
     doc = {
         "scene": a.scene.name,
         "model": a.model,
-        "mu_max": _num(a.mu_max),
-        "tolerance": _num(a.scene.tolerances.distance),
+        "mu_max": stable_number(a.mu_max),
+        "tolerance": stable_number(a.scene.tolerances.distance),
         "blocks": [{"id": b.id, "static": bool(b.static)} for b in blocks],
         "contacts": [
             {
                 "a": c.a,
                 "b": c.b,
                 "type": c.type.value,
-                "points": [[_num(v) for v in p] for p in c.p_WC],
-                "normal": [_num(v) for v in c.n_W],
+                "points": [[stable_number(v) for v in p] for p in c.p_WC],
+                "normal": [stable_number(v) for v in c.n_W],
             }
             for c in a.contacts
         ],

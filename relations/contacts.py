@@ -160,7 +160,7 @@ def _features(V, R, d, tol: Tolerances):
     return kind, idx, normal
 
 
-def _basis(n: np.ndarray):
+def plane_basis(n: np.ndarray):
     """Unit vectors (m, 3), (m, 3) completing normals n (m, 3) to right-handed frames."""
     helper = np.where((np.abs(n[:, 0]) < 0.9)[:, None], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0])
     e1 = _unit(np.cross(n, helper))
@@ -247,7 +247,7 @@ def _along(A, B, VA, RA, pA, VB, RB, pB, n, close, tol: Tolerances) -> list[Cont
     hi_a = np.einsum("mvj,mj->mv", VA, n).max(axis=1)
     lo_b = np.einsum("mvj,mj->mv", VB, n).min(axis=1)
     offset = (hi_a + lo_b) / 2
-    e1, e2 = _basis(n)
+    e1, e2 = plane_basis(n)
     E = np.stack([e1, e2], axis=2)  # (m, 3, 2)
     Pa = np.einsum("mvj,mjk->mvk", VA[rows[:, None], idx_a], E)
     Pb = np.einsum("mvj,mjk->mvk", VB[rows[:, None], idx_b], E)

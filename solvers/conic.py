@@ -32,6 +32,7 @@ import clarabel
 import numpy as np
 from scipy import sparse
 
+from relations.contacts import plane_basis
 from solvers.problem import GroupKind, TargetProblem
 
 RESIDUAL_TOL = 1e-6  # equilibrium residual (in units of the target's weight) that counts as zero
@@ -58,10 +59,9 @@ class ConicResult:
 
 
 def _basis(n: np.ndarray):
-    helper = np.array([1.0, 0, 0]) if abs(n[0]) < 0.9 else np.array([0, 1.0, 0])
-    e1 = np.cross(n, helper)
-    e1 /= np.linalg.norm(e1)
-    return e1, np.cross(n, e1)
+    """Unit tangents e1, e2 of the plane with normal n (3,), as the contact code frames it."""
+    e1, e2 = plane_basis(n[None])
+    return e1[0], e2[0]
 
 
 _SETTINGS = None

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from physics.mjcf import BodySpec
-from physics.sim import World
+from physics.sim import World, contact_compliance
 from relations.rotation import rpy_to_matrix
 from relations.scene import Block, Scene
 from relations.tolerances import Tolerances
@@ -84,7 +84,8 @@ def pile_scene(n_blocks: int, seed: int = 0, cfg: PileConfig = PileConfig(), set
     world = World(specs, 0.0, friction)
     world.settle(2 * settle_s)
     blocks = tuple(walls) + tuple(_at(world, b) for b, _ in boxes)
-    return Scene(blocks, 0.0, friction, Tolerances(distance=cfg.tolerance), name=f"pile-{n_blocks}-{seed}", open_side="+x")
+    return Scene(blocks, 0.0, friction, Tolerances(distance=cfg.tolerance), name=f"pile-{n_blocks}-{seed}", open_side="+x",
+                 compliance=contact_compliance())
 
 
 def _at(world: World, b: Block) -> Block:

@@ -58,6 +58,9 @@ class Contact:
     p_WC : (k, 3) float, the contact set in the world (k = 1, 2 or 3..8, polygon in order)
     n_W : (3,) float, unit normal of the separating plane pointing from a towards b
     gap : float, signed distance between the blocks along n_W (m, < 0 = penetration)
+    overlap : (k,) float, at each contact point the length of the line through it
+        along n_W that lies in both blocks (m, > 0 = penetration, < 0 = gap).
+        Compliant contacts push in proportion to it (solvers.elastic's pre-load).
     """
 
     a: str
@@ -66,16 +69,17 @@ class Contact:
     p_WC: np.ndarray
     n_W: np.ndarray
     gap: float
+    overlap: np.ndarray
 
     def __post_init__(self):
-        for name in ("p_WC", "n_W"):
+        for name in ("p_WC", "n_W", "overlap"):
             arr = np.array(getattr(self, name), dtype=float)
             arr.setflags(write=False)
             object.__setattr__(self, name, arr)
 
     def flipped(self) -> "Contact":
         """The same contact seen from b (normal reversed)."""
-        return Contact(self.b, self.a, self.type, self.p_WC, -self.n_W, self.gap)
+        return Contact(self.b, self.a, self.type, self.p_WC, -self.n_W, self.gap, self.overlap)
 
 
 class Interpenetration(RelsceneError):
@@ -270,8 +274,35 @@ def _along(A, B, VA, RA, pA, VB, RB, pB, n, close, tol: Tolerances) -> list[Cont
     out: list[Contact | None] = [None] * m
     for i, (kind, pts) in sets.items():
         p_WC = pts @ E[i].T + offset[i] * n[i]
-        out[i] = Contact(A[i].id, B[i].id, kind, p_WC, n[i], float(lo_b[i] - hi_a[i]))
+        gap = float(lo_b[i] - hi_a[i])
+        out[i] = Contact(A[i].id, B[i].id, kind, p_WC, n[i], gap, _overlap(A[i], B[i], p_WC, n[i], gap))
     return out
+
+
+_SLAB_SLACK = 1e-9  # m: contact points sit on box boundaries; poses are written to a nanometre
+
+
+def _slab(box: Box, P: np.ndarray, d: np.ndarray, slack: float = 0.0):
+    """Parameters [lo, hi] (k,) of the lines P + t d (P (k, 3), unit d (3,)) inside the box grown by slack."""
+    o = (P - box.p) @ box.R
+    v = box.R.T @ d
+    h = box.h + slack
+    parallel = np.abs(v) < 1e-12
+    safe = np.where(parallel, 1.0, v)
+    t1, t2 = (-h - o) / safe, (h - o) / safe
+    inside = np.abs(o) <= box.h + _SLAB_SLACK
+    lo = np.where(parallel, np.where(inside, -np.inf, np.inf), np.minimum(t1, t2)).max(axis=1)
+    hi = np.where(parallel, np.where(inside, np.inf, -np.inf), np.maximum(t1, t2)).min(axis=1)
+    return lo, hi
+
+
+def _overlap(a: Box, b: Box, P: np.ndarray, n: np.ndarray, gap: float) -> np.ndarray:
+    """Overlap along n at each contact point: a's far end minus b's near end (the gap where a line misses)."""
+    hit = np.ones(len(P), bool)
+    for box in (a, b):
+        lo, hi = _slab(box, P, n, _SLAB_SLACK)
+        hit &= lo <= hi
+    return np.where(hit, _slab(a, P, n)[1] - _slab(b, P, n)[0], -gap)
 
 
 def contact(a: Block | Box, b: Block | Box, tol: Tolerances = Tolerances()) -> Contact | None:

@@ -22,7 +22,7 @@ from relations.tolerances import Tolerances
 
 MAX_FILE_BYTES = 64 * 2**20
 
-SCENE_KEYS = ("name", "mu_max", "tolerance", "ground", "open_side", "blocks")
+SCENE_KEYS = ("name", "mu_max", "tolerance", "compliance", "ground", "open_side", "blocks")
 OPEN_SIDES = ("+x", "-x", "+y", "-y")
 BLOCK_KEYS = ("id", "size", "position", "quat_wxyz", "quat_xyzw", "rpy", "static")
 GROUND_KEYS = ("z",)
@@ -151,6 +151,9 @@ def scene_from_data(data, path: str = "<scene>") -> Scene:
         c.fail("name", f"expected a string, got {_fmt(name)}")
     mu_max = c.number(data.get("mu_max", 0.5), "mu_max", positive=True)
     tolerance = c.number(data.get("tolerance", 0.002), "tolerance", nonnegative=True)
+    compliance = data.get("compliance")
+    if compliance is not None:
+        compliance = c.number(compliance, "compliance", positive=True)
     ground_z: float | None = 0.0
     if "ground" in data:
         g = data["ground"]
@@ -165,6 +168,7 @@ def scene_from_data(data, path: str = "<scene>") -> Scene:
     return Scene(
         blocks=tuple(blocks),
         open_side=open_side,
+        compliance=compliance,
         ground_z=ground_z,
         mu_max=mu_max,
         tolerances=Tolerances(distance=tolerance),
@@ -228,6 +232,7 @@ def scene_to_data(scene: Scene) -> dict:
         "name": scene.name,
         "mu_max": stable_number(scene.mu_max),
         "tolerance": stable_number(scene.tolerances.distance),
+        **({"compliance": float(scene.compliance)} if scene.compliance else {}),
         "ground": "none" if scene.ground_z is None else {"z": stable_number(scene.ground_z)},
         **({"open_side": scene.open_side} if scene.open_side else {}),
         "blocks": blocks,

@@ -83,6 +83,8 @@ class Scene:
     mu_max : the paper's maximal friction factor
     tolerances : contact tolerances (distance from the scene file)
     open_side : the open side of a container ("+x", "-x", "+y", "-y") or None
+    compliance : metres a contact yields under the weight of the block resting on
+        it, or None (unknown: contacts carry no pre-load); see solvers.elastic
     """
 
     blocks: tuple[Block, ...]
@@ -92,6 +94,7 @@ class Scene:
     name: str = "scene"
     source: str = "<scene>"
     open_side: str | None = None  # "+x", "-x", "+y" or "-y": the container's door, where a robot reaches in
+    compliance: float | None = None
 
     def block(self, block_id: str) -> Block:
         """The block (or the ground) with this id; KeyError if none."""

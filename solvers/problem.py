@@ -32,6 +32,8 @@ class ForceGroup:
     r : (k, 3) float, force points relative to the target's centroid (m)
     n : (3,) float, unit normal of the separating plane pointing into the target
     removable : bool, whether ``other`` is movable (static blocks are never removed)
+    preload : (k,) float, the push at each point that the contact's overlap implies,
+        in multiples of the target's weight (zeros when the scene's compliance is unknown)
     """
 
     other: str
@@ -39,6 +41,7 @@ class ForceGroup:
     r: np.ndarray
     n: np.ndarray
     removable: bool
+    preload: np.ndarray
 
 
 @dataclass(frozen=True, eq=False)
@@ -58,6 +61,13 @@ class TargetProblem:
         return tuple(g.other for g in self.groups if g.removable)
 
 
+def preload_of(c: Contact, compliance: float | None) -> np.ndarray:
+    """Per-point pre-load (target weights) of a contact whose stiffness is 1 / compliance, shared by its points."""
+    if not compliance:
+        return np.zeros(len(c.p_WC))
+    return np.maximum(c.overlap, 0.0) / (compliance * len(c.p_WC))
+
+
 def target_problems(scene: Scene, contacts: tuple[Contact, ...], act) -> tuple[TargetProblem, ...]:
     """One TargetProblem per movable block, groups sorted by neighbour id."""
     acts = set(act)
@@ -74,7 +84,7 @@ def target_problems(scene: Scene, contacts: tuple[Contact, ...], act) -> tuple[T
             else:
                 kind = GroupKind.NO_ACT
             p = scene.block(x).p_WB
-            by_target[x].append(ForceGroup(y, kind, c.p_WC - p, into_x, y not in static))
+            by_target[x].append(ForceGroup(y, kind, c.p_WC - p, into_x, y not in static, preload_of(c, scene.compliance)))
     out = []
     for x in scene.movable_ids:
         groups = sorted(by_target[x], key=lambda g: id_key(g.other))

@@ -257,3 +257,32 @@ def test_relations_invariant_under_block_order(name, data):
     order = data.draw(st.permutations(range(len(sc.blocks))))
     shuffled = scene(*[sc.blocks[i] for i in order], tol=sc.tolerances.distance)
     assert relations_of(shuffled)[:2] == relations_of(sc)[:2]
+
+
+def test_overlap_at_each_contact_point_hand_computed():
+    """B sinks 1 mm into A, tilted by t about y: its bottom face is x tan(t) deeper at x."""
+    t = math.radians(0.5)
+    R = rpy_to_matrix([0, t, 0])
+    zc = 0.4 + 0.2 * math.cos(t) - 0.001
+    sc = scene(box("A", [0.4] * 3, [0, 0, 0.2]), box("B", [0.4] * 3, [0, 0, zc], R), tol=0.004)
+    c = by_pair(sc)[("A", "B")]
+    assert c.type == FACE and len(c.p_WC) == 4
+    # B's bottom face: points q with (q - p_B) . R e_z = -0.2; along the vertical line at (x, y) it is at
+    # z = zc - 0.2 / cos(t) - x tan(t), so A (top at 0.4) overlaps it by 0.4 - z
+    x = c.p_WC[:, 0]
+    expected = 0.4 - (zc - 0.2 / math.cos(t) - x * math.tan(t))
+    assert np.allclose(c.overlap, expected, atol=1e-12)
+    # the deepest points are (within microns on the mid-plane) B's lowest corners
+    assert c.overlap.max() == pytest.approx(0.4 - sc.blocks[1].vertices_W[:, 2].min(), abs=1e-7)
+    assert np.array_equal(c.flipped().overlap, c.overlap)
+
+
+@pytest.mark.parametrize("dz, depth", [(-0.002, 0.002), (0.0015, -0.0015)])
+def test_overlap_of_a_vertex_and_of_a_gap(dz, depth):
+    """A tilted cube with its lowest corner 2 mm into a fixed block, or 1.5 mm above it (a gap within tolerance)."""
+    R = rpy_to_matrix([0.3, 0.4, 0.1])
+    lowest = float((box("B", [0.4] * 3, [0, 0, 0], R).vertices_W[:, 2]).min())
+    sc = scene(box("A", [1.0] * 3, [0, 0, -0.5], static=True), box("B", [0.4] * 3, [0, 0, -lowest + dz], R), ground_z=None, tol=0.004)
+    c = by_pair(sc)[("A", "B")]
+    assert c.type == VERTEX
+    assert c.overlap == pytest.approx([depth], abs=1e-9)

@@ -13,6 +13,7 @@ GOOD = """\
 name: demo
 mu_max: 0.4
 tolerance: 0.001
+compliance: 2.5e-06
 ground: {z: 0.1}
 blocks:
   - {id: 1, size: [0.4, 0.4, 0.4], position: [0, 0, 0.3]}
@@ -27,6 +28,7 @@ BLOCK = "{id: A, size: [0.4, 0.4, 0.4], position: [0, 0, 0.2]}"
 def test_good_scene_loads(write):
     sc = load_scene(write(GOOD))
     assert sc.name == "demo" and sc.mu_max == 0.4 and sc.tolerances.distance == 0.001 and sc.ground_z == 0.1
+    assert sc.compliance == 2.5e-06
     assert [b.id for b in sc.blocks] == ["1", "B", "C", "D"]
     assert sc.blocks[1].static and np.allclose(sc.blocks[1].R_WB, np.eye(3))  # normalised quaternion
     quarter_turn = np.array([[0, -1, 0], [1, 0, 0], [0, 0, 1]])
@@ -38,12 +40,14 @@ def test_good_scene_loads(write):
 def test_defaults_and_no_ground(write):
     sc = load_scene(write(f"ground: none\nblocks:\n  - {BLOCK}\n", "plain.yaml"))
     assert sc.name == "plain" and sc.mu_max == 0.5 and sc.tolerances.distance == 0.002 and sc.ground_z is None
+    assert sc.compliance is None
     assert sc.ground_block() is None
 
 
 def test_dump_round_trip(write):
     sc = load_scene(write(GOOD))
     again = load_scene(write(dump_scene(sc), "again.yaml"))
+    assert again.compliance == sc.compliance
     for a, b in zip(sc.blocks, again.blocks):
         assert a.id == b.id and a.static == b.static
         assert np.allclose(a.p_WB, b.p_WB) and np.allclose(a.size, b.size) and np.allclose(a.R_WB, b.R_WB, atol=1e-8)
@@ -80,6 +84,7 @@ BAD = [
     ("mu_max: -1\n" + blocks(BLOCK), r": mu_max: expected a positive number, got -1"),
     ("mu_max: .nan\n" + blocks(BLOCK), r": mu_max: expected a finite number"),
     ("tolerance: -0.1\n" + blocks(BLOCK), r": tolerance: expected a number >= 0"),
+    ("compliance: 0\n" + blocks(BLOCK), r": compliance: expected a positive number, got 0"),
     ("ground: {z: low}\n" + blocks(BLOCK), r": ground\.z: expected a number, got 'low'"),
     ("ground: {height: 0}\n" + blocks(BLOCK), r": ground\.height: unknown key"),
     ("!!python/object/apply:os.system ['echo hacked']\n", r": line \d+, column \d+: invalid YAML"),

@@ -9,7 +9,7 @@ import pytest
 from conftest import EXAMPLES
 from physics.mjcf import specs_of
 from physics.pile import pile_scene
-from physics.sim import World
+from physics.sim import World, contact_compliance
 from physics.validate import confusion, physics_supp, replay, top_down_order
 from relations.cpsn import contact_network
 from relations.loader import dump_scene, load_scene
@@ -34,6 +34,8 @@ def test_generated_pile_is_deterministic_and_a_valid_scene(pile):
     contact_network(sc)
     assert sc.open_side == "+x" and [b.id for b in sc.blocks if b.static] == ["wall-back", "wall-left", "wall-right"]
     assert 0.5 <= sc.mu_max <= 0.8 and len(sc.movable_ids) == 8
+    # MuJoCo's contacts yield about 2 micrometres under a block's weight: the pre-load scale of the elastic model
+    assert sc.compliance == contact_compliance() and 1e-6 < sc.compliance < 5e-6
 
 
 def test_generated_pile_stays_at_rest_when_simulated_again(pile):

@@ -16,8 +16,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from physics.mjcf import BodySpec
-from physics.sim import World, contact_compliance
+from physics.mjcf import POINT_COMPLIANCE, BodySpec
+from physics.sim import World
 from relations.rotation import rpy_to_matrix
 from relations.scene import Block, Scene
 from relations.tolerances import Tolerances
@@ -85,7 +85,7 @@ def pile_scene(n_blocks: int, seed: int = 0, cfg: PileConfig = PileConfig(), set
     world.settle(2 * settle_s)
     blocks = tuple(walls) + tuple(_at(world, b) for b, _ in boxes)
     return Scene(blocks, 0.0, friction, Tolerances(distance=cfg.tolerance), name=f"pile-{n_blocks}-{seed}", open_side="+x",
-                 compliance=contact_compliance())
+                 compliance=POINT_COMPLIANCE)
 
 
 def _at(world: World, b: Block) -> Block:

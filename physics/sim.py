@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import functools
-
 import mujoco
 import numpy as np
 
@@ -77,25 +75,3 @@ class World:
     def poses(self, ids=None) -> dict:
         return {bid: self.pose(bid) for bid in (self.qadr if ids is None else ids)}
 
-
-@functools.lru_cache(maxsize=None)
-def contact_compliance() -> float:
-    """Metres a box-on-box contact yields under the upper box's weight, with these contact settings.
-
-    MuJoCo's soft contacts penetrate in proportion to the load, the same for
-    any mass. Measured as physics.validate sees it: a 0.3 m cube on a fixed
-    one, the ground plane present, for the validator's 2 s (2.1 micrometres;
-    the cube keeps sinking slowly, 2.7 micrometres after 5 s, which is MuJoCo's
-    creep). Written to generated scenes as ``compliance``, where the elastic
-    model turns overlaps into pre-load. Rounded to 4 digits.
-    """
-    from physics.mjcf import BodySpec
-    from physics.validate import DURATION_S
-    from relations.scene import Block
-
-    lower = Block("lower", [0.3, 0.3, 0.3], np.eye(3), [0.0, 0.0, 0.15], static=True)
-    upper = Block("upper", [0.3, 0.3, 0.3], np.eye(3), [0.0, 0.0, 0.45])
-    world = World([BodySpec(lower, False), BodySpec(upper, True)], 0.0, 0.5)
-    world.step(DURATION_S)
-    sink = 0.45 - float(world.pose("upper")[0][2])
-    return float(f"{sink:.4g}")

@@ -34,6 +34,7 @@ def _one(args):
         row[f"plan_{m}_status"] = p["status"]
         row[f"plan_{m}_moved"] = len(p["moved"])
     row["topdown_moved"] = len(doc["top_down"]["moved"])
+    row["left_alone_moved"] = len(doc["left_alone"]["moved"])
     row.update(doc["time_s"])
     return row, doc
 
@@ -70,7 +71,8 @@ def agreement(folder: str, count: int = 100, sizes=(6, 30), seed: int = 0, model
         totals[f"plan_{m}_moved"] = sum(r[f"plan_{m}_moved"] for r in rows)
         totals[f"plan_{m}_scenes_moved"] = sum(1 for r in rows if r[f"plan_{m}_moved"])
         totals[f"plan_{m}_no_safe_sequence"] = sum(1 for r in rows if r[f"plan_{m}_status"] != "solved")
-    totals["topdown_moved"] = sum(r["topdown_moved"] for r in rows)
-    totals["topdown_scenes_moved"] = sum(1 for r in rows if r["topdown_moved"])
+    for k in ("topdown", "left_alone"):
+        totals[f"{k}_moved"] = sum(r[f"{k}_moved"] for r in rows)
+        totals[f"{k}_scenes_moved"] = sum(1 for r in rows if r[f"{k}_moved"])
     totals["scenes"] = len(rows)
     return rows, totals, [d for _, d in results]

@@ -10,7 +10,9 @@ target that moves even with every neighbour present is *unstable* in physics
 
 Plan replay: every movable block free, blocks removed one at a time in the
 plan's order, REPLAY_STEP_S (1 s) simulated after each removal; a block counts
-as moved when it has moved by the thresholds from its pose at the start.
+as moved when it has moved by the thresholds from its pose at the start. The
+baseline for it is the pile left alone just as long (one step per movable
+block, nothing removed): what moves then is not the plan's doing.
 """
 
 from __future__ import annotations
@@ -136,16 +138,22 @@ def confusion(predicted, truth: PhysicsTruth) -> Confusion:
     return Confusion(tp, fp, fn, tn, tuple(fps), tuple(fns))
 
 
-def replay(scene: Scene, order, th: Thresholds = Thresholds()) -> tuple[str, ...]:
-    """Blocks (other than the removed ones) that move while the order is carried out, in id order."""
+def replay(scene: Scene, order, th: Thresholds = Thresholds(), steps: int | None = None) -> tuple[str, ...]:
+    """Blocks (other than the removed ones) that move while the order is carried out, in id order.
+
+    steps: replay steps to simulate (default: one per removal); steps beyond the
+    order remove nothing, so ``replay(scene, (), steps=n)`` leaves the pile alone.
+    """
     world = World(specs_of(scene), scene.ground_z, scene.mu_max)
     movable = list(scene.movable_ids)
     start = world.poses(movable)
     moved: set[str] = set()
     removed: set[str] = set()
-    for b in order:
-        world.remove(b)
-        removed.add(b)
+    order = list(order)
+    for k in range(len(order) if steps is None else steps):
+        if k < len(order):
+            world.remove(order[k])
+            removed.add(order[k])
         world.step(th.replay_step_s)
         present = [m for m in movable if m not in removed]
         for bid, motion in world.moved(start, present).items():
@@ -195,6 +203,7 @@ def validate_scene(scene: Scene, *, models=("paper", "cone", "elastic"), plan: b
             doc["plans"][m] = {"status": p.status, "order": list(p.plan), "moved": list(replay(scene, p.plan, th))}
         naive = top_down_order(scene)
         doc["top_down"] = {"order": list(naive), "moved": list(replay(scene, naive, th))}
+        doc["left_alone"] = {"seconds": len(naive) * th.replay_step_s, "moved": list(replay(scene, (), th, steps=len(naive)))}
         times["replay_s"] = round(time.perf_counter() - t3, 4)
     doc["time_s"] = times
     return doc

@@ -115,6 +115,7 @@ def totals_text(totals: dict) -> str:
             lines.append(f"| planned ({m} relations) | {totals[f'plan_{m}_moved']} | {totals[f'plan_{m}_scenes_moved']} | "
                          f"{totals[f'plan_{m}_no_safe_sequence']} |")
     lines.append(f"| top-down (highest first) | {totals['topdown_moved']} | {totals['topdown_scenes_moved']} | - |")
+    lines.append(f"| nothing removed (the pile left alone as long) | {totals['left_alone_moved']} | {totals['left_alone_scenes_moved']} | - |")
     lines.append("")
     lines.append(f"scenes: {totals['scenes']}")
     return "\n".join(lines) + "\n"

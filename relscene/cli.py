@@ -203,6 +203,8 @@ def cmd_validate(args) -> int:
                          f"moved: {', '.join(p['moved']) or 'none'}")
         if "top_down" in doc:
             lines.append(f"top-down baseline: moved: {', '.join(doc['top_down']['moved']) or 'none'}")
+            lines.append(f"left alone for {doc['left_alone']['seconds']:g} s, nothing removed: moved: "
+                         f"{', '.join(doc['left_alone']['moved']) or 'none'}")
         text = "\n".join(lines) + "\n"
     _emit(text, args.output)
     return 0

@@ -24,6 +24,7 @@ def document(a: Analysis, *, timing: bool = True) -> dict:
         "model": a.model,
         "mu_max": stable_number(a.mu_max),
         "tolerance": stable_number(a.scene.tolerances.distance),
+        "compliance": a.scene.compliance,
         "blocks": [{"id": b.id, "static": bool(b.static)} for b in blocks],
         "contacts": [
             {
@@ -32,6 +33,7 @@ def document(a: Analysis, *, timing: bool = True) -> dict:
                 "type": c.type.value,
                 "points": [[stable_number(v) for v in p] for p in c.p_WC],
                 "normal": [stable_number(v) for v in c.n_W],
+                "overlap": [stable_number(v) for v in c.overlap],
             }
             for c in a.contacts
         ],

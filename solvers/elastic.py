@@ -8,20 +8,20 @@ and real piles) a contact pushes only where the target, settling under its
 own weight, presses into it. Against MuJoCo, most of the cone model's misses
 were such forces (see README, "Agreement with physics").
 
-This model makes contacts compliant, as physics does. Every contact is a
-linear spring, normal and tangential, of the same stiffness 1 / compliance,
-shared equally by its force points; each point is compression-only, with
-Coulomb's law capping the tangential force at mu_max times the normal one
-(beyond, the point slides and friction is that cap, against the slip). The
-target's small rigid displacement delta = (d, theta) must make the springs
-balance its weight:
+This model makes contacts compliant, as physics does. Every force point is a
+linear spring, normal and tangential, of one stiffness 1 / compliance (only
+its ratio to the pre-load matters), compression-only, with Coulomb's law
+capping the tangential force at mu_max times the normal one (beyond, the
+point slides and friction is that cap, against the slip). The target's small
+rigid displacement delta = (d, theta) must make the springs balance its
+weight:
 
     sum_i J_i^T f_i(delta) = (0, 0, 1, 0, 0, 0),   J_i = [I, -[r_i]x]
 
-Pre-load. Where the scene gives its ``compliance`` (metres a contact yields
-under the weight of the block resting on it), a point whose blocks overlap by
-o pushes with o / (compliance k) target weights before the target moves (k
-points to the contact: ForceGroup.preload). That is how a pile wedges a block
+Pre-load. Where the scene gives its ``compliance`` (metres a contact point
+yields per target weight it carries), a point whose blocks overlap by o pushes
+with o / compliance target weights before the target moves
+(ForceGroup.preload). That is how a pile wedges a block
 between its neighbours: the weight of the blocks above, stored in the
 contacts' overlaps, presses it from the sides and friction carries it. The
 elastic model without pre-load (no compliance) lets a contact push only where
@@ -29,7 +29,10 @@ the target, settling under its own weight, presses into it; against MuJoCo
 piles it over-predicts support (README, "Agreement with physics"). Only the
 pre-load's ratio to the target's weight matters, so compliance is per unit
 weight: MuJoCo's soft contacts yield the same under any mass. Tangential
-springs start unloaded.
+springs start unloaded. Springs per point, not per contact, is how MuJoCo's
+contacts behave: at the written poses of its piles, its normal force per
+point over the overlap is the same for faces, edges and vertices (a face's
+force is 4 times a vertex's at equal overlap; physics.mjcf.POINT_COMPLIANCE).
 
 f_i(delta) is continuous and piecewise smooth (the tangential trial force is
 projected back onto the friction disk, a radial return), so the six equations
@@ -65,11 +68,10 @@ class ElasticProgram:
         for g in problem.groups:
             e1, e2 = _basis(g.n)
             T = np.column_stack([e1, e2])
-            share = 1.0 / len(g.r)  # a contact's stiffness, shared by its points
             for r, p0 in zip(g.r, g.preload):
                 # theta scaled by the target's size keeps the 6x6 systems well conditioned
                 J = np.hstack([np.eye(3), -_skew(r) * s])
-                self.points.append((g.other, J, g.n, T, share, float(p0)))
+                self.points.append((g.other, J, g.n, T, float(p0)))
 
     def solve(self, removed: frozenset[str] = frozenset()) -> ConicResult:
         pts = [p for p in self.points if p[0] not in removed]
@@ -78,10 +80,9 @@ class ElasticProgram:
         J = np.stack([p[1] for p in pts])  # (m, 3, 6)
         N = np.stack([p[2] for p in pts])  # (m, 3)
         T = np.stack([p[3] for p in pts])  # (m, 3, 2)
-        k = np.array([p[4] for p in pts])  # (m,) point stiffness
-        p0 = np.array([p[5] for p in pts])  # (m,) pre-load
-        B = k[:, None] * np.einsum("mi,mij->mj", N, J)  # compression p_i = p0_i - B_i . delta
-        JT = k[:, None, None] * np.einsum("mik,mij->mkj", T, J)  # elastic tangential force -JT_i . delta
+        p0 = np.array([p[4] for p in pts])  # (m,) pre-load
+        B = np.einsum("mi,mij->mj", N, J)  # compression p_i = p0_i - B_i . delta
+        JT = np.einsum("mik,mij->mkj", T, J)  # elastic tangential force -JT_i . delta
         mu = self.mu_max
 
         def point_forces(delta):
@@ -130,7 +131,7 @@ class ElasticProgram:
             return ConicResult(Status.INFEASIBLE, f"no compliant equilibrium (residual {r:.1e})", {})
         p, ft = point_forces(delta)
         forces: dict[str, list] = {}
-        for i, (other, _, n, Ti, _, _) in enumerate(pts):
+        for i, (other, _, n, Ti, _) in enumerate(pts):
             forces.setdefault(other, []).append(p[i] * n + Ti @ ft[i])
         return ConicResult(Status.FEASIBLE, "compliant equilibrium", {k: np.array(v) for k, v in forces.items()})
 

@@ -62,10 +62,10 @@ class TargetProblem:
 
 
 def preload_of(c: Contact, compliance: float | None) -> np.ndarray:
-    """Per-point pre-load (target weights) of a contact whose stiffness is 1 / compliance, shared by its points."""
+    """Per-point pre-load (target weights): each point a spring of stiffness 1 / compliance, pressed by its overlap."""
     if not compliance:
         return np.zeros(len(c.p_WC))
-    return np.maximum(c.overlap, 0.0) / (compliance * len(c.p_WC))
+    return np.maximum(c.overlap, 0.0) / compliance
 
 
 def target_problems(scene: Scene, contacts: tuple[Contact, ...], act) -> tuple[TargetProblem, ...]:

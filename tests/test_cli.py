@@ -35,7 +35,8 @@ def test_analyze_json_document(capsys):
     assert doc["supp"] == [["A", "B"], ["B", "A"], ["D", "B"]]
     ab = doc["contacts"][0]
     assert ab["a"] == "A" and ab["b"] == "B" and ab["type"] == "face-on-face" and ab["normal"] == [0.0, 0.0, -1.0]
-    assert sorted(map(tuple, ab["points"])) == [(-0.15, -0.2, 0.5), (-0.15, 0.2, 0.5), (0.05, -0.2, 0.5), (0.05, 0.2, 0.5)]
+    assert sorted(map(tuple, ab["points"])) == [(-0.15, -0.2, 0.5), (-0.15, 0.2, 0.5), (0.15, -0.2, 0.5), (0.15, 0.2, 0.5)]
+    assert ab["overlap"] == [0.0] * 4 and doc["compliance"] is None
     assert set(doc["timing"]) == {"contacts_s", "act_s", "supp_s"}
     assert all(d["decided_by"] in ("certificate", "ipopt", "unknown") for d in doc["supp_detail"])
 

@@ -1,15 +1,16 @@
 """MuJoCo: generated piles at rest, physics SUPP on the paper's scenes, plan replay, pictures."""
 
 import json
+import math
 import struct
 
 import numpy as np
 import pytest
 
 from conftest import EXAMPLES
-from physics.mjcf import specs_of
+from physics.mjcf import POINT_COMPLIANCE, specs_of
 from physics.pile import pile_scene
-from physics.sim import World, contact_compliance
+from physics.sim import World
 from physics.validate import confusion, physics_supp, replay, top_down_order
 from relations.cpsn import contact_network
 from relations.loader import dump_scene, load_scene
@@ -34,8 +35,7 @@ def test_generated_pile_is_deterministic_and_a_valid_scene(pile):
     contact_network(sc)
     assert sc.open_side == "+x" and [b.id for b in sc.blocks if b.static] == ["wall-back", "wall-left", "wall-right"]
     assert 0.5 <= sc.mu_max <= 0.8 and len(sc.movable_ids) == 8
-    # MuJoCo's contacts yield about 2 micrometres under a block's weight: the pre-load scale of the elastic model
-    assert sc.compliance == contact_compliance() and 1e-6 < sc.compliance < 5e-6
+    assert sc.compliance == POINT_COMPLIANCE  # the elastic model's pre-load scale for MuJoCo's contacts
 
 
 def test_generated_pile_stays_at_rest_when_simulated_again(pile):
@@ -70,6 +70,18 @@ def test_stack_replay_top_down_moves_nothing_and_bottom_first_does():
     assert top_down_order(sc) == ("2", "1", "0")
     assert replay(sc, ("2", "1", "0")) == ()
     assert replay(sc, ("0", "1", "2")) == ("1", "2")
+    assert replay(sc, (), steps=3) == ()  # left alone, the stack stays
+
+
+def test_left_alone_a_cube_on_its_edge_falls():
+    """The baseline of a replay: blocks that move with nothing removed (here a cube tilted 30 deg onto one edge)."""
+    from conftest import box, scene
+    from relations.rotation import rpy_to_matrix
+
+    R = rpy_to_matrix([0, math.radians(30), 0])
+    lowest = float(box("T", [0.3] * 3, [0, 0, 0], R).vertices_W[:, 2].min())
+    sc = scene(box("T", [0.3] * 3, [0, 0, -lowest], R), box("S", [0.3] * 3, [1, 0, 0.15]))
+    assert replay(sc, (), steps=2) == ("T",)
 
 
 def png_size(path):
@@ -97,6 +109,7 @@ def test_validate_cli_json(capsys):
     assert all(doc["models"][m]["f1"] == 1.0 for m in ("paper", "cone", "elastic"))
     assert doc["plans"]["paper"]["status"] == "no-safe-sequence" and doc["plans"]["paper"]["moved"] == []
     assert doc["top_down"]["moved"] == ["B"]  # taking the counterweight A first drops the plank
+    assert doc["left_alone"] == {"seconds": 3.0, "moved": []}
 
 
 def test_generate_pile_cli_with_a_config_file(tmp_path, capsys):

@@ -130,11 +130,11 @@ def test_elastic_model_has_no_squeeze():
 
 @pytest.mark.parametrize("overlap, holds", [(0.0003, True), (0.00005, False)])
 def test_elastic_pre_load_from_overlaps(overlap, holds):
-    """X wedged between L and R by `overlap` on each side, compliance 0.1 mm per weight.
+    """X wedged between L and R by `overlap` on each side, compliance 0.4 mm per weight.
 
-    Each side pushes with overlap / compliance weights, so friction (mu 0.5)
-    carries at most 2 * 0.5 * overlap / 1e-4 weights: 3 for 0.3 mm (X stays
-    without S), 0.5 for 0.05 mm (X falls: S supports it).
+    Each of a side's 4 contact points pushes with overlap / compliance weights,
+    so friction (mu 0.5) carries at most 2 * 0.5 * 4 * overlap / 4e-4 weights:
+    3 for 0.3 mm (X stays without S), 0.5 for 0.05 mm (X falls: S supports it).
     """
     import dataclasses
 
@@ -144,10 +144,10 @@ def test_elastic_pre_load_from_overlaps(overlap, holds):
         box("L", [0.2, 0.4, 0.4], [-0.2, 0, 0.2]), box("R", [0.2, 0.4, 0.4], [0.2, 0, 0.2]),
         box("X", [0.2 + 2 * overlap, 0.4, 0.2], [0.0, 0, 0.3]), box("S", [0.2, 0.4, 0.2], [0.0, 0, 0.1]),
     )
-    sc = dataclasses.replace(sc, compliance=1e-4)
+    sc = dataclasses.replace(sc, compliance=4e-4)
     cs = contact_network(sc)
     problems = {p.target: p for p in target_problems(sc, cs, act_relations(cs, sc.tolerances))}
     side = [g for g in problems["X"].groups if g.other == "L"][0]
-    assert side.preload.sum() == pytest.approx(overlap / 1e-4)  # the contact's pre-load, shared by its points
+    assert side.preload == pytest.approx([overlap / 4e-4] * 4)
     elastic = decide_target(problems["X"], "elastic", 0.5)
     assert {d.supporter: d.supp for d in elastic.decisions}["S"] is (not holds)

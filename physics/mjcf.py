@@ -37,7 +37,11 @@ class BodySpec:
 
     block: Block
     free: bool
-    density: float = DENSITY
+
+    @property
+    def density(self) -> float:
+        """kg/m^3: from the block's mass where the scene gives it, else DENSITY."""
+        return self.block.mass / self.block.volume if self.block.mass else DENSITY
 
 
 def _f(x) -> str:
@@ -71,6 +75,6 @@ def scene_xml(specs: list[BodySpec], ground_z: float | None, friction: float) ->
     return "\n".join(lines) + "\n"
 
 
-def specs_of(scene: Scene, free=None, density: float = DENSITY) -> list[BodySpec]:
+def specs_of(scene: Scene, free=None) -> list[BodySpec]:
     """BodySpecs of a scene's blocks: movable ones free (or those in ``free``), static ones fixed."""
-    return [BodySpec(b, (not b.static) if free is None else b.id in free, density) for b in scene.blocks]
+    return [BodySpec(b, (not b.static) if free is None else b.id in free) for b in scene.blocks]

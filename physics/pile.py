@@ -60,9 +60,9 @@ def pile_scene(n_blocks: int, seed: int = 0, cfg: PileConfig = PileConfig(), set
     L, W, H = container(n_blocks, cfg)
     walls = _walls(L, W, H)
     friction = float(rng.uniform(*cfg.friction))
-    boxes: list[tuple[Block, float]] = []  # (block at rest, density)
+    boxes: list[Block] = []  # at rest, with their masses
     while len(boxes) < n_blocks:
-        top = max([b.vertices_W[:, 2].max() for b, _ in boxes] or [0.0])
+        top = max([b.vertices_W[:, 2].max() for b in boxes] or [0.0])
         new = []
         level = top + 0.05
         for k in range(min(cfg.per_round, n_blocks - len(boxes))):
@@ -75,15 +75,15 @@ def pile_scene(n_blocks: int, seed: int = 0, cfg: PileConfig = PileConfig(), set
             y = rng.uniform(-W / 2 + reach, W / 2 - reach) if W > 2 * reach else 0.0
             z = level + reach
             level = z + reach + 0.02
-            new.append((Block(str(len(boxes) + k), size, R, [x, y, z]), mass / float(np.prod(size))))
-        specs = [BodySpec(w, False) for w in walls] + [BodySpec(b, True, d) for b, d in boxes + new]
+            new.append(Block(str(len(boxes) + k), size, R, [x, y, z], mass=mass))
+        specs = [BodySpec(w, False) for w in walls] + [BodySpec(b, True) for b in boxes + new]
         world = World(specs, 0.0, friction)
         world.settle(settle_s + 0.3 * cfg.per_round)
-        boxes = [(_at(world, b), d) for b, d in boxes + new]
-    specs = [BodySpec(w, False) for w in walls] + [BodySpec(b, True, d) for b, d in boxes]
+        boxes = [_at(world, b) for b in boxes + new]
+    specs = [BodySpec(w, False) for w in walls] + [BodySpec(b, True) for b in boxes]
     world = World(specs, 0.0, friction)
     world.settle(2 * settle_s)
-    blocks = tuple(walls) + tuple(_at(world, b) for b, _ in boxes)
+    blocks = tuple(walls) + tuple(_at(world, b) for b in boxes)
     return Scene(blocks, 0.0, friction, Tolerances(distance=cfg.tolerance), name=f"pile-{n_blocks}-{seed}", open_side="+x",
                  compliance=POINT_COMPLIANCE)
 
@@ -92,4 +92,4 @@ def _at(world: World, b: Block) -> Block:
     from relations.rotation import quat_wxyz_to_matrix
 
     p, q = world.pose(b.id)
-    return Block(b.id, b.size, quat_wxyz_to_matrix(q), p, b.static)
+    return Block(b.id, b.size, quat_wxyz_to_matrix(q), p, b.static, b.mass)

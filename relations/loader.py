@@ -24,7 +24,7 @@ MAX_FILE_BYTES = 64 * 2**20
 
 SCENE_KEYS = ("name", "mu_max", "tolerance", "compliance", "ground", "open_side", "blocks")
 OPEN_SIDES = ("+x", "-x", "+y", "-y")
-BLOCK_KEYS = ("id", "size", "position", "quat_wxyz", "quat_xyzw", "rpy", "static")
+BLOCK_KEYS = ("id", "size", "position", "quat_wxyz", "quat_xyzw", "rpy", "static", "mass")
 GROUND_KEYS = ("z",)
 ORIENTATION_KEYS = ("quat_wxyz", "quat_xyzw", "rpy")
 
@@ -125,7 +125,8 @@ def _block(c: Checker, raw, index: int) -> Block:
     position = c.vector(raw["position"], f"{key}.position", 3)
     R = _orientation(c, raw, key)
     static = c.boolean(raw.get("static", False), f"{key}.static")
-    return Block(bid, size, R, position, static)
+    mass = c.number(raw["mass"], f"{key}.mass", positive=True) if raw.get("mass") is not None else None
+    return Block(bid, size, R, position, static, mass)
 
 
 def scene_from_data(data, path: str = "<scene>") -> Scene:
@@ -227,6 +228,8 @@ def scene_to_data(scene: Scene) -> dict:
             raw["quat_wxyz"] = [stable_number(v) for v in matrix_to_quat_wxyz(b.R_WB)]
         if b.static:
             raw["static"] = True
+        if b.mass is not None:
+            raw["mass"] = stable_number(b.mass)
         blocks.append(raw)
     return {
         "name": scene.name,

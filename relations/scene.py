@@ -44,6 +44,8 @@ class Block:
     R_WB : (3, 3) float, orientation in the world
     p_WB : (3,) float, centroid in the world (m)
     static : bool, never moved and never removed (container walls, the ground)
+    mass : float or None, kg; only physics uses it (the relations take each
+        target's own weight as the unit, so they do not depend on masses)
     """
 
     id: str
@@ -51,6 +53,7 @@ class Block:
     R_WB: np.ndarray
     p_WB: np.ndarray
     static: bool = False
+    mass: float | None = None
 
     def __post_init__(self):
         object.__setattr__(self, "size", _frozen(self.size))

@@ -251,7 +251,7 @@ def cmd_bench(args) -> int:
         from physics.study import agreement
 
         out = args.output or "agreement"
-        rows, totals, _ = agreement(os.path.join(out, "scenes"), count=args.configs or 100, jobs=args.jobs or 1)
+        rows, totals, _ = agreement(os.path.join(out, "scenes"), count=args.configs or 100, seed=args.seed, jobs=args.jobs or 1)
         text = bench.table(rows) + "\n" + bench.totals_text(totals)
         write_atomic(os.path.join(out, "agreement.txt"), text)
         sys.stdout.write(text)
@@ -339,6 +339,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--configs", type=_positive_int, help="fig6: configurations per N (default 20); agreement: piles (default 100)")
     p.add_argument("--sizes", type=_positive_int, nargs="+", help="scene sizes in blocks")
     p.add_argument("--repeats", type=_positive_int, default=5)
+    p.add_argument("--seed", type=int, default=0, help="agreement: seed of the first pile (default 0; pile i has seed + i)")
     p.add_argument("--jobs", type=_positive_int)
     p.add_argument("-o", "--output", help="output file; fig6 and agreement: output folder")
     p.set_defaults(func=cmd_bench)

@@ -16,7 +16,7 @@ tolerance: 0.001
 compliance: 2.5e-06
 ground: {z: 0.1}
 blocks:
-  - {id: 1, size: [0.4, 0.4, 0.4], position: [0, 0, 0.3]}
+  - {id: 1, size: [0.4, 0.4, 0.4], position: [0, 0, 0.3], mass: 7.5}
   - {id: B, size: [0.2, 0.2, 0.2], position: [0, 0, 0.6], quat_wxyz: [2, 0, 0, 0], static: true}
   - {id: C, size: [0.2, 0.2, 0.2], position: [1, 0, 0.2], quat_xyzw: [0, 0, 0.7071068, 0.7071068]}
   - {id: D, size: [0.2, 0.2, 0.2], position: [2, 0, 0.2], rpy: [0, 0, 1.5707963]}
@@ -29,6 +29,7 @@ def test_good_scene_loads(write):
     sc = load_scene(write(GOOD))
     assert sc.name == "demo" and sc.mu_max == 0.4 and sc.tolerances.distance == 0.001 and sc.ground_z == 0.1
     assert sc.compliance == 2.5e-06
+    assert [b.mass for b in sc.blocks] == [7.5, None, None, None]
     assert [b.id for b in sc.blocks] == ["1", "B", "C", "D"]
     assert sc.blocks[1].static and np.allclose(sc.blocks[1].R_WB, np.eye(3))  # normalised quaternion
     quarter_turn = np.array([[0, -1, 0], [1, 0, 0], [0, 0, 1]])
@@ -48,6 +49,7 @@ def test_dump_round_trip(write):
     sc = load_scene(write(GOOD))
     again = load_scene(write(dump_scene(sc), "again.yaml"))
     assert again.compliance == sc.compliance
+    assert [b.mass for b in again.blocks] == [b.mass for b in sc.blocks]
     for a, b in zip(sc.blocks, again.blocks):
         assert a.id == b.id and a.static == b.static
         assert np.allclose(a.p_WB, b.p_WB) and np.allclose(a.size, b.size) and np.allclose(a.R_WB, b.R_WB, atol=1e-8)
@@ -85,6 +87,7 @@ BAD = [
     ("mu_max: .nan\n" + blocks(BLOCK), r": mu_max: expected a finite number"),
     ("tolerance: -0.1\n" + blocks(BLOCK), r": tolerance: expected a number >= 0"),
     ("compliance: 0\n" + blocks(BLOCK), r": compliance: expected a positive number, got 0"),
+    (blocks("{id: A, size: [0.4, 0.4, 0.4], position: [0, 0, 0.2], mass: -2}"), r": blocks\[0\]\.mass: expected a positive number, got -2"),
     ("ground: {z: low}\n" + blocks(BLOCK), r": ground\.z: expected a number, got 'low'"),
     ("ground: {height: 0}\n" + blocks(BLOCK), r": ground\.height: unknown key"),
     ("!!python/object/apply:os.system ['echo hacked']\n", r": line \d+, column \d+: invalid YAML"),

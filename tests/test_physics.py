@@ -36,6 +36,10 @@ def test_generated_pile_is_deterministic_and_a_valid_scene(pile):
     assert sc.open_side == "+x" and [b.id for b in sc.blocks if b.static] == ["wall-back", "wall-left", "wall-right"]
     assert 0.5 <= sc.mu_max <= 0.8 and len(sc.movable_ids) == 8
     assert sc.compliance == POINT_COMPLIANCE  # the elastic model's pre-load scale for MuJoCo's contacts
+    assert all(1.0 <= b.mass <= 10.0 for b in sc.blocks if not b.static)  # the sampled masses, for physics
+    world = World(specs_of(sc), sc.ground_z, sc.mu_max)
+    assert [float(world.model.body_mass[world.body[b.id]]) for b in sc.blocks if not b.static] == pytest.approx(
+        [b.mass for b in sc.blocks if not b.static], rel=1e-6)
 
 
 def test_generated_pile_stays_at_rest_when_simulated_again(pile):
@@ -142,3 +146,21 @@ def test_fig6_writes_csv_and_png(tmp_path):
     assert len(rows) == 1 and rows[0]["blocks"] == 5
     assert (tmp_path / "fig6.csv").read_text().splitlines()[0].split(",") == list(fig6.COLUMNS)
     assert png_size(tmp_path / "fig6.png") == (1500, 850)
+
+
+@pytest.mark.slow
+def test_bench_agreement_counts_add_up(tmp_path, capsys):
+    """Two piles (seeds 5 and 6): per-pile rows, totals that are their sums, the README tables."""
+    assert main(["bench", "agreement", "--configs", "2", "--seed", "5", "--jobs", "1", "-o", str(tmp_path)]) == 0
+    text = (tmp_path / "agreement.txt").read_text()
+    assert capsys.readouterr().out == text
+    assert sorted(p.name for p in (tmp_path / "scenes").iterdir()) == ["pile-006-0005.yaml", "pile-013-0006.yaml"]
+    from physics.study import agreement
+
+    rows, totals, docs = agreement(str(tmp_path / "scenes"), count=2, seed=5)  # reuses the piles
+    for m in ("paper", "cone", "elastic"):
+        positives = sum(len(d["physics_supp"]) for d in docs)
+        assert totals[m]["tp"] + totals[m]["fn"] == positives
+        assert f"| {m} | {totals[m]['tp']} | {totals[m]['fp']} | {totals[m]['fn']} |" in text
+    assert totals["left_alone_moved"] == sum(len(d["left_alone"]["moved"]) for d in docs)
+    assert "| nothing removed (the pile left alone as long) |" in text

@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import contextlib
+import os
+import tempfile
 import time
 from dataclasses import dataclass
 
@@ -71,7 +74,31 @@ def _variants(problem, optimal: bool):
             yield steps, compiled, map_back
 
 
+@contextlib.contextmanager
+def _private_cwd():
+    """Run in a fresh temporary working directory, then return.
+
+    Fast Downward's driver writes its translation to ``output.sas`` in the
+    working directory (unified-planning starts it there), so planners run by
+    parallel processes from one directory (``relscene batch --jobs``) would
+    read each other's tasks.
+    """
+    old = os.getcwd()
+    with tempfile.TemporaryDirectory(prefix="relscene-planner-") as tmp:
+        os.chdir(tmp)
+        try:
+            yield
+        finally:
+            os.chdir(old)
+
+
 def solve(problem, planner: str = DEFAULT_PLANNER, *, optimal: bool = False) -> PlannerOutcome:
+    """Solve a safe-unloading problem with the named engine (see _solve), in a private working directory."""
+    with _private_cwd():
+        return _solve(problem, planner, optimal=optimal)
+
+
+def _solve(problem, planner: str, *, optimal: bool) -> PlannerOutcome:
     """Solve a safe-unloading problem with the named engine.
 
     optimal: ask for a plan of minimal length (a quality metric the engine must

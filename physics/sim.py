@@ -74,4 +74,3 @@ class World:
 
     def poses(self, ids=None) -> dict:
         return {bid: self.pose(bid) for bid in (self.qadr if ids is None else ids)}
-

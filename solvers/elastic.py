@@ -30,9 +30,9 @@ piles it over-predicts support (README, "Agreement with physics"). Only the
 pre-load's ratio to the target's weight matters, so compliance is per unit
 weight: MuJoCo's soft contacts yield the same under any mass. Tangential
 springs start unloaded. Springs per point, not per contact, is how MuJoCo's
-contacts behave: at the written poses of its piles, its normal force per
-point over the overlap is the same for faces, edges and vertices (a face's
-force is 4 times a vertex's at equal overlap; physics.mjcf.POINT_COMPLIANCE).
+contacts behave: at the written poses of its piles, its normal force over the
+overlap, per point of our contact sets, is about the same for faces (4
+points), edges (2) and vertices (1), within 10 % (physics.mjcf.POINT_COMPLIANCE).
 
 f_i(delta) is continuous and piecewise smooth (the tangential trial force is
 projected back onto the friction disk, a radial return), so the six equations
@@ -117,7 +117,6 @@ class ElasticProgram:
             return np.einsum("mik,mij->kj", J, df)
 
         best = None
-        contacts = len({p[0] for p in pts})
         starts = ([np.zeros(6)] if p0.any() else []) + [s / len(pts) for s in _STARTS]
         for start in starts:
             sol = least_squares(residual, start, jac=jacobian, method="lm", xtol=1e-14, ftol=1e-14, gtol=1e-14, max_nfev=400)

@@ -139,3 +139,13 @@ def test_pyperplan_through_the_cli(capsys, encoding):
 def test_minimal_extraction_with_the_lifted_encoding(write):
     plan = plan_unloading(task(write(TWO_STACKS), ("a2",)), encoding="lifted")
     assert plan.plan == ("a3", "a2") and plan.optimal
+
+
+def test_planner_runs_in_a_private_working_directory(tmp_path, monkeypatch):
+    """Fast Downward writes output.sas where it runs: parallel batch workers sharing a directory would read
+    each other's tasks. A directory in the way of that file makes the planner fail unless it runs elsewhere."""
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "output.sas").mkdir()
+    plan = plan_unloading(task(EXAMPLES / "stack.yaml"))
+    assert plan.status == "solved" and plan.plan == ("2", "1", "0")
+    assert [p.name for p in tmp_path.iterdir()] == ["output.sas"] and not any((tmp_path / "output.sas").iterdir())

@@ -282,27 +282,34 @@ def _along(A, B, VA, RA, pA, VB, RB, pB, n, close, tol: Tolerances) -> list[Cont
 _SLAB_SLACK = 1e-9  # m: contact points sit on box boundaries; poses are written to a nanometre
 
 
-def _slab(box: Box, P: np.ndarray, d: np.ndarray, slack: float = 0.0):
-    """Parameters [lo, hi] (k,) of the lines P + t d (P (k, 3), unit d (3,)) inside the box grown by slack."""
+def _slab(box: Box, P: np.ndarray, d: np.ndarray):
+    """Where the lines P + t d (P (k, 3), unit d (3,)) cross the box: (lo, hi, hit), each (k,).
+
+    [lo, hi] is the parameter interval inside the box; hit says whether the line
+    meets it with the box grown by _SLAB_SLACK (contact points lie on its boundary).
+    """
     o = (P - box.p) @ box.R
     v = box.R.T @ d
-    h = box.h + slack
     parallel = np.abs(v) < 1e-12
-    safe = np.where(parallel, 1.0, v)
-    t1, t2 = (-h - o) / safe, (h - o) / safe
     inside = np.abs(o) <= box.h + _SLAB_SLACK
-    lo = np.where(parallel, np.where(inside, -np.inf, np.inf), np.minimum(t1, t2)).max(axis=1)
-    hi = np.where(parallel, np.where(inside, np.inf, -np.inf), np.maximum(t1, t2)).min(axis=1)
-    return lo, hi
+    safe = np.where(parallel, 1.0, v)
+
+    def interval(h):
+        t1, t2 = (-h - o) / safe, (h - o) / safe
+        lo = np.where(parallel, np.where(inside, -np.inf, np.inf), np.minimum(t1, t2)).max(axis=1)
+        hi = np.where(parallel, np.where(inside, np.inf, -np.inf), np.maximum(t1, t2)).min(axis=1)
+        return lo, hi
+
+    lo, hi = interval(box.h)
+    lo_grown, hi_grown = interval(box.h + _SLAB_SLACK)
+    return lo, hi, lo_grown <= hi_grown
 
 
 def _overlap(a: Box, b: Box, P: np.ndarray, n: np.ndarray, gap: float) -> np.ndarray:
     """Overlap along n at each contact point: a's far end minus b's near end (the gap where a line misses)."""
-    hit = np.ones(len(P), bool)
-    for box in (a, b):
-        lo, hi = _slab(box, P, n, _SLAB_SLACK)
-        hit &= lo <= hi
-    return np.where(hit, _slab(a, P, n)[1] - _slab(b, P, n)[0], -gap)
+    _, hi_a, hit_a = _slab(a, P, n)
+    lo_b, _, hit_b = _slab(b, P, n)
+    return np.where(hit_a & hit_b, hi_a - lo_b, -gap)
 
 
 def contact(a: Block | Box, b: Block | Box, tol: Tolerances = Tolerances()) -> Contact | None:

@@ -86,8 +86,8 @@ class Scene:
     mu_max : the paper's maximal friction factor
     tolerances : contact tolerances (distance from the scene file)
     open_side : the open side of a container ("+x", "-x", "+y", "-y") or None
-    compliance : metres a contact yields under the weight of the block resting on
-        it, or None (unknown: contacts carry no pre-load); see solvers.elastic
+    compliance : metres a contact point yields per weight of the target it carries,
+        or None (unknown: contacts carry no pre-load); see solvers.elastic
     """
 
     blocks: tuple[Block, ...]

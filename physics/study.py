@@ -32,9 +32,14 @@ def _one(args):
         row.update({f"{m}_tp": c["tp"], f"{m}_fp": c["fp"], f"{m}_fn": c["fn"], f"{m}_tn": c["tn"]})
     for m, p in doc["plans"].items():
         row[f"plan_{m}_status"] = p["status"]
+        row[f"plan_{m}_removals"] = p["removals"]
         row[f"plan_{m}_moved"] = len(p["moved"])
+        row[f"plan_{m}_disturbing"] = len(p["disturbing"])
+    row["topdown_removals"] = doc["top_down"]["removals"]
     row["topdown_moved"] = len(doc["top_down"]["moved"])
+    row["topdown_disturbing"] = len(doc["top_down"]["disturbing"])
     row["left_alone_moved"] = len(doc["left_alone"]["moved"])
+    row["left_alone_disturbing"] = len(doc["left_alone"]["disturbing"])
     row.update(doc["time_s"])
     return row, doc
 
@@ -68,11 +73,13 @@ def agreement(folder: str, count: int = 100, sizes=(6, 30), seed: int = 0, model
         rc = tp / (tp + fn) if tp + fn else 1.0
         totals[m] = {"tp": tp, "fp": fp, "fn": fn, "precision": p, "recall": rc, "f1": 2 * p * rc / (p + rc) if p + rc else 0.0}
     for m in PLAN_MODELS:
-        totals[f"plan_{m}_moved"] = sum(r[f"plan_{m}_moved"] for r in rows)
-        totals[f"plan_{m}_scenes_moved"] = sum(1 for r in rows if r[f"plan_{m}_moved"])
         totals[f"plan_{m}_no_safe_sequence"] = sum(1 for r in rows if r[f"plan_{m}_status"] != "solved")
-    for k in ("topdown", "left_alone"):
+    for k in [f"plan_{m}" for m in PLAN_MODELS] + ["topdown", "left_alone"]:
         totals[f"{k}_moved"] = sum(r[f"{k}_moved"] for r in rows)
         totals[f"{k}_scenes_moved"] = sum(1 for r in rows if r[f"{k}_moved"])
+        totals[f"{k}_disturbing"] = sum(r[f"{k}_disturbing"] for r in rows)
+        totals[f"{k}_scenes_disturbed"] = sum(1 for r in rows if r[f"{k}_disturbing"])
+        if k != "left_alone":
+            totals[f"{k}_removals"] = sum(r[f"{k}_removals"] for r in rows)
     totals["scenes"] = len(rows)
     return rows, totals, [d for _, d in results]

@@ -13,6 +13,11 @@ plan's order, REPLAY_STEP_S (1 s) simulated after each removal; a block counts
 as moved when it has moved by the thresholds from its pose at the start. The
 baseline for it is the pile left alone just as long (one step per movable
 block, nothing removed): what moves then is not the plan's doing.
+
+A removal *disturbs* the pile when some block moves by the thresholds within
+its own step (from its pose just before the removal). That attributes motion to
+the removal that caused it: a pile that creeps a millimetre a second moves 1 cm
+from the start over a long replay, but within no single step.
 """
 
 from __future__ import annotations
@@ -138,8 +143,31 @@ def confusion(predicted, truth: PhysicsTruth) -> Confusion:
     return Confusion(tp, fp, fn, tn, tuple(fps), tuple(fns))
 
 
-def replay(scene: Scene, order, th: Thresholds = Thresholds(), steps: int | None = None) -> tuple[str, ...]:
-    """Blocks (other than the removed ones) that move while the order is carried out, in id order.
+@dataclass(frozen=True)
+class Replay:
+    """What a replay moved.
+
+    moved : blocks (never the removed ones) that moved by the thresholds from
+        their pose at the start, at any step, in id order
+    steps : one (removed block, or None where the step removes nothing; blocks
+        that moved by the thresholds within that step) per simulated step
+    """
+
+    moved: tuple[str, ...]
+    steps: tuple[tuple[str | None, tuple[str, ...]], ...]
+
+    @property
+    def disturbing(self) -> tuple[tuple[str | None, tuple[str, ...]], ...]:
+        """The steps within which some block moved (see the module docstring)."""
+        return tuple(s for s in self.steps if s[1])
+
+    def as_dict(self) -> dict:
+        return {"moved": list(self.moved), "removals": sum(1 for r, _ in self.steps if r is not None),
+                "disturbing": [{"step": k + 1, "removed": r, "moved": list(m)} for k, (r, m) in enumerate(self.steps) if m]}
+
+
+def replay(scene: Scene, order, th: Thresholds = Thresholds(), steps: int | None = None) -> Replay:
+    """Carry out a removal order in physics with every movable block free; what moved, overall and per step.
 
     steps: replay steps to simulate (default: one per removal); steps beyond the
     order remove nothing, so ``replay(scene, (), steps=n)`` leaves the pile alone.
@@ -150,16 +178,22 @@ def replay(scene: Scene, order, th: Thresholds = Thresholds(), steps: int | None
     moved: set[str] = set()
     removed: set[str] = set()
     order = list(order)
+    per_step = []
     for k in range(len(order) if steps is None else steps):
-        if k < len(order):
-            world.remove(order[k])
-            removed.add(order[k])
-        world.step(th.replay_step_s)
+        gone = order[k] if k < len(order) else None
+        if gone is not None:
+            removed.add(gone)
         present = [m for m in movable if m not in removed]
+        before = world.poses(present)
+        if gone is not None:
+            world.remove(gone)
+        world.step(th.replay_step_s)
         for bid, motion in world.moved(start, present).items():
             if th.exceeded(motion):
                 moved.add(bid)
-    return tuple(sorted(moved, key=id_key))
+        now = world.moved(before, present)
+        per_step.append((gone, tuple(sorted((b for b in present if th.exceeded(now[b])), key=id_key))))
+    return Replay(tuple(sorted(moved, key=id_key)), tuple(per_step))
 
 
 def top_down_order(scene: Scene) -> tuple[str, ...]:
@@ -200,10 +234,12 @@ def validate_scene(scene: Scene, *, models=("paper", "cone", "elastic"), plan: b
         doc["plans"] = {}
         for m in plan_models:
             p = plan_unloading(task_of(analyses[m]))
-            doc["plans"][m] = {"status": p.status, "order": list(p.plan), "moved": list(replay(scene, p.plan, th))}
+            doc["plans"][m] = {"status": p.status, "order": list(p.plan), **replay(scene, p.plan, th).as_dict()}
         naive = top_down_order(scene)
-        doc["top_down"] = {"order": list(naive), "moved": list(replay(scene, naive, th))}
-        doc["left_alone"] = {"seconds": len(naive) * th.replay_step_s, "moved": list(replay(scene, (), th, steps=len(naive)))}
+        doc["top_down"] = {"order": list(naive), **replay(scene, naive, th).as_dict()}
+        alone = replay(scene, (), th, steps=len(naive)).as_dict()
+        del alone["removals"]
+        doc["left_alone"] = {"seconds": len(naive) * th.replay_step_s, **alone}
         times["replay_s"] = round(time.perf_counter() - t3, 4)
     doc["time_s"] = times
     return doc

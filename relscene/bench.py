@@ -108,14 +108,20 @@ def totals_text(totals: dict) -> str:
         if m in totals:
             t = totals[m]
             lines.append(f"| {m} | {t['tp']} | {t['fp']} | {t['fn']} | {t['precision']:.3f} | {t['recall']:.3f} | {t['f1']:.3f} |")
-    lines += ["", "| unloading order | blocks moved | scenes with a block moved | scenes without a full safe sequence |",
-              "| --- | ---: | ---: | ---: |"]
+    lines += ["", "| unloading order | removals | removals that moved a block within their second | piles with one "
+              "| blocks moved from the start | piles with one | piles without a full safe sequence |",
+              "| --- | ---: | ---: | ---: | ---: | ---: | ---: |"]
+
+    def row(label, k, unsafe="-"):
+        removals = totals.get(f"{k}_removals", "-")
+        lines.append(f"| {label} | {removals} | {totals[f'{k}_disturbing']} | {totals[f'{k}_scenes_disturbed']} | "
+                     f"{totals[f'{k}_moved']} | {totals[f'{k}_scenes_moved']} | {unsafe} |")
+
     for m in ("paper", "elastic"):
         if f"plan_{m}_moved" in totals:
-            lines.append(f"| planned ({m} relations) | {totals[f'plan_{m}_moved']} | {totals[f'plan_{m}_scenes_moved']} | "
-                         f"{totals[f'plan_{m}_no_safe_sequence']} |")
-    lines.append(f"| top-down (highest first) | {totals['topdown_moved']} | {totals['topdown_scenes_moved']} | - |")
-    lines.append(f"| nothing removed (the pile left alone as long) | {totals['left_alone_moved']} | {totals['left_alone_scenes_moved']} | - |")
+            row(f"planned ({m} relations)", f"plan_{m}", totals[f"plan_{m}_no_safe_sequence"])
+    row("top-down (highest first)", "topdown")
+    row("nothing removed (the pile left alone as long; seconds, not removals)", "left_alone")
     lines.append("")
     lines.append(f"scenes: {totals['scenes']}")
     return "\n".join(lines) + "\n"

@@ -200,14 +200,23 @@ def cmd_validate(args) -> int:
                 lines.append("       SUPP in physics, not here: " + ", ".join(f"{z}->{x}" for z, x in c["false_negatives"]))
         for m, p in doc.get("plans", {}).items():
             lines.append(f"plan from the {m} relations ({p['status']}): {', '.join(p['order']) or 'nothing'}; "
-                         f"moved: {', '.join(p['moved']) or 'none'}")
+                         f"moved: {', '.join(p['moved']) or 'none'}; {_disturbing_text(p)}")
         if "top_down" in doc:
-            lines.append(f"top-down baseline: moved: {', '.join(doc['top_down']['moved']) or 'none'}")
-            lines.append(f"left alone for {doc['left_alone']['seconds']:g} s, nothing removed: moved: "
-                         f"{', '.join(doc['left_alone']['moved']) or 'none'}")
+            t = doc["top_down"]
+            lines.append(f"top-down baseline: moved: {', '.join(t['moved']) or 'none'}; {_disturbing_text(t)}")
+            a = doc["left_alone"]
+            lines.append(f"left alone for {a['seconds']:g} s, nothing removed: moved: {', '.join(a['moved']) or 'none'}; "
+                         f"seconds within which a block moved: {len(a['disturbing'])}")
         text = "\n".join(lines) + "\n"
     _emit(text, args.output)
     return 0
+
+
+def _disturbing_text(replayed: dict) -> str:
+    """'removals that moved a block within their second: 1 of 3 (A: B, C)'."""
+    steps = replayed["disturbing"]
+    detail = "; ".join(f"{d['removed']}: {', '.join(d['moved'])}" for d in steps)
+    return f"removals that moved a block within their second: {len(steps)} of {replayed['removals']}" + (f" ({detail})" if detail else "")
 
 
 def cmd_show(args) -> int:

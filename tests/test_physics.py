@@ -72,9 +72,16 @@ def test_confusion_counts():
 def test_stack_replay_top_down_moves_nothing_and_bottom_first_does():
     sc = load_scene(EXAMPLES / "stack.yaml")
     assert top_down_order(sc) == ("2", "1", "0")
-    assert replay(sc, ("2", "1", "0")) == ()
-    assert replay(sc, ("0", "1", "2")) == ("1", "2")
-    assert replay(sc, (), steps=3) == ()  # left alone, the stack stays
+    planned = replay(sc, ("2", "1", "0"))
+    assert planned.moved == () and planned.disturbing == ()
+    reverse = replay(sc, ("0", "1", "2"))
+    assert reverse.moved == ("1", "2")
+    # each removal is charged with what moves within its own second: the bottom drops both, the middle the top
+    assert reverse.steps == (("0", ("1", "2")), ("1", ("2",)), ("2", ()))
+    assert reverse.as_dict() == {"moved": ["1", "2"], "removals": 3, "disturbing": [
+        {"step": 1, "removed": "0", "moved": ["1", "2"]}, {"step": 2, "removed": "1", "moved": ["2"]}]}
+    alone = replay(sc, (), steps=3)  # left alone, the stack stays
+    assert alone.moved == () and alone.steps == ((None, ()),) * 3
 
 
 def test_left_alone_a_cube_on_its_edge_falls():
@@ -85,7 +92,8 @@ def test_left_alone_a_cube_on_its_edge_falls():
     R = rpy_to_matrix([0, math.radians(30), 0])
     lowest = float(box("T", [0.3] * 3, [0, 0, 0], R).vertices_W[:, 2].min())
     sc = scene(box("T", [0.3] * 3, [0, 0, -lowest], R), box("S", [0.3] * 3, [1, 0, 0.15]))
-    assert replay(sc, (), steps=2) == ("T",)
+    alone = replay(sc, (), steps=2)
+    assert alone.moved == ("T",) and alone.steps[0] == (None, ("T",))  # it tips within the first second
 
 
 def png_size(path):
@@ -113,7 +121,8 @@ def test_validate_cli_json(capsys):
     assert all(doc["models"][m]["f1"] == 1.0 for m in ("paper", "cone", "elastic"))
     assert doc["plans"]["paper"]["status"] == "no-safe-sequence" and doc["plans"]["paper"]["moved"] == []
     assert doc["top_down"]["moved"] == ["B"]  # taking the counterweight A first drops the plank
-    assert doc["left_alone"] == {"seconds": 3.0, "moved": []}
+    assert doc["top_down"]["removals"] == 3 and doc["top_down"]["disturbing"] == [{"step": 1, "removed": "A", "moved": ["B"]}]
+    assert doc["left_alone"] == {"seconds": 3.0, "moved": [], "disturbing": []}
 
 
 def test_generate_pile_cli_with_a_config_file(tmp_path, capsys):
@@ -163,4 +172,8 @@ def test_bench_agreement_counts_add_up(tmp_path, capsys):
         assert totals[m]["tp"] + totals[m]["fn"] == positives
         assert f"| {m} | {totals[m]['tp']} | {totals[m]['fp']} | {totals[m]['fn']} |" in text
     assert totals["left_alone_moved"] == sum(len(d["left_alone"]["moved"]) for d in docs)
-    assert "| nothing removed (the pile left alone as long) |" in text
+    assert totals["topdown_removals"] == sum(len(d["top_down"]["order"]) for d in docs)
+    assert totals["plan_elastic_disturbing"] == sum(len(d["plans"]["elastic"]["disturbing"]) for d in docs)
+    assert f"| top-down (highest first) | {totals['topdown_removals']} | {totals['topdown_disturbing']} | " in text
+    assert "| nothing removed (the pile left alone as long; seconds, not removals) | - |" in text
+

@@ -23,7 +23,7 @@ from relations.loader import Checker, load_scene, parse_yaml, read_text
 from relscene.files import write_atomic
 from solvers.supp import MODELS, default_jobs
 
-BATCH_KEYS = ("scenes", "model", "mu_max", "planner", "goal")
+BATCH_KEYS = ("scenes", "model", "mu_max", "planner", "encoding", "goal")
 COLUMNS = (
     "scene", "blocks", "face-on-face", "edge-on-face", "vertex-on-face", "edge-cross-edge",
     "act", "supp", "inconsistent", "status", "plan_length", "analysis_s", "plan_s", "message",
@@ -36,9 +36,11 @@ class BatchOptions:
     mu_max: float | None = None
     planner: str | None = None
     goal: tuple[str, ...] = ()
+    encoding: str = "grounded"
 
     def as_dict(self) -> dict:
-        return {"model": self.model, "mu_max": self.mu_max, "planner": self.planner, "goal": list(self.goal)}
+        return {"model": self.model, "mu_max": self.mu_max, "planner": self.planner, "encoding": self.encoding,
+                "goal": list(self.goal)}
 
 
 @dataclass(frozen=True)
@@ -80,10 +82,16 @@ def read_batch(path: str) -> Batch:
 
         if planner not in installed_planners():
             c.fail("planner", f"expected an installed planner ({', '.join(installed_planners())}), got {planner!r}")
+    from pddl.unloading import ENCODINGS
+
+    encoding = data.get("encoding", "grounded")
+    if encoding not in ENCODINGS:
+        c.fail("encoding", f"expected one of {', '.join(ENCODINGS)}, got {encoding!r}")
     goal = data.get("goal", [])
     if not isinstance(goal, list) or not all(isinstance(g, (str, int)) and not isinstance(g, bool) for g in goal):
         c.fail("goal", f"expected a list of block ids, got {goal!r}")
-    return _checked(Batch(tuple(scenes), BatchOptions(model, mu_max, planner, tuple(str(g) for g in goal))), path)
+    options = BatchOptions(model, mu_max, planner, tuple(str(g) for g in goal), encoding)
+    return _checked(Batch(tuple(scenes), options), path)
 
 
 def stem(path: str) -> str:
@@ -161,7 +169,7 @@ def process_scene(scene_path: str, out_root: str, options: BatchOptions) -> dict
         a = analyze(load_scene(scene_path), model=options.model, mu_max=options.mu_max, jobs=1)
         task = task_of(a, options.goal)
         files = export_files(a, task)
-        plan = plan_unloading(task, options.planner)
+        plan = plan_unloading(task, options.planner, options.encoding)
         plan_doc = {**plan_document(a, plan), "batch": stamp}
     except (RelsceneError, Exception) as exc:  # a bad scene never stops the batch
         kind = "bad-input" if isinstance(exc, SceneError) else "planner-failed" if isinstance(exc, PlannerError) else "error"

@@ -111,3 +111,26 @@ def test_killed_batch_resumes_to_the_same_outputs(tmp_path):
     subprocess.run(cmd + [str(part)], check=True, cwd=ROOT, capture_output=True)
     assert (part / "wall0" / "plan.json").stat().st_mtime_ns == stamp  # skipped, not redone
     assert comparable(part) == comparable(full)
+
+
+def test_batch_encoding_option_and_a_planner_failure(tmp_path, monkeypatch, capsys):
+    (tmp_path / "s").mkdir()
+    shutil.copy(EXAMPLES / "two-on-one.yaml", tmp_path / "s" / "two-on-one.yaml")
+    batch = tmp_path / "batch.yaml"
+    batch.write_text("scenes: [s/*.yaml]\nencoding: lifted\n")
+    assert main(["batch", str(batch), "-o", str(tmp_path / "out"), "--jobs", "1"]) == 0
+    doc = json.loads((tmp_path / "out" / "two-on-one" / "plan.json").read_text())
+    assert doc["batch"]["options"]["encoding"] == "lifted" and doc["validated"] and doc["plan"][-1] == "0"
+
+    batch.write_text("scenes: [s/*.yaml]\nencoding: ground\n")
+    assert main(["batch", str(batch), "-o", str(tmp_path / "bad")]) == 2
+    assert "batch.yaml: encoding: expected one of grounded, lifted, got 'ground'" in capsys.readouterr().err
+
+    import pddl.unloading
+    from pddl.planners import PlannerOutcome
+
+    monkeypatch.setattr(pddl.unloading, "solve", lambda problem, planner, optimal: PlannerOutcome("unsolvable", (), planner, False, (), 0.0))
+    batch.write_text("scenes: [s/*.yaml]\n")
+    assert main(["batch", str(batch), "-o", str(tmp_path / "failed"), "--jobs", "1"]) == 1
+    assert rows(tmp_path / "failed")["two-on-one"]["status"] == "planner-failed"
+

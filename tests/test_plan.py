@@ -149,3 +149,17 @@ def test_planner_runs_in_a_private_working_directory(tmp_path, monkeypatch):
     plan = plan_unloading(task(EXAMPLES / "stack.yaml"))
     assert plan.status == "solved" and plan.plan == ("2", "1", "0")
     assert [p.name for p in tmp_path.iterdir()] == ["output.sas"] and not any((tmp_path / "output.sas").iterdir())
+
+
+def test_a_planner_failure_exits_1_with_one_line(monkeypatch, capsys, tmp_path):
+    """A planner that fails on a task the relations allow is relscene's fault, not the user's: exit 1, not 2."""
+    import pddl.unloading
+    from pddl.planners import PlannerOutcome
+
+    monkeypatch.setattr(pddl.unloading, "solve", lambda problem, planner, optimal: PlannerOutcome("unsolvable", (), planner, False, (), 0.0))
+    out = tmp_path / "plan.json"
+    assert main(["plan", str(EXAMPLES / "stack.yaml"), "--json", "-o", str(out)]) == 1
+    err = capsys.readouterr().err.splitlines()
+    assert err == ["relscene: planner 'fast-downward' found no plan for blocks that no support cycle holds (a bug)"]
+    assert not out.exists()
+

@@ -3,6 +3,7 @@
 from importlib.resources import files
 
 SAFE_UNLOADING = "safe-unloading.pddl"
+SAFE_UNLOADING_SETS = "safe-unloading-sets.pddl"  # with support sets (relscene --support-sets)
 
 
 def domain_text(name: str = SAFE_UNLOADING) -> str:

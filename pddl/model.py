@@ -14,12 +14,15 @@ from unified_planning.shortcuts import (
     And,
     BoolType,
     Compiler,
+    Equals,
+    Exists,
     Fluent,
     Forall,
     Implies,
     InstantaneousAction,
     Not,
     Object,
+    Or,
     Problem,
     UserType,
     Variable,
@@ -36,34 +39,57 @@ DOMAIN_NAME = "safe-unloading"
 GROUNDING_STEPS = (("up_quantifiers_remover", CompilationKind.QUANTIFIERS_REMOVING), ("up_grounder", CompilationKind.GROUNDING))
 
 
-def _domain(problem_name: str):
+def _domain(problem_name: str, sets: bool = False):
+    """(problem, block type, fluents by name) of the domain, with support sets or without."""
     block = UserType("block")
-    present = Fluent("present", BoolType(), b=block)
-    static = Fluent("static", BoolType(), b=block)
-    supports = Fluent("supports", BoolType(), z=block, x=block)
-    acts_on = Fluent("acts-on", BoolType(), a=block, b=block)
+    fluents = {
+        "present": Fluent("present", BoolType(), b=block),
+        "static": Fluent("static", BoolType(), b=block),
+        "supports": Fluent("supports", BoolType(), z=block, x=block),
+        "acts-on": Fluent("acts-on", BoolType(), a=block, b=block),
+    }
+    present, static, supports = fluents["present"], fluents["static"], fluents["supports"]
     remove = InstantaneousAction("remove", x=block)
     x = remove.parameter("x")
     y = Variable("y", block)
+    conditions = [present(x), Not(static(x)), Forall(Implies(supports(x, y), Not(present(y))), y)]
+    if sets:
+        group = UserType("group")
+        fluents["member"] = member = Fluent("member", BoolType(), z=block, s=group)
+        fluents["set-supports"] = set_supports = Fluent("set-supports", BoolType(), s=group, x=block)
+        s, w = Variable("s", group), Variable("w", block)
+        another_stays = Exists(And(member(w, s), Not(Equals(w, x)), present(w)), w)
+        conditions.append(Forall(Implies(And(member(x, s), set_supports(s, y), present(y)), another_stays), s, y))
     # one conjunction, as the domain file has it, so that the parsed file equals this model
-    remove.add_precondition(And(present(x), Not(static(x)), Forall(Implies(supports(x, y), Not(present(y))), y)))
+    remove.add_precondition(And(*conditions))
     remove.add_effect(present(x), False)
     problem = Problem(problem_name)
-    for f in (present, static, supports, acts_on):
+    for f in fluents.values():
         problem.add_fluent(f, default_initial_value=False)
     problem.add_action(remove)
-    return problem, block, present, static, supports, acts_on
+    return problem, block, fluents
 
 
-def build_domain() -> Problem:
+def domain_name(task: UnloadingTask) -> str:
+    """The domain a task's problem belongs to: with support sets only where it has some."""
+    return DOMAIN_NAME + "-sets" if task.sets else DOMAIN_NAME
+
+
+def group_names(task: UnloadingTask) -> list[str]:
+    """PDDL names of a task's support sets, in task order (block names start with "b-" or are "ground")."""
+    return [f"s-{i + 1}" for i in range(len(task.sets))]
+
+
+def build_domain(sets: bool = False) -> Problem:
     """The domain alone: a problem with types, predicates and the remove action."""
-    return _domain(DOMAIN_NAME)[0]
+    return _domain(DOMAIN_NAME + "-sets" if sets else DOMAIN_NAME, sets)[0]
 
 
 def build_problem(task: UnloadingTask, names: dict[str, str] | None = None) -> Problem:
     """The lifted unified-planning problem of a task (objects and facts sorted)."""
     names = names or pddl_names(task.blocks)
-    problem, block, present, static, supports, acts_on = _domain(task.name)
+    problem, block, f = _domain(task.name, bool(task.sets))
+    present, static, supports, acts_on = f["present"], f["static"], f["supports"], f["acts-on"]
     objects = {b: Object(names[b], block) for b in sorted(task.blocks, key=id_key)}
     problem.add_objects(objects.values())
     for b, o in objects.items():
@@ -74,6 +100,13 @@ def build_problem(task: UnloadingTask, names: dict[str, str] | None = None) -> P
         problem.set_initial_value(supports(objects[z], objects[x]), True)
     for a, b in sorted(task.act, key=lambda p: (id_key(p[0]), id_key(p[1]))):
         problem.set_initial_value(acts_on(objects[a], objects[b]), True)
+    if task.sets:
+        groups = [Object(n, UserType("group")) for n in group_names(task)]
+        problem.add_objects(groups)
+        for g, (members, x) in zip(groups, task.sets):
+            for z in members:
+                problem.set_initial_value(f["member"](objects[z], g), True)
+            problem.set_initial_value(f["set-supports"](g, objects[x]), True)
     problem.add_goal(And(*(Not(present(objects[b])) for b in task.goal_blocks)))
     return problem
 
@@ -83,7 +116,9 @@ def build_grounded(task: UnloadingTask, names: dict[str, str] | None = None) -> 
 
     ``remove_<name>`` needs the block present and every block it supports
     removed; its effect makes it absent and removed. Two positive fluents keep
-    it plain STRIPS, which every engine takes. It is what unified-planning's
+    it plain STRIPS, which every engine takes. Support sets add one positive
+    disjunction per set the block is in: the set's target removed, or another
+    member present. It is what unified-planning's
     quantifier remover and grounder make of the lifted problem once the static
     ``supports`` facts are simplified away (a test checks both accept the same
     orders), built directly in O(#SUPP) instead of O(#blocks^2).
@@ -105,9 +140,16 @@ def build_grounded(task: UnloadingTask, names: dict[str, str] | None = None) -> 
     for z, x in task.supp:
         supports[z].append(x)
     actions = {}
+    in_sets: dict[str, list] = {b: [] for b in task.movable}
+    for members, x in task.sets:
+        for z in members:
+            in_sets[z].append((members, x))
     for b in task.movable:
         action = InstantaneousAction(f"remove_{names[b]}")
-        action.add_precondition(And(present(objects[b]), *(removed(objects[x]) for x in sorted(supports[b], key=id_key))))
+        conditions = [present(objects[b]), *(removed(objects[x]) for x in sorted(supports[b], key=id_key))]
+        for members, x in in_sets[b]:
+            conditions.append(Or(removed(objects[x]), *(present(objects[w]) for w in members if w != b)))
+        action.add_precondition(And(*conditions))
         action.add_effect(present(objects[b]), False)
         action.add_effect(removed(objects[b]), True)
         problem.add_action(action)

@@ -22,10 +22,14 @@ SOLVED = (PlanGenerationResultStatus.SOLVED_SATISFICING, PlanGenerationResultSta
 UNSOLVABLE = (PlanGenerationResultStatus.UNSOLVABLE_PROVEN, PlanGenerationResultStatus.UNSOLVABLE_INCOMPLETELY)
 
 # tried in order until the engine supports the problem's kind
+_DISJUNCTIONS = (("up_disjunctive_conditions_remover", CompilationKind.DISJUNCTIVE_CONDITIONS_REMOVING),)
+_NEGATIONS = (("up_negative_conditions_remover", CompilationKind.NEGATIVE_CONDITIONS_REMOVING),)
 COMPILATIONS = (
     (),
     GROUNDING_STEPS,
-    GROUNDING_STEPS + (("up_negative_conditions_remover", CompilationKind.NEGATIVE_CONDITIONS_REMOVING),),
+    GROUNDING_STEPS + _NEGATIONS,
+    GROUNDING_STEPS + _DISJUNCTIONS,  # support sets: one disjunction per set and member
+    GROUNDING_STEPS + _DISJUNCTIONS + _NEGATIONS,
 )
 
 

@@ -4,16 +4,16 @@ from __future__ import annotations
 
 import json
 
-from domains import domain_text
-from pddl.model import DOMAIN_NAME
+from domains import SAFE_UNLOADING, SAFE_UNLOADING_SETS, domain_text
+from pddl.model import domain_name, group_names
 from pddl.names import pddl_names
 from pddl.task import UnloadingTask
 from relations.scene import id_key
 
 
-def print_domain() -> str:
-    """The domain file, exactly as shipped in domains/safe-unloading.pddl."""
-    return domain_text()
+def print_domain(sets: bool = False) -> str:
+    """The domain file, exactly as shipped: domains/safe-unloading.pddl, or -sets.pddl with support sets."""
+    return domain_text(SAFE_UNLOADING_SETS if sets else SAFE_UNLOADING)
 
 
 def _problem_name(name: str) -> str:
@@ -36,13 +36,20 @@ def print_problem(task: UnloadingTask, names: dict[str, str] | None = None) -> s
 
     lines = [f"; relscene safe-unloading problem for scene {json.dumps(task.name)}", "; object -> block id"]
     lines += [f";   {names[b]} = {json.dumps(b)}" for b in ids]
-    lines += [f"(define (problem {_problem_name(task.name)})", f"  (:domain {DOMAIN_NAME})", "  (:objects"]
+    groups = group_names(task)
+    lines += [f"(define (problem {_problem_name(task.name)})", f"  (:domain {domain_name(task)})", "  (:objects"]
     lines += [f"    {names[b]}" for b in ids]
-    lines += ["    - block)", "  (:init"]
+    lines += ["    - block"]
+    if groups:
+        lines += [f"    {' '.join(groups)} - group"]
+    lines[-1] += ")"
+    lines += ["  (:init"]
     lines += [f"    (present {names[b]})" for b in ids]
     lines += [f"    (static {names[b]})" for b in ids if b in task.static]
     lines += [f"    (supports {names[z]} {names[x]})" for z, x in pairs(task.supp)]
     lines += [f"    (acts-on {names[a]} {names[b]})" for a, b in pairs(task.act)]
+    for g, (members, x) in zip(groups, task.sets):
+        lines += [f"    (member {names[z]} {g})" for z in members] + [f"    (set-supports {g} {names[x]})"]
     lines += ["  )", "  (:goal (and"]
     lines += [f"    (not (present {names[b]}))" for b in task.goal_blocks]
     lines += ["  )))"]

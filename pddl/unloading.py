@@ -4,7 +4,9 @@ A block may go when no block it supports is still present. Support cycles
 (SUPP both ways, as in the paper's Fig. 3 and 7c) can never go, and neither can
 any block that supports a cycle, directly or through other blocks: the cycle
 rests on it. Those are *blocked*; relscene plans the longest safe sequence for
-the rest.
+the rest. With support sets (task.sets), a block may also not go while it is
+the last present member of a set whose target is present; blocked blocks are
+then those of blocked_by_sets.
 
 Order. Every plan that empties the scene removes the same blocks, so static
 action costs cannot prefer one order over another (their sum is the same). The
@@ -12,7 +14,9 @@ planner decides which blocks go (a minimal set with an optimal engine); relscene
 then orders them as a topological order of the support constraints that takes,
 among the removals allowed at each step, the one first in the task's preference
 (highest top first, then nearest the door), and checks that order with
-unified-planning's plan validator.
+unified-planning's plan validator. With support sets the order is the
+preferred allowed removal at each step, or, where that runs into a dead end,
+one built backwards (_order_with_sets).
 """
 
 from __future__ import annotations
@@ -69,6 +73,84 @@ def blocked_blocks(task: UnloadingTask, cycles) -> tuple[str, ...]:
     return tuple(sorted(blocked, key=id_key))
 
 
+def _fall_sets(task: UnloadingTask) -> dict[str, list[frozenset[str]]]:
+    """Target -> the sets whose joint removal drops it: {z} for each SUPP(z, x), then its support sets."""
+    falls: dict[str, list[frozenset[str]]] = {b: [] for b in task.movable}
+    for z, x in task.supp:
+        falls[x].append(frozenset([z]))
+    for members, x in task.sets:
+        falls[x].append(frozenset(members))
+    return falls
+
+
+def _placeable(task: UnloadingTask, falls, base) -> set[str]:
+    """The blocks that can be put back, in reverse removal order, onto the blocks in base.
+
+    Read backwards, an order is safe when each block goes back only once one
+    member of every set it falls without is back. That condition only gets
+    easier as blocks go back, so putting back whatever can go finds them all.
+    """
+    placed = set(base)
+    waiting = [b for b in task.movable if b not in placed]
+    grew = True
+    while grew:
+        grew = False
+        for b in list(waiting):
+            if all(s & placed for s in falls[b]):
+                placed.add(b)
+                waiting.remove(b)
+                grew = True
+    return placed
+
+
+def blocked_by_sets(task: UnloadingTask) -> tuple[str, ...]:
+    """Blocks kept so that every other block can go, with support sets (for SUPP alone: cycles and their supporters).
+
+    A kept set K works when every block outside it can be put back onto K and
+    the static blocks (_placeable), and each kept block keeps a member of every
+    set it falls without. K grows from the blocks that cannot go back (least
+    preferred first, with what they then need) and is then shrunk while it
+    still works: no block of it can go on its own. It is minimal in that sense,
+    not always the smallest.
+    """
+    falls = _fall_sets(task)
+    movable = set(task.movable)
+    static = set(task.static)
+
+    def key(b):
+        return (task.preference.get(b, ()), id_key(b), b)
+
+    def keep(kept: set[str]) -> None:  # each kept block keeps a member of each of its sets (the least preferred)
+        changed = True
+        while changed:
+            changed = False
+            for x in sorted(kept, key=key):
+                for s in falls[x]:
+                    if not s & (kept | static):
+                        kept.add(max(s, key=key))
+                        changed = True
+
+    def works(kept: set[str]) -> bool:
+        held = kept | static
+        return all(s & held for x in kept for s in falls[x]) and _placeable(task, falls, held) >= movable
+
+    kept: set[str] = set()
+    while True:
+        rest = movable - _placeable(task, falls, kept | static)
+        if not rest:
+            break
+        kept.add(max(rest, key=key))
+        keep(kept)
+    shrunk = True
+    while shrunk:
+        shrunk = False
+        for b in sorted(kept, key=key):
+            if works(kept - {b}):
+                kept.discard(b)
+                shrunk = True
+    return tuple(sorted(kept, key=id_key))
+
+
 def must_go_first(task: UnloadingTask, goal) -> set[str]:
     """The goal blocks and every block they support, transitively: what removing them requires."""
     g = supp_graph(task)
@@ -81,9 +163,12 @@ def must_go_first(task: UnloadingTask, goal) -> set[str]:
 def order_removals(task: UnloadingTask, removals) -> tuple[str, ...]:
     """A safe order of a set of removals, preferred blocks first at every step.
 
-    A block can go once every block it supports is gone; raises ValueError if
-    the set is not closed under that (some supported block is not removed).
+    A block can go once every block it supports is gone (and, with support
+    sets, while it is not the last of a set whose target is present); raises
+    ValueError if the set cannot be ordered so.
     """
+    if task.sets:
+        return _order_with_sets(task, removals)
     removals = set(removals)
     waits_for = {b: set() for b in removals}  # b waits for the blocks it supports
     for z, x in task.supp:
@@ -114,17 +199,61 @@ def order_removals(task: UnloadingTask, removals) -> tuple[str, ...]:
     return tuple(order)
 
 
+def _order_with_sets(task: UnloadingTask, removals) -> tuple[str, ...]:
+    """order_removals with support sets: the preferred removal allowed at each step.
+
+    Taking whatever is allowed can reach a dead end with support sets. Then the
+    order is built backwards instead (as in _placeable), which cannot: the last
+    removal first, least preferred first, each block once one member of every
+    set it falls without is back; the blocks that stay must each keep such a
+    member among themselves.
+    """
+    def key(b):
+        return (task.preference.get(b, ()), id_key(b), b)
+
+    removals = set(removals)
+    present = set(task.blocks)
+    order = []
+    while len(order) < len(removals):
+        allowed = [b for b in removals if b in present and task.may_remove(b, present)]
+        if not allowed:
+            break
+        b = min(allowed, key=key)
+        order.append(b)
+        present.discard(b)
+    if len(order) == len(removals):
+        return tuple(order)
+    falls = _fall_sets(task)
+    placed = set(task.blocks) - removals
+    for x in sorted(placed - set(task.static), key=id_key):  # a block that stays keeps a member of each set
+        for s in falls[x]:
+            if not s & placed:
+                raise ValueError(f"no safe order of the removals: '{x}' stays without {', '.join(sorted(s, key=id_key))}")
+    backwards = []
+    while len(backwards) < len(removals):
+        ready = [b for b in removals - placed if all(s & placed for s in falls[b])]
+        if not ready:
+            raise ValueError("no safe order of the removals: " + ", ".join(sorted(removals - placed, key=id_key)))
+        b = max(ready, key=key)
+        backwards.append(b)
+        placed.add(b)
+    return tuple(reversed(backwards))
+
+
 def violations(task: UnloadingTask, order) -> list[str]:
     """Every step of an order that removes a block while a block it supports is present (or a static one)."""
-    removed: set[str] = set()
+    present = set(task.blocks)
     problems = []
     for b in order:
         if b in task.static:
             problems.append(f"'{b}' is static")
         for z, x in task.supp:
-            if z == b and x not in removed:
+            if z == b and x in present:
                 problems.append(f"'{b}' removed while '{x}', which it supports, is present")
-        removed.add(b)
+        for members, x in task.sets:
+            if b in members and x in present and not any(w in present for w in members if w != b):
+                problems.append(f"'{b}' removed last of {', '.join(members)} while '{x}', which they support, is present")
+        present.discard(b)
     return problems
 
 
@@ -173,7 +302,7 @@ def plan_unloading(task: UnloadingTask, planner: str | None = None, encoding: st
     times = {}
     t0 = time.perf_counter()
     cycles = support_cycles(task)
-    blocked = blocked_blocks(task, cycles)
+    blocked = blocked_by_sets(task) if task.sets else blocked_blocks(task, cycles)
     goal = task.goal_blocks
     reachable = tuple(b for b in goal if b not in blocked)
     times["cycles_s"] = time.perf_counter() - t0

@@ -22,12 +22,15 @@ class Analysis:
     model: str
     mu_max: float
     timing: dict = field(default_factory=dict)
+    support_sets: int = 1  # largest support set looked for (1: pairwise SUPP only)
 
 
-def analyze(scene: Scene, *, model: str = "paper", mu_max: float | None = None, jobs: int | None = None, supp: bool = True) -> Analysis:
+def analyze(scene: Scene, *, model: str = "paper", mu_max: float | None = None, jobs: int | None = None, supp: bool = True,
+            support_sets: int = 1) -> Analysis:
     """Contacts, ACT and (supp=True) SUPP relations of a scene.
 
-    mu_max overrides the scene's maximal friction factor.
+    mu_max overrides the scene's maximal friction factor; support_sets >= 2
+    also finds minimal support sets of up to that many neighbours (solvers.supp).
     """
     mu = scene.mu_max if mu_max is None else float(mu_max)
     timing = {}
@@ -40,6 +43,6 @@ def analyze(scene: Scene, *, model: str = "paper", mu_max: float | None = None, 
     timing["act_s"] = t2 - t1
     result = None
     if supp:
-        result = decide_supp(target_problems(scene, contacts, act), model, mu, jobs)
+        result = decide_supp(target_problems(scene, contacts, act), model, mu, jobs, support_sets)
         timing["supp_s"] = time.perf_counter() - t2
-    return Analysis(scene, contacts, act, result, model, mu, timing)
+    return Analysis(scene, contacts, act, result, model, mu, timing, support_sets)

@@ -45,12 +45,19 @@ def _add_model_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--model", choices=MODELS, default="paper", help="equilibrium model for SUPP (default: paper)")
     p.add_argument("--mu-max", type=_positive_float, help="maximal friction factor (default: the scene's mu_max)")
     p.add_argument("--jobs", type=_positive_int, help="worker processes for SUPP (default: all cores)")
+    _add_support_sets(p)
+
+
+def _add_support_sets(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--support-sets", type=_positive_int, default=1, metavar="K",
+                   help="also find sets of up to K neighbours that support a block only together, and plan with them "
+                        "(default 1: pairwise SUPP only, as the paper)")
 
 
 def _analysis(args):
     from relscene.analysis import analyze
 
-    return analyze(load_scene(args.scene), model=args.model, mu_max=args.mu_max, jobs=args.jobs)
+    return analyze(load_scene(args.scene), model=args.model, mu_max=args.mu_max, jobs=args.jobs, support_sets=args.support_sets)
 
 
 def cmd_analyze(args) -> int:

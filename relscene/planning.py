@@ -38,7 +38,9 @@ def task_of(a: Analysis, goal=()) -> UnloadingTask:
         if g in static:
             raise SceneError(a.scene.source, "--goal", f"block '{g}' is static and is never removed")
     supp = a.supp.supp if a.supp else ()
-    return UnloadingTask(a.scene.name, tuple(ids), static, tuple(supp), tuple(a.act), tuple(dict.fromkeys(goal)), removal_preference(a))
+    sets = a.supp.sets if a.supp else ()
+    return UnloadingTask(a.scene.name, tuple(ids), static, tuple(supp), tuple(a.act), tuple(dict.fromkeys(goal)),
+                         removal_preference(a), tuple(sets))
 
 
 def names_of(task: UnloadingTask) -> dict[str, str]:
@@ -80,7 +82,7 @@ def export_files(a: Analysis, task: UnloadingTask) -> dict[str, str]:
     from relscene.report import dumps
 
     return {
-        "domain.pddl": print_domain(),
+        "domain.pddl": print_domain(bool(task.sets)),
         "problem.pddl": print_problem(task, names_of(task)),
         "relations.json": dumps(relations_document(a, task)),
     }

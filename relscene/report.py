@@ -54,6 +54,9 @@ def document(a: Analysis, *, timing: bool = True) -> dict:
         if a.supp
         else [],
     }
+    if a.support_sets > 1:
+        doc["support_sets"] = a.support_sets
+        doc["supp_sets"] = [{"supporters": list(m), "target": x} for m, x in a.supp.sets] if a.supp else []
     if timing:
         doc["timing"] = {k: round(v, 6) for k, v in a.timing.items()}
     return doc
@@ -85,6 +88,9 @@ def summary(a: Analysis) -> str:
             f"SUPP (supporter -> supported, {a.model} model, mu_max {a.mu_max:g}): "
             + (", ".join(f"{z}->{x}" for z, x in _pairs(a.supp.supp)) or "none")
         )
+        if a.support_sets > 1:
+            lines.append(f"support sets (all of them -> supported, up to {a.support_sets}): "
+                         + (", ".join(f"{'+'.join(m)}->{x}" for m, x in a.supp.sets) or "none"))
         undecided = [d for d in a.supp.decisions if d.supp is None]
         if undecided:
             lines.append("undecided: " + ", ".join(f"{d.supporter}->{d.target}" for d in undecided))

@@ -16,6 +16,14 @@ yields no SUPP.
 ``elastic`` model: compliant contacts without pre-load (solvers.elastic), a
 local least-squares solve per decision (``elastic``).
 
+Support sets (``max_set`` >= 2): SUPP is pairwise, so a block held by
+redundant neighbours (wedged between two, resting on three) has no supporter,
+and an order that takes them out one after the other drops it. For each target
+the *minimal support sets* are also found: sets of two or more removable
+neighbours whose joint removal leaves it without equilibrium while no smaller
+subset does (a set is tested only when no falling set is contained in it:
+fewer contacts never make equilibrium easier). Undecided sets do not count.
+
 Observed-scene consistency: X is first checked with all neighbours present.
 Where the paper's (or the elastic) model has no equilibrium even then (pose
 noise, or the paper's case (b) letting an acting block push only straight
@@ -26,6 +34,7 @@ cone model; where the cone model has none either, no SUPP is decided for X
 
 from __future__ import annotations
 
+import itertools
 import os
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
@@ -55,6 +64,7 @@ class TargetOutcome:
     inconsistent: str | None  # reason, when the observed scene has no equilibrium in the chosen model
     decisions: tuple[Decision, ...]
     ipopt_solves: int
+    sets: tuple[tuple[str, ...], ...] = ()  # minimal support sets of two or more neighbours
 
 
 @dataclass(frozen=True)
@@ -63,6 +73,7 @@ class SuppResult:
     inconsistent: tuple[tuple[str, str], ...]  # (target, reason)
     decisions: tuple[Decision, ...]
     ipopt_solves: int
+    sets: tuple[tuple[tuple[str, ...], str], ...] = ()  # (supporters, target): removing all of them drops the target
 
 
 class _PaperTarget:
@@ -121,11 +132,32 @@ def _model_target(model: str, problem: TargetProblem, mu_max: float):
     raise ValueError(f"unknown model {model!r}")
 
 
-def decide_target(problem: TargetProblem, model: str, mu_max: float) -> TargetOutcome:
-    """Every SUPP decision for one target block."""
+def support_sets(target, supporters, singles, max_set: int) -> tuple[tuple[str, ...], ...]:
+    """Minimal sets of 2..max_set supporters whose joint removal the target cannot stand.
+
+    target.feasible(removed) answers (True/False/None, ...); singles are the
+    supporters already known to be SUPP on their own (no set contains them).
+    """
+    falling = [frozenset([z]) for z in singles]
+    found = []
+    rest = [z for z in supporters if z not in singles]
+    for size in range(2, min(max_set, len(rest)) + 1):
+        for combo in itertools.combinations(rest, size):
+            s = frozenset(combo)
+            if any(f <= s for f in falling):
+                continue
+            if target.feasible(s)[0] is False:
+                falling.append(s)
+                found.append(combo)
+    return tuple(found)
+
+
+def decide_target(problem: TargetProblem, model: str, mu_max: float, max_set: int = 1) -> TargetOutcome:
+    """Every SUPP decision for one target block, and its minimal support sets up to max_set neighbours."""
     primary = _model_target(model, problem, mu_max)
     target, used = primary, model
     inconsistent = None
+    sets: tuple[tuple[str, ...], ...] = ()
     ok, how, detail = target.feasible(frozenset())
     if ok is not True and used != "cone":
         inconsistent = f"{used} model has no equilibrium as observed ({detail}); decided with the cone model"
@@ -140,32 +172,35 @@ def decide_target(problem: TargetProblem, model: str, mu_max: float) -> TargetOu
         for z in problem.removable:
             ok, how, detail = target.feasible(frozenset([z]))
             decisions.append(Decision(z, problem.target, None if ok is None else not ok, used, how, detail))
-    return TargetOutcome(problem.target, inconsistent, tuple(decisions), getattr(primary, "ipopt_solves", 0))
+        if max_set > 1:
+            sets = support_sets(target, problem.removable, {d.supporter for d in decisions if d.supp}, max_set)
+    return TargetOutcome(problem.target, inconsistent, tuple(decisions), getattr(primary, "ipopt_solves", 0), sets)
 
 
 def _decide_chunk(args):
-    problems, model, mu_max = args
-    return [decide_target(p, model, mu_max) for p in problems]
+    problems, model, mu_max, max_set = args
+    return [decide_target(p, model, mu_max, max_set) for p in problems]
 
 
 def default_jobs() -> int:
     return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
 
 
-def decide_supp(problems, model: str = "paper", mu_max: float = 0.5, jobs: int | None = None) -> SuppResult:
+def decide_supp(problems, model: str = "paper", mu_max: float = 0.5, jobs: int | None = None, max_set: int = 1) -> SuppResult:
     """SUPP relations of all targets, in worker processes when jobs > 1.
 
-    Results do not depend on jobs: each target is decided on its own and the
-    outputs are sorted.
+    max_set >= 2 also finds each target's minimal support sets of up to that
+    many neighbours (module docstring). Results do not depend on jobs: each
+    target is decided on its own and the outputs are sorted.
     """
     problems = list(problems)
     jobs = default_jobs() if jobs is None else max(1, int(jobs))
     if jobs == 1 or len(problems) < 4:
-        outcomes = _decide_chunk((problems, model, mu_max))
+        outcomes = _decide_chunk((problems, model, mu_max, max_set))
     else:
         # interleaved chunks balance heavy and light targets across workers
         n_chunks = min(len(problems), jobs * 4)
-        chunks = [(problems[i::n_chunks], model, mu_max) for i in range(n_chunks)]
+        chunks = [(problems[i::n_chunks], model, mu_max, max_set) for i in range(n_chunks)]
         with ProcessPoolExecutor(max_workers=jobs) as pool:
             outcomes = [o for part in pool.map(_decide_chunk, chunks) for o in part]
     decisions = sorted(
@@ -175,4 +210,6 @@ def decide_supp(problems, model: str = "paper", mu_max: float = 0.5, jobs: int |
     inconsistent = tuple(
         sorted(((o.target, o.inconsistent) for o in outcomes if o.inconsistent), key=lambda t: id_key(t[0]))
     )
-    return SuppResult(supp, inconsistent, tuple(decisions), sum(o.ipopt_solves for o in outcomes))
+    sets = tuple(sorted(((tuple(sorted(c, key=id_key)), o.target) for o in outcomes for c in o.sets),
+                        key=lambda t: ([id_key(z) for z in t[0]], id_key(t[1]))))
+    return SuppResult(supp, inconsistent, tuple(decisions), sum(o.ipopt_solves for o in outcomes), sets)

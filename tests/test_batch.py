@@ -134,3 +134,18 @@ def test_batch_encoding_option_and_a_planner_failure(tmp_path, monkeypatch, caps
     assert main(["batch", str(batch), "-o", str(tmp_path / "failed"), "--jobs", "1"]) == 1
     assert rows(tmp_path / "failed")["two-on-one"]["status"] == "planner-failed"
 
+
+def test_batch_support_sets_key(tmp_path, capsys):
+    (tmp_path / "s").mkdir()
+    shutil.copy(EXAMPLES / "plank-on-three.yaml", tmp_path / "s" / "plank.yaml")
+    batch = tmp_path / "batch.yaml"
+    batch.write_text("scenes: [s/*.yaml]\nsupport_sets: 2\nmodel: cone\n")
+    assert main(["batch", str(batch), "-o", str(tmp_path / "out"), "--jobs", "1"]) == 0
+    out = tmp_path / "out" / "plank"
+    assert json.loads((out / "relations.json").read_text())["supp_sets"][0] == {"supporters": ["L", "M"], "target": "P"}
+    assert "(:domain safe-unloading-sets)" in (out / "problem.pddl").read_text()
+    assert json.loads((out / "plan.json").read_text())["batch"]["options"]["support_sets"] == 2
+    for bad in ("0", "two", "true"):
+        batch.write_text(f"scenes: [s/*.yaml]\nsupport_sets: {bad}\n")
+        assert main(["batch", str(batch), "-o", str(tmp_path / "bad")]) == 2
+        assert "batch.yaml: support_sets: expected a whole number >= 1" in capsys.readouterr().err

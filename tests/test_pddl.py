@@ -1,5 +1,6 @@
 """PDDL: the domain file against the built model, golden problem text, parse-back and solving."""
 
+import json
 import os
 import re
 import subprocess
@@ -138,3 +139,46 @@ def test_fast_downward_runs_from_the_repository_root():
     proc = subprocess.run([sys.executable, "-m", "relscene.cli", "plan", "examples/stack.yaml", "--encoding", "lifted"], cwd=ROOT, env=env, capture_output=True, text=True)
     assert proc.returncode == 0, proc.stderr
     assert "safe unloading order (first removed first): 2, 1, 0" in proc.stdout
+
+
+def test_sets_domain_file_equals_the_built_domain(tmp_path):
+    path = tmp_path / "domain.pddl"
+    path.write_text(print_domain(sets=True))
+    parsed = PDDLReader().parse_problem(str(path))
+    built = build_domain(sets=True)
+    assert parsed.fluents == built.fluents and parsed.actions == built.actions
+    assert parsed.name == built.name == "safe-unloading-sets"
+
+
+def plank_files(tmp_path, goal=()):
+    a = analyze(load_scene(EXAMPLES / "plank-on-three.yaml"), jobs=1, support_sets=2)
+    t = task_of(a, goal)
+    files = export_files(a, t)
+    for file_name, text in files.items():
+        (tmp_path / file_name).write_text(text)
+    return t, files
+
+
+def test_support_sets_in_the_problem_file(tmp_path):
+    t, files = plank_files(tmp_path, ("L", "M"))
+    assert files["domain.pddl"] == print_domain(sets=True)
+    text = normalised(files["problem.pddl"])
+    assert "(:domain safe-unloading-sets)" in text
+    assert "(:objects b-l b-m b-p b-r ground - block s-1 s-2 - group)" in text
+    assert "(member b-l s-1) (member b-m s-1) (set-supports s-1 b-p) (member b-m s-2) (member b-r s-2) (set-supports s-2 b-p)" in text
+    parsed = PDDLReader().parse_problem(str(tmp_path / "domain.pddl"), str(tmp_path / "problem.pddl"))
+    assert parsed == build_problem(t)
+    with OneshotPlanner(name="fast-downward") as planner:  # the files on their own, as a user's planner gets them
+        result = planner.solve(parsed)
+    removed = [str(a.actual_parameters[0]) for a in result.plan.actions]
+    assert "b-p" in removed and removed.index("b-p") < max(removed.index("b-l"), removed.index("b-m"))
+    doc = json.loads(files["relations.json"])
+    assert doc["support_sets"] == 2 and doc["supp_sets"] == [{"supporters": ["L", "M"], "target": "P"},
+                                                             {"supporters": ["M", "R"], "target": "P"}]
+
+
+def test_without_support_sets_nothing_changes(tmp_path):
+    a = analyze(load_scene(EXAMPLES / "plank-on-three.yaml"), jobs=1)
+    files = export_files(a, task_of(a))
+    assert files["domain.pddl"] == print_domain() and "(:domain safe-unloading)" in files["problem.pddl"]
+    assert "group" not in files["problem.pddl"] and "supp_sets" not in json.loads(files["relations.json"])

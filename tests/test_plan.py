@@ -8,7 +8,7 @@ from conftest import EXAMPLES
 from pddl.model import build_problem
 from pddl.planners import lifted_actions, validate
 from pddl.task import UnloadingTask
-from pddl.unloading import blocked_blocks, order_removals, plan_unloading, support_cycles, violations
+from pddl.unloading import blocked_blocks, blocked_by_sets, order_removals, plan_unloading, support_cycles, violations
 from relations.loader import load_scene
 from relscene.analysis import analyze
 from relscene.cli import main
@@ -163,3 +163,48 @@ def test_a_planner_failure_exits_1_with_one_line(monkeypatch, capsys, tmp_path):
     assert err == ["relscene: planner 'fast-downward' found no plan for blocks that no support cycle holds (a bug)"]
     assert not out.exists()
 
+
+def test_support_sets_make_the_plan_take_the_plank_first():
+    """Taking legs L and M: pairwise SUPP lets both go under the plank; their support set {L, M} does not."""
+    pairwise = task(EXAMPLES / "plank-on-three.yaml", ("L", "M"))
+    assert plan_unloading(pairwise).plan == ("L", "M")
+    a = analyze(load_scene(EXAMPLES / "plank-on-three.yaml"), jobs=1, support_sets=2)
+    t = task_of(a, ("L", "M"))
+    assert violations(t, ("L", "M")) == ["'M' removed last of L, M while 'P', which they support, is present"]
+    for encoding in ("grounded", "lifted"):
+        plan = plan_unloading(t, encoding=encoding)
+        assert plan.status == "solved" and plan.validated and plan.optimal
+        assert plan.plan == ("P", "L", "M") and not violations(t, plan.plan)
+    full = plan_unloading(task_of(a))
+    assert full.plan == ("P", "L", "M", "R") and full.validated
+
+
+# x stands on a and b together, each of which leans on x: one of a, b has to stay, and x with it
+SET_DEADLOCK = UnloadingTask("t", ("a", "b", "x", "y"), frozenset(), (("x", "a"), ("x", "b")),
+                             preference={"y": (0,), "x": (1,), "a": (2,), "b": (3,)}, sets=((("a", "b"), "x"),))
+
+
+def test_a_support_set_deadlock_keeps_the_fewest_blocks():
+    assert support_cycles(SET_DEADLOCK) == ()  # no pairwise cycle: only the set ties them
+    assert blocked_by_sets(SET_DEADLOCK) == ("b", "x")  # b is the least preferred of the set
+    plan = plan_unloading(SET_DEADLOCK)
+    assert plan.status == "no-safe-sequence" and plan.plan == ("y", "a") and plan.blocked == ("b", "x") and plan.validated
+
+
+@pytest.mark.parametrize("name", ["stack", "two-on-one", "bridge", "leaning-pair", "counterweight", "side-by-side"])
+def test_blocked_by_sets_is_cycles_and_their_supporters_for_pairwise_supp(name, write):
+    t = task(EXAMPLES / f"{name}.yaml")
+    assert blocked_by_sets(t) == blocked_blocks(t, support_cycles(t))
+    topped = task(write(COUNTERWEIGHT_TOPPED))
+    assert blocked_by_sets(topped) == blocked_blocks(topped, support_cycles(topped))
+
+
+def test_order_with_sets_backs_out_of_a_dead_end():
+    """Taking the preferred c first leaves b the last of {b, c} under x, while x waits for y and y for b.
+    Built backwards, the order exists: b, y, x, c."""
+    t = UnloadingTask("t", ("b", "c", "x", "y"), frozenset(), (("y", "b"), ("x", "y")),
+                      preference={"c": (0,), "b": (1,), "y": (2,), "x": (3,)}, sets=((("b", "c"), "x"),))
+    assert t.may_remove("c", set(t.blocks))  # allowed, and a dead end after it
+    assert order_removals(t, {"b", "c", "x", "y"}) == ("b", "y", "x", "c")
+    with pytest.raises(ValueError, match="no safe order of the removals"):
+        order_removals(t, {"c", "x"})

@@ -1,6 +1,8 @@
 """SUPP on the paper's scenes, both models, certificates checked against Ipopt."""
 
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from conftest import EXAMPLES
 from relations.act import act_relations
@@ -11,7 +13,7 @@ from relscene.wall import wall_scene
 from solvers.conic import Status, solve_conic
 from solvers.paper import PaperProgram
 from solvers.problem import GroupKind, target_problems
-from solvers.supp import decide_supp, decide_target
+from solvers.supp import decide_supp, decide_target, support_sets
 
 EXPECTED = {
     "stack": {("0", "1"), ("1", "2")},  # Fig. 7a
@@ -151,3 +153,37 @@ def test_elastic_pre_load_from_overlaps(overlap, holds):
     assert side.preload == pytest.approx([overlap / 4e-4] * 4)
     elastic = decide_target(problems["X"], "elastic", 0.5)
     assert {d.supporter: d.supp for d in elastic.decisions}["S"] is (not holds)
+
+
+@pytest.mark.parametrize("model", ["paper", "cone", "elastic"])
+def test_support_sets_of_a_plank_on_three_legs(model):
+    """Hand-derived: the plank's centre is over M; on L and R, or M alone, it stays; on one outer leg it tips."""
+    sc = load_scene(EXAMPLES / "plank-on-three.yaml")
+    a = analyze(sc, model=model, jobs=1, support_sets=3)
+    assert a.supp.supp == ()  # no single leg is needed
+    assert a.supp.sets == ((("L", "M"), "P"), (("M", "R"), "P"))
+    assert analyze(sc, model=model, jobs=1).supp.sets == ()  # pairwise only by default
+
+
+class _Monotone:
+    """A target that falls exactly when a removed set contains one of the given minimal sets; counts its solves."""
+
+    def __init__(self, minimal):
+        self.minimal, self.calls = [frozenset(m) for m in minimal], []
+
+    def feasible(self, removed):
+        self.calls.append(removed)
+        return (not any(m <= removed for m in self.minimal), "test", "")
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.lists(st.sets(st.sampled_from("abcdef"), min_size=1, max_size=4), max_size=5), st.integers(1, 4))
+def test_support_sets_are_exactly_the_minimal_falling_sets(family, max_set):
+    target = _Monotone(family)
+    singles = {z for z in "abcdef" if frozenset(z) in target.minimal}
+    found = support_sets(target, tuple("abcdef"), singles, max_set)
+    minimal = {m for m in target.minimal if not any(o < m for o in target.minimal)}
+    assert {frozenset(s) for s in found} == {m for m in minimal if 2 <= len(m) <= max_set}
+    # no set is solved that contains a falling set found before it (or a single supporter)
+    assert all(not any(m < c or (len(m) == 1 and m <= c) for m in minimal if len(m) <= max_set) for c in target.calls)
+    assert len(target.calls) == len(set(target.calls))

@@ -44,7 +44,7 @@ def _one(args):
     return row, doc
 
 
-PLAN_MODELS = ("paper", "elastic")
+PLAN_MODELS = ("paper", "elastic", "elastic-sets3")  # labels of physics.validate.plan_variant
 
 
 def agreement(folder: str, count: int = 100, sizes=(6, 30), seed: int = 0, models=("paper", "cone", "elastic"), jobs: int = 1, progress=None):

@@ -201,18 +201,33 @@ def top_down_order(scene: Scene) -> tuple[str, ...]:
     return tuple(sorted(scene.movable_ids, key=lambda b: (-float(scene.block(b).vertices_W[:, 2].max()), id_key(b))))
 
 
+def plan_variant(label: str) -> tuple[str, int]:
+    """'elastic' -> ('elastic', 1); 'elastic-sets3' -> ('elastic', 3): the model and largest support set of a plan."""
+    model, _, k = label.partition("-sets")
+    return model, int(k) if k else 1
+
+
+def plan_label(model: str, support_sets: int = 1) -> str:
+    return model if support_sets <= 1 else f"{model}-sets{support_sets}"
+
+
 def validate_scene(scene: Scene, *, models=("paper", "cone", "elastic"), plan: bool = False, plan_models=("paper",),
                    th: Thresholds = Thresholds(), jobs=1) -> dict:
     """The validate document: physics truth, confusion per model, optional plan replays.
 
-    plan: replay the unloading order planned from each of plan_models' relations,
+    plan: replay the unloading order planned from each of plan_models'
+    relations (labels of plan_variant: a model, or a model with support sets),
     and the naive top-down order, counting the blocks that move.
     """
     from relations.cpsn import contact_network
     from relscene.analysis import analyze
 
     t0 = time.perf_counter()
-    analyses = {m: analyze(scene, model=m, jobs=jobs) for m in dict.fromkeys(tuple(models) + (tuple(plan_models) if plan else ()))}
+    labels = dict.fromkeys(tuple(models) + (tuple(plan_models) if plan else ()))
+    analyses = {}
+    for label in labels:
+        model, k = plan_variant(label)
+        analyses[label] = analyze(scene, model=model, jobs=jobs, support_sets=k)
     t1 = time.perf_counter()
     contacts = contact_network(scene)
     truth = physics_supp(scene, contacts, th)

@@ -103,6 +103,9 @@ def table(rows) -> str:
 
 def totals_text(totals: dict) -> str:
     """The agreement totals as the README tables."""
+    from physics.study import PLAN_MODELS
+    from physics.validate import plan_variant
+
     lines = ["| model | TP | FP | FN | precision | recall | F1 |", "| --- | ---: | ---: | ---: | ---: | ---: | ---: |"]
     for m in ("paper", "cone", "elastic"):
         if m in totals:
@@ -117,9 +120,11 @@ def totals_text(totals: dict) -> str:
         lines.append(f"| {label} | {removals} | {totals[f'{k}_disturbing']} | {totals[f'{k}_scenes_disturbed']} | "
                      f"{totals[f'{k}_moved']} | {totals[f'{k}_scenes_moved']} | {unsafe} |")
 
-    for m in ("paper", "elastic"):
+    for m in PLAN_MODELS:
         if f"plan_{m}_moved" in totals:
-            row(f"planned ({m} relations)", f"plan_{m}", totals[f"plan_{m}_no_safe_sequence"])
+            model, k = plan_variant(m)
+            label = f"planned ({model} relations" + (f", support sets of up to {k})" if k > 1 else ")")
+            row(label, f"plan_{m}", totals[f"plan_{m}_no_safe_sequence"])
     row("top-down (highest first)", "topdown")
     row("nothing removed (the pile left alone as long; seconds, not removals)", "left_alone")
     lines.append("")

@@ -177,3 +177,10 @@ def test_bench_agreement_counts_add_up(tmp_path, capsys):
     assert f"| top-down (highest first) | {totals['topdown_removals']} | {totals['topdown_disturbing']} | " in text
     assert "| nothing removed (the pile left alone as long; seconds, not removals) | - |" in text
 
+
+def test_replay_of_two_legs_drops_the_plank_unless_it_goes_first():
+    """The support set {L, M} of the plank, in physics: taking both legs from under it tips it off R."""
+    sc = load_scene(EXAMPLES / "plank-on-three.yaml")
+    assert replay(sc, ("L", "M")).steps == (("L", ()), ("M", ("P",)))
+    assert replay(sc, ("P", "L", "M")).moved == ()
+    assert replay(sc, ("L", "R")).moved == ()  # on M alone it stays

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import cached_property
 
 from relations.scene import id_key
 
@@ -42,14 +43,27 @@ class UnloadingTask:
     def with_goal(self, goal) -> "UnloadingTask":
         return UnloadingTask(self.name, self.blocks, self.static, self.supp, self.act, tuple(goal), self.preference, self.sets)
 
-    def may_remove(self, block: str, present) -> bool:
-        """Whether removing a movable block now leaves every block still present supported.
+    @cached_property
+    def _holds(self) -> dict[str, list[tuple[tuple[str, ...], str]]]:
+        """Block -> (the others it must leave present, target) per SUPP and support set it is in."""
+        holds: dict[str, list] = {}
+        for z, x in self.supp:
+            holds.setdefault(z, []).append(((), x))
+        for members, x in self.sets:
+            for z in members:
+                holds.setdefault(z, []).append((tuple(w for w in members if w != z), x))
+        return holds
 
-        present: the blocks present now (block among them). No block it supports
-        may be present, nor a block of which it is the last present member of a
-        support set.
+    def dropped_by(self, block: str, present) -> list[tuple[tuple[str, ...], str]]:
+        """What removing block now would drop: (the rest of the support set, target) per present target it leaves.
+
+        present: the blocks present now. Removing a block may not leave present
+        a block it supports (the rest is empty), nor one whose support set it
+        is the last present member of. Empty when the removal is safe.
         """
-        if any(z == block and x in present for z, x in self.supp):
-            return False
-        return not any(block in s and x in present and x != block and not any(w in present for w in s if w != block)
-                       for s, x in self.sets)
+        return [(others, x) for others, x in self._holds.get(block, ())
+                if x in present and not any(w in present for w in others)]
+
+    def preferred(self, block: str) -> tuple:
+        """Sort key of a block: its preference, then its id."""
+        return (self.preference.get(block, ()), id_key(block), block)

@@ -116,9 +116,7 @@ def blocked_by_sets(task: UnloadingTask) -> tuple[str, ...]:
     falls = _fall_sets(task)
     movable = set(task.movable)
     static = set(task.static)
-
-    def key(b):
-        return (task.preference.get(b, ()), id_key(b), b)
+    key = task.preferred
 
     def keep(kept: set[str]) -> None:  # each kept block keeps a member of each of its sets (the least preferred)
         changed = True
@@ -181,9 +179,7 @@ def order_removals(task: UnloadingTask, removals) -> tuple[str, ...]:
         for x in xs:
             unlocks[x].append(z)
 
-    def key(b):
-        return (task.preference.get(b, ()), id_key(b), b)
-
+    key = task.preferred
     ready = [key(b) for b, xs in waits_for.items() if not xs]
     heapq.heapify(ready)
     order = []
@@ -208,14 +204,12 @@ def _order_with_sets(task: UnloadingTask, removals) -> tuple[str, ...]:
     set it falls without is back; the blocks that stay must each keep such a
     member among themselves.
     """
-    def key(b):
-        return (task.preference.get(b, ()), id_key(b), b)
-
+    key = task.preferred
     removals = set(removals)
     present = set(task.blocks)
     order = []
     while len(order) < len(removals):
-        allowed = [b for b in removals if b in present and task.may_remove(b, present)]
+        allowed = [b for b in removals if b in present and not task.dropped_by(b, present)]
         if not allowed:
             break
         b = min(allowed, key=key)
@@ -247,12 +241,12 @@ def violations(task: UnloadingTask, order) -> list[str]:
     for b in order:
         if b in task.static:
             problems.append(f"'{b}' is static")
-        for z, x in task.supp:
-            if z == b and x in present:
+        for others, x in task.dropped_by(b, present):
+            if others:
+                problems.append(f"'{b}' removed last of {', '.join(sorted((b, *others), key=id_key))} while '{x}', "
+                                "which they support, is present")
+            else:
                 problems.append(f"'{b}' removed while '{x}', which it supports, is present")
-        for members, x in task.sets:
-            if b in members and x in present and not any(w in present for w in members if w != b):
-                problems.append(f"'{b}' removed last of {', '.join(members)} while '{x}', which they support, is present")
         present.discard(b)
     return problems
 

@@ -204,7 +204,8 @@ def test_order_with_sets_backs_out_of_a_dead_end():
     Built backwards, the order exists: b, y, x, c."""
     t = UnloadingTask("t", ("b", "c", "x", "y"), frozenset(), (("y", "b"), ("x", "y")),
                       preference={"c": (0,), "b": (1,), "y": (2,), "x": (3,)}, sets=((("b", "c"), "x"),))
-    assert t.may_remove("c", set(t.blocks))  # allowed, and a dead end after it
+    assert t.dropped_by("c", set(t.blocks)) == []  # allowed, and a dead end after it
+    assert t.dropped_by("c", {"c", "x", "y"}) == [(("b",), "x")]  # b gone: c is the last of {b, c} under x
     assert order_removals(t, {"b", "c", "x", "y"}) == ("b", "y", "x", "c")
     with pytest.raises(ValueError, match="no safe order of the removals"):
         order_removals(t, {"c", "x"})

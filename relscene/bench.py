@@ -27,8 +27,9 @@ def bench_contacts(sizes=(100, 500, 2000), repeats: int = 5, seed: int = 0, jitt
     return rows
 
 
-def bench_supp(sizes=(20, 50, 100, 200), models=("paper", "cone"), jobs=None, seed: int = 0, jitter: float = 0.0004):
-    """Rows of (blocks, contacts, model, #SUPP, Ipopt solves, seconds of the SUPP stage)."""
+def bench_supp(sizes=(20, 50, 100, 200), models=("paper", "cone", "elastic"), jobs=None, seed: int = 0, jitter: float = 0.0004,
+               support_sets: int = 1):
+    """Rows of (blocks, contacts, model, #SUPP, #support sets, Ipopt solves, seconds of the SUPP stage)."""
     rows = []
     for n in sizes:
         scene = wall_scene(n, seed, jitter=jitter)
@@ -37,13 +38,14 @@ def bench_supp(sizes=(20, 50, 100, 200), models=("paper", "cone"), jobs=None, se
         problems = target_problems(scene, contacts, act)
         for model in models:
             t0 = time.perf_counter()
-            result = decide_supp(problems, model, scene.mu_max, jobs)
+            result = decide_supp(problems, model, scene.mu_max, jobs, support_sets)
             rows.append(
                 {
                     "blocks": n,
                     "contacts": len(contacts),
                     "model": model,
                     "supp": len(result.supp),
+                    "support_sets": len(result.sets),
                     "inconsistent": len(result.inconsistent),
                     "ipopt_solves": result.ipopt_solves,
                     "seconds": time.perf_counter() - t0,

@@ -276,7 +276,7 @@ def cmd_bench(args) -> int:
         return 0
     else:
         sizes = args.sizes or [20, 50, 100, 200]
-        rows = bench.bench_supp(sizes, jobs=args.jobs)
+        rows = bench.bench_supp(sizes, jobs=args.jobs, support_sets=args.support_sets)
     _emit(bench.table(rows), args.output)
     return 0
 
@@ -360,6 +360,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--repeats", type=_positive_int, default=5)
     p.add_argument("--seed", type=int, default=0, help="agreement: seed of the first pile (default 0; pile i has seed + i)")
     p.add_argument("--jobs", type=_positive_int)
+    p.add_argument("--support-sets", type=_positive_int, default=1, metavar="K", help="supp: also find support sets of up to K")
     p.add_argument("-o", "--output", help="output file; fig6 and agreement: output folder")
     p.set_defaults(func=cmd_bench)
     return parser

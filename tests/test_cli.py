@@ -123,3 +123,11 @@ def test_console_script_is_installed():
     assert os.path.exists(exe), "the relscene console script is not installed"
     proc = subprocess.run([exe, "analyze", str(EXAMPLES / "bridge.yaml")], capture_output=True, text=True)
     assert proc.returncode == 0 and "L->P, R->P" in proc.stdout
+
+
+def test_bench_supp_counts_support_sets(capsys):
+    code, out, _ = run(capsys, "bench", "supp", "--sizes", "12", "--jobs", "1", "--support-sets", "2")
+    rows = [line.split() for line in out.splitlines()]
+    assert code == 0 and rows[0][:5] == ["blocks", "contacts", "model", "supp", "support_sets"]
+    # a wall in running bond: a carton across two below it stands on either one, not on neither
+    assert [r[2] for r in rows[1:]] == ["paper", "cone", "elastic"] and all(int(r[4]) > 0 for r in rows[1:])

@@ -54,8 +54,8 @@ def bench_supp(sizes=(20, 50, 100, 200), models=("paper", "cone", "elastic"), jo
     return rows
 
 
-def bench_plan(sizes=(100, 500, 2000), planner=None, seed: int = 0, jitter: float = 0.0004, jobs=None):
-    """Rows of (blocks, #SUPP, planner seconds, validation seconds, networkx topological-order seconds)."""
+def bench_plan(sizes=(100, 500, 2000), planner=None, seed: int = 0, jitter: float = 0.0004, jobs=None, support_sets: int = 1):
+    """Rows of (blocks, #SUPP, #support sets, planner seconds, validation seconds, networkx topological-order seconds)."""
     import networkx as nx
 
     from pddl.unloading import plan_unloading
@@ -64,7 +64,7 @@ def bench_plan(sizes=(100, 500, 2000), planner=None, seed: int = 0, jitter: floa
 
     rows = []
     for n in sizes:
-        a = analyze(wall_scene(n, seed, jitter=jitter), jobs=jobs)
+        a = analyze(wall_scene(n, seed, jitter=jitter), jobs=jobs, support_sets=support_sets)
         task = task_of(a)
         t0 = time.perf_counter()
         plan = plan_unloading(task, planner)
@@ -79,6 +79,7 @@ def bench_plan(sizes=(100, 500, 2000), planner=None, seed: int = 0, jitter: floa
             {
                 "blocks": n,
                 "supp": len(task.supp),
+                "support_sets": len(task.sets),
                 "status": plan.status,
                 "plan": len(plan.plan),
                 "planner_s": plan.time_s.get("planner_s", 0.0),

@@ -255,7 +255,7 @@ def cmd_bench(args) -> int:
         sizes = args.sizes or [100, 500, 2000]
         rows = bench.bench_contacts(sizes, repeats=args.repeats)
     elif args.what == "plan":
-        rows = bench.bench_plan(args.sizes or [100, 500, 2000], jobs=args.jobs)
+        rows = bench.bench_plan(args.sizes or [100, 500, 2000], jobs=args.jobs, support_sets=args.support_sets)
     elif args.what == "fig6":
         from relscene import fig6
 
@@ -360,7 +360,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--repeats", type=_positive_int, default=5)
     p.add_argument("--seed", type=int, default=0, help="agreement: seed of the first pile (default 0; pile i has seed + i)")
     p.add_argument("--jobs", type=_positive_int)
-    p.add_argument("--support-sets", type=_positive_int, default=1, metavar="K", help="supp: also find support sets of up to K")
+    p.add_argument("--support-sets", type=_positive_int, default=1, metavar="K", help="supp, plan: also find (and plan with) support sets of up to K")
     p.add_argument("-o", "--output", help="output file; fig6 and agreement: output folder")
     p.set_defaults(func=cmd_bench)
     return parser

@@ -107,7 +107,8 @@ def cmd_plan(args) -> int:
         lines = [f"status: {plan.status} ({plan.planner or 'no planner needed'}, validated: {str(plan.validated).lower()})"]
         lines.append("safe unloading order (first removed first): " + (", ".join(plan.plan) or "nothing to remove"))
         if plan.status != "solved":
-            lines.append("support cycles: " + "; ".join(" <-> ".join(c) for c in plan.cycles))
+            if plan.cycles:  # with support sets, blocks can also hold each other without a cycle
+                lines.append("support cycles: " + "; ".join(" <-> ".join(c) for c in plan.cycles))
             lines.append("cannot be removed safely: " + ", ".join(plan.blocked))
         text = "\n".join(lines) + "\n"
     _emit(text, args.output)

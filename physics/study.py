@@ -35,9 +35,11 @@ def _one(args):
         row[f"plan_{m}_removals"] = p["removals"]
         row[f"plan_{m}_moved"] = len(p["moved"])
         row[f"plan_{m}_disturbing"] = len(p["disturbing"])
+        row[f"plan_{m}_disturbing_taken"] = sum(1 for d in p["disturbing"] if d["still_to_remove"])
     row["topdown_removals"] = doc["top_down"]["removals"]
     row["topdown_moved"] = len(doc["top_down"]["moved"])
     row["topdown_disturbing"] = len(doc["top_down"]["disturbing"])
+    row["topdown_disturbing_taken"] = sum(1 for d in doc["top_down"]["disturbing"] if d["still_to_remove"])
     row["left_alone_moved"] = len(doc["left_alone"]["moved"])
     row["left_alone_disturbing"] = len(doc["left_alone"]["disturbing"])
     row.update(doc["time_s"])
@@ -81,5 +83,7 @@ def agreement(folder: str, count: int = 100, sizes=(6, 30), seed: int = 0, model
         totals[f"{k}_scenes_disturbed"] = sum(1 for r in rows if r[f"{k}_disturbing"])
         if k != "left_alone":
             totals[f"{k}_removals"] = sum(r[f"{k}_removals"] for r in rows)
+            totals[f"{k}_disturbing_taken"] = sum(r[f"{k}_disturbing_taken"] for r in rows)
+            totals[f"{k}_scenes_disturbed_taken"] = sum(1 for r in rows if r[f"{k}_disturbing_taken"])
     totals["scenes"] = len(rows)
     return rows, totals, [d for _, d in results]

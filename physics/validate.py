@@ -161,9 +161,20 @@ class Replay:
         """The steps within which some block moved (see the module docstring)."""
         return tuple(s for s in self.steps if s[1])
 
+    def still_to_remove(self, k: int) -> tuple[str, ...]:
+        """The blocks that moved within step k and that the order removes later.
+
+        An order that stops short (a support cycle) leaves blocks that no safe
+        order takes; this tells the motion the order still has to cope with
+        from the motion of those.
+        """
+        later = {r for r, _ in self.steps[k + 1:] if r is not None}
+        return tuple(b for b in self.steps[k][1] if b in later)
+
     def as_dict(self) -> dict:
         return {"moved": list(self.moved), "removals": sum(1 for r, _ in self.steps if r is not None),
-                "disturbing": [{"step": k + 1, "removed": r, "moved": list(m)} for k, (r, m) in enumerate(self.steps) if m]}
+                "disturbing": [{"step": k + 1, "removed": r, "moved": list(m), "still_to_remove": list(self.still_to_remove(k))}
+                               for k, (r, m) in enumerate(self.steps) if m]}
 
 
 def replay(scene: Scene, order, th: Thresholds = Thresholds(), steps: int | None = None) -> Replay:

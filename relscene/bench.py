@@ -115,13 +115,14 @@ def totals_text(totals: dict) -> str:
             t = totals[m]
             lines.append(f"| {m} | {t['tp']} | {t['fp']} | {t['fn']} | {t['precision']:.3f} | {t['recall']:.3f} | {t['f1']:.3f} |")
     lines += ["", "| unloading order | removals | removals that moved a block within their second | piles with one "
+              "| of them, moving a block the order still removes | piles with one "
               "| blocks moved from the start | piles with one | piles without a full safe sequence |",
-              "| --- | ---: | ---: | ---: | ---: | ---: | ---: |"]
+              "| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |"]
 
     def row(label, k, unsafe="-"):
-        removals = totals.get(f"{k}_removals", "-")
+        removals, taken, taken_piles = (totals.get(f"{k}_{c}", "-") for c in ("removals", "disturbing_taken", "scenes_disturbed_taken"))
         lines.append(f"| {label} | {removals} | {totals[f'{k}_disturbing']} | {totals[f'{k}_scenes_disturbed']} | "
-                     f"{totals[f'{k}_moved']} | {totals[f'{k}_scenes_moved']} | {unsafe} |")
+                     f"{taken} | {taken_piles} | {totals[f'{k}_moved']} | {totals[f'{k}_scenes_moved']} | {unsafe} |")
 
     for m in PLAN_MODELS:
         if f"plan_{m}_moved" in totals:

@@ -79,7 +79,11 @@ def test_stack_replay_top_down_moves_nothing_and_bottom_first_does():
     # each removal is charged with what moves within its own second: the bottom drops both, the middle the top
     assert reverse.steps == (("0", ("1", "2")), ("1", ("2",)), ("2", ()))
     assert reverse.as_dict() == {"moved": ["1", "2"], "removals": 3, "disturbing": [
-        {"step": 1, "removed": "0", "moved": ["1", "2"]}, {"step": 2, "removed": "1", "moved": ["2"]}]}
+        {"step": 1, "removed": "0", "moved": ["1", "2"], "still_to_remove": ["1", "2"]},
+        {"step": 2, "removed": "1", "moved": ["2"], "still_to_remove": ["2"]}]}
+    stops_short = replay(sc, ("0", "1"))  # 2 stays in the pile: its motion is not one the order has to cope with
+    assert stops_short.as_dict()["disturbing"] == [{"step": 1, "removed": "0", "moved": ["1", "2"], "still_to_remove": ["1"]},
+                                                   {"step": 2, "removed": "1", "moved": ["2"], "still_to_remove": []}]
     alone = replay(sc, (), steps=3)  # left alone, the stack stays
     assert alone.moved == () and alone.steps == ((None, ()),) * 3
 
@@ -121,7 +125,8 @@ def test_validate_cli_json(capsys):
     assert all(doc["models"][m]["f1"] == 1.0 for m in ("paper", "cone", "elastic"))
     assert doc["plans"]["paper"]["status"] == "no-safe-sequence" and doc["plans"]["paper"]["moved"] == []
     assert doc["top_down"]["moved"] == ["B"]  # taking the counterweight A first drops the plank
-    assert doc["top_down"]["removals"] == 3 and doc["top_down"]["disturbing"] == [{"step": 1, "removed": "A", "moved": ["B"]}]
+    assert doc["top_down"]["removals"] == 3
+    assert doc["top_down"]["disturbing"] == [{"step": 1, "removed": "A", "moved": ["B"], "still_to_remove": ["B"]}]
     assert doc["left_alone"] == {"seconds": 3.0, "moved": [], "disturbing": []}
 
 
@@ -174,6 +179,7 @@ def test_bench_agreement_counts_add_up(tmp_path, capsys):
     assert totals["left_alone_moved"] == sum(len(d["left_alone"]["moved"]) for d in docs)
     assert totals["topdown_removals"] == sum(len(d["top_down"]["order"]) for d in docs)
     assert totals["plan_elastic_disturbing"] == sum(len(d["plans"]["elastic"]["disturbing"]) for d in docs)
+    assert totals["topdown_disturbing_taken"] == sum(1 for d in docs for s in d["top_down"]["disturbing"] if s["still_to_remove"])
     assert f"| top-down (highest first) | {totals['topdown_removals']} | {totals['topdown_disturbing']} | " in text
     assert "| nothing removed (the pile left alone as long; seconds, not removals) | - |" in text
 

@@ -136,19 +136,15 @@ def build_grounded(task: UnloadingTask, names: dict[str, str] | None = None) -> 
     problem.add_objects(objects.values())
     for o in objects.values():
         problem.set_initial_value(present(o), True)
-    supports: dict[str, list[str]] = {b: [] for b in task.movable}
-    for z, x in task.supp:
-        supports[z].append(x)
     actions = {}
-    in_sets: dict[str, list] = {b: [] for b in task.movable}
-    for members, x in task.sets:
-        for z in members:
-            in_sets[z].append((members, x))
     for b in task.movable:
         action = InstantaneousAction(f"remove_{names[b]}")
-        conditions = [present(objects[b]), *(removed(objects[x]) for x in sorted(supports[b], key=id_key))]
-        for members, x in in_sets[b]:
-            conditions.append(Or(removed(objects[x]), *(present(objects[w]) for w in members if w != b)))
+        conditions = [present(objects[b])]
+        for others, x in sorted(task.holds.get(b, ()), key=lambda h: (len(h[0]), id_key(h[1]))):
+            if others:  # a support set: its target gone, or another member still there
+                conditions.append(Or(removed(objects[x]), *(present(objects[w]) for w in others)))
+            else:  # SUPP(b, x): x gone first
+                conditions.append(removed(objects[x]))
         action.add_precondition(And(*conditions))
         action.add_effect(present(objects[b]), False)
         action.add_effect(removed(objects[b]), True)

@@ -44,7 +44,7 @@ class UnloadingTask:
         return UnloadingTask(self.name, self.blocks, self.static, self.supp, self.act, tuple(goal), self.preference, self.sets)
 
     @cached_property
-    def _holds(self) -> dict[str, list[tuple[tuple[str, ...], str]]]:
+    def holds(self) -> dict[str, list[tuple[tuple[str, ...], str]]]:
         """Block -> (the others it must leave present, target) per SUPP and support set it is in."""
         holds: dict[str, list] = {}
         for z, x in self.supp:
@@ -61,7 +61,7 @@ class UnloadingTask:
         a block it supports (the rest is empty), nor one whose support set it
         is the last present member of. Empty when the removal is safe.
         """
-        return [(others, x) for others, x in self._holds.get(block, ())
+        return [(others, x) for others, x in self.holds.get(block, ())
                 if x in present and not any(w in present for w in others)]
 
     def preferred(self, block: str) -> tuple:

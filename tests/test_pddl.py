@@ -110,9 +110,13 @@ def test_validator_accepts_safe_and_rejects_unsafe_orders():
     assert not validate(problem, lifted_actions(problem, ["b-2", "b-1"]))  # goal not reached
 
 
-@pytest.mark.parametrize("name", ["two-on-one", "counterweight"])
+def plank_with_sets():
+    return task_of(analyze(load_scene(EXAMPLES / "plank-on-three.yaml"), jobs=1, support_sets=2))
+
+
+@pytest.mark.parametrize("name", ["two-on-one", "counterweight", "plank-on-three with support sets"])
 def test_grounded_encoding_accepts_exactly_the_orders_of_the_lifted_one(name):
-    t = task(name)
+    t = plank_with_sets() if name.endswith("support sets") else task(name)
     lifted = build_problem(t)
     grounded, action_block = build_grounded(t)
     names = pddl_names(t.blocks)

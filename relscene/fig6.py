@@ -16,13 +16,13 @@ from relations.cpsn import contact_network
 from relations.loader import load_scene
 from relscene.files import write_atomic
 from solvers.problem import target_problems
-from solvers.supp import decide_supp
+from solvers.supp import MODELS, decide_supp
 
 FULL = {"sizes": tuple(range(5, 101, 5)), "configs": 20}
 QUICK = {"sizes": (5, 10, 15, 20), "configs": 2}
 COLUMNS = (
-    "blocks", "seed", "contacts", "polygon", "segment", "point", "act", "supp_paper", "supp_cone",
-    "geometry_s", "supp_paper_s", "supp_cone_s", "physics_s",
+    "blocks", "seed", "contacts", "polygon", "segment", "point", "act", "supp_paper", "supp_cone", "supp_elastic",
+    "geometry_s", "supp_paper_s", "supp_cone_s", "supp_elastic_s", "physics_s",
 )
 
 
@@ -40,7 +40,7 @@ def measure(path: str, n: int, seed: int, jobs: int = 1) -> dict:
     row["segment"] = kinds.count(ContactType.EDGE_ON_FACE)
     row["point"] = kinds.count(ContactType.VERTEX_ON_FACE) + kinds.count(ContactType.EDGE_CROSS_EDGE)
     row["geometry_s"] = t1 - t0
-    for model in ("paper", "cone"):
+    for model in MODELS:
         t = time.perf_counter()
         result = decide_supp(problems, model, scene.mu_max, jobs)
         row[f"supp_{model}_s"] = time.perf_counter() - t
@@ -96,7 +96,7 @@ def plot(rows, path: str) -> None:
     a.plot(n, geo, "o-")
     a.set_title("(a) geometric analysis (CPSN + ACT)")
     a.set_ylabel("time (s)")
-    for model, style in (("paper", "o-"), ("cone", "s--")):
+    for model, style in (("paper", "o-"), ("cone", "s--"), ("elastic", "^:")):
         b.plot(*averages(rows, f"supp_{model}_s"), style, label=f"{model} model")
     b.set_title("(b) static equilibrium analysis (SUPP)")
     b.set_ylabel("time (s)")
@@ -106,7 +106,8 @@ def plot(rows, path: str) -> None:
     c.set_title("(c) contacts by type")
     c.set_ylabel("average number")
     c.legend(fontsize=8)
-    for key, label in (("act", "ACT"), ("supp_paper", "SUPP, paper model"), ("supp_cone", "SUPP, cone model")):
+    for key, label in (("act", "ACT"), ("supp_paper", "SUPP, paper model"), ("supp_cone", "SUPP, cone model"),
+                       ("supp_elastic", "SUPP, elastic model")):
         d.plot(*averages(rows, key), "o-", label=label)
     d.set_title("(d) relations")
     d.set_ylabel("average number")

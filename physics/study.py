@@ -32,18 +32,21 @@ def _one(args):
         row.update({f"{m}_tp": c["tp"], f"{m}_fp": c["fp"], f"{m}_fn": c["fn"], f"{m}_tn": c["tn"]})
     for m, p in doc["plans"].items():
         row[f"plan_{m}_status"] = p["status"]
-        row[f"plan_{m}_removals"] = p["removals"]
-        row[f"plan_{m}_moved"] = len(p["moved"])
-        row[f"plan_{m}_disturbing"] = len(p["disturbing"])
-        row[f"plan_{m}_disturbing_taken"] = sum(1 for d in p["disturbing"] if d["still_to_remove"])
-    row["topdown_removals"] = doc["top_down"]["removals"]
-    row["topdown_moved"] = len(doc["top_down"]["moved"])
-    row["topdown_disturbing"] = len(doc["top_down"]["disturbing"])
-    row["topdown_disturbing_taken"] = sum(1 for d in doc["top_down"]["disturbing"] if d["still_to_remove"])
-    row["left_alone_moved"] = len(doc["left_alone"]["moved"])
-    row["left_alone_disturbing"] = len(doc["left_alone"]["disturbing"])
+        row.update(_replay_counts(f"plan_{m}", p))
+    row.update(_replay_counts("topdown", doc["top_down"]))
+    row.update(_replay_counts("left_alone", doc["left_alone"]))
     row.update(doc["time_s"])
     return row, doc
+
+
+def _replay_counts(key: str, replayed: dict) -> dict:
+    """A replay's counts as row columns: removals (not for left_alone), blocks moved, disturbing steps."""
+    counts = {f"{key}_removals": replayed["removals"]} if "removals" in replayed else {}
+    counts[f"{key}_moved"] = len(replayed["moved"])
+    counts[f"{key}_disturbing"] = len(replayed["disturbing"])
+    if "removals" in replayed:
+        counts[f"{key}_disturbing_taken"] = sum(1 for d in replayed["disturbing"] if d["still_to_remove"])
+    return counts
 
 
 PLAN_MODELS = ("paper", "elastic", "elastic-sets3")  # labels of physics.validate.plan_variant

@@ -23,7 +23,7 @@ from the start over a long replay, but within no single step.
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 from physics.mjcf import specs_of
 from physics.sim import World
@@ -222,6 +222,14 @@ def plan_label(model: str, support_sets: int = 1) -> str:
     return model if support_sets <= 1 else f"{model}-sets{support_sets}"
 
 
+def _up_to(a, k: int):
+    """The analysis with support sets of at most k blocks: minimal sets do not depend on how large a set was looked for."""
+    if a.support_sets <= k:
+        return a
+    sets = tuple(s for s in a.supp.sets if len(s[0]) <= k) if a.supp else ()
+    return replace(a, supp=replace(a.supp, sets=sets) if a.supp else None, support_sets=k)
+
+
 def validate_scene(scene: Scene, *, models=("paper", "cone", "elastic"), plan: bool = False, plan_models=("paper",),
                    th: Thresholds = Thresholds(), jobs=1) -> dict:
     """The validate document: physics truth, confusion per model, optional plan replays.
@@ -235,10 +243,12 @@ def validate_scene(scene: Scene, *, models=("paper", "cone", "elastic"), plan: b
 
     t0 = time.perf_counter()
     labels = dict.fromkeys(tuple(models) + (tuple(plan_models) if plan else ()))
-    analyses = {}
+    largest: dict[str, int] = {}  # each model analysed once, with its largest support sets
     for label in labels:
         model, k = plan_variant(label)
-        analyses[label] = analyze(scene, model=model, jobs=jobs, support_sets=k)
+        largest[model] = max(k, largest.get(model, 1))
+    full = {m: analyze(scene, model=m, jobs=jobs, support_sets=k) for m, k in largest.items()}
+    analyses = {label: _up_to(full[plan_variant(label)[0]], plan_variant(label)[1]) for label in labels}
     t1 = time.perf_counter()
     contacts = contact_network(scene)
     truth = physics_supp(scene, contacts, th)

@@ -23,15 +23,26 @@ class Analysis:
     mu_max: float
     timing: dict = field(default_factory=dict)
     support_sets: int = 1  # largest support set looked for (1: pairwise SUPP only)
+    friction_margin: float = 0.0  # share of mu_max held in reserve: SUPP is decided with mu_supp
+
+    @property
+    def mu_supp(self) -> float:
+        """The friction factor the equilibrium programs were given: (1 - friction_margin) * mu_max."""
+        return self.mu_max * (1.0 - self.friction_margin)
 
 
 def analyze(scene: Scene, *, model: str = "paper", mu_max: float | None = None, jobs: int | None = None, supp: bool = True,
-            support_sets: int = 1) -> Analysis:
+            support_sets: int = 1, friction_margin: float = 0.0) -> Analysis:
     """Contacts, ACT and (supp=True) SUPP relations of a scene.
 
     mu_max overrides the scene's maximal friction factor; support_sets >= 2
     also finds minimal support sets of up to that many neighbours (solvers.supp).
+    friction_margin in [0, 1) decides SUPP with only (1 - friction_margin) *
+    mu_max: a block then counts as staying only if it would stay with that
+    share of its friction gone (a design margin; see the README).
     """
+    if not 0.0 <= friction_margin < 1.0:
+        raise ValueError(f"friction_margin must be in [0, 1), got {friction_margin!r}")
     mu = scene.mu_max if mu_max is None else float(mu_max)
     timing = {}
     t0 = time.perf_counter()
@@ -43,6 +54,6 @@ def analyze(scene: Scene, *, model: str = "paper", mu_max: float | None = None, 
     timing["act_s"] = t2 - t1
     result = None
     if supp:
-        result = decide_supp(target_problems(scene, contacts, act), model, mu, jobs, support_sets)
+        result = decide_supp(target_problems(scene, contacts, act), model, mu * (1.0 - friction_margin), jobs, support_sets)
         timing["supp_s"] = time.perf_counter() - t2
-    return Analysis(scene, contacts, act, result, model, mu, timing, support_sets)
+    return Analysis(scene, contacts, act, result, model, mu, timing, support_sets, float(friction_margin))

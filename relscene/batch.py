@@ -23,7 +23,7 @@ from relations.loader import Checker, load_scene, parse_yaml, read_text
 from relscene.files import write_atomic
 from solvers.supp import MODELS, default_jobs
 
-BATCH_KEYS = ("scenes", "model", "mu_max", "support_sets", "planner", "encoding", "goal")
+BATCH_KEYS = ("scenes", "model", "mu_max", "friction_margin", "support_sets", "planner", "encoding", "goal")
 COLUMNS = (
     "scene", "blocks", "face-on-face", "edge-on-face", "vertex-on-face", "edge-cross-edge",
     "act", "supp", "inconsistent", "status", "plan_length", "analysis_s", "plan_s", "message",
@@ -38,9 +38,11 @@ class BatchOptions:
     goal: tuple[str, ...] = ()
     encoding: str = "grounded"
     support_sets: int = 1
+    friction_margin: float = 0.0
 
     def as_dict(self) -> dict:
-        return {"model": self.model, "mu_max": self.mu_max, "support_sets": self.support_sets, "planner": self.planner,
+        return {"model": self.model, "mu_max": self.mu_max, "friction_margin": self.friction_margin,
+                "support_sets": self.support_sets, "planner": self.planner,
                 "encoding": self.encoding, "goal": list(self.goal)}
 
 
@@ -77,6 +79,9 @@ def read_batch(path: str) -> Batch:
     if model not in MODELS:
         c.fail("model", f"expected one of {', '.join(MODELS)}, got {model!r}")
     mu_max = c.number(data["mu_max"], "mu_max", positive=True) if "mu_max" in data else None
+    margin = c.number(data["friction_margin"], "friction_margin", nonnegative=True) if "friction_margin" in data else 0.0
+    if margin >= 1.0:
+        c.fail("friction_margin", f"expected a number in [0, 1), got {margin!r}")
     support_sets = data.get("support_sets", 1)
     if not isinstance(support_sets, int) or isinstance(support_sets, bool) or support_sets < 1:
         c.fail("support_sets", f"expected a whole number >= 1, got {support_sets!r}")
@@ -94,7 +99,7 @@ def read_batch(path: str) -> Batch:
     goal = data.get("goal", [])
     if not isinstance(goal, list) or not all(isinstance(g, (str, int)) and not isinstance(g, bool) for g in goal):
         c.fail("goal", f"expected a list of block ids, got {goal!r}")
-    options = BatchOptions(model, mu_max, planner, tuple(str(g) for g in goal), encoding, support_sets)
+    options = BatchOptions(model, mu_max, planner, tuple(str(g) for g in goal), encoding, support_sets, margin)
     return _checked(Batch(tuple(scenes), options), path)
 
 
@@ -170,7 +175,8 @@ def process_scene(scene_path: str, out_root: str, options: BatchOptions) -> dict
     if saved:
         return {**_row_from_outputs(name, *saved), "resumed": True}
     try:
-        a = analyze(load_scene(scene_path), model=options.model, mu_max=options.mu_max, jobs=1, support_sets=options.support_sets)
+        a = analyze(load_scene(scene_path), model=options.model, mu_max=options.mu_max, jobs=1, support_sets=options.support_sets,
+                    friction_margin=options.friction_margin)
         task = task_of(a, options.goal)
         files = export_files(a, task)
         plan = plan_unloading(task, options.planner, options.encoding)

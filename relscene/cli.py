@@ -41,11 +41,28 @@ def _positive_float(text: str) -> float:
     return value
 
 
+def _margin(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number in [0, 1), got {text!r}") from None
+    if not 0.0 <= value < 1.0:
+        raise argparse.ArgumentTypeError(f"expected a number in [0, 1), got {text!r}")
+    return value
+
+
 def _add_model_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--model", choices=MODELS, default="paper", help="equilibrium model for SUPP (default: paper)")
     p.add_argument("--mu-max", type=_positive_float, help="maximal friction factor (default: the scene's mu_max)")
     p.add_argument("--jobs", type=_positive_int, help="worker processes for SUPP (default: all cores)")
     _add_support_sets(p)
+    _add_friction_margin(p)
+
+
+def _add_friction_margin(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--friction-margin", type=_margin, default=0.0, metavar="M",
+                   help="decide SUPP with (1 - M) * mu_max: a block counts as held only if it stays with a share M "
+                        "of its friction gone (default 0; 0.3 halves the removals that move a block in MuJoCo piles)")
 
 
 def _add_support_sets(p: argparse.ArgumentParser) -> None:
@@ -57,7 +74,8 @@ def _add_support_sets(p: argparse.ArgumentParser) -> None:
 def _analysis(args):
     from relscene.analysis import analyze
 
-    return analyze(load_scene(args.scene), model=args.model, mu_max=args.mu_max, jobs=args.jobs, support_sets=args.support_sets)
+    return analyze(load_scene(args.scene), model=args.model, mu_max=args.mu_max, jobs=args.jobs, support_sets=args.support_sets,
+                   friction_margin=args.friction_margin)
 
 
 def cmd_analyze(args) -> int:

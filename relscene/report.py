@@ -54,6 +54,9 @@ def document(a: Analysis, *, timing: bool = True) -> dict:
         if a.supp
         else [],
     }
+    if a.friction_margin:
+        doc["friction_margin"] = stable_number(a.friction_margin)
+        doc["mu_supp"] = stable_number(a.mu_supp)
     if a.support_sets > 1:
         doc["support_sets"] = a.support_sets
         doc["supp_sets"] = [{"supporters": list(m), "target": x} for m, x in a.supp.sets] if a.supp else []
@@ -84,8 +87,9 @@ def summary(a: Analysis) -> str:
         "ACT (acting -> reacting): " + (", ".join(f"{x}->{y}" for x, y in _pairs(a.act)) or "none"),
     ]
     if a.supp is not None:
+        mu = f"mu_max {a.mu_max:g}" + (f", decided with {a.mu_supp:g} (friction margin {a.friction_margin:g})" if a.friction_margin else "")
         lines.append(
-            f"SUPP (supporter -> supported, {a.model} model, mu_max {a.mu_max:g}): "
+            f"SUPP (supporter -> supported, {a.model} model, {mu}): "
             + (", ".join(f"{z}->{x}" for z, x in _pairs(a.supp.supp)) or "none")
         )
         if a.support_sets > 1:

@@ -164,7 +164,7 @@ def decide_target(problem: TargetProblem, model: str, mu_max: float, max_set: in
         target, used = _model_target("cone", problem, mu_max), "cone"
         ok, how, detail = target.feasible(frozenset())
     if ok is not True:
-        reason = f"cone model has no equilibrium as observed ({detail}): pose noise or mu_max too small"
+        reason = f"cone model has no equilibrium as observed ({detail}): pose noise, or too little friction (mu_max, less any friction margin)"
         inconsistent = reason if inconsistent is None else inconsistent + "; " + reason
         decisions = [Decision(z, problem.target, None, used, "unknown", "target inconsistent") for z in problem.removable]
     else:

@@ -149,3 +149,19 @@ def test_batch_support_sets_key(tmp_path, capsys):
         batch.write_text(f"scenes: [s/*.yaml]\nsupport_sets: {bad}\n")
         assert main(["batch", str(batch), "-o", str(tmp_path / "bad")]) == 2
         assert "batch.yaml: support_sets: expected a whole number >= 1" in capsys.readouterr().err
+
+
+def test_batch_friction_margin_key(tmp_path, capsys):
+    (tmp_path / "s").mkdir()
+    shutil.copy(EXAMPLES / "chocked-on-ramp.yaml", tmp_path / "s" / "ramp.yaml")
+    batch = tmp_path / "batch.yaml"
+    batch.write_text("scenes: [s/*.yaml]\nfriction_margin: 0.3\n")
+    assert main(["batch", str(batch), "-o", str(tmp_path / "out"), "--jobs", "1"]) == 0
+    out = tmp_path / "out" / "ramp"
+    assert json.loads((out / "relations.json").read_text())["supp"] == [["Z", "X"]]
+    assert json.loads((out / "plan.json").read_text())["batch"]["options"]["friction_margin"] == 0.3
+    for bad in ("1", "-0.2", "some"):
+        batch.write_text(f"scenes: [s/*.yaml]\nfriction_margin: {bad}\n")
+        assert main(["batch", str(batch), "-o", str(tmp_path / "bad")]) == 2
+        err = capsys.readouterr().err
+        assert "batch.yaml: friction_margin: expected a number" in err and not (tmp_path / "bad").exists()

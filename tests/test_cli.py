@@ -41,6 +41,28 @@ def test_analyze_json_document(capsys):
     assert all(d["decided_by"] in ("certificate", "ipopt", "unknown") for d in doc["supp_detail"])
 
 
+def test_friction_margin_option(capsys):
+    ramp = str(EXAMPLES / "chocked-on-ramp.yaml")
+    code, out, _ = run(capsys, "analyze", ramp, "--json", "--friction-margin", "0.3", "--jobs", "1")
+    doc = json.loads(out)
+    assert code == 0 and doc["supp"] == [["Z", "X"]]
+    assert doc["mu_max"] == 0.5 and doc["friction_margin"] == 0.3 and doc["mu_supp"] == 0.35
+    code, out, _ = run(capsys, "analyze", ramp, "--json", "--jobs", "1")
+    assert "friction_margin" not in json.loads(out)  # documents without a margin are unchanged
+    code, out, _ = run(capsys, "analyze", ramp, "--friction-margin", "0.3", "--jobs", "1")
+    assert "SUPP (supporter -> supported, paper model, mu_max 0.5, decided with 0.35 (friction margin 0.3)): Z->X" in out
+    # extracting the chock: alone at the real friction, after the crate it holds with the margin
+    assert run(capsys, "plan", ramp, "--goal", "Z", "--json")[1].count('"X"') == 0
+    code, out, _ = run(capsys, "plan", ramp, "--goal", "Z", "--json", "--friction-margin", "0.3")
+    assert code == 0 and json.loads(out)["plan"] == ["X", "Z"]
+    for bad in ("1", "-0.1", "lots"):
+        with pytest.raises(SystemExit) as info:
+            main(["analyze", ramp, "--friction-margin", bad])
+        out, err = capsys.readouterr()
+        assert info.value.code == 2 and out == ""
+        assert err.splitlines()[-1].endswith(f"argument --friction-margin: expected a number in [0, 1), got '{bad}'")
+
+
 def _without_timing(text):
     doc = json.loads(text)
     doc.pop("timing")

@@ -23,6 +23,7 @@ EXPECTED = {
     "bridge": {("L", "P"), ("R", "P")},
     "leaning-slab": {("C", "S")},
     "side-by-side": set(),
+    "chocked-on-ramp": set(),
 }
 
 
@@ -102,6 +103,25 @@ def test_mu_max_changes_the_answer_on_the_leaning_slab():
     low = analyze(sc, model="cone", mu_max=0.05, jobs=1)
     assert [t for t, _ in low.supp.inconsistent] == ["S"]
     assert analyze(sc, model="cone", mu_max=0.5, jobs=1).supp.inconsistent == ()
+
+
+@pytest.mark.parametrize("model", ["paper", "cone", "elastic"])
+def test_friction_margin_on_the_chocked_ramp(model):
+    """X needs its chock Z on the 20 deg ramp once less than tan(20 deg) = 0.364 friction is granted.
+
+    At mu_max 0.5 that is a margin above 1 - 0.364 / 0.5 = 0.272; Z, pushed
+    downhill by X and held by nothing uphill, then has no equilibrium itself.
+    """
+    sc = load_scene(EXAMPLES / "chocked-on-ramp.yaml")
+    below = analyze(sc, model=model, jobs=1, friction_margin=0.27)
+    assert below.supp.supp == () and below.supp.inconsistent == ()
+    assert below.mu_supp == pytest.approx(0.365)
+    above = analyze(sc, model=model, jobs=1, friction_margin=0.275)
+    assert above.supp.supp == (("Z", "X"),)
+    assert [t for t, _ in above.supp.inconsistent] == ["Z"]
+    assert above.mu_max == 0.5 and above.mu_supp == pytest.approx(0.3625)
+    with pytest.raises(ValueError):
+        analyze(sc, model=model, friction_margin=1.0)
 
 
 def test_parallel_equals_serial():

@@ -49,7 +49,7 @@ def _replay_counts(key: str, replayed: dict) -> dict:
     return counts
 
 
-PLAN_MODELS = ("paper", "elastic", "elastic-sets3")  # labels of physics.validate.plan_variant
+PLAN_MODELS = ("paper", "elastic", "elastic-sets3", "elastic-sets3-margin0.3")  # physics.validate.PlanVariant labels
 
 
 def agreement(folder: str, count: int = 100, sizes=(6, 30), seed: int = 0, models=("paper", "cone", "elastic"), jobs: int = 1, progress=None):

@@ -212,14 +212,43 @@ def top_down_order(scene: Scene) -> tuple[str, ...]:
     return tuple(sorted(scene.movable_ids, key=lambda b: (-float(scene.block(b).vertices_W[:, 2].max()), id_key(b))))
 
 
-def plan_variant(label: str) -> tuple[str, int]:
-    """'elastic' -> ('elastic', 1); 'elastic-sets3' -> ('elastic', 3): the model and largest support set of a plan."""
-    model, _, k = label.partition("-sets")
-    return model, int(k) if k else 1
+@dataclass(frozen=True)
+class PlanVariant:
+    """The relations a plan comes from: a model, its largest support sets, its friction margin.
 
+    Labelled "elastic", "elastic-sets3", "elastic-sets3-margin0.3".
+    """
 
-def plan_label(model: str, support_sets: int = 1) -> str:
-    return model if support_sets <= 1 else f"{model}-sets{support_sets}"
+    model: str
+    support_sets: int = 1
+    friction_margin: float = 0.0
+
+    @classmethod
+    def parse(cls, label: str) -> "PlanVariant":
+        model, *parts = label.split("-")
+        k, margin = 1, 0.0
+        for part in parts:
+            if part.startswith("sets"):
+                k = int(part[4:])
+            elif part.startswith("margin"):
+                margin = float(part[6:])
+            else:
+                raise ValueError(f"unknown plan variant {label!r}")
+        return cls(model, k, margin)
+
+    @property
+    def label(self) -> str:
+        return (self.model + (f"-sets{self.support_sets}" if self.support_sets > 1 else "")
+                + (f"-margin{self.friction_margin:g}" if self.friction_margin else ""))
+
+    def describe(self) -> str:
+        """'elastic relations, support sets of up to 3, friction margin 0.3'"""
+        parts = [f"{self.model} relations"]
+        if self.support_sets > 1:
+            parts.append(f"support sets of up to {self.support_sets}")
+        if self.friction_margin:
+            parts.append(f"friction margin {self.friction_margin:g}")
+        return ", ".join(parts)
 
 
 def _up_to(a, k: int):
@@ -231,24 +260,29 @@ def _up_to(a, k: int):
 
 
 def validate_scene(scene: Scene, *, models=("paper", "cone", "elastic"), plan: bool = False, plan_models=("paper",),
-                   th: Thresholds = Thresholds(), jobs=1) -> dict:
+                   th: Thresholds = Thresholds(), jobs=1, friction_margin: float = 0.0) -> dict:
     """The validate document: physics truth, confusion per model, optional plan replays.
 
-    plan: replay the unloading order planned from each of plan_models'
-    relations (labels of plan_variant: a model, or a model with support sets),
-    and the naive top-down order, counting the blocks that move.
+    models are judged with friction_margin; plan: replay the unloading order
+    planned from each of plan_models' relations (PlanVariant labels), and the
+    naive top-down order, counting the blocks that move. Physics always has
+    the scene's friction.
     """
     from relations.cpsn import contact_network
     from relscene.analysis import analyze
 
     t0 = time.perf_counter()
-    labels = dict.fromkeys(tuple(models) + (tuple(plan_models) if plan else ()))
-    largest: dict[str, int] = {}  # each model analysed once, with its largest support sets
-    for label in labels:
-        model, k = plan_variant(label)
-        largest[model] = max(k, largest.get(model, 1))
-    full = {m: analyze(scene, model=m, jobs=jobs, support_sets=k) for m, k in largest.items()}
-    analyses = {label: _up_to(full[plan_variant(label)[0]], plan_variant(label)[1]) for label in labels}
+    judged = {m: PlanVariant(m, 1, friction_margin) for m in models}
+    planned = {label: PlanVariant.parse(label) for label in plan_models} if plan else {}
+    largest: dict[tuple[str, float], int] = {}  # each model and margin analysed once, with its largest support sets
+    for v in (*judged.values(), *planned.values()):
+        key = (v.model, v.friction_margin)
+        largest[key] = max(v.support_sets, largest.get(key, 1))
+    full = {(m, f): analyze(scene, model=m, jobs=jobs, support_sets=k, friction_margin=f) for (m, f), k in largest.items()}
+
+    def relations(v: PlanVariant):
+        return _up_to(full[(v.model, v.friction_margin)], v.support_sets)
+
     t1 = time.perf_counter()
     contacts = contact_network(scene)
     truth = physics_supp(scene, contacts, th)
@@ -259,8 +293,10 @@ def validate_scene(scene: Scene, *, models=("paper", "cone", "elastic"), plan: b
         "pairs": len(truth.pairs),
         "physics_supp": [list(p) for p in sorted(truth.supp, key=lambda p: (id_key(p[0]), id_key(p[1])))],
         "unstable": list(truth.unstable),
-        "models": {m: confusion(analyses[m].supp.supp, truth).as_dict() for m in models},
+        "models": {m: confusion(relations(v).supp.supp, truth).as_dict() for m, v in judged.items()},
     }
+    if friction_margin:
+        doc["friction_margin"] = friction_margin
     times = {"analysis_s": round(t1 - t0, 4), "physics_s": round(t2 - t1, 4)}
     if plan:
         from pddl.unloading import plan_unloading
@@ -268,9 +304,9 @@ def validate_scene(scene: Scene, *, models=("paper", "cone", "elastic"), plan: b
 
         t3 = time.perf_counter()
         doc["plans"] = {}
-        for m in plan_models:
-            p = plan_unloading(task_of(analyses[m]))
-            doc["plans"][m] = {"status": p.status, "order": list(p.plan), **replay(scene, p.plan, th).as_dict()}
+        for label, v in planned.items():
+            p = plan_unloading(task_of(relations(v)))
+            doc["plans"][label] = {"status": p.status, "order": list(p.plan), **replay(scene, p.plan, th).as_dict()}
         naive = top_down_order(scene)
         doc["top_down"] = {"order": list(naive), **replay(scene, naive, th).as_dict()}
         alone = replay(scene, (), th, steps=len(naive)).as_dict()

@@ -107,7 +107,7 @@ def table(rows) -> str:
 def totals_text(totals: dict) -> str:
     """The agreement totals as the README tables."""
     from physics.study import PLAN_MODELS
-    from physics.validate import plan_variant
+    from physics.validate import PlanVariant
 
     lines = ["| model | TP | FP | FN | precision | recall | F1 |", "| --- | ---: | ---: | ---: | ---: | ---: | ---: |"]
     for m in ("paper", "cone", "elastic"):
@@ -126,9 +126,7 @@ def totals_text(totals: dict) -> str:
 
     for m in PLAN_MODELS:
         if f"plan_{m}_moved" in totals:
-            model, k = plan_variant(m)
-            label = f"planned ({model} relations" + (f", support sets of up to {k})" if k > 1 else ")")
-            row(label, f"plan_{m}", totals[f"plan_{m}_no_safe_sequence"])
+            row(f"planned ({PlanVariant.parse(m).describe()})", f"plan_{m}", totals[f"plan_{m}_no_safe_sequence"])
     row("top-down (highest first)", "topdown")
     row("nothing removed (the pile left alone as long; seconds, not removals)", "left_alone")
     lines.append("")

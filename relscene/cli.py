@@ -201,7 +201,7 @@ def cmd_generate(args) -> int:
 
 
 def cmd_validate(args) -> int:
-    from physics.validate import plan_label, plan_variant, validate_scene
+    from physics.validate import PlanVariant, validate_scene
     from relscene.report import dumps
 
     scene = load_scene(args.scene)
@@ -209,7 +209,8 @@ def cmd_validate(args) -> int:
         from dataclasses import replace
 
         scene = replace(scene, mu_max=args.mu_max)
-    doc = validate_scene(scene, plan=args.plan, plan_models=(plan_label(args.model, args.support_sets),), jobs=args.jobs)
+    variant = PlanVariant(args.model, args.support_sets, args.friction_margin)
+    doc = validate_scene(scene, plan=args.plan, plan_models=(variant.label,), jobs=args.jobs, friction_margin=args.friction_margin)
     if args.json:
         text = dumps(doc)
     else:
@@ -225,9 +226,7 @@ def cmd_validate(args) -> int:
             if c["false_negatives"]:
                 lines.append("       SUPP in physics, not here: " + ", ".join(f"{z}->{x}" for z, x in c["false_negatives"]))
         for m, p in doc.get("plans", {}).items():
-            model, k = plan_variant(m)
-            source = f"the {model} relations" + (f" and support sets of up to {k}" if k > 1 else "")
-            lines.append(f"plan from {source} ({p['status']}): {', '.join(p['order']) or 'nothing'}; "
+            lines.append(f"plan from the {PlanVariant.parse(m).describe()} ({p['status']}): {', '.join(p['order']) or 'nothing'}; "
                          f"moved: {', '.join(p['moved']) or 'none'}; {_disturbing_text(p)}")
         if "top_down" in doc:
             t = doc["top_down"]
@@ -357,6 +356,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--plan", action="store_true", help="also replay the planned unloading order (and a top-down one)")
     p.add_argument("--model", choices=MODELS, default="paper", help="relations the replayed plan comes from")
     _add_support_sets(p)
+    _add_friction_margin(p)
     p.add_argument("--json", action="store_true")
     p.add_argument("--mu-max", type=_positive_float, help="friction in the analysis and the simulation")
     p.add_argument("--jobs", type=_positive_int, default=1)

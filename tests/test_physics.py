@@ -11,7 +11,7 @@ from conftest import EXAMPLES
 from physics.mjcf import POINT_COMPLIANCE, specs_of
 from physics.pile import pile_scene
 from physics.sim import World
-from physics.validate import confusion, physics_supp, replay, top_down_order
+from physics.validate import PlanVariant, confusion, physics_supp, replay, top_down_order
 from relations.cpsn import contact_network
 from relations.loader import dump_scene, load_scene
 from relscene.cli import main
@@ -128,6 +128,24 @@ def test_validate_cli_json(capsys):
     assert doc["top_down"]["removals"] == 3
     assert doc["top_down"]["disturbing"] == [{"step": 1, "removed": "A", "moved": ["B"], "still_to_remove": ["B"]}]
     assert doc["left_alone"] == {"seconds": 3.0, "moved": [], "disturbing": []}
+
+
+def test_plan_variant_labels():
+    for label in ("paper", "elastic-sets3", "elastic-margin0.3", "elastic-sets3-margin0.3"):
+        assert PlanVariant.parse(label).label == label
+    assert PlanVariant.parse("elastic-sets3-margin0.3") == PlanVariant("elastic", 3, 0.3)
+    assert PlanVariant("elastic", 3, 0.3).describe() == "elastic relations, support sets of up to 3, friction margin 0.3"
+    with pytest.raises(ValueError):
+        PlanVariant.parse("elastic-fast")
+
+
+def test_validate_with_a_friction_margin(capsys):
+    """The margin reaches the judged relations and the plan's; physics keeps the scene's friction."""
+    assert main(["validate", str(EXAMPLES / "chocked-on-ramp.yaml"), "--json", "--plan", "--model", "elastic", "--friction-margin", "0.3"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["friction_margin"] == 0.3 and doc["physics_supp"] == []  # at mu 0.5, X stays on the ramp without Z
+    assert doc["models"]["elastic"]["false_positives"] == [["Z", "X"]]
+    assert doc["plans"]["elastic-margin0.3"]["order"] == ["X", "Z"] and doc["plans"]["elastic-margin0.3"]["moved"] == []
 
 
 def test_generate_pile_cli_with_a_config_file(tmp_path, capsys):

@@ -135,33 +135,32 @@ def test_batch_encoding_option_and_a_planner_failure(tmp_path, monkeypatch, caps
     assert rows(tmp_path / "failed")["two-on-one"]["status"] == "planner-failed"
 
 
-def test_batch_support_sets_key(tmp_path, capsys):
-    (tmp_path / "s").mkdir()
-    shutil.copy(EXAMPLES / "plank-on-three.yaml", tmp_path / "s" / "plank.yaml")
+def one_scene_batch(tmp_path, example: str, stem: str, options: str):
+    """A batch of one example scene with the options' YAML lines; its output folder, or None on exit 2."""
+    (tmp_path / "s").mkdir(parents=True, exist_ok=True)
+    shutil.copy(EXAMPLES / example, tmp_path / "s" / f"{stem}.yaml")
     batch = tmp_path / "batch.yaml"
-    batch.write_text("scenes: [s/*.yaml]\nsupport_sets: 2\nmodel: cone\n")
-    assert main(["batch", str(batch), "-o", str(tmp_path / "out"), "--jobs", "1"]) == 0
-    out = tmp_path / "out" / "plank"
+    batch.write_text(f"scenes: [s/*.yaml]\n{options}")
+    out = tmp_path / "out"
+    code = main(["batch", str(batch), "-o", str(out), "--jobs", "1"])
+    assert code in (0, 2) and (code == 0) == out.exists()
+    return out / stem if code == 0 else None
+
+
+def test_batch_support_sets_key(tmp_path, capsys):
+    out = one_scene_batch(tmp_path, "plank-on-three.yaml", "plank", "support_sets: 2\nmodel: cone\n")
     assert json.loads((out / "relations.json").read_text())["supp_sets"][0] == {"supporters": ["L", "M"], "target": "P"}
     assert "(:domain safe-unloading-sets)" in (out / "problem.pddl").read_text()
     assert json.loads((out / "plan.json").read_text())["batch"]["options"]["support_sets"] == 2
     for bad in ("0", "two", "true"):
-        batch.write_text(f"scenes: [s/*.yaml]\nsupport_sets: {bad}\n")
-        assert main(["batch", str(batch), "-o", str(tmp_path / "bad")]) == 2
+        assert one_scene_batch(tmp_path / bad, "plank-on-three.yaml", "plank", f"support_sets: {bad}\n") is None
         assert "batch.yaml: support_sets: expected a whole number >= 1" in capsys.readouterr().err
 
 
 def test_batch_friction_margin_key(tmp_path, capsys):
-    (tmp_path / "s").mkdir()
-    shutil.copy(EXAMPLES / "chocked-on-ramp.yaml", tmp_path / "s" / "ramp.yaml")
-    batch = tmp_path / "batch.yaml"
-    batch.write_text("scenes: [s/*.yaml]\nfriction_margin: 0.3\n")
-    assert main(["batch", str(batch), "-o", str(tmp_path / "out"), "--jobs", "1"]) == 0
-    out = tmp_path / "out" / "ramp"
+    out = one_scene_batch(tmp_path, "chocked-on-ramp.yaml", "ramp", "friction_margin: 0.3\n")
     assert json.loads((out / "relations.json").read_text())["supp"] == [["Z", "X"]]
     assert json.loads((out / "plan.json").read_text())["batch"]["options"]["friction_margin"] == 0.3
     for bad in ("1", "-0.2", "some"):
-        batch.write_text(f"scenes: [s/*.yaml]\nfriction_margin: {bad}\n")
-        assert main(["batch", str(batch), "-o", str(tmp_path / "bad")]) == 2
-        err = capsys.readouterr().err
-        assert "batch.yaml: friction_margin: expected a number" in err and not (tmp_path / "bad").exists()
+        assert one_scene_batch(tmp_path / bad, "chocked-on-ramp.yaml", "ramp", f"friction_margin: {bad}\n") is None
+        assert "batch.yaml: friction_margin: expected a number" in capsys.readouterr().err

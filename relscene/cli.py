@@ -62,7 +62,7 @@ def _add_model_options(p: argparse.ArgumentParser) -> None:
 def _add_friction_margin(p: argparse.ArgumentParser) -> None:
     p.add_argument("--friction-margin", type=_margin, default=0.0, metavar="M",
                    help="decide SUPP with (1 - M) * mu_max: a block counts as held only if it stays with a share M "
-                        "of its friction gone (default 0; 0.3 halves the removals that move a block in MuJoCo piles)")
+                        "of its friction gone (default 0; the README measures 0.3 with --support-sets 3 on MuJoCo piles)")
 
 
 def _add_support_sets(p: argparse.ArgumentParser) -> None:

@@ -218,6 +218,8 @@ def cmd_validate(args) -> int:
                  + (", ".join(f"{z}->{x}" for z, x in doc["physics_supp"]) or "none")]
         if doc["unstable"]:
             lines.append("moving in physics even with every neighbour present (left out): " + ", ".join(doc["unstable"]))
+        if "friction_margin" in doc:
+            lines.append(f"relations decided with a friction margin of {doc['friction_margin']:g} (physics has the scene's friction)")
         for m, c in doc["models"].items():
             lines.append(f"{m:5s}: TP {c['tp']} FP {c['fp']} FN {c['fn']} TN {c['tn']}  precision {c['precision']:.3f} "
                          f"recall {c['recall']:.3f} F1 {c['f1']:.3f}")

@@ -146,6 +146,8 @@ def test_validate_with_a_friction_margin(capsys):
     assert doc["friction_margin"] == 0.3 and doc["physics_supp"] == []  # at mu 0.5, X stays on the ramp without Z
     assert doc["models"]["elastic"]["false_positives"] == [["Z", "X"]]
     assert doc["plans"]["elastic-margin0.3"]["order"] == ["X", "Z"] and doc["plans"]["elastic-margin0.3"]["moved"] == []
+    assert main(["validate", str(EXAMPLES / "chocked-on-ramp.yaml"), "--friction-margin", "0.3"]) == 0
+    assert "relations decided with a friction margin of 0.3 (physics has the scene's friction)" in capsys.readouterr().out
 
 
 def test_generate_pile_cli_with_a_config_file(tmp_path, capsys):

@@ -207,3 +207,15 @@ def test_support_sets_are_exactly_the_minimal_falling_sets(family, max_set):
     # no set is solved that contains a falling set found before it (or a single supporter)
     assert all(not any(m < c or (len(m) == 1 and m <= c) for m in minimal if len(m) <= max_set) for c in target.calls)
     assert len(target.calls) == len(set(target.calls))
+
+
+@settings(max_examples=15, deadline=None)
+@given(st.integers(6, 14), st.integers(0, 10_000), st.floats(0.0, 0.5), st.floats(0.0, 0.45))
+def test_a_larger_friction_margin_never_loses_a_cone_supp(n, seed, low, extra):
+    """Less friction never makes equilibrium easier: with the exact cone model, every SUPP found at
+    a margin is found at any larger one, for the targets consistent at both."""
+    sc = wall_scene(n, seed, jitter=0.0004)
+    small = analyze(sc, model="cone", jobs=1, friction_margin=low)
+    large = analyze(sc, model="cone", jobs=1, friction_margin=low + extra)
+    consistent = set(sc.movable_ids) - {t for t, _ in large.supp.inconsistent}
+    assert {p for p in small.supp.supp if p[1] in consistent} <= set(large.supp.supp)

@@ -31,6 +31,11 @@ class Analysis:
         return self.mu_max * (1.0 - self.friction_margin)
 
 
+def friction_margin_ok(margin: float) -> bool:
+    """A friction margin is a share of mu_max held in reserve: 0 <= margin < 1."""
+    return 0.0 <= margin < 1.0
+
+
 def analyze(scene: Scene, *, model: str = "paper", mu_max: float | None = None, jobs: int | None = None, supp: bool = True,
             support_sets: int = 1, friction_margin: float = 0.0) -> Analysis:
     """Contacts, ACT and (supp=True) SUPP relations of a scene.
@@ -41,7 +46,7 @@ def analyze(scene: Scene, *, model: str = "paper", mu_max: float | None = None, 
     mu_max: a block then counts as staying only if it would stay with that
     share of its friction gone (a design margin; see the README).
     """
-    if not 0.0 <= friction_margin < 1.0:
+    if not friction_margin_ok(friction_margin):
         raise ValueError(f"friction_margin must be in [0, 1), got {friction_margin!r}")
     mu = scene.mu_max if mu_max is None else float(mu_max)
     timing = {}

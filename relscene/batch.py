@@ -20,6 +20,7 @@ from dataclasses import dataclass, field
 
 from relations.errors import PlannerError, RelsceneError, SceneError
 from relations.loader import Checker, load_scene, parse_yaml, read_text
+from relscene.analysis import friction_margin_ok
 from relscene.files import write_atomic
 from solvers.supp import MODELS, default_jobs
 
@@ -79,9 +80,9 @@ def read_batch(path: str) -> Batch:
     if model not in MODELS:
         c.fail("model", f"expected one of {', '.join(MODELS)}, got {model!r}")
     mu_max = c.number(data["mu_max"], "mu_max", positive=True) if "mu_max" in data else None
-    margin = c.number(data["friction_margin"], "friction_margin", nonnegative=True) if "friction_margin" in data else 0.0
-    if margin >= 1.0:
-        c.fail("friction_margin", f"expected a number in [0, 1), got {margin!r}")
+    margin = c.number(data["friction_margin"], "friction_margin") if "friction_margin" in data else 0.0
+    if not friction_margin_ok(margin):
+        c.fail("friction_margin", f"expected a number in [0, 1), got {data['friction_margin']!r}")
     support_sets = data.get("support_sets", 1)
     if not isinstance(support_sets, int) or isinstance(support_sets, bool) or support_sets < 1:
         c.fail("support_sets", f"expected a whole number >= 1, got {support_sets!r}")

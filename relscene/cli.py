@@ -10,6 +10,7 @@ from relations.errors import PlannerError, RelsceneError
 from relations.loader import dump_scene, load_scene
 from relations.graph import graph_to_dot, graph_to_graphml
 from relscene import __version__
+from relscene.analysis import friction_margin_ok
 from relscene.files import write_atomic
 from solvers.supp import MODELS
 
@@ -38,7 +39,7 @@ def _number_arg(kind, ok, expected: str):
 
 _positive_int = _number_arg(int, lambda v: v >= 1, "a positive integer")
 _positive_float = _number_arg(float, lambda v: 0 < v < float("inf"), "a positive number")
-_margin = _number_arg(float, lambda v: 0.0 <= v < 1.0, "a number in [0, 1)")
+_margin = _number_arg(float, friction_margin_ok, "a number in [0, 1)")
 
 
 def _add_model_options(p: argparse.ArgumentParser) -> None:

@@ -24,6 +24,7 @@ EXPECTED = {
     "leaning-slab": {("C", "S")},
     "side-by-side": set(),
     "chocked-on-ramp": set(),
+    "board-on-light-box": {("Y", "X")},  # nothing needs Z one block at a time (tests/test_assembly.py)
 }
 
 

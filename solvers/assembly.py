@@ -1,0 +1,282 @@
+"""The elastic model over several bodies: can the blocks left after a removal all stay, together?
+
+SUPP and support sets ask about one target at a time, every other block held
+where it is. A pile does not hold its blocks there: when a removal lets one
+block settle a little, the blocks resting on it follow, and a block that was
+safe with its neighbours fixed can slide with them. Against MuJoCo, that is
+most of what the plans from SUPP and support sets still disturb (README,
+"Agreement with physics").
+
+This program is solvers.elastic's compliant contacts with every block of a
+*free set* able to move at once. Each contact point between two blocks is a
+linear spring, normal and tangential, compression-only, with Coulomb's law
+capping its tangential force at mu times the normal one (a radial return onto
+the friction disk). The unknowns are the small rigid displacements
+delta_b = (d_b, s_b theta_b) of the free bodies (s_b their half diagonals);
+a point's spring is stretched by the relative displacement of its two blocks
+there (a block not free, or static, does not move). Every free body must
+balance its weight:
+
+    sum over its contact points of J_bi^T f_i(delta) = (0, 0, m_b g, 0, 0, 0)
+
+scaled by m_b g, and solved in the least-squares sense (Levenberg-Marquardt,
+analytic sparse Jacobian) from the pre-loaded rest position and from a small
+settle.
+No zero residual means some free block cannot stay.
+
+Stiffness. As in solvers.elastic, a point yields ``compliance`` metres per
+weight it carries: between a free block and a fixed one its stiffness is m g /
+compliance of the free block, between two free blocks that of their reduced
+mass m_a m_b / (m_a + m_b), which is how MuJoCo scales a soft contact (by the
+effective mass it acts on). Pre-load: a point whose blocks overlap by o pushes
+with stiffness * o before anything moves. Without a compliance (hand-written
+scenes) there is no pre-load and the stiffness drops out of the answer; so
+does the density of blocks without a mass (volume stands in for it: only
+ratios of weights matter).
+
+Like the one-body model this is a local search: a residual it cannot bring to
+zero is evidence, not proof, that the set cannot stay.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import sparse
+from scipy.sparse.linalg import splu
+
+from relations.contacts import Contact, plane_basis
+from relations.scene import Scene, id_key
+from solvers.conic import RESIDUAL_TOL
+
+GRAVITY = 9.81
+
+
+@dataclass(frozen=True, eq=False)
+class AssemblyResult:
+    """Whether the free set stays; per body the largest residual of its six equations (in its weights)."""
+
+    stays: bool
+    residual: dict[str, float]
+
+    @property
+    def unbalanced(self) -> tuple[str, ...]:
+        """The free bodies whose equations the best displacement leaves unbalanced, in id order."""
+        return tuple(sorted((b for b, r in self.residual.items() if r > RESIDUAL_TOL), key=id_key))
+
+
+@dataclass(frozen=True, eq=False)
+class _Points:
+    """Every contact point of a scene, as arrays (one row per point)."""
+
+    a: tuple[str, ...]  # the block on the normal's tail side
+    b: tuple[str, ...]  # the block the normal points into
+    q: np.ndarray  # (m, 3) point in the world
+    n: np.ndarray  # (m, 3) unit normal, from a into b
+    t: np.ndarray  # (m, 3, 2) tangent basis
+    overlap: np.ndarray  # (m,) metres, > 0 where the blocks overlap
+
+
+def _points(contacts: tuple[Contact, ...]) -> _Points:
+    a = tuple(c.a for c in contacts for _ in c.overlap)
+    b = tuple(c.b for c in contacts for _ in c.overlap)
+    if not contacts:
+        return _Points(a, b, np.zeros((0, 3)), np.zeros((0, 3)), np.zeros((0, 3, 2)), np.zeros(0))
+    q = np.concatenate([c.p_WC for c in contacts])
+    n = np.concatenate([np.repeat(c.n_W[None], len(c.overlap), 0) for c in contacts])
+    e1, e2 = plane_basis(n)
+    overlap = np.maximum(np.concatenate([c.overlap for c in contacts]), 0.0)
+    return _Points(a, b, q, n, np.stack([e1, e2], axis=2), overlap)
+
+
+_DOF = np.arange(6)
+
+
+def _levenberg_marquardt(residual, jacobian, x, max_iter: int = 300, stall: int = 10) -> np.ndarray:
+    """The residual at the end of a Levenberg-Marquardt search from x (sparse Jacobian, Marquardt's scaling).
+
+    Ends when every equation is within RESIDUAL_TOL, after max_iter steps, or
+    once the last stall accepted steps together have cut the squared residual
+    by less than 1 %: a minimum that is not zero, the set cannot stay.
+    (scipy's MINPACK LM does the same densely: 4 times slower over 60
+    removals from piles of 6-30 blocks, and it reached the same verdicts on
+    57; on the other 3 the two local searches end in different minima.)
+    """
+    r = residual(x)
+    cost = float(r @ r)
+    J = jacobian(x)
+    lam, nu = None, 2.0
+    accepted = [cost]
+    for _ in range(max_iter):
+        if np.abs(r).max() <= RESIDUAL_TOL:
+            break
+        A = (J.T @ J).tocsc()
+        g = J.T @ r
+        d = np.maximum(A.diagonal(), 1e-12)
+        if lam is None:
+            lam = 1e-3 * d.max()
+        try:
+            dx = -splu((A + sparse.diags(lam * d)).tocsc()).solve(g)
+        except RuntimeError:  # singular even damped: damp harder
+            lam, nu = lam * nu, nu * 2
+            continue
+        r_new = residual(x + dx)
+        cost_new = float(r_new @ r_new)
+        if cost_new < cost:
+            x, r, cost = x + dx, r_new, cost_new
+            J = jacobian(x)
+            lam, nu = lam / 3.0, 2.0
+            accepted.append(cost)
+            if len(accepted) > stall and cost > 0.99 * accepted[-1 - stall]:
+                break
+        else:
+            lam, nu = lam * nu, nu * 2
+            if lam > 1e20:
+                break
+    return r
+
+
+def _skew(r: np.ndarray) -> np.ndarray:
+    """(k, 3) -> (k, 3, 3) cross-product matrices."""
+    z = np.zeros(len(r))
+    return np.stack([np.stack([z, -r[:, 2], r[:, 1]], -1), np.stack([r[:, 2], z, -r[:, 0]], -1),
+                     np.stack([-r[:, 1], r[:, 0], z], -1)], 1)
+
+
+class Assembly:
+    """A scene's blocks and contact points, for compliant equilibria of any free set of its blocks."""
+
+    def __init__(self, scene: Scene, contacts: tuple[Contact, ...], mu: float):
+        self.mu = mu
+        self.static = scene.static_ids
+        self.pts = _points(contacts)
+        self.preload = self.pts.overlap / scene.compliance if scene.compliance else np.zeros(len(self.pts.overlap))
+        blocks = {b.id: b for b in scene.blocks if not b.static}
+        self.mass = {k: (b.mass if b.mass else b.volume) for k, b in blocks.items()}
+        self.centre = {k: b.p_WB for k, b in blocks.items()}
+        self.scale = {k: float(np.linalg.norm(b.half)) for k, b in blocks.items()}
+
+    def solve(self, free, present=None) -> AssemblyResult:
+        """Can the blocks in free stay, the rest of present (default: free) and the static blocks held?"""
+        free = sorted(set(free), key=id_key)
+        if not free:
+            return AssemblyResult(True, {})
+        idx = {b: k for k, b in enumerate(free)}
+        present = set(free if present is None else present) | set(free) | set(self.static)
+        P = self.pts
+        rows = [i for i, (a, b) in enumerate(zip(P.a, P.b)) if a in present and b in present and (a in idx or b in idx)]
+        if not rows:
+            return AssemblyResult(False, {b: 1.0 for b in free})
+        rows = np.asarray(rows)
+        n, T, q, p0 = P.n[rows], P.t[rows], P.q[rows], self.preload[rows]
+        ia = np.array([idx.get(P.a[i], -1) for i in rows])
+        ib = np.array([idx.get(P.b[i], -1) for i in rows])
+        weight = np.array([self.mass[b] * GRAVITY for b in free])
+        m = len(rows)
+
+        def side(ix):  # (m, 3, 6) map from a body's scaled displacement to the point's, zero where not free
+            A = np.zeros((m, 3, 6))
+            on = ix >= 0
+            centre = np.array([self.centre[free[k]] for k in ix[on]]).reshape(-1, 3)
+            s = np.array([self.scale[free[k]] for k in ix[on]])
+            A[on, :, :3] = np.eye(3)
+            A[on, :, 3:] = -_skew(q[on] - centre) / s[:, None, None]
+            return A
+
+        Aa, Ab = side(ia), side(ib)
+        wa = np.where(ia >= 0, np.array([weight[k] for k in np.maximum(ia, 0)]), np.inf)
+        wb = np.where(ib >= 0, np.array([weight[k] for k in np.maximum(ib, 0)]), np.inf)
+        k_pt = 1.0 / (1.0 / wa + 1.0 / wb)  # the reduced weight; a block not free has an infinite one
+        mu = self.mu
+        nv = 6 * len(free)
+        gravity = np.zeros(nv)
+        gravity[2::6] = -weight
+        scale = np.repeat(weight, 6)
+
+        def relative(x):  # (m, 3) displacement of b relative to a at each point (compliance units)
+            X = x.reshape(-1, 6)
+            ub = np.einsum("mij,mj->mi", Ab, X[np.maximum(ib, 0)])
+            ua = np.einsum("mij,mj->mi", Aa, X[np.maximum(ia, 0)])
+            return ub - ua
+
+        def local(u):  # forces on b at each point, and their (m, 3, 3) derivatives by u
+            gap = p0 - np.einsum("mi,mi->m", n, u)
+            pressed = gap > 0
+            p = k_pt * np.where(pressed, gap, 0.0)
+            trial = -k_pt[:, None] * np.einsum("mik,mi->mk", T, u)
+            norm = np.linalg.norm(trial, axis=1)
+            cap = mu * p
+            slide = norm > cap
+            safe = np.where(norm > 0, norm, 1.0)
+            ft = np.where(slide[:, None], trial * (cap / safe)[:, None], trial)
+            f = p[:, None] * n + np.einsum("mik,mk->mi", T, ft)
+            dp = np.where(pressed[:, None], -k_pt[:, None] * n, 0.0)  # (m, 3)
+            dtrial = -k_pt[:, None, None] * np.transpose(T, (0, 2, 1))  # (m, 2, 3)
+            v = trial / safe[:, None]
+            proj = np.eye(2)[None] - np.einsum("mk,ml->mkl", v, v)
+            dslide = np.einsum("mk,mj->mkj", v, mu * dp) + (cap / safe)[:, None, None] * np.einsum("mkl,mlj->mkj", proj, dtrial)
+            dft = np.where(slide[:, None, None], dslide, dtrial)
+            df = np.einsum("mi,mj->mij", n, dp) + np.einsum("mik,mkj->mij", T, dft)
+            return f, df
+
+        def residual(x):
+            f, _ = local(relative(x))
+            g = np.zeros((len(free), 6))
+            np.add.at(g, ib[ib >= 0], np.einsum("mij,mi->mj", Ab[ib >= 0], f[ib >= 0]))
+            np.add.at(g, ia[ia >= 0], -np.einsum("mij,mi->mj", Aa[ia >= 0], f[ia >= 0]))
+            return (g.ravel() + gravity) / scale
+
+        def jacobian(x):  # sparse: a point couples only its two blocks
+            _, df = local(relative(x))
+            rows, cols, vals = [], [], []
+            for rs, Ar, jr in ((1.0, Ab, ib), (-1.0, Aa, ia)):
+                for cs, Ac, jc in ((1.0, Ab, ib), (-1.0, Aa, ia)):
+                    on = (jr >= 0) & (jc >= 0)
+                    blocks = rs * cs * np.einsum("mir,mij,mjc->mrc", Ar[on], df[on], Ac[on])
+                    rows.append(np.broadcast_to((6 * jr[on])[:, None, None] + _DOF[None, :, None], blocks.shape).ravel())
+                    cols.append(np.broadcast_to((6 * jc[on])[:, None, None] + _DOF[None, None, :], blocks.shape).ravel())
+                    vals.append(blocks.ravel())
+            J = sparse.coo_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(nv, nv)).tocsr()
+            return sparse.diags(1.0 / scale) @ J
+
+        best = None
+        settle = np.zeros(nv)
+        settle[2::6] = -1.0
+        for start in (np.zeros(nv), settle):
+            fun = _levenberg_marquardt(residual, jacobian, start)
+            r = float(np.abs(fun).max())
+            if best is None or r < best[0]:
+                best = (r, fun)
+            if r <= RESIDUAL_TOL:
+                break
+        r, fun = best
+        per = np.abs(fun).reshape(-1, 6).max(axis=1)
+        return AssemblyResult(r <= RESIDUAL_TOL, {b: float(per[k]) for k, b in enumerate(free)})
+
+    def held_as_observed(self, movable) -> tuple[str, ...]:
+        """The blocks to hold where they are so that the rest of movable, all free, stays as observed.
+
+        Pose noise, or too little friction (less any margin), can leave the
+        observed pile without a compliant equilibrium. First the blocks that
+        cannot stay even alone free, their neighbours held (the elastic model's
+        inconsistent targets) are held; then, while the rest cannot stay
+        together, the least balanced of them. On the generated piles that
+        holds a few blocks in some piles (README, "Agreement with physics").
+        """
+        movable = list(movable)
+        held = [b for b in movable if not self.solve([b], movable).stays]
+        free = [b for b in movable if b not in held]
+        while free:
+            result = self.solve(free, movable)
+            if result.stays:
+                break
+            worst = max(result.residual, key=lambda b: (result.residual[b], id_key(b)))
+            held.append(worst)
+            free.remove(worst)
+        return tuple(held)
+
+    def removal_stays(self, present, block: str, held=()) -> AssemblyResult:
+        """Taking block out of present: do the other present movable blocks, free but for held, stay?"""
+        rest = [b for b in present if b != block and b not in self.static]
+        return self.solve([b for b in rest if b not in held], rest)

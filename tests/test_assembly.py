@@ -1,0 +1,74 @@
+"""The compliant multi-body model (solvers.assembly)."""
+
+import dataclasses
+
+import pytest
+
+from conftest import EXAMPLES, box, scene
+from relations.act import act_relations
+from relations.cpsn import contact_network
+from relations.loader import load_scene
+from solvers.assembly import Assembly
+from solvers.conic import Status
+from solvers.elastic import ElasticProgram
+from solvers.problem import target_problems
+
+BOARD = EXAMPLES / "board-on-light-box.yaml"
+
+
+def with_mass(sc, block_id, mass):
+    return dataclasses.replace(sc, blocks=tuple(dataclasses.replace(b, mass=mass) if b.id == block_id else b for b in sc.blocks))
+
+
+@pytest.mark.parametrize("mass_y, stays", [(1.0, False), (20.0, True)])
+def test_board_on_a_light_box_needs_the_box_behind_it(mass_y, stays):
+    """The example's hand derivation: the board pushes Y with P = 2 kg-weight (at most 2.5, without Y's friction).
+
+    Y of 1 kg: friction holds 0.5 (1 + 1) = 1 < 2, and P overturns it, so Z is
+    needed. Y of 20 kg: friction holds 10.5 and the weight's moment 20 * 0.15 +
+    0.3 = 3.3 exceeds P's 2.5 * 0.89 = 2.2 kg-weight m, so Z is not.
+    """
+    sc = with_mass(load_scene(BOARD), "Y", mass_y)
+    assembly = Assembly(sc, contact_network(sc), sc.mu_max)
+    assert assembly.solve(sc.movable_ids).stays  # as observed
+    assert assembly.held_as_observed(sc.movable_ids) == ()
+    result = assembly.removal_stays(sc.movable_ids, "Z")
+    assert result.stays is stays
+    assert (result.unbalanced == ()) is stays
+    assert assembly.removal_stays(sc.movable_ids, "X").stays  # the board can always go first
+    assert assembly.solve(["X"], ["X", "Y"]).stays  # Y held where it is: X leans on it, as SUPP sees it
+
+
+def _elastic_stays(problem, removed, mu):
+    return ElasticProgram(problem, mu).solve(frozenset(removed)).status == Status.FEASIBLE
+
+
+def _wedge():
+    """X held between L and R by pre-load only (tests/test_supp.py's fixture), S under it."""
+    sc = scene(box("L", [0.2, 0.4, 0.4], [-0.2, 0, 0.2]), box("R", [0.2, 0.4, 0.4], [0.2, 0, 0.2]),
+               box("X", [0.2006, 0.4, 0.2], [0.0, 0, 0.3]), box("S", [0.2, 0.4, 0.2], [0.0, 0, 0.1]))
+    return dataclasses.replace(sc, compliance=4e-4, name="wedge")
+
+
+@pytest.mark.parametrize("name", ["stack", "two-on-one", "bridge", "leaning-slab", "side-by-side", "chocked-on-ramp",
+                                  "plank-on-three", "board-on-light-box", "wedge"])
+@pytest.mark.parametrize("mu_share", [1.0, 0.6])
+def test_one_free_body_is_the_elastic_model(name, mu_share):
+    """With one block free and the rest held, the assembly's equations are solvers.elastic's, scaled by the weight."""
+    sc = _wedge() if name == "wedge" else load_scene(EXAMPLES / f"{name}.yaml")
+    mu = sc.mu_max * mu_share
+    contacts = contact_network(sc)
+    assembly = Assembly(sc, contacts, mu)
+    for problem in target_problems(sc, contacts, act_relations(contacts, sc.tolerances)):
+        for removed in [()] + [(z,) for z in problem.removable]:
+            present = [b for b in sc.movable_ids if b not in removed]
+            assert assembly.solve([problem.target], present).stays is _elastic_stays(problem, removed, mu), (problem.target, removed)
+
+
+def test_nothing_left_to_hold_a_block():
+    sc = scene(box("A", [0.2, 0.2, 0.2], [0, 0, 0.1]), box("B", [0.2, 0.2, 0.2], [0, 0, 0.3]))
+    assembly = Assembly(sc, contact_network(sc), 0.5)
+    assert assembly.solve([]).stays
+    assert not assembly.solve(["B"], ["B"]).stays  # A taken away: B has no contact left
+    assert assembly.removal_stays(["A", "B"], "A").unbalanced == ("B",)
+    assert assembly.removal_stays(["A", "B"], "B").stays

@@ -17,6 +17,13 @@ among the removals allowed at each step, the one first in the task's preference
 unified-planning's plan validator. With support sets the order is the
 preferred allowed removal at each step, or, where that runs into a dead end,
 one built backwards (_order_with_sets).
+
+Removal check. plan_unloading may also be given a check, accept(present,
+block), that a removal must pass besides the relations (relscene's pile check:
+the compliant model of every present block at once, solvers.assembly). The
+order is then the preferred removal at each step that the relations allow and
+the check accepts; where the check refuses every removal left, the order stops
+there and the blocks not taken are *refused*.
 """
 
 from __future__ import annotations
@@ -46,6 +53,7 @@ class UnloadingPlan:
     blocked: tuple[str, ...]
     goal: tuple[str, ...]
     time_s: dict
+    refused: tuple[str, ...] = ()  # planned, but the removal check refused them in every state the order reached
 
 
 def supp_graph(task: UnloadingTask) -> nx.DiGraph:
@@ -234,6 +242,22 @@ def _order_with_sets(task: UnloadingTask, removals) -> tuple[str, ...]:
     return tuple(reversed(backwards))
 
 
+def checked_order(task: UnloadingTask, removals, accept) -> tuple[tuple[str, ...], tuple[str, ...]]:
+    """(order, refused): the preferred removal the relations allow and accept(present, block) passes, at each step."""
+    key = task.preferred
+    removals = set(removals)
+    present = set(task.blocks)
+    order: list[str] = []
+    while True:
+        allowed = sorted((b for b in removals if b in present and not task.dropped_by(b, present)), key=key)
+        pick = next((b for b in allowed if accept(frozenset(present), b)), None)
+        if pick is None:
+            break
+        order.append(pick)
+        present.discard(pick)
+    return tuple(order), tuple(sorted(removals - set(order), key=id_key))
+
+
 def violations(task: UnloadingTask, order) -> list[str]:
     """Every step of an order that removes a block while a block it supports is present (or a static one)."""
     present = set(task.blocks)
@@ -278,7 +302,7 @@ def _encode(task: UnloadingTask, names: dict[str, str], encoding: str):
     return problem, block_of, actions_of
 
 
-def plan_unloading(task: UnloadingTask, planner: str | None = None, encoding: str = "grounded") -> UnloadingPlan:
+def plan_unloading(task: UnloadingTask, planner: str | None = None, encoding: str = "grounded", accept=None) -> UnloadingPlan:
     """The safe unloading plan of a task (goal: task.goal, or every movable block).
 
     encoding: "grounded" (default) gives the planner relscene's grounding of the
@@ -287,7 +311,7 @@ def plan_unloading(task: UnloadingTask, planner: str | None = None, encoding: st
     precondition unified-planning compiles away for engines that need it.
     With an explicit goal the plan is minimal in the number of removals: the
     default planner is then Fast Downward's optimal configuration with a
-    plan-length metric.
+    plan-length metric. accept: a removal check (module docstring).
     """
     if encoding not in ENCODINGS:
         raise ValueError(f"unknown encoding {encoding!r}")
@@ -305,6 +329,7 @@ def plan_unloading(task: UnloadingTask, planner: str | None = None, encoding: st
     order: tuple[str, ...] = ()
     optimal = False
     valid = True  # the empty plan
+    refused: tuple[str, ...] = ()
     if reachable:
         sub = task.with_goal(reachable)
         problem, block_of, actions_of = _encode(sub, names, encoding)
@@ -313,15 +338,22 @@ def plan_unloading(task: UnloadingTask, planner: str | None = None, encoding: st
         if outcome.status != "solved":
             raise PlannerError(f"planner '{planner}' found no plan for blocks that no support cycle holds (a bug)")
         optimal = outcome.optimal
+        chosen = [block_of(a) for a in outcome.actions]
         try:
-            order = order_removals(task, [block_of(a) for a in outcome.actions])
+            order = order_removals(task, chosen)
         except ValueError as exc:
             raise PlannerError(f"planner '{planner}' returned an unsafe plan: {exc}") from None
+        t1 = time.perf_counter()
+        if accept is not None:
+            order, refused = checked_order(task, chosen, accept)
+            times["check_s"] = time.perf_counter() - t1
+            if refused:  # the order stops short of the planner's goal: validate it against its own
+                problem, block_of, actions_of = _encode(task.with_goal(order), names, encoding)
         t1 = time.perf_counter()
         valid = validate(problem, actions_of(order)) and not violations(task, order)
         times["validate_s"] = time.perf_counter() - t1
     return UnloadingPlan(
-        status="solved" if len(reachable) == len(goal) else "no-safe-sequence",
+        status="solved" if len(reachable) == len(goal) and not refused else "no-safe-sequence",
         plan=order,
         planner=planner if reachable else None,
         optimal=optimal,
@@ -330,4 +362,5 @@ def plan_unloading(task: UnloadingTask, planner: str | None = None, encoding: st
         blocked=tuple(b for b in blocked if b in must_go_first(task, goal)),
         goal=goal,
         time_s=times,
+        refused=refused,
     )

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import time
 
 from pddl.names import pddl_names
 from pddl.task import UnloadingTask
@@ -43,12 +44,51 @@ def task_of(a: Analysis, goal=()) -> UnloadingTask:
                          removal_preference(a), tuple(sets))
 
 
+class PileCheck:
+    """The pile check of an analysis: a removal must leave every other present block able to stay, all free at once.
+
+    SUPP and support sets judge one block at a time, its neighbours held;
+    this judges the pile (solvers.assembly), with the friction SUPP was
+    decided with (mu_supp). Blocks the model cannot balance as observed are
+    held where they are (Assembly.held_as_observed). Called as
+    accept(present, block) by pddl.unloading.plan_unloading.
+    """
+
+    def __init__(self, a: Analysis):
+        from solvers.assembly import Assembly
+
+        self.assembly = Assembly(a.scene, a.contacts, a.mu_supp)
+        self.held = self.assembly.held_as_observed(a.scene.movable_ids)
+        self.refusals = 0  # removals refused, over every step the order reached
+
+    def __call__(self, present, block: str) -> bool:
+        stays = self.assembly.removal_stays(present, block, self.held).stays
+        self.refusals += not stays
+        return stays
+
+
+def plan_of(a: Analysis, goal=(), planner: str | None = None, encoding: str = "grounded", pile_check: bool = False):
+    """The unloading plan of an analysis, and its PileCheck when pile_check (else None)."""
+    from dataclasses import replace
+
+    from pddl.unloading import plan_unloading
+
+    task = task_of(a, goal)
+    if not pile_check:
+        return plan_unloading(task, planner, encoding), None
+    t0 = time.perf_counter()
+    check = PileCheck(a)
+    held_s = time.perf_counter() - t0
+    plan = plan_unloading(task, planner, encoding, accept=check)
+    return replace(plan, time_s={**plan.time_s, "held_s": held_s}), check
+
+
 def names_of(task: UnloadingTask) -> dict[str, str]:
     return pddl_names(task.blocks)
 
 
-def plan_document(a: Analysis, plan) -> dict:
-    """The plan JSON document."""
+def plan_document(a: Analysis, plan, check: PileCheck | None = None) -> dict:
+    """The plan JSON document; with a pile check, what it held and refused."""
     doc = {
         "scene": a.scene.name,
         "status": plan.status,
@@ -61,6 +101,8 @@ def plan_document(a: Analysis, plan) -> dict:
     if plan.status != "solved":
         doc["blocked"] = list(plan.blocked)
         doc["cycles"] = [list(c) for c in plan.cycles]
+    if check is not None:
+        doc["pile_check"] = {"held": list(check.held), "refused": list(plan.refused), "refusals": check.refusals}
     timing = {k: round(v, 6) for k, v in a.timing.items()}
     timing.update({k: round(v, 6) for k, v in plan.time_s.items()})
     doc["time_s"] = timing

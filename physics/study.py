@@ -49,7 +49,8 @@ def _replay_counts(key: str, replayed: dict) -> dict:
     return counts
 
 
-PLAN_MODELS = ("paper", "elastic", "elastic-sets3", "elastic-sets3-margin0.3")  # physics.validate.PlanVariant labels
+# physics.validate.PlanVariant labels
+PLAN_MODELS = ("paper", "elastic", "elastic-sets3", "elastic-sets3-margin0.3", "elastic-sets3-margin0.3-pilecheck")
 
 
 def agreement(folder: str, count: int = 100, sizes=(6, 30), seed: int = 0, models=("paper", "cone", "elastic"), jobs: int = 1, progress=None):

@@ -214,32 +214,35 @@ def top_down_order(scene: Scene) -> tuple[str, ...]:
 
 @dataclass(frozen=True)
 class PlanVariant:
-    """The relations a plan comes from: a model, its largest support sets, its friction margin.
+    """The relations a plan comes from (a model, its largest support sets, its friction margin), and whether it is pile-checked.
 
-    Labelled "elastic", "elastic-sets3", "elastic-sets3-margin0.3".
+    Labelled "elastic", "elastic-sets3", "elastic-sets3-margin0.3", "elastic-sets3-margin0.3-pilecheck".
     """
 
     model: str
     support_sets: int = 1
     friction_margin: float = 0.0
+    pile_check: bool = False
 
     @classmethod
     def parse(cls, label: str) -> "PlanVariant":
         model, *parts = label.split("-")
-        k, margin = 1, 0.0
+        k, margin, check = 1, 0.0, False
         for part in parts:
-            if part.startswith("sets"):
+            if part == "pilecheck":
+                check = True
+            elif part.startswith("sets"):
                 k = int(part[4:])
             elif part.startswith("margin"):
                 margin = float(part[6:])
             else:
                 raise ValueError(f"unknown plan variant {label!r}")
-        return cls(model, k, margin)
+        return cls(model, k, margin, check)
 
     @property
     def label(self) -> str:
         return (self.model + (f"-sets{self.support_sets}" if self.support_sets > 1 else "")
-                + (f"-margin{self.friction_margin:g}" if self.friction_margin else ""))
+                + (f"-margin{self.friction_margin:g}" if self.friction_margin else "") + ("-pilecheck" if self.pile_check else ""))
 
     def describe(self) -> str:
         """'elastic relations, support sets of up to 3, friction margin 0.3'"""
@@ -248,6 +251,8 @@ class PlanVariant:
             parts.append(f"support sets of up to {self.support_sets}")
         if self.friction_margin:
             parts.append(f"friction margin {self.friction_margin:g}")
+        if self.pile_check:
+            parts.append("pile check")
         return ", ".join(parts)
 
 
@@ -299,14 +304,15 @@ def validate_scene(scene: Scene, *, models=("paper", "cone", "elastic"), plan: b
         doc["friction_margin"] = friction_margin
     times = {"analysis_s": round(t1 - t0, 4), "physics_s": round(t2 - t1, 4)}
     if plan:
-        from pddl.unloading import plan_unloading
-        from relscene.planning import task_of
+        from relscene.planning import plan_of
 
         t3 = time.perf_counter()
         doc["plans"] = {}
         for label, v in planned.items():
-            p = plan_unloading(task_of(relations(v)))
+            p, check = plan_of(relations(v), pile_check=v.pile_check)
             doc["plans"][label] = {"status": p.status, "order": list(p.plan), **replay(scene, p.plan, th).as_dict()}
+            if check is not None:
+                doc["plans"][label]["refused"] = list(p.refused)
         naive = top_down_order(scene)
         doc["top_down"] = {"order": list(naive), **replay(scene, naive, th).as_dict()}
         alone = replay(scene, (), th, steps=len(naive)).as_dict()

@@ -24,7 +24,7 @@ from relscene.analysis import friction_margin_ok
 from relscene.files import write_atomic
 from solvers.supp import MODELS, default_jobs
 
-BATCH_KEYS = ("scenes", "model", "mu_max", "friction_margin", "support_sets", "planner", "encoding", "goal")
+BATCH_KEYS = ("scenes", "model", "mu_max", "friction_margin", "support_sets", "pile_check", "planner", "encoding", "goal")
 COLUMNS = (
     "scene", "blocks", "face-on-face", "edge-on-face", "vertex-on-face", "edge-cross-edge",
     "act", "supp", "inconsistent", "status", "plan_length", "analysis_s", "plan_s", "message",
@@ -40,10 +40,11 @@ class BatchOptions:
     encoding: str = "grounded"
     support_sets: int = 1
     friction_margin: float = 0.0
+    pile_check: bool = False
 
     def as_dict(self) -> dict:
         return {"model": self.model, "mu_max": self.mu_max, "friction_margin": self.friction_margin,
-                "support_sets": self.support_sets, "planner": self.planner,
+                "support_sets": self.support_sets, "pile_check": self.pile_check, "planner": self.planner,
                 "encoding": self.encoding, "goal": list(self.goal)}
 
 
@@ -86,6 +87,9 @@ def read_batch(path: str) -> Batch:
     support_sets = data.get("support_sets", 1)
     if not isinstance(support_sets, int) or isinstance(support_sets, bool) or support_sets < 1:
         c.fail("support_sets", f"expected a whole number >= 1, got {support_sets!r}")
+    pile_check = data.get("pile_check", False)
+    if not isinstance(pile_check, bool):
+        c.fail("pile_check", f"expected true or false, got {pile_check!r}")
     planner = data.get("planner")
     if planner is not None:
         from pddl.planners import installed_planners
@@ -100,7 +104,7 @@ def read_batch(path: str) -> Batch:
     goal = data.get("goal", [])
     if not isinstance(goal, list) or not all(isinstance(g, (str, int)) and not isinstance(g, bool) for g in goal):
         c.fail("goal", f"expected a list of block ids, got {goal!r}")
-    options = BatchOptions(model, mu_max, planner, tuple(str(g) for g in goal), encoding, support_sets, margin)
+    options = BatchOptions(model, mu_max, planner, tuple(str(g) for g in goal), encoding, support_sets, margin, pile_check)
     return _checked(Batch(tuple(scenes), options), path)
 
 
@@ -164,9 +168,8 @@ def _complete(out_dir: str, stamp: dict):
 
 def process_scene(scene_path: str, out_root: str, options: BatchOptions) -> dict:
     """Analyse, export and plan one scene into out_root/<stem>/; returns its summary row."""
-    from pddl.unloading import plan_unloading
     from relscene.analysis import analyze
-    from relscene.planning import export_files, plan_document, task_of
+    from relscene.planning import export_files, plan_document, plan_of, task_of
     from relscene.report import dumps
 
     name = stem(scene_path)
@@ -180,8 +183,8 @@ def process_scene(scene_path: str, out_root: str, options: BatchOptions) -> dict
                     friction_margin=options.friction_margin)
         task = task_of(a, options.goal)
         files = export_files(a, task)
-        plan = plan_unloading(task, options.planner, options.encoding)
-        plan_doc = {**plan_document(a, plan), "batch": stamp}
+        plan, check = plan_of(a, options.goal, options.planner, options.encoding, options.pile_check)
+        plan_doc = {**plan_document(a, plan, check), "batch": stamp}
     except (RelsceneError, Exception) as exc:  # a bad scene never stops the batch
         kind = "bad-input" if isinstance(exc, SceneError) else "planner-failed" if isinstance(exc, PlannerError) else "error"
         message = str(exc) if isinstance(exc, RelsceneError) else f"{scene_path}: {type(exc).__name__}: {exc}"

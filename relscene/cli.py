@@ -102,14 +102,19 @@ def cmd_export(args) -> int:
 EXIT_NO_SAFE_SEQUENCE = 3
 
 
+def _add_pile_check(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--pile-check", action="store_true",
+                   help="also check each removal with every present block free at once (compliant multi-body model); "
+                        "refused removals wait, and the order stops where every one left is refused")
+
+
 def cmd_plan(args) -> int:
-    from pddl.unloading import plan_unloading
-    from relscene.planning import plan_document, task_of
+    from relscene.planning import plan_document, plan_of
     from relscene.report import dumps
 
     a = _analysis(args)
-    plan = plan_unloading(task_of(a, args.goal or ()), args.planner, args.encoding)
-    doc = plan_document(a, plan)
+    plan, check = plan_of(a, args.goal or (), args.planner, args.encoding, args.pile_check)
+    doc = plan_document(a, plan, check)
     if args.json:
         text = dumps(doc)
     else:
@@ -118,7 +123,13 @@ def cmd_plan(args) -> int:
         if plan.status != "solved":
             if plan.cycles:  # with support sets, blocks can also hold each other without a cycle
                 lines.append("support cycles: " + "; ".join(" <-> ".join(c) for c in plan.cycles))
-            lines.append("cannot be removed safely: " + ", ".join(plan.blocked))
+            if plan.blocked:
+                lines.append("cannot be removed safely: " + ", ".join(plan.blocked))
+            if plan.refused:
+                lines.append("refused by the pile check: " + ", ".join(plan.refused))
+        if check is not None:
+            lines.append(f"pile check: removals refused on the way: {check.refusals}"
+                         + (f"; held as observed (the model cannot balance them): {', '.join(check.held)}" if check.held else ""))
         text = "\n".join(lines) + "\n"
     _emit(text, args.output)
     return 0 if plan.status == "solved" else EXIT_NO_SAFE_SEQUENCE
@@ -200,7 +211,7 @@ def cmd_validate(args) -> int:
         from dataclasses import replace
 
         scene = replace(scene, mu_max=args.mu_max)
-    variant = PlanVariant(args.model, args.support_sets, args.friction_margin)
+    variant = PlanVariant(args.model, args.support_sets, args.friction_margin, args.pile_check)
     doc = validate_scene(scene, plan=args.plan, plan_models=(variant.label,), jobs=args.jobs, friction_margin=args.friction_margin)
     if args.json:
         text = dumps(doc)
@@ -251,10 +262,9 @@ def cmd_show(args) -> int:
     else:
         order = None
         if args.plan:
-            from pddl.unloading import plan_unloading
-            from relscene.planning import task_of
+            from relscene.planning import plan_of
 
-            order = plan_unloading(task_of(a)).plan
+            order = plan_of(a, pile_check=args.pile_check)[0].plan
         draw_scene(a, args.output, order)
     return 0
 
@@ -324,6 +334,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true", help="print the plan JSON document")
     p.add_argument("-o", "--output", help="write to this file instead of standard output")
     _add_model_options(p)
+    _add_pile_check(p)
     p.set_defaults(func=cmd_plan)
 
     p = sub.add_parser("batch", help="analyse, export and plan many scenes")
@@ -350,6 +361,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--model", choices=MODELS, default="paper", help="relations the replayed plan comes from")
     _add_support_sets(p)
     _add_friction_margin(p)
+    _add_pile_check(p)
     p.add_argument("--json", action="store_true")
     p.add_argument("--mu-max", type=_positive_float, help="friction in the analysis and the simulation")
     p.add_argument("--jobs", type=_positive_int, default=1)
@@ -362,6 +374,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--plan", action="store_true", help="number the blocks by unloading order")
     p.add_argument("--graph", action="store_true", help="draw the ACT/SUPP relation graph instead")
     _add_model_options(p)
+    _add_pile_check(p)
     p.set_defaults(func=cmd_show)
 
     p = sub.add_parser("bench", help="benchmarks: contacts, supp, plan; fig6 and agreement (MuJoCo piles)")

@@ -1,6 +1,7 @@
-"""The compliant multi-body model (solvers.assembly)."""
+"""The compliant multi-body model (solvers.assembly) and the pile check built on it."""
 
 import dataclasses
+import json
 
 import pytest
 
@@ -8,6 +9,9 @@ from conftest import EXAMPLES, box, scene
 from relations.act import act_relations
 from relations.cpsn import contact_network
 from relations.loader import load_scene
+from relscene.analysis import analyze
+from relscene.cli import main
+from relscene.planning import PileCheck, plan_of
 from solvers.assembly import Assembly
 from solvers.conic import Status
 from solvers.elastic import ElasticProgram
@@ -72,3 +76,47 @@ def test_nothing_left_to_hold_a_block():
     assert not assembly.solve(["B"], ["B"]).stays  # A taken away: B has no contact left
     assert assembly.removal_stays(["A", "B"], "A").unbalanced == ("B",)
     assert assembly.removal_stays(["A", "B"], "B").stays
+
+
+def test_pile_check_orders_the_board_first():
+    a = analyze(load_scene(BOARD), model="elastic", jobs=1)
+    assert a.supp.supp == (("Y", "X"),)  # pairwise SUPP sees nothing that needs Z
+    plain, none = plan_of(a)
+    assert plain.plan == ("Z", "X", "Y") and none is None
+    checked, check = plan_of(a, pile_check=True)
+    assert checked.plan == ("X", "Z", "Y") and checked.status == "solved" and checked.validated
+    assert checked.refused == () and check.held == () and check.refusals == 1  # Z, at the first step
+
+
+def test_a_removal_check_that_refuses_a_block_in_every_state():
+    """plan_unloading's accept hook: the order stops short, the block is refused, the prefix is still validated."""
+    from pddl.unloading import plan_unloading
+    from relscene.planning import task_of
+
+    task = task_of(analyze(load_scene(BOARD), model="elastic", jobs=1))
+    seen = []
+    plan = plan_unloading(task, accept=lambda present, block: seen.append((len(present), block)) or block != "Z")
+    assert plan.plan == ("X", "Y") and plan.refused == ("Z",)
+    assert plan.status == "no-safe-sequence" and plan.validated and plan.blocked == ()
+    assert seen == [(4, "Z"), (4, "X"), (3, "Z"), (3, "Y"), (2, "Z")]  # preferred first; present counts the ground
+
+
+def test_plan_cli_with_the_pile_check(capsys):
+    assert main(["plan", str(BOARD), "--model", "elastic", "--pile-check", "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["plan"] == ["X", "Z", "Y"]
+    assert doc["pile_check"] == {"held": [], "refused": [], "refusals": 1}
+    assert main(["plan", str(BOARD), "--model", "elastic", "--pile-check"]) == 0
+    assert "order (first removed first): X, Z, Y\npile check: removals refused on the way: 1\n" in capsys.readouterr().out
+    assert main(["plan", str(BOARD), "--model", "elastic"]) == 0
+    out = capsys.readouterr().out
+    assert "order (first removed first): Z, X, Y" in out and "pile check" not in out
+
+
+def test_pile_check_holds_what_cannot_stay_as_observed():
+    """chocked-on-ramp with margin 0.3: friction 0.35 < tan(20 deg) = 0.364, so Z, which nothing holds uphill, is held."""
+    a = analyze(load_scene(EXAMPLES / "chocked-on-ramp.yaml"), model="elastic", jobs=1, friction_margin=0.3)
+    plan, check = plan_of(a, pile_check=True)
+    assert check.held == ("Z",) and plan.plan == ("X", "Z") and plan.status == "solved"
+    full = analyze(load_scene(EXAMPLES / "chocked-on-ramp.yaml"), model="elastic", jobs=1)
+    assert PileCheck(full).held == ()  # at 0.5 both crates stay on the ramp

@@ -157,6 +157,16 @@ def test_batch_support_sets_key(tmp_path, capsys):
         assert "batch.yaml: support_sets: expected a whole number >= 1" in capsys.readouterr().err
 
 
+def test_batch_pile_check_key(tmp_path, capsys):
+    out = one_scene_batch(tmp_path, "board-on-light-box.yaml", "board", "model: elastic\npile_check: true\n")
+    plan = json.loads((out / "plan.json").read_text())
+    assert plan["plan"] == ["X", "Z", "Y"] and plan["pile_check"]["refusals"] == 1
+    assert plan["batch"]["options"]["pile_check"] is True
+    for bad in ("1", "yes please", "[true]"):
+        assert one_scene_batch(tmp_path / str(len(bad)), "board-on-light-box.yaml", "board", f"pile_check: {bad}\n") is None
+        assert "batch.yaml: pile_check: expected true or false" in capsys.readouterr().err
+
+
 def test_batch_friction_margin_key(tmp_path, capsys):
     out = one_scene_batch(tmp_path, "chocked-on-ramp.yaml", "ramp", "friction_margin: 0.3\n")
     assert json.loads((out / "relations.json").read_text())["supp"] == [["Z", "X"]]

@@ -107,7 +107,7 @@ def png_size(path):
     return struct.unpack(">II", head[16:24])
 
 
-@pytest.mark.parametrize("flags", [[], ["--plan"], ["--graph"]])
+@pytest.mark.parametrize("flags", [[], ["--plan"], ["--plan", "--pile-check"], ["--graph"]])
 def test_show_writes_a_png_of_the_expected_size(tmp_path, flags):
     out = tmp_path / "scene.png"
     assert main(["show", str(EXAMPLES / "two-on-one.yaml"), "-o", str(out), "--jobs", "1"] + flags) == 0
@@ -131,10 +131,13 @@ def test_validate_cli_json(capsys):
 
 
 def test_plan_variant_labels():
-    for label in ("paper", "elastic-sets3", "elastic-margin0.3", "elastic-sets3-margin0.3"):
+    for label in ("paper", "elastic-sets3", "elastic-margin0.3", "elastic-sets3-margin0.3", "elastic-sets3-margin0.3-pilecheck",
+                  "cone-pilecheck"):
         assert PlanVariant.parse(label).label == label
     assert PlanVariant.parse("elastic-sets3-margin0.3") == PlanVariant("elastic", 3, 0.3)
+    assert PlanVariant.parse("elastic-sets3-pilecheck") == PlanVariant("elastic", 3, 0.0, True)
     assert PlanVariant("elastic", 3, 0.3).describe() == "elastic relations, support sets of up to 3, friction margin 0.3"
+    assert PlanVariant("cone", 1, 0.0, True).describe() == "cone relations, pile check"
     with pytest.raises(ValueError):
         PlanVariant.parse("elastic-fast")
 
@@ -148,6 +151,18 @@ def test_validate_with_a_friction_margin(capsys):
     assert doc["plans"]["elastic-margin0.3"]["order"] == ["X", "Z"] and doc["plans"]["elastic-margin0.3"]["moved"] == []
     assert main(["validate", str(EXAMPLES / "chocked-on-ramp.yaml"), "--friction-margin", "0.3"]) == 0
     assert "relations decided with a friction margin of 0.3 (physics has the scene's friction)" in capsys.readouterr().out
+
+
+def test_validate_replays_the_pile_checked_plan(capsys):
+    """Physics agrees with the example's derivation: taking Z first moves the board and the box; the checked order moves nothing."""
+    board = str(EXAMPLES / "board-on-light-box.yaml")
+    assert main(["validate", board, "--json", "--plan", "--model", "elastic"]) == 0
+    plain = json.loads(capsys.readouterr().out)
+    assert plain["physics_supp"] == [["Y", "X"]]  # one block free at a time, nothing needs Z in physics either
+    assert plain["plans"]["elastic"]["order"] == ["Z", "X", "Y"] and plain["plans"]["elastic"]["moved"] == ["X", "Y"]
+    assert main(["validate", board, "--json", "--plan", "--model", "elastic", "--pile-check"]) == 0
+    checked = json.loads(capsys.readouterr().out)["plans"]["elastic-pilecheck"]
+    assert checked["order"] == ["X", "Z", "Y"] and checked["moved"] == [] and checked["refused"] == []
 
 
 def test_generate_pile_cli_with_a_config_file(tmp_path, capsys):

@@ -255,7 +255,7 @@ class Assembly:
         return AssemblyResult(r <= RESIDUAL_TOL, {b: float(per[k]) for k, b in enumerate(free)})
 
     def held_as_observed(self, movable) -> tuple[str, ...]:
-        """The blocks to hold where they are so that the rest of movable, all free, stays as observed.
+        """The blocks (in id order) to hold where they are so that the rest of movable, all free, stays as observed.
 
         Pose noise, or too little friction (less any margin), can leave the
         observed pile without a compliant equilibrium. First the blocks that
@@ -274,7 +274,7 @@ class Assembly:
             worst = max(result.residual, key=lambda b: (result.residual[b], id_key(b)))
             held.append(worst)
             free.remove(worst)
-        return tuple(held)
+        return tuple(sorted(held, key=id_key))
 
     def removal_stays(self, present, block: str, held=()) -> AssemblyResult:
         """Taking block out of present: do the other present movable blocks, free but for held, stay?"""

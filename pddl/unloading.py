@@ -347,11 +347,12 @@ def plan_unloading(task: UnloadingTask, planner: str | None = None, encoding: st
         if accept is not None:
             order, refused = checked_order(task, chosen, accept)
             times["check_s"] = time.perf_counter() - t1
-            if refused:  # the order stops short of the planner's goal: validate it against its own
+            if refused and order:  # the order stops short of the planner's goal: validate it against its own
                 problem, block_of, actions_of = _encode(task.with_goal(order), names, encoding)
-        t1 = time.perf_counter()
-        valid = validate(problem, actions_of(order)) and not violations(task, order)
-        times["validate_s"] = time.perf_counter() - t1
+        if order:
+            t1 = time.perf_counter()
+            valid = validate(problem, actions_of(order)) and not violations(task, order)
+            times["validate_s"] = time.perf_counter() - t1
     return UnloadingPlan(
         status="solved" if len(reachable) == len(goal) and not refused else "no-safe-sequence",
         plan=order,

@@ -101,6 +101,13 @@ def test_a_removal_check_that_refuses_a_block_in_every_state():
     assert seen == [(4, "Z"), (4, "X"), (3, "Z"), (3, "Y"), (2, "Z")]  # preferred first; present counts the ground
 
 
+def test_pile_check_with_a_goal_it_refuses(capsys):
+    """--goal Z: the planner takes Z alone (nothing needs it), the check refuses it; nothing done, and said so."""
+    assert main(["plan", str(BOARD), "--model", "elastic", "--pile-check", "--goal", "Z", "--json"]) == 3
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["plan"] == [] and doc["pile_check"]["refused"] == ["Z"] and doc["validated"] is True
+
+
 def test_plan_cli_with_the_pile_check(capsys):
     assert main(["plan", str(BOARD), "--model", "elastic", "--pile-check", "--json"]) == 0
     doc = json.loads(capsys.readouterr().out)

@@ -214,17 +214,9 @@ def _order_with_sets(task: UnloadingTask, removals) -> tuple[str, ...]:
     """
     key = task.preferred
     removals = set(removals)
-    present = set(task.blocks)
-    order = []
-    while len(order) < len(removals):
-        allowed = [b for b in removals if b in present and not task.dropped_by(b, present)]
-        if not allowed:
-            break
-        b = min(allowed, key=key)
-        order.append(b)
-        present.discard(b)
+    order, _ = checked_order(task, removals, lambda present, block: True)
     if len(order) == len(removals):
-        return tuple(order)
+        return order
     falls = _fall_sets(task)
     placed = set(task.blocks) - removals
     for x in sorted(placed - set(task.static), key=id_key):  # a block that stays keeps a member of each set

@@ -331,7 +331,7 @@ def plan_unloading(task: UnloadingTask, planner: str | None = None, encoding: st
             raise PlannerError(f"planner '{planner}' found no plan for blocks that no support cycle holds (a bug)")
         optimal = outcome.optimal
         chosen = [block_of(a) for a in outcome.actions]
-        try:
+        try:  # also with a check: it proves the planner's removals can be ordered safely at all
             order = order_removals(task, chosen)
         except ValueError as exc:
             raise PlannerError(f"planner '{planner}' returned an unsafe plan: {exc}") from None

@@ -129,7 +129,8 @@ def cmd_plan(args) -> int:
                 lines.append("refused by the pile check: " + ", ".join(plan.refused))
         if check is not None:
             lines.append(f"pile check: removals refused on the way: {check.refusals}"
-                         + (f"; held as observed (the model cannot balance them): {', '.join(check.held)}" if check.held else ""))
+                         + ("; helped as observed (the model cannot balance them; share of the weight): "
+                            + ", ".join(f"{b} {h:.3f}" for b, h in check.helped.items()) if check.helped else ""))
         text = "\n".join(lines) + "\n"
     _emit(text, args.output)
     return 0 if plan.status == "solved" else EXIT_NO_SAFE_SEQUENCE

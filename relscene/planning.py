@@ -49,8 +49,9 @@ class PileCheck:
 
     SUPP and support sets judge one block at a time, its neighbours held;
     this judges the pile (solvers.assembly), with the friction SUPP was
-    decided with (mu_supp). Blocks the model cannot balance as observed are
-    held where they are (Assembly.held_as_observed). Called as
+    decided with (mu_supp). Where the model cannot balance the observed pile,
+    every later check keeps the least help that balances it
+    (Assembly.as_observed); helped lists who needed it. Called as
     accept(present, block) by pddl.unloading.plan_unloading.
     """
 
@@ -58,11 +59,12 @@ class PileCheck:
         from solvers.assembly import Assembly
 
         self.assembly = Assembly(a.scene, a.contacts, a.mu_supp)
-        self.held = self.assembly.held_as_observed(a.scene.movable_ids)
+        self.observed = self.assembly.as_observed(a.scene.movable_ids)
+        self.helped = self.observed.helped  # id -> the help it needs as observed, in its weights
         self.refusals = 0  # removals refused, over every step the order reached
 
     def __call__(self, present, block: str) -> bool:
-        stays = self.assembly.removal_stays(present, block, self.held).stays
+        stays = self.assembly.removal_stays(present, block, self.observed).stays
         self.refusals += not stays
         return stays
 
@@ -78,9 +80,9 @@ def plan_of(a: Analysis, goal=(), planner: str | None = None, encoding: str = "g
         return plan_unloading(task, planner, encoding), None
     t0 = time.perf_counter()
     check = PileCheck(a)
-    held_s = time.perf_counter() - t0
+    observed_s = time.perf_counter() - t0
     plan = plan_unloading(task, planner, encoding, accept=check)
-    return replace(plan, time_s={**plan.time_s, "held_s": held_s}), check
+    return replace(plan, time_s={**plan.time_s, "observed_s": observed_s}), check
 
 
 def names_of(task: UnloadingTask) -> dict[str, str]:
@@ -88,7 +90,7 @@ def names_of(task: UnloadingTask) -> dict[str, str]:
 
 
 def plan_document(a: Analysis, plan, check: PileCheck | None = None) -> dict:
-    """The plan JSON document; with a pile check, what it held and refused."""
+    """The plan JSON document; with a pile check, whom it helped and what it refused."""
     doc = {
         "scene": a.scene.name,
         "status": plan.status,
@@ -102,7 +104,8 @@ def plan_document(a: Analysis, plan, check: PileCheck | None = None) -> dict:
         doc["blocked"] = list(plan.blocked)
         doc["cycles"] = [list(c) for c in plan.cycles]
     if check is not None:
-        doc["pile_check"] = {"held": list(check.held), "refused": list(plan.refused), "refusals": check.refusals}
+        doc["pile_check"] = {"helped": {b: round(h, 4) for b, h in check.helped.items()}, "refused": list(plan.refused),
+                             "refusals": check.refusals}
     timing = {k: round(v, 6) for k, v in a.timing.items()}
     timing.update({k: round(v, 6) for k, v in plan.time_s.items()})
     doc["time_s"] = timing

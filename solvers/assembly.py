@@ -34,6 +34,17 @@ scenes) there is no pre-load and the stiffness drops out of the answer; so
 does the density of blocks without a mass (volume stands in for it: only
 ratios of weights matter).
 
+Help as observed. A pile that stands can still have no compliant
+equilibrium in the model: pose noise, or a friction margin it does not
+meet. The least-squares search then ends where the residual is least, and the
+negated residual there is the least help, a constant wrench per block, that
+balances the observed pile exactly (for one crate on a ramp, the distance from
+its weight to the friction cone). Later checks keep that help and ask for no
+more: what a block needed its neighbours for is still needed of them. (Holding
+the worst blocks where they are instead lets their neighbours lean on them
+without limit; on the generated piles that let through 2.5 times as many
+removals that moved a block: README, "Pile check".)
+
 Like the one-body model this is a local search: a residual it cannot bring to
 zero is evidence, not proof, that the set cannot stay.
 """
@@ -59,6 +70,8 @@ class AssemblyResult:
 
     stays: bool
     residual: dict[str, float]
+    unbalance: dict = None  # body -> its six scaled equations' residuals at the end (np.ndarray)
+    displacement: dict = None  # body -> its scaled displacement at the end (np.ndarray)
 
     @property
     def unbalanced(self) -> tuple[str, ...]:
@@ -93,8 +106,8 @@ def _points(contacts: tuple[Contact, ...]) -> _Points:
 _DOF = np.arange(6)
 
 
-def _levenberg_marquardt(residual, jacobian, x, max_iter: int = 300, stall: int = 10) -> np.ndarray:
-    """The residual at the end of a Levenberg-Marquardt search from x (sparse Jacobian, Marquardt's scaling).
+def _levenberg_marquardt(residual, jacobian, x, max_iter: int = 300, stall: int = 10):
+    """The point and the residual at the end of a Levenberg-Marquardt search from x (sparse Jacobian, Marquardt's scaling).
 
     Ends when every equation is within RESIDUAL_TOL, after max_iter steps, or
     once the last stall accepted steps together have cut the squared residual
@@ -134,7 +147,7 @@ def _levenberg_marquardt(residual, jacobian, x, max_iter: int = 300, stall: int 
             lam, nu = lam * nu, nu * 2
             if lam > 1e20:
                 break
-    return r
+    return x, r
 
 
 def _skew(r: np.ndarray) -> np.ndarray:
@@ -157,8 +170,12 @@ class Assembly:
         self.centre = {k: b.p_WB for k, b in blocks.items()}
         self.scale = {k: float(np.linalg.norm(b.half)) for k, b in blocks.items()}
 
-    def solve(self, free, present=None) -> AssemblyResult:
-        """Can the blocks in free stay, the rest of present (default: free) and the static blocks held?"""
+    def solve(self, free, present=None, help=None, start=None) -> AssemblyResult:
+        """Can the blocks in free stay, the rest of present (default: free) and the static blocks held?
+
+        help: body -> a constant wrench (six scaled equations) added to its
+        balance; start: body -> a displacement to search from first.
+        """
         free = sorted(set(free), key=id_key)
         if not free:
             return AssemblyResult(True, {})
@@ -193,6 +210,7 @@ class Assembly:
         gravity = np.zeros(nv)
         gravity[2::6] = -weight
         scale = np.repeat(weight, 6)
+        extra = np.concatenate([np.asarray(help.get(b, np.zeros(6))) for b in free]) if help else np.zeros(nv)
 
         def relative(x):  # (m, 3) displacement of b relative to a at each point (compliance units)
             X = x.reshape(-1, 6)
@@ -225,7 +243,7 @@ class Assembly:
             g = np.zeros((len(free), 6))
             np.add.at(g, ib[ib >= 0], np.einsum("mij,mi->mj", Ab[ib >= 0], f[ib >= 0]))
             np.add.at(g, ia[ia >= 0], -np.einsum("mij,mi->mj", Aa[ia >= 0], f[ia >= 0]))
-            return (g.ravel() + gravity) / scale
+            return (g.ravel() + gravity) / scale + extra
 
         def jacobian(x):  # sparse: a point couples only its two blocks
             _, df = local(relative(x))
@@ -243,40 +261,52 @@ class Assembly:
         best = None
         settle = np.zeros(nv)
         settle[2::6] = -1.0
-        for start in (np.zeros(nv), settle):
-            fun = _levenberg_marquardt(residual, jacobian, start)
+        starts = [np.zeros(nv), settle]
+        if start:
+            starts.insert(0, np.concatenate([np.asarray(start.get(b, np.zeros(6))) for b in free]))
+        for x0 in starts:
+            x, fun = _levenberg_marquardt(residual, jacobian, x0)
             r = float(np.abs(fun).max())
             if best is None or r < best[0]:
-                best = (r, fun)
+                best = (r, x, fun)
             if r <= RESIDUAL_TOL:
                 break
-        r, fun = best
+        r, x, fun = best
         per = np.abs(fun).reshape(-1, 6).max(axis=1)
-        return AssemblyResult(r <= RESIDUAL_TOL, {b: float(per[k]) for k, b in enumerate(free)})
+        X, F = x.reshape(-1, 6), fun.reshape(-1, 6)
+        return AssemblyResult(r <= RESIDUAL_TOL, {b: float(per[k]) for k, b in enumerate(free)},
+                              {b: F[k] for k, b in enumerate(free)}, {b: X[k] for k, b in enumerate(free)})
 
-    def held_as_observed(self, movable) -> tuple[str, ...]:
-        """The blocks (in id order) to hold where they are so that the rest of movable, all free, stays as observed.
+    def as_observed(self, movable) -> "Observed":
+        """The least help that balances every block of movable, all free, as observed (none if they stay).
 
         Pose noise, or too little friction (less any margin), can leave the
-        observed pile without a compliant equilibrium. First the blocks that
-        cannot stay even alone free, their neighbours held (the elastic model's
-        inconsistent targets) are held; then, while the rest cannot stay
-        together, the least balanced of them. On the generated piles that
-        holds a few blocks in some piles (README, "Agreement with physics").
+        observed pile without a compliant equilibrium, though it stands. The
+        least-squares search then ends at the displacement that leaves the
+        least residual; the negated residual is the help each block needed, a
+        constant wrench that later checks keep (README, "Pile check").
         """
-        movable = list(movable)
-        held = [b for b in movable if not self.solve([b], movable).stays]
-        free = [b for b in movable if b not in held]
-        while free:
-            result = self.solve(free, movable)
-            if result.stays:
-                break
-            worst = max(result.residual, key=lambda b: (result.residual[b], id_key(b)))
-            held.append(worst)
-            free.remove(worst)
-        return tuple(sorted(held, key=id_key))
+        result = self.solve(movable)
+        help = {} if result.stays else {b: -f for b, f in result.unbalance.items()}
+        return Observed(help, result.displacement)
 
-    def removal_stays(self, present, block: str, held=()) -> AssemblyResult:
-        """Taking block out of present: do the other present movable blocks, free but for held, stay?"""
+    def removal_stays(self, present, block: str, observed: "Observed | None" = None) -> AssemblyResult:
+        """Taking block out of present: do the other present movable blocks, all free, stay (with the observed help)?"""
         rest = [b for b in present if b != block and b not in self.static]
-        return self.solve([b for b in rest if b not in held], rest)
+        if observed is None:
+            return self.solve(rest)
+        return self.solve(rest, help=observed.help, start=observed.displacement)
+
+
+@dataclass(frozen=True, eq=False)
+class Observed:
+    """The observed pile's balance: per block the help it needs (six scaled equations) and its displacement."""
+
+    help: dict
+    displacement: dict
+
+    @property
+    def helped(self) -> dict[str, float]:
+        """id -> the largest of its help's six components, in its weights, for blocks needing more than RESIDUAL_TOL."""
+        size = {b: float(np.abs(h).max()) for b, h in self.help.items()}
+        return {b: size[b] for b in sorted(size, key=id_key) if size[b] > RESIDUAL_TOL}

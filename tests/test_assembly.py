@@ -2,6 +2,7 @@
 
 import dataclasses
 import json
+import math
 
 import pytest
 
@@ -35,7 +36,7 @@ def test_board_on_a_light_box_needs_the_box_behind_it(mass_y, stays):
     sc = with_mass(load_scene(BOARD), "Y", mass_y)
     assembly = Assembly(sc, contact_network(sc), sc.mu_max)
     assert assembly.solve(sc.movable_ids).stays  # as observed
-    assert assembly.held_as_observed(sc.movable_ids) == ()
+    assert assembly.as_observed(sc.movable_ids).help == {}
     result = assembly.removal_stays(sc.movable_ids, "Z")
     assert result.stays is stays
     assert (result.unbalanced == ()) is stays
@@ -85,7 +86,7 @@ def test_pile_check_orders_the_board_first():
     assert plain.plan == ("Z", "X", "Y") and none is None
     checked, check = plan_of(a, pile_check=True)
     assert checked.plan == ("X", "Z", "Y") and checked.status == "solved" and checked.validated
-    assert checked.refused == () and check.held == () and check.refusals == 1  # Z, at the first step
+    assert checked.refused == () and check.helped == {} and check.refusals == 1  # Z, at the first step
 
 
 def test_a_removal_check_that_refuses_a_block_in_every_state():
@@ -112,7 +113,7 @@ def test_plan_cli_with_the_pile_check(capsys):
     assert main(["plan", str(BOARD), "--model", "elastic", "--pile-check", "--json"]) == 0
     doc = json.loads(capsys.readouterr().out)
     assert doc["plan"] == ["X", "Z", "Y"]
-    assert doc["pile_check"] == {"held": [], "refused": [], "refusals": 1}
+    assert doc["pile_check"] == {"helped": {}, "refused": [], "refusals": 1}
     assert main(["plan", str(BOARD), "--model", "elastic", "--pile-check"]) == 0
     assert "order (first removed first): X, Z, Y\npile check: removals refused on the way: 1\n" in capsys.readouterr().out
     assert main(["plan", str(BOARD), "--model", "elastic"]) == 0
@@ -120,10 +121,35 @@ def test_plan_cli_with_the_pile_check(capsys):
     assert "order (first removed first): Z, X, Y" in out and "pile check" not in out
 
 
-def test_pile_check_holds_what_cannot_stay_as_observed():
-    """chocked-on-ramp with margin 0.3: friction 0.35 < tan(20 deg) = 0.364, so Z, which nothing holds uphill, is held."""
+def test_the_help_a_crate_needs_on_a_ramp_steeper_than_its_friction():
+    """chocked-on-ramp with margin 0.3: friction 0.35 < tan(20 deg), so neither crate can stay as observed.
+
+    The least help is the distance from the crate's weight to the friction cone
+    of its ramp face, sin(20 deg - atan 0.35) = 0.0124 of its weight, for each
+    crate (they do not press on each other: pushing would only move help from
+    one to the other). SUPP(Z, X) still orders X first.
+    """
     a = analyze(load_scene(EXAMPLES / "chocked-on-ramp.yaml"), model="elastic", jobs=1, friction_margin=0.3)
     plan, check = plan_of(a, pile_check=True)
-    assert check.held == ("Z",) and plan.plan == ("X", "Z") and plan.status == "solved"
+    expected = math.sin(math.radians(20) - math.atan(0.35))
+    assert check.helped == pytest.approx({"X": expected, "Z": expected}, abs=1e-4)
+    assert plan.plan == ("X", "Z") and plan.status == "solved"
     full = analyze(load_scene(EXAMPLES / "chocked-on-ramp.yaml"), model="elastic", jobs=1)
-    assert PileCheck(full).held == ()  # at 0.5 both crates stay on the ramp
+    assert PileCheck(full).helped == {}  # at 0.5 both crates stay on the ramp
+
+
+def test_help_as_observed_does_not_stand_in_for_a_removed_block():
+    """board-on-light-box with margin 0.6 (friction 0.2): no block balances, so SUPP finds nothing and the plain plan is Z, Y, X.
+
+    Holding the worst block (the board) where it is would let Z go first; the
+    help keeps only what each block needed with Z there, so Z is still refused
+    until the board is gone.
+    """
+    a = analyze(load_scene(BOARD), model="elastic", jobs=1, friction_margin=0.6)
+    assert a.supp.supp == ()
+    assert plan_of(a)[0].plan == ("Z", "Y", "X")
+    plan, check = plan_of(a, pile_check=True)
+    assert set(check.helped) == {"X", "Y", "Z"} and check.helped["X"] > 0.03
+    assert plan.plan == ("X", "Z", "Y") and plan.status == "solved" and plan.refused == ()
+    assert check.assembly.solve(["Y"], ["X", "Y"]).stays  # the board held where it is: taking Z looks safe
+    assert not check.assembly.removal_stays(a.scene.movable_ids, "Z", check.observed).stays

@@ -51,7 +51,7 @@ zero is evidence, not proof, that the set cannot stay.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from scipy import sparse
@@ -70,8 +70,8 @@ class AssemblyResult:
 
     stays: bool
     residual: dict[str, float]
-    unbalance: dict = None  # body -> its six scaled equations' residuals at the end (np.ndarray)
-    displacement: dict = None  # body -> its scaled displacement at the end (np.ndarray)
+    unbalance: dict = field(default_factory=dict)  # body -> its six scaled equations' residuals at the end
+    displacement: dict = field(default_factory=dict)  # body -> its scaled displacement at the end
 
     @property
     def unbalanced(self) -> tuple[str, ...]:
@@ -170,10 +170,10 @@ class Assembly:
         self.centre = {k: b.p_WB for k, b in blocks.items()}
         self.scale = {k: float(np.linalg.norm(b.half)) for k, b in blocks.items()}
 
-    def solve(self, free, present=None, help=None, start=None) -> AssemblyResult:
+    def solve(self, free, present=None, helps=None, start=None) -> AssemblyResult:
         """Can the blocks in free stay, the rest of present (default: free) and the static blocks held?
 
-        help: body -> a constant wrench (six scaled equations) added to its
+        helps: body -> a constant wrench (six scaled equations) added to its
         balance; start: body -> a displacement to search from first.
         """
         free = sorted(set(free), key=id_key)
@@ -183,8 +183,9 @@ class Assembly:
         present = set(free if present is None else present) | set(free) | set(self.static)
         P = self.pts
         rows = [i for i, (a, b) in enumerate(zip(P.a, P.b)) if a in present and b in present and (a in idx or b in idx)]
-        if not rows:
-            return AssemblyResult(False, {b: 1.0 for b in free})
+        if not rows:  # nothing touches them: each falls with its weight unbalanced, whatever help it has
+            fall = np.array([0.0, 0.0, -1.0, 0.0, 0.0, 0.0])
+            return AssemblyResult(False, {b: 1.0 for b in free}, {b: fall for b in free}, {b: np.zeros(6) for b in free})
         rows = np.asarray(rows)
         n, T, q, p0 = P.n[rows], P.t[rows], P.q[rows], self.preload[rows]
         ia = np.array([idx.get(P.a[i], -1) for i in rows])
@@ -210,7 +211,7 @@ class Assembly:
         gravity = np.zeros(nv)
         gravity[2::6] = -weight
         scale = np.repeat(weight, 6)
-        extra = np.concatenate([np.asarray(help.get(b, np.zeros(6))) for b in free]) if help else np.zeros(nv)
+        extra = np.concatenate([np.asarray(helps.get(b, np.zeros(6))) for b in free]) if helps else np.zeros(nv)
 
         def relative(x):  # (m, 3) displacement of b relative to a at each point (compliance units)
             X = x.reshape(-1, 6)
@@ -287,15 +288,14 @@ class Assembly:
         constant wrench that later checks keep (README, "Pile check").
         """
         result = self.solve(movable)
-        help = {} if result.stays else {b: -f for b, f in result.unbalance.items()}
-        return Observed(help, result.displacement)
+        return Observed({} if result.stays else {b: -f for b, f in result.unbalance.items()}, result.displacement)
 
     def removal_stays(self, present, block: str, observed: "Observed | None" = None) -> AssemblyResult:
         """Taking block out of present: do the other present movable blocks, all free, stay (with the observed help)?"""
         rest = [b for b in present if b != block and b not in self.static]
         if observed is None:
             return self.solve(rest)
-        return self.solve(rest, help=observed.help, start=observed.displacement)
+        return self.solve(rest, helps=observed.help, start=observed.displacement)
 
 
 @dataclass(frozen=True, eq=False)

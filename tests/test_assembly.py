@@ -77,6 +77,7 @@ def test_nothing_left_to_hold_a_block():
     assert not assembly.solve(["B"], ["B"]).stays  # A taken away: B has no contact left
     assert assembly.removal_stays(["A", "B"], "A").unbalanced == ("B",)
     assert assembly.removal_stays(["A", "B"], "B").stays
+    assert assembly.as_observed(["B"]).helped == {"B": 1.0}  # as if A were not there: all its weight
 
 
 def test_pile_check_orders_the_board_first():
@@ -153,3 +154,13 @@ def test_help_as_observed_does_not_stand_in_for_a_removed_block():
     assert plan.plan == ("X", "Z", "Y") and plan.status == "solved" and plan.refused == ()
     assert check.assembly.solve(["Y"], ["X", "Y"]).stays  # the board held where it is: taking Z looks safe
     assert not check.assembly.removal_stays(a.scene.movable_ids, "Z", check.observed).stays
+
+
+def test_plan_cli_says_whom_the_check_helped(capsys):
+    ramp = str(EXAMPLES / "chocked-on-ramp.yaml")
+    assert main(["plan", ramp, "--model", "elastic", "--friction-margin", "0.3", "--pile-check", "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["pile_check"]["helped"] == {"X": 0.0124, "Z": 0.0124} and "observed_s" in doc["time_s"]
+    assert main(["plan", ramp, "--model", "elastic", "--friction-margin", "0.3", "--pile-check"]) == 0
+    assert ("pile check: removals refused on the way: 0; helped as observed (the model cannot balance them; "
+            "share of the weight): X 0.012, Z 0.012\n") in capsys.readouterr().out

@@ -42,8 +42,9 @@ balances the observed pile exactly (for one crate on a ramp, the distance from
 its weight to the friction cone). Later checks keep that help and ask for no
 more: what a block needed its neighbours for is still needed of them. (Holding
 the worst blocks where they are instead lets their neighbours lean on them
-without limit; on the generated piles that let through 2.5 times as many
-removals that moved a block: README, "Pile check".)
+without limit; on two hundred generated piles that let through 77 removals
+that moved a block and 22 that moved one the plan still took, against 52 and
+11 this way: README, "Agreement with physics".)
 
 Like the one-body model this is a local search: a residual it cannot bring to
 zero is evidence, not proof, that the set cannot stay.

@@ -52,7 +52,7 @@ zero is evidence, not proof, that the set cannot stay.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 from scipy import sparse
@@ -67,12 +67,16 @@ GRAVITY = 9.81
 
 @dataclass(frozen=True, eq=False)
 class AssemblyResult:
-    """Whether the free set stays; per body the largest residual of its six equations (in its weights)."""
+    """Whether the free set stays; per free body its six equations' residuals (in its weights) and its displacement, at the end."""
 
     stays: bool
-    residual: dict[str, float]
-    unbalance: dict = field(default_factory=dict)  # body -> its six scaled equations' residuals at the end
-    displacement: dict = field(default_factory=dict)  # body -> its scaled displacement at the end
+    unbalance: dict[str, np.ndarray]
+    displacement: dict[str, np.ndarray]
+
+    @property
+    def residual(self) -> dict[str, float]:
+        """Per free body the largest residual of its six equations."""
+        return {b: float(np.abs(f).max()) for b, f in self.unbalance.items()}
 
     @property
     def unbalanced(self) -> tuple[str, ...]:
@@ -179,14 +183,14 @@ class Assembly:
         """
         free = sorted(set(free), key=id_key)
         if not free:
-            return AssemblyResult(True, {})
+            return AssemblyResult(True, {}, {})
         idx = {b: k for k, b in enumerate(free)}
         present = set(free if present is None else present) | set(free) | set(self.static)
         P = self.pts
         rows = [i for i, (a, b) in enumerate(zip(P.a, P.b)) if a in present and b in present and (a in idx or b in idx)]
         if not rows:  # nothing touches them: each falls with its weight unbalanced, whatever help it has
             fall = np.array([0.0, 0.0, -1.0, 0.0, 0.0, 0.0])
-            return AssemblyResult(False, {b: 1.0 for b in free}, {b: fall for b in free}, {b: np.zeros(6) for b in free})
+            return AssemblyResult(False, {b: fall for b in free}, {b: np.zeros(6) for b in free})
         rows = np.asarray(rows)
         n, T, q, p0 = P.n[rows], P.t[rows], P.q[rows], self.preload[rows]
         ia = np.array([idx.get(P.a[i], -1) for i in rows])
@@ -274,10 +278,8 @@ class Assembly:
             if r <= RESIDUAL_TOL:
                 break
         r, x, fun = best
-        per = np.abs(fun).reshape(-1, 6).max(axis=1)
         X, F = x.reshape(-1, 6), fun.reshape(-1, 6)
-        return AssemblyResult(r <= RESIDUAL_TOL, {b: float(per[k]) for k, b in enumerate(free)},
-                              {b: F[k] for k, b in enumerate(free)}, {b: X[k] for k, b in enumerate(free)})
+        return AssemblyResult(r <= RESIDUAL_TOL, {b: F[k] for k, b in enumerate(free)}, {b: X[k] for k, b in enumerate(free)})
 
     def as_observed(self, movable) -> "Observed":
         """The least help that balances every block of movable, all free, as observed (none if they stay).

@@ -76,7 +76,7 @@ class AssemblyResult:
     @property
     def residual(self) -> dict[str, float]:
         """Per free body the largest residual of its six equations."""
-        return {b: float(np.abs(f).max()) for b, f in self.unbalance.items()}
+        return _largest(self.unbalance)
 
     @property
     def unbalanced(self) -> tuple[str, ...]:
@@ -109,6 +109,16 @@ def _points(contacts: tuple[Contact, ...]) -> _Points:
 
 
 _DOF = np.arange(6)
+
+
+def _largest(per_body: dict) -> dict[str, float]:
+    """body -> the largest absolute component of its six-vector."""
+    return {b: float(np.abs(v).max()) for b, v in per_body.items()}
+
+
+def _stacked(per_body: dict, bodies) -> np.ndarray:
+    """The six-vectors of bodies one after another, zeros for a body per_body lacks."""
+    return np.concatenate([np.asarray(per_body.get(b, np.zeros(6))) for b in bodies])
 
 
 def _levenberg_marquardt(residual, jacobian, x, max_iter: int = 300, stall: int = 10):
@@ -216,7 +226,7 @@ class Assembly:
         gravity = np.zeros(nv)
         gravity[2::6] = -weight
         scale = np.repeat(weight, 6)
-        extra = np.concatenate([np.asarray(helps.get(b, np.zeros(6))) for b in free]) if helps else np.zeros(nv)
+        extra = _stacked(helps, free) if helps else np.zeros(nv)
 
         def relative(x):  # (m, 3) displacement of b relative to a at each point (compliance units)
             X = x.reshape(-1, 6)
@@ -269,7 +279,7 @@ class Assembly:
         settle[2::6] = -1.0
         starts = [np.zeros(nv), settle]
         if start:
-            starts.insert(0, np.concatenate([np.asarray(start.get(b, np.zeros(6))) for b in free]))
+            starts.insert(0, _stacked(start, free))
         for x0 in starts:
             x, fun = _levenberg_marquardt(residual, jacobian, x0)
             r = float(np.abs(fun).max())
@@ -311,5 +321,5 @@ class Observed:
     @property
     def helped(self) -> dict[str, float]:
         """id -> the largest of its help's six components, in its weights, for blocks needing more than RESIDUAL_TOL."""
-        size = {b: float(np.abs(h).max()) for b, h in self.help.items()}
+        size = _largest(self.help)
         return {b: size[b] for b in sorted(size, key=id_key) if size[b] > RESIDUAL_TOL}

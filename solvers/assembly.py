@@ -20,7 +20,7 @@ balance its weight:
     sum over its contact points of J_bi^T f_i(delta) = (0, 0, m_b g, 0, 0, 0)
 
 scaled by m_b g, and solved in the least-squares sense (Levenberg-Marquardt,
-analytic sparse Jacobian) from the pre-loaded rest position and from a small
+analytic Jacobian) from the pre-loaded rest position and from a small
 settle.
 No zero residual means some free block cannot stay.
 
@@ -55,14 +55,17 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import sparse
-from scipy.sparse.linalg import splu
+from scipy.linalg import cho_factor, cho_solve
+from threadpoolctl import ThreadpoolController
 
 from relations.contacts import Contact, plane_basis
 from relations.scene import Scene, id_key
 from solvers.conic import RESIDUAL_TOL
 
 GRAVITY = 9.81
+# The normal equations are a few hundred wide: BLAS threads only contend, and
+# with one process per core (batches, benchmarks) they slowed a plan tenfold.
+_BLAS = ThreadpoolController()
 
 
 @dataclass(frozen=True, eq=False)
@@ -122,14 +125,17 @@ def _stacked(per_body: dict, bodies) -> np.ndarray:
 
 
 def _levenberg_marquardt(residual, jacobian, x, max_iter: int = 300, stall: int = 10):
-    """The point and the residual at the end of a Levenberg-Marquardt search from x (sparse Jacobian, Marquardt's scaling).
+    """The point and the residual at the end of a Levenberg-Marquardt search from x (Marquardt's scaling).
 
     Ends when every equation is within RESIDUAL_TOL, after max_iter steps, or
     once the last stall accepted steps together have cut the squared residual
     by less than 1 %: a minimum that is not zero, the set cannot stay.
-    (scipy's MINPACK LM does the same densely: 4 times slower over 60
-    removals from piles of 6-30 blocks, and it reached the same verdicts on
-    57; on the other 3 the two local searches end in different minima.)
+    The normal equations are dense: with 6 unknowns per block they are a few
+    hundred wide for the piles the check is for, where LAPACK's Cholesky
+    takes microseconds and a sparse factorisation's bookkeeping milliseconds.
+    (scipy's MINPACK LM reached the same verdicts on 57 of 60 removals from
+    piles of 6-30 blocks; on the other 3 the two local searches end in
+    different minima.)
     """
     r = residual(x)
     cost = float(r @ r)
@@ -139,21 +145,22 @@ def _levenberg_marquardt(residual, jacobian, x, max_iter: int = 300, stall: int 
     for _ in range(max_iter):
         if np.abs(r).max() <= RESIDUAL_TOL:
             break
-        A = (J.T @ J).tocsc()
+        A = J.T @ J
         g = J.T @ r
         d = np.maximum(A.diagonal(), 1e-12)
         if lam is None:
             lam = 1e-3 * d.max()
         try:
-            dx = -splu((A + sparse.diags(lam * d)).tocsc()).solve(g)
-        except RuntimeError:  # singular even damped: damp harder
+            dx = -cho_solve(cho_factor(A + np.diag(lam * d), check_finite=False), g, check_finite=False)
+        except np.linalg.LinAlgError:  # not positive definite even damped: damp harder
             lam, nu = lam * nu, nu * 2
             continue
-        r_new = residual(x + dx)
+        x_new = x + dx
+        r_new = residual(x_new)
         cost_new = float(r_new @ r_new)
         if cost_new < cost:
-            x, r, cost = x + dx, r_new, cost_new
-            J = jacobian(x)
+            x, r, cost = x_new, r_new, cost_new
+            J = jacobian(x)  # at the point residual was last called at: solve() reuses its work
             lam, nu = lam / 3.0, 2.0
             accepted.append(cost)
             if len(accepted) > stall and cost > 0.99 * accepted[-1 - stall]:
@@ -218,6 +225,7 @@ class Assembly:
             return A
 
         Aa, Ab = side(ia), side(ib)
+        AaT, AbT = Aa.transpose(0, 2, 1), Ab.transpose(0, 2, 1)
         wa = np.where(ia >= 0, np.array([weight[k] for k in np.maximum(ia, 0)]), np.inf)
         wb = np.where(ib >= 0, np.array([weight[k] for k in np.maximum(ib, 0)]), np.inf)
         k_pt = 1.0 / (1.0 / wa + 1.0 / wb)  # the reduced weight; a block not free has an infinite one
@@ -254,25 +262,30 @@ class Assembly:
             df = np.einsum("mi,mj->mij", n, dp) + np.einsum("mik,mkj->mij", T, dft)
             return f, df
 
+        last = {}  # the point residual saw last, and the force derivatives there, for jacobian at the same point
+
         def residual(x):
-            f, _ = local(relative(x))
+            f, df = local(relative(x))
+            last.update(x=x, df=df)
             g = np.zeros((len(free), 6))
             np.add.at(g, ib[ib >= 0], np.einsum("mij,mi->mj", Ab[ib >= 0], f[ib >= 0]))
             np.add.at(g, ia[ia >= 0], -np.einsum("mij,mi->mj", Aa[ia >= 0], f[ia >= 0]))
             return (g.ravel() + gravity) / scale + extra
 
-        def jacobian(x):  # sparse: a point couples only its two blocks
-            _, df = local(relative(x))
-            rows, cols, vals = [], [], []
-            for rs, Ar, jr in ((1.0, Ab, ib), (-1.0, Aa, ia)):
-                for cs, Ac, jc in ((1.0, Ab, ib), (-1.0, Aa, ia)):
+        def jacobian(x):  # a point couples only its two blocks: 6 x 6 blocks summed into the dense matrix
+            df = last["df"] if last.get("x") is x else local(relative(x))[1]
+            flat, vals = [], []
+            dfA = {"b": df @ Ab, "a": df @ Aa}  # (m, 3, 6): the point's force by each body's displacement
+            for rs, Ar, jr in ((1.0, AbT, ib), (-1.0, AaT, ia)):
+                for cs, c, jc in ((1.0, "b", ib), (-1.0, "a", ia)):
                     on = (jr >= 0) & (jc >= 0)
-                    blocks = rs * cs * np.einsum("mir,mij,mjc->mrc", Ar[on], df[on], Ac[on])
-                    rows.append(np.broadcast_to((6 * jr[on])[:, None, None] + _DOF[None, :, None], blocks.shape).ravel())
-                    cols.append(np.broadcast_to((6 * jc[on])[:, None, None] + _DOF[None, None, :], blocks.shape).ravel())
+                    blocks = (rs * cs) * (Ar[on] @ dfA[c][on])
+                    r_ix = (6 * jr[on])[:, None, None] + _DOF[None, :, None]
+                    c_ix = (6 * jc[on])[:, None, None] + _DOF[None, None, :]
+                    flat.append(np.broadcast_to(r_ix * nv + c_ix, blocks.shape).ravel())
                     vals.append(blocks.ravel())
-            J = sparse.coo_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(nv, nv)).tocsr()
-            return sparse.diags(1.0 / scale) @ J
+            J = np.bincount(np.concatenate(flat), np.concatenate(vals), minlength=nv * nv).reshape(nv, nv)
+            return J / scale[:, None]
 
         best = None
         settle = np.zeros(nv)
@@ -281,7 +294,8 @@ class Assembly:
         if start:
             starts.insert(0, _stacked(start, free))
         for x0 in starts:
-            x, fun = _levenberg_marquardt(residual, jacobian, x0)
+            with _BLAS.limit(limits=1, user_api="blas"):
+                x, fun = _levenberg_marquardt(residual, jacobian, x0)
             r = float(np.abs(fun).max())
             if best is None or r < best[0]:
                 best = (r, x, fun)

@@ -46,6 +46,14 @@ without limit; on two hundred generated piles that let through 77 removals
 that moved a block and 22 that moved one the plan still took, against 52 and
 11 this way: README, "Agreement with physics".)
 
+Cost. Blocks that touch one another only through fixed ones (static, or
+held) balance independently, so each group that touches is its own search,
+and its answer is remembered: a removal changes the group it was in, and the
+next removal check asks the same of every other group (on a 28-block pile
+that needs help as observed, 40 searches instead of 169). With the dense
+normal equations the check over the piles of seeds 0-99 takes 82 s instead
+of 513 s (README, "Benchmarks").
+
 Like the one-body model this is a local search: a residual it cannot bring to
 zero is evidence, not proof, that the set cannot stay.
 """
@@ -112,6 +120,30 @@ def _points(contacts: tuple[Contact, ...]) -> _Points:
 
 
 _DOF = np.arange(6)
+
+
+def _touching(free: list, rows: list, P: _Points) -> list[tuple[tuple[str, ...], tuple[int, ...]]]:
+    """The free blocks in groups that touch one another (through free blocks only), each with its contact rows.
+
+    Groups come in the order of their first block in free, bodies in free's order.
+    """
+    parent = {b: b for b in free}
+
+    def root(b):
+        while parent[b] != b:
+            parent[b] = parent[parent[b]]
+            b = parent[b]
+        return b
+
+    for i in rows:
+        if P.a[i] in parent and P.b[i] in parent:
+            parent[root(P.a[i])] = root(P.b[i])
+    groups: dict[str, tuple[list, list]] = {}
+    for b in free:
+        groups.setdefault(root(b), ([], []))[0].append(b)
+    for i in rows:
+        groups[root(P.a[i] if P.a[i] in parent else P.b[i])][1].append(i)
+    return [(tuple(bodies), tuple(part)) for bodies, part in groups.values()]
 
 
 def _largest(per_body: dict) -> dict[str, float]:
@@ -191,23 +223,41 @@ class Assembly:
         self.mass = {k: (b.mass if b.mass else b.volume) for k, b in blocks.items()}
         self.centre = {k: b.p_WB for k, b in blocks.items()}
         self.scale = {k: float(np.linalg.norm(b.half)) for k, b in blocks.items()}
+        self._memo = {}  # (bodies, rows, help, start) of a group that touches -> its solution
 
     def solve(self, free, present=None, helps=None, start=None) -> AssemblyResult:
         """Can the blocks in free stay, the rest of present (default: free) and the static blocks held?
 
         helps: body -> a constant wrench (six scaled equations) added to its
         balance; start: body -> a displacement to search from first.
+        Free blocks that touch only through fixed ones balance independently:
+        each group that touches is solved on its own, and remembered, since
+        a removal elsewhere in the pile leaves its question as it was.
         """
         free = sorted(set(free), key=id_key)
-        if not free:
-            return AssemblyResult(True, {}, {})
-        idx = {b: k for k, b in enumerate(free)}
         present = set(free if present is None else present) | set(free) | set(self.static)
         P = self.pts
-        rows = [i for i, (a, b) in enumerate(zip(P.a, P.b)) if a in present and b in present and (a in idx or b in idx)]
-        if not rows:  # nothing touches them: each falls with its weight unbalanced, whatever help it has
+        inside = set(free)
+        rows = [i for i, (a, b) in enumerate(zip(P.a, P.b)) if a in present and b in present and (a in inside or b in inside)]
+        unbalance, displacement = {}, {}
+        for bodies, part in _touching(free, rows, P):
+            key = (bodies, part, _stacked(helps or {}, bodies).tobytes(), _stacked(start or {}, bodies).tobytes())
+            if key not in self._memo:
+                self._memo[key] = self._solve_touching(list(bodies), part, helps, start)
+            u, d = self._memo[key]
+            unbalance.update(u)
+            displacement.update(d)
+        stays = all(np.abs(u).max() <= RESIDUAL_TOL for u in unbalance.values())
+        return AssemblyResult(stays, {b: unbalance[b] for b in free}, {b: displacement[b] for b in free})
+
+    def _solve_touching(self, free: list, rows: tuple, helps, start) -> tuple[dict, dict]:
+        """(residuals, displacements) of free blocks that touch one another, or one block, over their contact rows."""
+        idx = {b: k for k, b in enumerate(free)}
+        P = self.pts
+        extra = _stacked(helps, free) if helps else np.zeros(6 * len(free))
+        if not rows:  # touching nothing: it falls with its weight unbalanced, less any help
             fall = np.array([0.0, 0.0, -1.0, 0.0, 0.0, 0.0])
-            return AssemblyResult(False, {b: fall for b in free}, {b: np.zeros(6) for b in free})
+            return {b: fall + extra[6 * k:6 * k + 6] for k, b in enumerate(free)}, {b: np.zeros(6) for b in free}
         rows = np.asarray(rows)
         n, T, q, p0 = P.n[rows], P.t[rows], P.q[rows], self.preload[rows]
         ia = np.array([idx.get(P.a[i], -1) for i in rows])
@@ -234,7 +284,6 @@ class Assembly:
         gravity = np.zeros(nv)
         gravity[2::6] = -weight
         scale = np.repeat(weight, 6)
-        extra = _stacked(helps, free) if helps else np.zeros(nv)
 
         def relative(x):  # (m, 3) displacement of b relative to a at each point (compliance units)
             X = x.reshape(-1, 6)
@@ -301,9 +350,10 @@ class Assembly:
                 best = (r, x, fun)
             if r <= RESIDUAL_TOL:
                 break
-        r, x, fun = best
+        _, x, fun = best
         X, F = x.reshape(-1, 6), fun.reshape(-1, 6)
-        return AssemblyResult(r <= RESIDUAL_TOL, {b: F[k] for k, b in enumerate(free)}, {b: X[k] for k, b in enumerate(free)})
+        X.flags.writeable = F.flags.writeable = False  # remembered: shared by every result that asks again
+        return {b: F[k] for k, b in enumerate(free)}, {b: X[k] for k, b in enumerate(free)}
 
     def as_observed(self, movable) -> "Observed":
         """The least help that balances every block of movable, all free, as observed (none if they stay).

@@ -78,6 +78,26 @@ def test_nothing_left_to_hold_a_block():
     assert assembly.removal_stays(["A", "B"], "A").unbalanced == ("B",)
     assert assembly.removal_stays(["A", "B"], "B").stays
     assert assembly.as_observed(["B"]).helped == {"B": 1.0}  # as if A were not there: all its weight
+    assert assembly.solve(["B"], ["B"], helps={"B": [0.0, 0.0, 1.0, 0.0, 0.0, 0.0]}).stays  # which that help stands in for
+
+
+def test_stacks_that_touch_only_the_ground_are_solved_apart(monkeypatch):
+    """Two stacks share only the ground: each balances on its own, and a removal from one leaves the other's answer."""
+    import solvers.assembly as assembly_module
+
+    sc = scene(box("A", [0.2, 0.2, 0.2], [0, 0, 0.1]), box("B", [0.2, 0.2, 0.2], [0, 0, 0.3]),
+               box("C", [0.3, 0.2, 0.2], [1, 0, 0.1]), box("D", [0.2, 0.2, 0.4], [1.05, 0, 0.4]))
+    runs = []
+    search = assembly_module._levenberg_marquardt
+    monkeypatch.setattr(assembly_module, "_levenberg_marquardt", lambda r, j, x: runs.append(len(x)) or search(r, j, x))
+    assembly = Assembly(sc, contact_network(sc), 0.5)
+    both = assembly.solve(["A", "B", "C", "D"])
+    assert both.stays and set(runs) == {12}  # searches over a stack of two, never over all four blocks
+    alone = Assembly(sc, contact_network(sc), 0.5).solve(["C", "D"], ["A", "B", "C", "D"])
+    assert all((both.displacement[b] == alone.displacement[b]).all() for b in "CD")
+    runs.clear()
+    assert assembly.removal_stays(["A", "B", "C", "D"], "B").stays
+    assert runs and set(runs) == {6}  # A alone is new; C and D's question is the one already answered
 
 
 def test_pile_check_orders_the_board_first():

@@ -62,6 +62,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import networkx as nx
 import numpy as np
 from scipy.linalg import cho_factor, cho_solve
 from threadpoolctl import ThreadpoolController
@@ -127,23 +128,16 @@ def _touching(free: list, rows: list, P: _Points) -> list[tuple[tuple[str, ...],
 
     Groups come in the order of their first block in free, bodies in free's order.
     """
-    parent = {b: b for b in free}
-
-    def root(b):
-        while parent[b] != b:
-            parent[b] = parent[parent[b]]
-            b = parent[b]
-        return b
-
+    graph = nx.Graph()
+    graph.add_nodes_from(free)
+    graph.add_edges_from((P.a[i], P.b[i]) for i in rows if P.a[i] in graph and P.b[i] in graph)
+    order = {b: k for k, b in enumerate(free)}
+    groups = sorted((sorted(c, key=order.__getitem__) for c in nx.connected_components(graph)), key=lambda c: order[c[0]])
+    group_of = {b: k for k, c in enumerate(groups) for b in c}
+    parts = [[] for _ in groups]
     for i in rows:
-        if P.a[i] in parent and P.b[i] in parent:
-            parent[root(P.a[i])] = root(P.b[i])
-    groups: dict[str, tuple[list, list]] = {}
-    for b in free:
-        groups.setdefault(root(b), ([], []))[0].append(b)
-    for i in rows:
-        groups[root(P.a[i] if P.a[i] in parent else P.b[i])][1].append(i)
-    return [(tuple(bodies), tuple(part)) for bodies, part in groups.values()]
+        parts[group_of[P.a[i] if P.a[i] in group_of else P.b[i]]].append(i)
+    return [(tuple(c), tuple(part)) for c, part in zip(groups, parts)]
 
 
 def _largest(per_body: dict) -> dict[str, float]:

@@ -44,7 +44,7 @@ more: what a block needed its neighbours for is still needed of them. (Holding
 the worst blocks where they are instead lets their neighbours lean on them
 without limit; on two hundred generated piles that let through 77 removals
 that moved a block and 22 that moved one the plan still took, against 52 and
-11 this way: README, "Agreement with physics".)
+12 this way: README, "Agreement with physics".)
 
 Cost. Blocks that touch one another only through fixed ones (static, or
 held) balance independently, so each group that touches is its own search,

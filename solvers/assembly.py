@@ -158,7 +158,8 @@ def _levenberg_marquardt(residual, jacobian, x, max_iter: int = 300, stall: int 
     by less than 1 %: a minimum that is not zero, the set cannot stay.
     The normal equations are dense: with 6 unknowns per block they are a few
     hundred wide for the piles the check is for, where LAPACK's Cholesky
-    takes microseconds and a sparse factorisation's bookkeeping milliseconds.
+    takes a fraction of a millisecond and a sparse factorisation's
+    bookkeeping several.
     (scipy's MINPACK LM reached the same verdicts on 57 of 60 removals from
     piles of 6-30 blocks; on the other 3 the two local searches end in
     different minima.)

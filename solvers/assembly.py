@@ -236,20 +236,24 @@ class Assembly:
         rows = [i for i, (a, b) in enumerate(zip(P.a, P.b)) if a in present and b in present and (a in inside or b in inside)]
         unbalance, displacement = {}, {}
         for bodies, part in _touching(free, rows, P):
-            key = (bodies, part, _stacked(helps or {}, bodies).tobytes(), _stacked(start or {}, bodies).tobytes())
+            extra = _stacked(helps or {}, bodies)
+            x0 = _stacked(start, bodies) if start else None
+            key = (bodies, part, extra.tobytes(), None if x0 is None else x0.tobytes())
             if key not in self._memo:
-                self._memo[key] = self._solve_touching(list(bodies), part, helps, start)
+                self._memo[key] = self._solve_touching(list(bodies), part, extra, x0)
             u, d = self._memo[key]
             unbalance.update(u)
             displacement.update(d)
-        stays = all(np.abs(u).max() <= RESIDUAL_TOL for u in unbalance.values())
+        stays = all(r <= RESIDUAL_TOL for r in _largest(unbalance).values())
         return AssemblyResult(stays, {b: unbalance[b] for b in free}, {b: displacement[b] for b in free})
 
-    def _solve_touching(self, free: list, rows: tuple, helps, start) -> tuple[dict, dict]:
-        """(residuals, displacements) of free blocks that touch one another, or one block, over their contact rows."""
+    def _solve_touching(self, free: list, rows: tuple, extra: np.ndarray, x0: np.ndarray | None) -> tuple[dict, dict]:
+        """(residuals, displacements) of free blocks that touch one another, or one block, over their contact rows.
+
+        extra: their help, stacked; x0: a stacked displacement to search from first (or None).
+        """
         idx = {b: k for k, b in enumerate(free)}
         P = self.pts
-        extra = _stacked(helps, free) if helps else np.zeros(6 * len(free))
         if not rows:  # touching nothing: it falls with its weight unbalanced, less any help
             fall = np.array([0.0, 0.0, -1.0, 0.0, 0.0, 0.0])
             return {b: fall + extra[6 * k:6 * k + 6] for k, b in enumerate(free)}, {b: np.zeros(6) for b in free}
@@ -335,8 +339,8 @@ class Assembly:
         settle = np.zeros(nv)
         settle[2::6] = -1.0
         starts = [np.zeros(nv), settle]
-        if start:
-            starts.insert(0, _stacked(start, free))
+        if x0 is not None:
+            starts.insert(0, x0)
         for x0 in starts:
             with _BLAS.limit(limits=1, user_api="blas"):
                 x, fun = _levenberg_marquardt(residual, jacobian, x0)

@@ -44,6 +44,13 @@ class World:
         self.model.geom_contype[:] = 1
         self.model.geom_conaffinity[:] = 1
 
+    def only_removed(self, ids) -> None:
+        """Contacts for every block but ids (after restore: a data snapshot does not hold the model's contact flags)."""
+        self.restore_contacts()
+        for block_id in ids:
+            self.model.geom_contype[self.geom[block_id]] = 0
+            self.model.geom_conaffinity[self.geom[block_id]] = 0
+
     def pose(self, block_id: str) -> tuple[np.ndarray, np.ndarray]:
         """(position (3,), quaternion wxyz (4,)) of a free block."""
         a = self.qadr[block_id]

@@ -24,9 +24,9 @@ def ensure_pile(folder: str, n: int, seed: int) -> str:
 
 
 def _one(args):
-    folder, n, seed, models = args
+    folder, n, seed, models, plans = args
     path = ensure_pile(folder, n, seed)
-    doc = validate_scene(load_scene(path), models=models, plan=True, plan_models=PLAN_MODELS, th=Thresholds())
+    doc = validate_scene(load_scene(path), models=models, plan=True, plan_models=plans, th=Thresholds())
     row = {"scene": os.path.basename(path), "blocks": n, "pairs": doc["pairs"], "unstable": len(doc["unstable"])}
     for m, c in doc["models"].items():
         row.update({f"{m}_tp": c["tp"], f"{m}_fp": c["fp"], f"{m}_fn": c["fn"], f"{m}_tn": c["tn"]})
@@ -49,14 +49,16 @@ def _replay_counts(key: str, replayed: dict) -> dict:
     return counts
 
 
-# physics.validate.PlanVariant labels
+# physics.validate.PlanVariant labels: the plans the agreement benchmark replays by default
 PLAN_MODELS = ("paper", "elastic", "elastic-sets3", "elastic-sets3-margin0.3", "elastic-sets3-margin0.3-pilecheck")
 
 
-def agreement(folder: str, count: int = 100, sizes=(6, 30), seed: int = 0, models=("paper", "cone", "elastic"), jobs: int = 1, progress=None):
-    """Rows per pile and the totals: micro-averaged precision, recall, F1; blocks moved by plans."""
+def agreement(folder: str, count: int = 100, sizes=(6, 30), seed: int = 0, models=("paper", "cone", "elastic"), jobs: int = 1,
+              progress=None, plans=PLAN_MODELS):
+    """Rows per pile and the totals: micro-averaged precision, recall, F1; blocks moved by plans (PlanVariant labels)."""
     lo, hi = sizes
-    tasks = [(folder, lo + (i * 7) % (hi - lo + 1), seed + i, models) for i in range(count)]
+    plans = tuple(plans)
+    tasks = [(folder, lo + (i * 7) % (hi - lo + 1), seed + i, models, plans) for i in range(count)]
     os.makedirs(folder, exist_ok=True)
     if jobs > 1:
         with ProcessPoolExecutor(max_workers=jobs) as pool:
@@ -78,9 +80,9 @@ def agreement(folder: str, count: int = 100, sizes=(6, 30), seed: int = 0, model
         p = tp / (tp + fp) if tp + fp else 1.0
         rc = tp / (tp + fn) if tp + fn else 1.0
         totals[m] = {"tp": tp, "fp": fp, "fn": fn, "precision": p, "recall": rc, "f1": 2 * p * rc / (p + rc) if p + rc else 0.0}
-    for m in PLAN_MODELS:
+    for m in plans:
         totals[f"plan_{m}_no_safe_sequence"] = sum(1 for r in rows if r[f"plan_{m}_status"] != "solved")
-    for k in [f"plan_{m}" for m in PLAN_MODELS] + ["topdown", "left_alone"]:
+    for k in [f"plan_{m}" for m in plans] + ["topdown", "left_alone"]:
         totals[f"{k}_moved"] = sum(r[f"{k}_moved"] for r in rows)
         totals[f"{k}_scenes_moved"] = sum(1 for r in rows if r[f"{k}_moved"])
         totals[f"{k}_disturbing"] = sum(r[f"{k}_disturbing"] for r in rows)
@@ -90,4 +92,5 @@ def agreement(folder: str, count: int = 100, sizes=(6, 30), seed: int = 0, model
             totals[f"{k}_disturbing_taken"] = sum(r[f"{k}_disturbing_taken"] for r in rows)
             totals[f"{k}_scenes_disturbed_taken"] = sum(1 for r in rows if r[f"{k}_disturbing_taken"])
     totals["scenes"] = len(rows)
+    totals["plans"] = plans
     return rows, totals, [d for _, d in results]

@@ -214,35 +214,39 @@ def top_down_order(scene: Scene) -> tuple[str, ...]:
 
 @dataclass(frozen=True)
 class PlanVariant:
-    """The relations a plan comes from (a model, its largest support sets, its friction margin), and whether it is pile-checked.
+    """The relations a plan comes from (a model, its largest support sets, its friction margin), and its removal checks.
 
-    Labelled "elastic", "elastic-sets3", "elastic-sets3-margin0.3", "elastic-sets3-margin0.3-pilecheck".
+    Labelled "elastic", "elastic-sets3", "elastic-sets3-margin0.3", "elastic-sets3-margin0.3-pilecheck",
+    "elastic-sets3-margin0.3-pilecheck-physicscheck".
     """
 
     model: str
     support_sets: int = 1
     friction_margin: float = 0.0
     pile_check: bool = False
+    physics_check: bool = False
 
     @classmethod
     def parse(cls, label: str) -> "PlanVariant":
         model, *parts = label.split("-")
-        k, margin, check = 1, 0.0, False
+        k, margin, check, physics = 1, 0.0, False, False
         for part in parts:
             if part == "pilecheck":
                 check = True
+            elif part == "physicscheck":
+                physics = True
             elif part.startswith("sets"):
                 k = int(part[4:])
             elif part.startswith("margin"):
                 margin = float(part[6:])
             else:
                 raise ValueError(f"unknown plan variant {label!r}")
-        return cls(model, k, margin, check)
+        return cls(model, k, margin, check, physics)
 
     @property
     def label(self) -> str:
         return (self.model + (f"-sets{self.support_sets}" if self.support_sets > 1 else "")
-                + (f"-margin{self.friction_margin:g}" if self.friction_margin else "") + ("-pilecheck" if self.pile_check else ""))
+                + (f"-margin{self.friction_margin:g}" if self.friction_margin else "") + ("-pilecheck" if self.pile_check else "") + ("-physicscheck" if self.physics_check else ""))
 
     def describe(self) -> str:
         """'elastic relations, support sets of up to 3, friction margin 0.3'"""
@@ -253,6 +257,8 @@ class PlanVariant:
             parts.append(f"friction margin {self.friction_margin:g}")
         if self.pile_check:
             parts.append("pile check")
+        if self.physics_check:
+            parts.append("physics check")
         return ", ".join(parts)
 
 
@@ -309,9 +315,9 @@ def validate_scene(scene: Scene, *, models=("paper", "cone", "elastic"), plan: b
         t3 = time.perf_counter()
         doc["plans"] = {}
         for label, v in planned.items():
-            p, check = plan_of(relations(v), pile_check=v.pile_check)
+            p, checks = plan_of(relations(v), pile_check=v.pile_check, physics_check=v.physics_check)
             doc["plans"][label] = {"status": p.status, "order": list(p.plan), **replay(scene, p.plan, th).as_dict()}
-            if check is not None:
+            if checks:
                 doc["plans"][label]["refused"] = list(p.refused)
         naive = top_down_order(scene)
         doc["top_down"] = {"order": list(naive), **replay(scene, naive, th).as_dict()}

@@ -24,7 +24,7 @@ from relscene.analysis import friction_margin_ok
 from relscene.files import write_atomic
 from solvers.supp import MODELS, default_jobs
 
-BATCH_KEYS = ("scenes", "model", "mu_max", "friction_margin", "support_sets", "pile_check", "planner", "encoding", "goal")
+BATCH_KEYS = ("scenes", "model", "mu_max", "friction_margin", "support_sets", "pile_check", "physics_check", "planner", "encoding", "goal")
 COLUMNS = (
     "scene", "blocks", "face-on-face", "edge-on-face", "vertex-on-face", "edge-cross-edge",
     "act", "supp", "inconsistent", "status", "plan_length", "analysis_s", "plan_s", "message",
@@ -41,10 +41,12 @@ class BatchOptions:
     support_sets: int = 1
     friction_margin: float = 0.0
     pile_check: bool = False
+    physics_check: bool = False
 
     def as_dict(self) -> dict:
         return {"model": self.model, "mu_max": self.mu_max, "friction_margin": self.friction_margin,
-                "support_sets": self.support_sets, "pile_check": self.pile_check, "planner": self.planner,
+                "support_sets": self.support_sets, "pile_check": self.pile_check, "physics_check": self.physics_check,
+                "planner": self.planner,
                 "encoding": self.encoding, "goal": list(self.goal)}
 
 
@@ -87,9 +89,10 @@ def read_batch(path: str) -> Batch:
     support_sets = data.get("support_sets", 1)
     if not isinstance(support_sets, int) or isinstance(support_sets, bool) or support_sets < 1:
         c.fail("support_sets", f"expected a whole number >= 1, got {support_sets!r}")
-    pile_check = data.get("pile_check", False)
-    if not isinstance(pile_check, bool):
-        c.fail("pile_check", f"expected true or false, got {pile_check!r}")
+    pile_check, physics_check = (data.get(key, False) for key in ("pile_check", "physics_check"))
+    for key, value in (("pile_check", pile_check), ("physics_check", physics_check)):
+        if not isinstance(value, bool):
+            c.fail(key, f"expected true or false, got {value!r}")
     planner = data.get("planner")
     if planner is not None:
         from pddl.planners import installed_planners
@@ -104,7 +107,8 @@ def read_batch(path: str) -> Batch:
     goal = data.get("goal", [])
     if not isinstance(goal, list) or not all(isinstance(g, (str, int)) and not isinstance(g, bool) for g in goal):
         c.fail("goal", f"expected a list of block ids, got {goal!r}")
-    options = BatchOptions(model, mu_max, planner, tuple(str(g) for g in goal), encoding, support_sets, margin, pile_check)
+    options = BatchOptions(model, mu_max, planner, tuple(str(g) for g in goal), encoding, support_sets, margin, pile_check,
+                           physics_check)
     return _checked(Batch(tuple(scenes), options), path)
 
 
@@ -183,8 +187,8 @@ def process_scene(scene_path: str, out_root: str, options: BatchOptions) -> dict
                     friction_margin=options.friction_margin)
         task = task_of(a, options.goal)
         files = export_files(a, task)
-        plan, check = plan_of(a, options.goal, options.planner, options.encoding, options.pile_check)
-        plan_doc = {**plan_document(a, plan, check), "batch": stamp}
+        plan, checks = plan_of(a, options.goal, options.planner, options.encoding, options.pile_check, options.physics_check)
+        plan_doc = {**plan_document(a, plan, checks), "batch": stamp}
     except (RelsceneError, Exception) as exc:  # a bad scene never stops the batch
         kind = "bad-input" if isinstance(exc, SceneError) else "planner-failed" if isinstance(exc, PlannerError) else "error"
         message = str(exc) if isinstance(exc, RelsceneError) else f"{scene_path}: {type(exc).__name__}: {exc}"

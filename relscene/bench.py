@@ -124,7 +124,7 @@ def totals_text(totals: dict) -> str:
         lines.append(f"| {label} | {removals} | {totals[f'{k}_disturbing']} | {totals[f'{k}_scenes_disturbed']} | "
                      f"{taken} | {taken_piles} | {totals[f'{k}_moved']} | {totals[f'{k}_scenes_moved']} | {unsafe} |")
 
-    for m in PLAN_MODELS:
+    for m in totals.get("plans", PLAN_MODELS):
         if f"plan_{m}_moved" in totals:
             row(f"planned ({PlanVariant.parse(m).describe()})", f"plan_{m}", totals[f"plan_{m}_no_safe_sequence"])
     row("top-down (highest first)", "topdown")

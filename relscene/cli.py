@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import sys
 
@@ -40,6 +41,20 @@ def _number_arg(kind, ok, expected: str):
 _positive_int = _number_arg(int, lambda v: v >= 1, "a positive integer")
 _positive_float = _number_arg(float, lambda v: 0 < v < float("inf"), "a positive number")
 _margin = _number_arg(float, friction_margin_ok, "a number in [0, 1)")
+
+
+def _plan_variant(text: str) -> str:
+    """An argparse type: a plan variant's label (physics.validate.PlanVariant), written the canonical way."""
+    from physics.validate import PlanVariant
+
+    try:
+        variant = PlanVariant.parse(text)
+    except ValueError:
+        variant = None
+    if variant is None or variant.model not in MODELS or variant.support_sets < 1 or not friction_margin_ok(variant.friction_margin):
+        raise argparse.ArgumentTypeError(f"expected model[-setsK][-marginM][-pilecheck][-physicscheck] "
+                                         f"with model one of {', '.join(MODELS)}, got {text!r}")
+    return variant.label
 
 
 def _add_model_options(p: argparse.ArgumentParser) -> None:
@@ -102,10 +117,13 @@ def cmd_export(args) -> int:
 EXIT_NO_SAFE_SEQUENCE = 3
 
 
-def _add_pile_check(p: argparse.ArgumentParser) -> None:
+def _add_checks(p: argparse.ArgumentParser) -> None:
     p.add_argument("--pile-check", action="store_true",
                    help="also check each removal with every present block free at once (compliant multi-body model); "
                         "refused removals wait, and the order stops where every one left is refused")
+    p.add_argument("--physics-check", action="store_true",
+                   help="also simulate each removal in MuJoCo with every present block free, and refuse it if a block "
+                        "moves by 1 cm or 5 deg within a second (physics in the loop; slower)")
 
 
 def cmd_plan(args) -> int:
@@ -113,8 +131,8 @@ def cmd_plan(args) -> int:
     from relscene.report import dumps
 
     a = _analysis(args)
-    plan, check = plan_of(a, args.goal or (), args.planner, args.encoding, args.pile_check)
-    doc = plan_document(a, plan, check)
+    plan, checks = plan_of(a, args.goal or (), args.planner, args.encoding, args.pile_check, args.physics_check)
+    doc = plan_document(a, plan, checks)
     if args.json:
         text = dumps(doc)
     else:
@@ -126,11 +144,17 @@ def cmd_plan(args) -> int:
             if plan.blocked:
                 lines.append("cannot be removed safely: " + ", ".join(plan.blocked))
             if plan.refused:
-                lines.append("refused by the pile check: " + ", ".join(plan.refused))
-        if check is not None:
-            lines.append(f"pile check: removals refused on the way: {check.refusals}"
+                lines.append("refused by the removal checks: " + ", ".join(plan.refused))
+        if checks.pile is not None:
+            pile = checks.pile
+            lines.append(f"pile check: removals refused on the way: {pile.refusals}"
                          + ("; helped as observed (the model cannot balance them; share of the weight): "
-                            + ", ".join(f"{b} {h:.3f}" for b, h in check.helped.items()) if check.helped else ""))
+                            + ", ".join(f"{b} {h:.3f}" for b, h in pile.helped.items()) if pile.helped else ""))
+        if checks.physics is not None:
+            physics = checks.physics
+            lines.append(f"physics check: removals refused on the way: {physics.refusals} of {physics.trials} simulated"
+                         + ("; last refusal of each moved: " + "; ".join(f"{b}: {', '.join(m)}" for b, m in physics.as_dict()["moved_by"].items())
+                            if physics.moved_by else ""))
         text = "\n".join(lines) + "\n"
     _emit(text, args.output)
     return 0 if plan.status == "solved" else EXIT_NO_SAFE_SEQUENCE
@@ -212,7 +236,7 @@ def cmd_validate(args) -> int:
         from dataclasses import replace
 
         scene = replace(scene, mu_max=args.mu_max)
-    variant = PlanVariant(args.model, args.support_sets, args.friction_margin, args.pile_check)
+    variant = PlanVariant(args.model, args.support_sets, args.friction_margin, args.pile_check, args.physics_check)
     doc = validate_scene(scene, plan=args.plan, plan_models=(variant.label,), jobs=args.jobs, friction_margin=args.friction_margin)
     if args.json:
         text = dumps(doc)
@@ -265,7 +289,7 @@ def cmd_show(args) -> int:
         if args.plan:
             from relscene.planning import plan_of
 
-            order = plan_of(a, pile_check=args.pile_check)[0].plan
+            order = plan_of(a, pile_check=args.pile_check, physics_check=args.physics_check)[0].plan
         draw_scene(a, args.output, order)
     return 0
 
@@ -288,11 +312,13 @@ def cmd_bench(args) -> int:
         print(f"wrote {os.path.join(out, 'fig6.csv')} and {os.path.join(out, 'fig6.png')} ({len(rows)} configurations)")
         return 0
     elif args.what == "agreement":
-        from physics.study import agreement
+        from physics.study import PLAN_MODELS, agreement
 
         out = args.output or "agreement"
-        rows, totals, _ = agreement(os.path.join(out, "scenes"), count=args.configs or 100, seed=args.seed, jobs=args.jobs or 1)
+        rows, totals, docs = agreement(os.path.join(out, "scenes"), count=args.configs or 100, seed=args.seed, jobs=args.jobs or 1,
+                                       plans=args.plans or PLAN_MODELS)
         text = bench.table(rows) + "\n" + bench.totals_text(totals)
+        write_atomic(os.path.join(out, "piles.jsonl"), "".join(json.dumps(d, sort_keys=True) + "\n" for d in docs))
         write_atomic(os.path.join(out, "agreement.txt"), text)
         sys.stdout.write(text)
         return 0
@@ -335,7 +361,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true", help="print the plan JSON document")
     p.add_argument("-o", "--output", help="write to this file instead of standard output")
     _add_model_options(p)
-    _add_pile_check(p)
+    _add_checks(p)
     p.set_defaults(func=cmd_plan)
 
     p = sub.add_parser("batch", help="analyse, export and plan many scenes")
@@ -362,7 +388,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--model", choices=MODELS, default="paper", help="relations the replayed plan comes from")
     _add_support_sets(p)
     _add_friction_margin(p)
-    _add_pile_check(p)
+    _add_checks(p)
     p.add_argument("--json", action="store_true")
     p.add_argument("--mu-max", type=_positive_float, help="friction in the analysis and the simulation")
     p.add_argument("--jobs", type=_positive_int, default=1)
@@ -375,7 +401,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--plan", action="store_true", help="number the blocks by unloading order")
     p.add_argument("--graph", action="store_true", help="draw the ACT/SUPP relation graph instead")
     _add_model_options(p)
-    _add_pile_check(p)
+    _add_checks(p)
     p.set_defaults(func=cmd_show)
 
     p = sub.add_parser("bench", help="benchmarks: contacts, supp, plan; fig6 and agreement (MuJoCo piles)")
@@ -387,6 +413,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=0, help="agreement: seed of the first pile (default 0; pile i has seed + i)")
     p.add_argument("--jobs", type=_positive_int)
     p.add_argument("--support-sets", type=_positive_int, default=1, metavar="K", help="supp, plan: also find (and plan with) support sets of up to K")
+    p.add_argument("--plans", type=_plan_variant, nargs="+", metavar="LABEL",
+                   help="agreement: the plans to replay, as model[-setsK][-marginM][-pilecheck][-physicscheck] "
+                        "(default: paper, elastic, elastic-sets3, elastic-sets3-margin0.3, elastic-sets3-margin0.3-pilecheck)")
     p.add_argument("-o", "--output", help="output file; fig6 and agreement: output folder")
     p.set_defaults(func=cmd_bench)
     return parser

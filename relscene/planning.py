@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 import time
+from dataclasses import dataclass
 
 from pddl.names import pddl_names
 from pddl.task import UnloadingTask
@@ -69,28 +70,58 @@ class PileCheck:
         return stays
 
 
-def plan_of(a: Analysis, goal=(), planner: str | None = None, encoding: str = "grounded", pile_check: bool = False):
-    """The unloading plan of an analysis, and its PileCheck when pile_check (else None)."""
+@dataclass
+class RemovalChecks:
+    """The removal checks a plan is made with, each None unless asked for; called as one check, the pile's first.
+
+    pile: the compliant model of every present block at once (PileCheck);
+    physics: the removal simulated in MuJoCo (physics.check.PhysicsCheck),
+    asked only about removals the pile check accepts.
+    """
+
+    pile: PileCheck | None = None
+    physics: object | None = None
+
+    def __bool__(self) -> bool:
+        return self.pile is not None or self.physics is not None
+
+    def __call__(self, present, block: str) -> bool:
+        return all(check(present, block) for check in (self.pile, self.physics) if check is not None)
+
+
+def plan_of(a: Analysis, goal=(), planner: str | None = None, encoding: str = "grounded", pile_check: bool = False,
+            physics_check: bool = False) -> tuple:
+    """(the unloading plan of an analysis, its RemovalChecks)."""
     from dataclasses import replace
 
     from pddl.unloading import plan_unloading
 
     task = task_of(a, goal)
-    if not pile_check:
-        return plan_unloading(task, planner, encoding), None
-    t0 = time.perf_counter()
-    check = PileCheck(a)
-    observed_s = time.perf_counter() - t0
-    plan = plan_unloading(task, planner, encoding, accept=check)
-    return replace(plan, time_s={**plan.time_s, "observed_s": observed_s}), check
+    if not (pile_check or physics_check):
+        return plan_unloading(task, planner, encoding), RemovalChecks()
+    times = {}
+    checks = RemovalChecks()
+    if pile_check:
+        t0 = time.perf_counter()
+        checks.pile = PileCheck(a)
+        times["observed_s"] = time.perf_counter() - t0
+    if physics_check:
+        from physics.check import PhysicsCheck
+
+        checks.physics = PhysicsCheck(a.scene)
+    plan = plan_unloading(task, planner, encoding, accept=checks)
+    if physics_check:
+        times["physics_check_s"] = checks.physics.wall_s
+    return replace(plan, time_s={**plan.time_s, **times}), checks
 
 
 def names_of(task: UnloadingTask) -> dict[str, str]:
     return pddl_names(task.blocks)
 
 
-def plan_document(a: Analysis, plan, check: PileCheck | None = None) -> dict:
-    """The plan JSON document; with a pile check, whom it helped and what it refused."""
+def plan_document(a: Analysis, plan, checks: RemovalChecks | None = None) -> dict:
+    """The plan JSON document; with removal checks, what they refused, and per check what it did."""
+    checks = checks or RemovalChecks()
     doc = {
         "scene": a.scene.name,
         "status": plan.status,
@@ -103,9 +134,12 @@ def plan_document(a: Analysis, plan, check: PileCheck | None = None) -> dict:
     if plan.status != "solved":
         doc["blocked"] = list(plan.blocked)
         doc["cycles"] = [list(c) for c in plan.cycles]
-    if check is not None:
-        doc["pile_check"] = {"helped": {b: round(h, 4) for b, h in check.helped.items()}, "refused": list(plan.refused),
-                             "refusals": check.refusals}
+    if checks:
+        doc["refused"] = list(plan.refused)
+    if checks.pile is not None:
+        doc["pile_check"] = {"helped": {b: round(h, 4) for b, h in checks.pile.helped.items()}, "refusals": checks.pile.refusals}
+    if checks.physics is not None:
+        doc["physics_check"] = checks.physics.as_dict()
     timing = {k: round(v, 6) for k, v in a.timing.items()}
     timing.update({k: round(v, 6) for k, v in plan.time_s.items()})
     doc["time_s"] = timing

@@ -104,8 +104,9 @@ def test_pile_check_orders_the_board_first():
     a = analyze(load_scene(BOARD), model="elastic", jobs=1)
     assert a.supp.supp == (("Y", "X"),)  # pairwise SUPP sees nothing that needs Z
     plain, none = plan_of(a)
-    assert plain.plan == ("Z", "X", "Y") and none is None
-    checked, check = plan_of(a, pile_check=True)
+    assert plain.plan == ("Z", "X", "Y") and not none and none.pile is None and none.physics is None
+    checked, checks = plan_of(a, pile_check=True)
+    check = checks.pile
     assert checked.plan == ("X", "Z", "Y") and checked.status == "solved" and checked.validated
     assert checked.refused == () and check.helped == {} and check.refusals == 1  # Z, at the first step
 
@@ -127,14 +128,14 @@ def test_pile_check_with_a_goal_it_refuses(capsys):
     """--goal Z: the planner takes Z alone (nothing needs it), the check refuses it; nothing done, and said so."""
     assert main(["plan", str(BOARD), "--model", "elastic", "--pile-check", "--goal", "Z", "--json"]) == 3
     doc = json.loads(capsys.readouterr().out)
-    assert doc["plan"] == [] and doc["pile_check"]["refused"] == ["Z"] and doc["validated"] is True
+    assert doc["plan"] == [] and doc["refused"] == ["Z"] and doc["validated"] is True
 
 
 def test_plan_cli_with_the_pile_check(capsys):
     assert main(["plan", str(BOARD), "--model", "elastic", "--pile-check", "--json"]) == 0
     doc = json.loads(capsys.readouterr().out)
     assert doc["plan"] == ["X", "Z", "Y"]
-    assert doc["pile_check"] == {"helped": {}, "refused": [], "refusals": 1}
+    assert doc["refused"] == [] and doc["pile_check"] == {"helped": {}, "refusals": 1} and "physics_check" not in doc
     assert main(["plan", str(BOARD), "--model", "elastic", "--pile-check"]) == 0
     assert "order (first removed first): X, Z, Y\npile check: removals refused on the way: 1\n" in capsys.readouterr().out
     assert main(["plan", str(BOARD), "--model", "elastic"]) == 0
@@ -151,7 +152,8 @@ def test_the_help_a_crate_needs_on_a_ramp_steeper_than_its_friction():
     one to the other). SUPP(Z, X) still orders X first.
     """
     a = analyze(load_scene(EXAMPLES / "chocked-on-ramp.yaml"), model="elastic", jobs=1, friction_margin=0.3)
-    plan, check = plan_of(a, pile_check=True)
+    plan, checks = plan_of(a, pile_check=True)
+    check = checks.pile
     expected = math.sin(math.radians(20) - math.atan(0.35))
     assert check.helped == pytest.approx({"X": expected, "Z": expected}, abs=1e-4)
     assert plan.plan == ("X", "Z") and plan.status == "solved"
@@ -169,7 +171,8 @@ def test_help_as_observed_does_not_stand_in_for_a_removed_block():
     a = analyze(load_scene(BOARD), model="elastic", jobs=1, friction_margin=0.6)
     assert a.supp.supp == ()
     assert plan_of(a)[0].plan == ("Z", "Y", "X")
-    plan, check = plan_of(a, pile_check=True)
+    plan, checks = plan_of(a, pile_check=True)
+    check = checks.pile
     assert set(check.helped) == {"X", "Y", "Z"} and check.helped["X"] > 0.03
     assert plan.plan == ("X", "Z", "Y") and plan.status == "solved" and plan.refused == ()
     assert check.assembly.solve(["Y"], ["X", "Y"]).stays  # the board held where it is: taking Z looks safe

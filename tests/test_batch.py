@@ -167,6 +167,15 @@ def test_batch_pile_check_key(tmp_path, capsys):
         assert "batch.yaml: pile_check: expected true or false" in capsys.readouterr().err
 
 
+def test_batch_physics_check_key(tmp_path, capsys):
+    out = one_scene_batch(tmp_path, "board-on-light-box.yaml", "board", "model: elastic\nphysics_check: true\n")
+    plan = json.loads((out / "plan.json").read_text())
+    assert plan["plan"] == ["X", "Z", "Y"] and plan["physics_check"]["moved_by"] == {"Z": ["X", "Y"]} and "pile_check" not in plan
+    assert plan["batch"]["options"]["physics_check"] is True and plan["batch"]["options"]["pile_check"] is False
+    assert one_scene_batch(tmp_path / "bad", "board-on-light-box.yaml", "board", "physics_check: 1\n") is None
+    assert "batch.yaml: physics_check: expected true or false, got 1" in capsys.readouterr().err
+
+
 def test_batch_friction_margin_key(tmp_path, capsys):
     out = one_scene_batch(tmp_path, "chocked-on-ramp.yaml", "ramp", "friction_margin: 0.3\n")
     assert json.loads((out / "relations.json").read_text())["supp"] == [["Z", "X"]]

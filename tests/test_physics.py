@@ -207,6 +207,9 @@ def test_bench_agreement_counts_add_up(tmp_path, capsys):
     from physics.study import agreement
 
     rows, totals, docs = agreement(str(tmp_path / "scenes"), count=2, seed=5)  # reuses the piles
+    kept = [json.loads(line) for line in (tmp_path / "piles.jsonl").read_text().splitlines()]
+    assert [d["scene"] for d in kept] == ["pile-6-5", "pile-13-6"]
+    assert [d["plans"] for d in kept] == [d["plans"] for d in docs]  # each pile's orders and what their replays moved
     for m in ("paper", "cone", "elastic"):
         positives = sum(len(d["physics_supp"]) for d in docs)
         assert totals[m]["tp"] + totals[m]["fn"] == positives

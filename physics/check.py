@@ -1,0 +1,95 @@
+"""Physics in the loop: a removal check that takes the block out of a simulated pile.
+
+The relations, and the pile check over them, are models; a removal they
+allow can still move a block in MuJoCo (README, "Agreement with physics").
+A cell that has the simulator can ask it before each removal: PhysicsCheck
+keeps a MuJoCo world of the scene with every movable block free, in the state
+the removals so far have left it in, exactly as a replay (physics.validate)
+carries them out, one simulated second per removal. A candidate removal is
+simulated for that second from the current state; it is refused when some
+present block moves by the replay's thresholds (1 cm or 5 deg) within it, or
+still moves faster than 1 cm per second at its end (it would pass the
+threshold within the next second); a refused removal is undone (the state
+restored), an accepted one becomes the state the next question starts from.
+
+So the plan's replay in the same simulator disturbs nothing by construction:
+what this buys is the answer to a different question, how many blocks an
+order can take without moving any, and at what price in simulation. MuJoCo
+is deterministic and restoring its data is exact, so the check's accepted
+seconds are bit for bit the replay's.
+
+Called as accept(present, block) by pddl.unloading.plan_unloading, which
+asks for removals in order and takes the first one accepted.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from physics.mjcf import specs_of
+from physics.sim import World
+from physics.validate import Thresholds
+from relations.scene import Scene, id_key
+
+
+class PhysicsCheck:
+    """accept(present, block): can block go from the simulated pile of present without moving another block?"""
+
+    def __init__(self, scene: Scene, th: Thresholds = Thresholds()):
+        self.th = th
+        self.world = World(specs_of(scene), scene.ground_z, scene.mu_max)
+        self.movable = tuple(scene.movable_ids)
+        self.removed: frozenset[str] = frozenset()  # what the world's current state has taken out
+        self._states = {self.removed: self.world.snapshot()}  # removed set -> state after its removals
+        self.refusals = 0
+        self.trials = 0
+        self.simulated_s = 0.0
+        self.wall_s = 0.0
+        self.moved_by: dict[str, tuple[str, ...]] = {}  # refused block -> what its last trial moved
+
+    def __call__(self, present, block: str) -> bool:
+        t0 = time.perf_counter()
+        removed = frozenset(self.movable) - frozenset(present)
+        if block in removed or block not in self.movable:
+            raise ValueError(f"block {block!r} is not a present movable block")
+        self._go_to(removed)
+        others = [b for b in self.movable if b not in removed and b != block]
+        before = self.world.poses(others)
+        self.world.remove(block)
+        self.world.step(self.th.replay_step_s)
+        motion = self.world.moved(before, others)
+        speed = self._speeds(others)
+        moved = tuple(sorted((b for b in others if self.th.exceeded(motion[b])
+                              or speed[b] > self.th.move_m / self.th.replay_step_s), key=id_key))
+        self.trials += 1
+        self.simulated_s += self.th.replay_step_s
+        if moved:
+            self.refusals += 1
+            self.moved_by[block] = moved
+            self._go_to(removed, force=True)
+        else:
+            self.removed = removed | {block}
+            self._states[self.removed] = self.world.snapshot()
+        self.wall_s += time.perf_counter() - t0
+        return not moved
+
+    def _go_to(self, removed: frozenset, force: bool = False) -> None:
+        """Put the world in the state after the removals of removed (one the check accepted)."""
+        if removed == self.removed and not force:
+            return
+        if removed not in self._states:
+            raise ValueError("removals must be asked in the order they are carried out")
+        self.world.restore(self._states[removed])
+        self.world.only_removed(removed)
+        self.removed = removed
+
+    def _speeds(self, ids) -> dict[str, float]:
+        """Linear speed (m/s) of each block's centre now."""
+        qvel = self.world.data.qvel
+        return {b: float(np.linalg.norm(qvel[self.world.vadr[b]:self.world.vadr[b] + 3])) for b in ids}
+
+    def as_dict(self) -> dict:
+        return {"refusals": self.refusals, "trials": self.trials, "simulated_s": round(self.simulated_s, 3),
+                "moved_by": {b: list(m) for b, m in sorted(self.moved_by.items(), key=lambda kv: id_key(kv[0]))}}

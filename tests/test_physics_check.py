@@ -1,0 +1,116 @@
+"""Physics in the loop: the MuJoCo removal check, alone and with the pile check, and its plans replayed."""
+
+import json
+
+import numpy as np
+import pytest
+
+from conftest import EXAMPLES
+from physics.check import PhysicsCheck
+from physics.validate import PlanVariant, replay
+from relations.loader import load_scene
+from relscene.analysis import analyze
+from relscene.cli import main
+from relscene.planning import plan_of
+
+BOARD = EXAMPLES / "board-on-light-box.yaml"
+
+
+def test_taking_the_bottom_of_a_stack_is_refused_and_undone():
+    """stack: 0 under 1 under 2. Taking 0 drops both; the refused trial leaves the world exactly as it was."""
+    sc = load_scene(EXAMPLES / "stack.yaml")
+    check = PhysicsCheck(sc)
+    everything = frozenset(b.id for b in sc.all_blocks())
+    rest = check.world.poses()
+    assert not check(everything, "0")
+    assert check.moved_by == {"0": ("1", "2")}
+    now = check.world.poses()
+    assert all(np.array_equal(now[b][0], rest[b][0]) and np.array_equal(now[b][1], rest[b][1]) for b in rest)
+    assert list(check.world.model.geom_contype) == [1] * len(check.world.model.geom_contype)  # 0 is back in the pile
+    assert check(everything, "2") and check(everything - {"2"}, "1") and check(everything - {"2", "1"}, "0")
+    assert (check.refusals, check.trials, check.simulated_s) == (1, 4, 4.0)
+
+
+def test_the_middle_goes_under_the_top_only_when_asked_for_in_order():
+    sc = load_scene(EXAMPLES / "stack.yaml")
+    check = PhysicsCheck(sc)
+    everything = frozenset(b.id for b in sc.all_blocks())
+    assert not check(everything, "1")  # the top drops onto the bottom
+    assert check.moved_by["1"] == ("2",)
+    with pytest.raises(ValueError, match="in the order"):
+        check(everything - {"2"}, "1")  # 2 was never taken out in this world
+    with pytest.raises(ValueError, match="not a present movable block"):
+        check(everything, "ground")
+
+
+def test_physics_check_finds_the_board_order_that_the_relations_miss():
+    """board-on-light-box: pairwise SUPP lets Z go first, and in MuJoCo that moves the board and the box.
+
+    The physics check refuses Z, takes X, then Z, then Y: the pile check's
+    order, found by simulating instead of by the model.
+    """
+    a = analyze(load_scene(BOARD), model="elastic", jobs=1)
+    assert plan_of(a)[0].plan == ("Z", "X", "Y")
+    plan, checks = plan_of(a, physics_check=True)
+    assert checks.pile is None and plan.plan == ("X", "Z", "Y") and plan.status == "solved" and plan.validated
+    assert checks.physics.moved_by == {"Z": ("X", "Y")} and checks.physics.refusals == 1
+    assert replay(a.scene, plan.plan).disturbing == ()  # the check's seconds are the replay's
+    both, checks = plan_of(a, pile_check=True, physics_check=True)
+    assert both.plan == ("X", "Z", "Y")
+    assert checks.pile.refusals == 1 and checks.physics.trials == 3  # the pile check refused Z before it was simulated
+
+
+def test_a_physics_checked_pile_replays_as_simulated(tmp_path):
+    """A generated pile: every accepted second is the replay's, so the replay disturbs nothing and ends where the check did."""
+    from physics.pile import pile_scene
+    from physics.sim import World
+    from physics.mjcf import specs_of
+    from relations.loader import dump_scene
+
+    path = tmp_path / "pile.yaml"
+    path.write_text(dump_scene(pile_scene(8, 5)))
+    sc = load_scene(path)
+    a = analyze(sc, model="elastic", jobs=1)
+    plan, checks = plan_of(a, physics_check=True)
+    assert plan.plan and replay(sc, plan.plan).disturbing == ()
+    world = World(specs_of(sc), sc.ground_z, sc.mu_max)
+    for gone in plan.plan:
+        world.remove(gone)
+        world.step(1.0)
+    left = [b for b in sc.movable_ids if b not in plan.plan]
+    mine, theirs = checks.physics.world.poses(left), world.poses(left)
+    assert all(np.array_equal(mine[b][0], theirs[b][0]) for b in left)
+
+
+def test_plan_cli_with_the_physics_check(capsys):
+    assert main(["plan", str(BOARD), "--model", "elastic", "--physics-check", "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["plan"] == ["X", "Z", "Y"] and doc["refused"] == [] and "pile_check" not in doc
+    assert doc["physics_check"] == {"refusals": 1, "trials": 4, "simulated_s": 4.0, "moved_by": {"Z": ["X", "Y"]}}
+    assert "physics_check_s" in doc["time_s"]
+    assert main(["plan", str(BOARD), "--model", "elastic", "--physics-check"]) == 0
+    assert ("physics check: removals refused on the way: 1 of 4 simulated; last refusal of each moved: Z: X, Y\n"
+            in capsys.readouterr().out)
+
+
+def test_plan_cli_says_what_the_physics_check_refused(capsys):
+    """--goal Z on the board: the planner takes Z alone, MuJoCo drops the board and the box, nothing is done, and said so."""
+    assert main(["plan", str(BOARD), "--model", "elastic", "--physics-check", "--goal", "Z", "--json"]) == 3
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["plan"] == [] and doc["refused"] == ["Z"] and doc["status"] == "no-safe-sequence"
+    assert doc["physics_check"]["moved_by"] == {"Z": ["X", "Y"]}
+    assert main(["plan", str(BOARD), "--model", "elastic", "--physics-check", "--goal", "Z"]) == 3
+    assert "refused by the removal checks: Z\n" in capsys.readouterr().out
+
+
+def test_plan_variant_with_the_physics_check():
+    v = PlanVariant.parse("elastic-sets3-margin0.3-pilecheck-physicscheck")
+    assert v == PlanVariant("elastic", 3, 0.3, True, True) and v.label == "elastic-sets3-margin0.3-pilecheck-physicscheck"
+    assert PlanVariant("paper", physics_check=True).describe() == "paper relations, physics check"
+
+
+def test_bench_refuses_an_unknown_plan_variant(capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(["bench", "agreement", "--plans", "elastic-bogus"])
+    assert exc.value.code == 2
+    assert "--plans: expected model[-setsK][-marginM][-pilecheck][-physicscheck]" in capsys.readouterr().err

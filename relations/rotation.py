@@ -59,3 +59,11 @@ def matrix_to_quat_wxyz(R: np.ndarray) -> np.ndarray:
     q = np.array(q)
     q /= np.linalg.norm(q)
     return q if q[0] >= 0 else -q
+
+
+def skew(r: np.ndarray) -> np.ndarray:
+    """Cross-product matrices: skew(r) @ v == cross(r, v); r of shape (3,) or (k, 3), result (3, 3) or (k, 3, 3)."""
+    r = np.asarray(r, dtype=float)
+    x, y, z = r[..., 0], r[..., 1], r[..., 2]
+    o = np.zeros_like(x)
+    return np.stack([np.stack([o, -z, y], -1), np.stack([z, o, -x], -1), np.stack([-y, x, o], -1)], -2)

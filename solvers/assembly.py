@@ -68,6 +68,7 @@ from scipy.linalg import cho_factor, cho_solve
 from threadpoolctl import ThreadpoolController
 
 from relations.contacts import Contact, plane_basis
+from relations.rotation import skew
 from relations.scene import Scene, id_key
 from solvers.conic import RESIDUAL_TOL
 
@@ -199,13 +200,6 @@ def _levenberg_marquardt(residual, jacobian, x, max_iter: int = 300, stall: int 
     return x, r
 
 
-def _skew(r: np.ndarray) -> np.ndarray:
-    """(k, 3) -> (k, 3, 3) cross-product matrices."""
-    z = np.zeros(len(r))
-    return np.stack([np.stack([z, -r[:, 2], r[:, 1]], -1), np.stack([r[:, 2], z, -r[:, 0]], -1),
-                     np.stack([-r[:, 1], r[:, 0], z], -1)], 1)
-
-
 class Assembly:
     """A scene's blocks and contact points, for compliant equilibria of any free set of its blocks."""
 
@@ -270,7 +264,7 @@ class Assembly:
             centre = np.array([self.centre[free[k]] for k in ix[on]]).reshape(-1, 3)
             s = np.array([self.scale[free[k]] for k in ix[on]])
             A[on, :, :3] = np.eye(3)
-            A[on, :, 3:] = -_skew(q[on] - centre) / s[:, None, None]
+            A[on, :, 3:] = -skew(q[on] - centre) / s[:, None, None]
             return A
 
         Aa, Ab = side(ia), side(ib)

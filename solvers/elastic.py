@@ -48,14 +48,11 @@ import numpy as np
 
 from scipy.optimize import least_squares
 
+from relations.rotation import skew
 from solvers.conic import RESIDUAL_TOL, ConicResult, Status, _basis
 from solvers.problem import TargetProblem
 
 WEIGHT = np.array([0.0, 0.0, 1.0, 0.0, 0.0, 0.0])  # generalised force the contacts must supply
-
-
-def _skew(r: np.ndarray) -> np.ndarray:
-    return np.array([[0, -r[2], r[1]], [r[2], 0, -r[0]], [-r[1], r[0], 0]])
 
 
 class ElasticProgram:
@@ -70,7 +67,7 @@ class ElasticProgram:
             T = np.column_stack([e1, e2])
             for r, p0 in zip(g.r, g.preload):
                 # theta scaled by the target's size keeps the 6x6 systems well conditioned
-                J = np.hstack([np.eye(3), -_skew(r) * s])
+                J = np.hstack([np.eye(3), -skew(r) * s])
                 self.points.append((g.other, J, g.n, T, float(p0)))
 
     def solve(self, removed: frozenset[str] = frozenset()) -> ConicResult:

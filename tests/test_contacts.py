@@ -12,7 +12,7 @@ from relations.act import act_relations
 from relations.contacts import ContactType, contact
 from relations.cpsn import contact_network
 from relations.errors import SceneError
-from relations.rotation import rpy_to_matrix
+from relations.rotation import rpy_to_matrix, skew
 
 FACE, EDGE, VERTEX, CROSS = (ContactType.FACE_ON_FACE, ContactType.EDGE_ON_FACE, ContactType.VERTEX_ON_FACE, ContactType.EDGE_CROSS_EDGE)
 H2 = 0.2 * math.sqrt(2)
@@ -286,3 +286,13 @@ def test_overlap_of_a_vertex_and_of_a_gap(dz, depth):
     c = by_pair(sc)[("A", "B")]
     assert c.type == VERTEX
     assert c.overlap == pytest.approx([depth], abs=1e-9)
+
+
+_vec = st.tuples(*[st.floats(-10, 10)] * 3)
+
+
+@given(r=st.lists(_vec, min_size=1, max_size=4), v=_vec)
+def test_skew_is_the_cross_product_one_vector_or_many(r, v):
+    r = np.array(r)
+    assert np.allclose(skew(r) @ np.array(v), np.cross(r, v))
+    assert np.array_equal(skew(r[0]), skew(r)[0]) and skew(r[0]).shape == (3, 3)

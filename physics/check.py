@@ -7,7 +7,8 @@ keeps a MuJoCo world of the scene with every movable block free, in the state
 the removals so far have left it in, exactly as a replay (physics.validate)
 carries them out, one simulated second per removal. A candidate removal is
 simulated for that second from the current state; it is refused when some
-present block moves by the replay's thresholds (1 cm or 5 deg) within it, or
+present block moves by the replay's thresholds (1 cm or 5 deg) within it
+(the trial stops at the first tenth of a second in which one has), or
 still moves faster than 1 cm per second at its end (it would pass the
 threshold within the next second); a refused removal is undone (the state
 restored), an accepted one becomes the state the next question starts from.
@@ -32,6 +33,8 @@ from physics.mjcf import specs_of
 from physics.sim import World
 from physics.validate import Thresholds
 from relations.scene import Scene, id_key
+
+_CHUNKS = 10  # steps of a second are taken 50 at a time: the same steps as one call, so still bit for bit the replay's
 
 
 class PhysicsCheck:
@@ -58,13 +61,19 @@ class PhysicsCheck:
         others = [b for b in self.movable if b not in removed and b != block]
         before = self.world.poses(others)
         self.world.remove(block)
-        self.world.step(self.th.replay_step_s)
-        motion = self.world.moved(before, others)
-        speed = self._speeds(others)
-        moved = tuple(sorted((b for b in others if self.th.exceeded(motion[b])
-                              or speed[b] > self.th.move_m / self.th.replay_step_s), key=id_key))
+        moved = ()
+        for k in range(_CHUNKS):  # the replay's second in tenths: a refusal is seen as soon as a block passes
+            self.world.step(self.th.replay_step_s / _CHUNKS)
+            motion = self.world.moved(before, others)
+            moved = tuple(b for b in others if self.th.exceeded(motion[b]))
+            if moved:
+                break
+        if not moved:
+            speed = self._speeds(others)
+            moved = tuple(b for b in others if speed[b] > self.th.move_m / self.th.replay_step_s)
+        moved = tuple(sorted(moved, key=id_key))
         self.trials += 1
-        self.simulated_s += self.th.replay_step_s
+        self.simulated_s += self.th.replay_step_s * (k + 1) / _CHUNKS
         if moved:
             self.refusals += 1
             self.moved_by[block] = moved

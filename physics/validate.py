@@ -319,6 +319,8 @@ def validate_scene(scene: Scene, *, models=("paper", "cone", "elastic"), plan: b
             doc["plans"][label] = {"status": p.status, "order": list(p.plan), **replay(scene, p.plan, th).as_dict()}
             if checks:
                 doc["plans"][label]["refused"] = list(p.refused)
+            if checks.physics is not None:
+                doc["plans"][label]["physics_check"] = checks.physics.as_dict()
         naive = top_down_order(scene)
         doc["top_down"] = {"order": list(naive), **replay(scene, naive, th).as_dict()}
         alone = replay(scene, (), th, steps=len(naive)).as_dict()

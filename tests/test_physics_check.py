@@ -28,7 +28,8 @@ def test_taking_the_bottom_of_a_stack_is_refused_and_undone():
     assert all(np.array_equal(now[b][0], rest[b][0]) and np.array_equal(now[b][1], rest[b][1]) for b in rest)
     assert list(check.world.model.geom_contype) == [1] * len(check.world.model.geom_contype)  # 0 is back in the pile
     assert check(everything, "2") and check(everything - {"2"}, "1") and check(everything - {"2", "1"}, "0")
-    assert (check.refusals, check.trials, check.simulated_s) == (1, 4, 4.0)
+    # three accepted seconds, and the refused trial stopped after its first tenth (the blocks fall 5 cm in it)
+    assert (check.refusals, check.trials) == (1, 4) and check.simulated_s == pytest.approx(3.1)
 
 
 def test_the_middle_goes_under_the_top_only_when_asked_for_in_order():
@@ -86,7 +87,7 @@ def test_plan_cli_with_the_physics_check(capsys):
     assert main(["plan", str(BOARD), "--model", "elastic", "--physics-check", "--json"]) == 0
     doc = json.loads(capsys.readouterr().out)
     assert doc["plan"] == ["X", "Z", "Y"] and doc["refused"] == [] and "pile_check" not in doc
-    assert doc["physics_check"] == {"refusals": 1, "trials": 4, "simulated_s": 4.0, "moved_by": {"Z": ["X", "Y"]}}
+    assert doc["physics_check"] == {"refusals": 1, "trials": 4, "simulated_s": 3.1, "moved_by": {"Z": ["X", "Y"]}}
     assert "physics_check_s" in doc["time_s"]
     assert main(["plan", str(BOARD), "--model", "elastic", "--physics-check"]) == 0
     assert ("physics check: removals refused on the way: 1 of 4 simulated; last refusal of each moved: Z: X, Y\n"

@@ -5,11 +5,15 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 from pddl.names import pddl_names
 from pddl.task import UnloadingTask
 from relations.errors import SceneError
 from relscene.analysis import Analysis
+
+if TYPE_CHECKING:  # physics (MuJoCo) is imported only when a plan asks for its check
+    from physics.check import PhysicsCheck
 
 _SIDE_AXIS = {"+x": (0, 1.0), "-x": (0, -1.0), "+y": (1, 1.0), "-y": (1, -1.0)}
 
@@ -80,7 +84,7 @@ class RemovalChecks:
     """
 
     pile: PileCheck | None = None
-    physics: object | None = None
+    physics: PhysicsCheck | None = None
 
     def __bool__(self) -> bool:
         return self.pile is not None or self.physics is not None
@@ -97,10 +101,7 @@ def plan_of(a: Analysis, goal=(), planner: str | None = None, encoding: str = "g
     from pddl.unloading import plan_unloading
 
     task = task_of(a, goal)
-    if not (pile_check or physics_check):
-        return plan_unloading(task, planner, encoding), RemovalChecks()
-    times = {}
-    checks = RemovalChecks()
+    checks, times = RemovalChecks(), {}
     if pile_check:
         t0 = time.perf_counter()
         checks.pile = PileCheck(a)
@@ -109,7 +110,7 @@ def plan_of(a: Analysis, goal=(), planner: str | None = None, encoding: str = "g
         from physics.check import PhysicsCheck
 
         checks.physics = PhysicsCheck(a.scene)
-    plan = plan_unloading(task, planner, encoding, accept=checks)
+    plan = plan_unloading(task, planner, encoding, accept=checks if checks else None)
     if physics_check:
         times["physics_check_s"] = checks.physics.wall_s
     return replace(plan, time_s={**plan.time_s, **times}), checks

@@ -1,6 +1,7 @@
 """Physics in the loop: the MuJoCo removal check, alone and with the pile check, and its plans replayed."""
 
 import json
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -115,3 +116,31 @@ def test_bench_refuses_an_unknown_plan_variant(capsys):
         main(["bench", "agreement", "--plans", "elastic-bogus"])
     assert exc.value.code == 2
     assert "--plans: expected model[-setsK][-marginM][-pilecheck][-physicscheck]" in capsys.readouterr().err
+
+
+def _transfer():
+    import importlib.util
+
+    from conftest import ROOT
+
+    spec = importlib.util.spec_from_file_location("transfer", ROOT / "benchmarks" / "transfer.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_transfer_worlds_change_friction_or_masses_and_nothing_else():
+    transfer = _transfer()
+    sc = load_scene(EXAMPLES / "board-on-light-box.yaml")
+    sc = replace(sc, blocks=tuple(replace(b, mass=2.0) for b in sc.blocks))
+    lower = transfer.perturbed(sc, "friction0.9")
+    assert lower.mu_max == pytest.approx(0.9 * sc.mu_max) and [b.mass for b in lower.blocks] == [b.mass for b in sc.blocks]
+    heavier = transfer.perturbed(sc, "mass20")
+    factors = [h.mass / b.mass for h, b in zip(heavier.blocks, sc.blocks) if not b.static]
+    assert all(0.8 <= f <= 1.2 for f in factors) and len(set(factors)) == len(factors) and heavier.mu_max == sc.mu_max
+    assert [b.mass for b in transfer.perturbed(sc, "mass20").blocks] == [b.mass for b in heavier.blocks]  # seeded by the name
+
+
+def test_transfer_without_an_agreement_run_says_so(tmp_path, capsys):
+    assert _transfer().main([str(tmp_path)]) == 2
+    assert f"transfer: {tmp_path}/piles.jsonl: no such file" in capsys.readouterr().err

@@ -8,12 +8,14 @@ the removals so far have left it in, exactly as a replay (physics.validate)
 carries them out, one simulated second per removal. A candidate removal is
 simulated for that second from the current state; it is refused when some
 present block moves by the replay's thresholds (1 cm or 5 deg) within it
-(the trial stops at the first tenth of a second in which one has), or
-still moves faster than 1 cm per second at its end (it would pass the
-threshold within the next second); a refused removal is undone (the state
-restored), an accepted one becomes the state the next question starts from.
+(the trial stops at the first tenth of a second in which one has), still
+moves faster than 1 cm per second at its end (it would pass the threshold
+within the next second), or ends it that far from its pose in the scene
+(small shifts of several removals add up; the cell's picture of the pile
+would be out of date); a refused removal is undone (the state restored), an
+accepted one becomes the state the next question starts from.
 
-So the plan's replay in the same simulator disturbs nothing by construction:
+So the plan's replay in the same simulator moves no block by construction:
 what this buys is the answer to a different question, how many blocks an
 order can take without moving any, and at what price in simulation. MuJoCo
 is deterministic and restoring its data is exact, so the check's accepted
@@ -46,6 +48,7 @@ class PhysicsCheck:
         self.movable = tuple(scene.movable_ids)
         self.removed: frozenset[str] = frozenset()  # what the world's current state has taken out
         self._states = {self.removed: self.world.snapshot()}  # removed set -> state after its removals
+        self.start = self.world.poses(self.movable)  # the scene's poses: no block may end a trial that far from its own
         self.refusals = 0
         self.trials = 0
         self.simulated_s = 0.0
@@ -70,7 +73,8 @@ class PhysicsCheck:
                 break
         if not moved:
             speed = self._speeds(others)
-            moved = tuple(b for b in others if speed[b] > self.th.move_m / self.th.replay_step_s)
+            drift = self.world.moved(self.start, others)
+            moved = tuple(b for b in others if speed[b] > self.th.move_m / self.th.replay_step_s or self.th.exceeded(drift[b]))
         moved = tuple(sorted(moved, key=id_key))
         self.trials += 1
         self.simulated_s += self.th.replay_step_s * (k + 1) / _CHUNKS

@@ -45,6 +45,25 @@ def test_the_middle_goes_under_the_top_only_when_asked_for_in_order():
         check(everything, "ground")
 
 
+def test_a_block_that_ends_a_trial_far_from_its_scene_pose_refuses_the_removal():
+    """Small shifts add up: a trial is judged against the scene's poses too, not only the trial's start.
+
+    The stack's blocks do not move; the test says the scene had 0 two
+    centimetres aside (as if earlier removals had pushed it there a few
+    millimetres at a time), so taking 1 would leave 0 out of place.
+    """
+    sc = load_scene(EXAMPLES / "stack.yaml")
+    everything = frozenset(b.id for b in sc.all_blocks())
+    plain, shifted = PhysicsCheck(sc), PhysicsCheck(sc)
+    for check in (plain, shifted):
+        assert check(everything, "2")
+    p, q = shifted.start["0"]
+    shifted.start["0"] = (p + np.array([0.02, 0.0, 0.0]), q)
+    assert plain(everything - {"2"}, "1")
+    assert not shifted(everything - {"2"}, "1") and shifted.moved_by == {"1": ("0",)}
+    assert shifted.removed == frozenset({"2"})  # the refused trial is undone
+
+
 def test_physics_check_finds_the_board_order_that_the_relations_miss():
     """board-on-light-box: pairwise SUPP lets Z go first, and in MuJoCo that moves the board and the box.
 

@@ -315,7 +315,9 @@ def validate_scene(scene: Scene, *, models=("paper", "cone", "elastic"), plan: b
         t3 = time.perf_counter()
         doc["plans"] = {}
         for label, v in planned.items():
+            t4 = time.perf_counter()
             p, checks = plan_of(relations(v), pile_check=v.pile_check, physics_check=v.physics_check)
+            times[f"plan_{label}_s"] = round(time.perf_counter() - t4, 4)  # planning with its checks, not the replay
             doc["plans"][label] = {"status": p.status, "order": list(p.plan), **replay(scene, p.plan, th).as_dict()}
             if checks:
                 doc["plans"][label]["refused"] = list(p.refused)

@@ -128,6 +128,7 @@ def test_validate_cli_json(capsys):
     assert doc["top_down"]["removals"] == 3
     assert doc["top_down"]["disturbing"] == [{"step": 1, "removed": "A", "moved": ["B"], "still_to_remove": ["B"]}]
     assert doc["left_alone"] == {"seconds": 3.0, "moved": [], "disturbing": []}
+    assert set(doc["time_s"]) == {"analysis_s", "physics_s", "plan_paper_s", "replay_s"}  # every time, and only there
 
 
 def test_plan_variant_labels():

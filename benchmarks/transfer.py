@@ -33,10 +33,11 @@ from dataclasses import replace
 
 import numpy as np
 
-from physics.study import _replay_counts
-from physics.validate import PlanVariant, replay
-from relations.loader import load_scene
 from relscene.files import write_atomic
+from relscene.physics.validate import replay
+from relscene.relations.loader import load_scene
+from relscene.study import _replay_counts
+from relscene.validation import PlanVariant
 
 WORLDS = ("friction0.9", "mass20")
 
@@ -57,7 +58,7 @@ def _one(args) -> dict:
     orders = {f"plan_{label}": p["order"] for label, p in sorted(doc["plans"].items())}
     orders["topdown"] = doc["top_down"]["order"]
     row = {"scene": doc["scene"], "nominal": {}}
-    for key, order in orders.items():  # as the agreement run replayed them
+    for key in orders:  # as the agreement run replayed them
         replayed = doc["plans"][key[5:]] if key.startswith("plan_") else doc["top_down"]
         row["nominal"].update(_replay_counts(key, replayed))
     row["nominal"].update(_replay_counts("left_alone", doc["left_alone"]))
@@ -74,19 +75,29 @@ def _one(args) -> dict:
 
 
 def table(rows: list[dict], labels: list[str]) -> str:
-    lines = ["| order | world | removals | removals that moved a block | piles with one | moving a block the order still removes "
-             "| piles with one | blocks moved from the start |", "| --- | --- | ---: | ---: | ---: | ---: | ---: | ---: |"]
+    lines = [
+        "| order | world | removals | removals that moved a block | piles with one | moving a block the order still removes "
+        "| piles with one | blocks moved from the start |",
+        "| --- | --- | ---: | ---: | ---: | ---: | ---: | ---: |",
+    ]
     keys = [f"plan_{m}" for m in labels] + ["topdown", "left_alone"]
     names = [f"planned ({PlanVariant.parse(m).describe()})" for m in labels] + ["top-down (highest first)", "nothing removed (seconds)"]
-    for key, name in zip(keys, names):
+    for key, name in zip(keys, names, strict=True):
         for world in ("nominal",) + WORLDS:
             c = [r[world] for r in rows]
-            total = lambda k: sum(x.get(f"{key}_{k}", 0) for x in c)  # noqa: E731
-            piles = lambda k: sum(1 for x in c if x.get(f"{key}_{k}", 0))  # noqa: E731
+
+            def total(k, key=key, c=c):
+                return sum(x.get(f"{key}_{k}", 0) for x in c)
+
+            def piles(k, key=key, c=c):
+                return sum(1 for x in c if x.get(f"{key}_{k}", 0))
+
             removals = total("removals") if key != "left_alone" else "-"
             taken = (total("disturbing_taken"), piles("disturbing_taken")) if key != "left_alone" else ("-", "-")
-            lines.append(f"| {name} | {world} | {removals} | {total('disturbing')} | {piles('disturbing')} | {taken[0]} | {taken[1]} "
-                         f"| {total('moved')} |")
+            lines.append(
+                f"| {name} | {world} | {removals} | {total('disturbing')} | {piles('disturbing')} | {taken[0]} | {taken[1]} "
+                f"| {total('moved')} |"
+            )
     return "\n".join(lines) + "\n"
 
 

@@ -29,9 +29,9 @@ from unified_planning.shortcuts import (
     get_environment,
 )
 
-from pddl.names import pddl_names
-from pddl.task import UnloadingTask
-from relations.scene import id_key
+from relscene.pddl.names import pddl_names
+from relscene.pddl.task import UnloadingTask
+from relscene.relations.scene import id_key
 
 get_environment().credits_stream = None  # engines print banners otherwise
 DOMAIN_NAME = "safe-unloading"
@@ -103,7 +103,7 @@ def build_problem(task: UnloadingTask, names: dict[str, str] | None = None) -> P
     if task.sets:
         groups = [Object(n, UserType("group")) for n in group_names(task)]
         problem.add_objects(groups)
-        for g, (members, x) in zip(groups, task.sets):
+        for g, (members, x) in zip(groups, task.sets, strict=True):
             for z in members:
                 problem.set_initial_value(f["member"](objects[z], g), True)
             problem.set_initial_value(f["set-supports"](g, objects[x]), True)

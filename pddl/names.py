@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import re
 
-from relations.scene import GROUND_ID, id_key
+from relscene.relations.scene import GROUND_ID, id_key
 
 
 def pddl_names(ids) -> dict[str, str]:

@@ -12,8 +12,8 @@ from unified_planning.engines import CompilationKind, PlanGenerationResultStatus
 from unified_planning.plans import ActionInstance, SequentialPlan
 from unified_planning.shortcuts import MinimizeSequentialPlanLength, OneshotPlanner, PlanValidator, get_environment
 
-from pddl.model import GROUNDING_STEPS, compile_chain
-from relations.errors import PlannerError
+from relscene.pddl.model import GROUNDING_STEPS, compile_chain
+from relscene.relations.errors import PlannerError
 
 DEFAULT_PLANNER = "fast-downward"  # lama-first; takes the lifted domain (its translator makes axioms of the forall)
 DEFAULT_OPTIMAL_PLANNER = "fast-downward-opt"
@@ -115,7 +115,7 @@ def _solve(problem, planner: str, *, optimal: bool) -> PlannerOutcome:
     engine = get_environment().factory.engine(planner)
     result = None
     t0 = time.perf_counter()
-    for steps, compiled, map_back in _variants(problem, optimal):
+    for steps, compiled, map_back in _variants(problem, optimal):  # noqa: B007 (the loop's last values are used after it)
         if not engine.supports(compiled.kind):
             continue
         with OneshotPlanner(name=planner) as engine_instance:

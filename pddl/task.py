@@ -5,7 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from functools import cached_property
 
-from relations.scene import id_key
+from relscene.relations.scene import id_key
 
 
 @dataclass(frozen=True)
@@ -40,7 +40,7 @@ class UnloadingTask:
     def goal_blocks(self) -> tuple[str, ...]:
         return tuple(sorted(self.goal, key=id_key)) if self.goal else self.movable
 
-    def with_goal(self, goal) -> "UnloadingTask":
+    def with_goal(self, goal) -> UnloadingTask:
         return UnloadingTask(self.name, self.blocks, self.static, self.supp, self.act, tuple(goal), self.preference, self.sets)
 
     @cached_property
@@ -61,8 +61,7 @@ class UnloadingTask:
         a block it supports (the rest is empty), nor one whose support set it
         is the last present member of. Empty when the removal is safe.
         """
-        return [(others, x) for others, x in self.holds.get(block, ())
-                if x in present and not any(w in present for w in others)]
+        return [(others, x) for others, x in self.holds.get(block, ()) if x in present and not any(w in present for w in others)]
 
     def preferred(self, block: str) -> tuple:
         """Sort key of a block: its preference, then its id."""

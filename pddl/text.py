@@ -4,11 +4,11 @@ from __future__ import annotations
 
 import json
 
-from domains import SAFE_UNLOADING, SAFE_UNLOADING_SETS, domain_text
-from pddl.model import domain_name, group_names
-from pddl.names import pddl_names
-from pddl.task import UnloadingTask
-from relations.scene import id_key
+from relscene.domains import SAFE_UNLOADING, SAFE_UNLOADING_SETS, domain_text
+from relscene.pddl.model import domain_name, group_names
+from relscene.pddl.names import pddl_names
+from relscene.pddl.task import UnloadingTask
+from relscene.relations.scene import id_key
 
 
 def print_domain(sets: bool = False) -> str:
@@ -48,7 +48,7 @@ def print_problem(task: UnloadingTask, names: dict[str, str] | None = None) -> s
     lines += [f"    (static {names[b]})" for b in ids if b in task.static]
     lines += [f"    (supports {names[z]} {names[x]})" for z, x in pairs(task.supp)]
     lines += [f"    (acts-on {names[a]} {names[b]})" for a, b in pairs(task.act)]
-    for g, (members, x) in zip(groups, task.sets):
+    for g, (members, x) in zip(groups, task.sets, strict=True):
         lines += [f"    (member {names[z]} {g})" for z in members] + [f"    (set-supports {g} {names[x]})"]
     lines += ["  )", "  (:goal (and"]
     lines += [f"    (not (present {names[b]}))" for b in task.goal_blocks]

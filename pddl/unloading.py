@@ -34,12 +34,12 @@ from dataclasses import dataclass
 
 import networkx as nx
 
-from pddl.model import build_grounded, build_problem
-from pddl.names import pddl_names
-from pddl.planners import DEFAULT_OPTIMAL_PLANNER, DEFAULT_PLANNER, grounded_actions, lifted_actions, solve, validate
-from pddl.task import UnloadingTask
-from relations.errors import PlannerError
-from relations.scene import id_key
+from relscene.pddl.model import build_grounded, build_problem
+from relscene.pddl.names import pddl_names
+from relscene.pddl.planners import DEFAULT_OPTIMAL_PLANNER, DEFAULT_PLANNER, grounded_actions, lifted_actions, solve, validate
+from relscene.pddl.task import UnloadingTask
+from relscene.relations.errors import PlannerError
+from relscene.relations.scene import id_key
 
 
 @dataclass(frozen=True)
@@ -259,8 +259,9 @@ def violations(task: UnloadingTask, order) -> list[str]:
             problems.append(f"'{b}' is static")
         for others, x in task.dropped_by(b, present):
             if others:
-                problems.append(f"'{b}' removed last of {', '.join(sorted((b, *others), key=id_key))} while '{x}', "
-                                "which they support, is present")
+                problems.append(
+                    f"'{b}' removed last of {', '.join(sorted((b, *others), key=id_key))} while '{x}', which they support, is present"
+                )
             else:
                 problems.append(f"'{b}' removed while '{x}', which it supports, is present")
         present.discard(b)

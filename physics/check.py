@@ -31,10 +31,10 @@ import time
 
 import numpy as np
 
-from physics.mjcf import specs_of
-from physics.sim import World
-from physics.validate import Thresholds
-from relations.scene import Scene, id_key
+from relscene.physics.mjcf import specs_of
+from relscene.physics.sim import World
+from relscene.physics.validate import Thresholds
+from relscene.relations.scene import Scene, id_key
 
 _CHUNKS = 10  # steps of a second are taken 50 at a time: the same steps as one call, so still bit for bit the replay's
 
@@ -65,7 +65,7 @@ class PhysicsCheck:
         before = self.world.poses(others)
         self.world.remove(block)
         moved = ()
-        for k in range(_CHUNKS):  # the replay's second in tenths: a refusal is seen as soon as a block passes
+        for k in range(_CHUNKS):  # noqa: B007 (k counts the chunks simulated, read after the loop); the replay's second in tenths: a refusal is seen as soon as a block passes
             self.world.step(self.th.replay_step_s / _CHUNKS)
             motion = self.world.moved(before, others)
             moved = tuple(b for b in others if self.th.exceeded(motion[b]))
@@ -101,8 +101,12 @@ class PhysicsCheck:
     def _speeds(self, ids) -> dict[str, float]:
         """Linear speed (m/s) of each block's centre now."""
         qvel = self.world.data.qvel
-        return {b: float(np.linalg.norm(qvel[self.world.vadr[b]:self.world.vadr[b] + 3])) for b in ids}
+        return {b: float(np.linalg.norm(qvel[self.world.vadr[b] : self.world.vadr[b] + 3])) for b in ids}
 
     def as_dict(self) -> dict:
-        return {"refusals": self.refusals, "trials": self.trials, "simulated_s": round(self.simulated_s, 3),
-                "moved_by": {b: list(m) for b, m in sorted(self.moved_by.items(), key=lambda kv: id_key(kv[0]))}}
+        return {
+            "refusals": self.refusals,
+            "trials": self.trials,
+            "simulated_s": round(self.simulated_s, 3),
+            "moved_by": {b: list(m) for b, m in sorted(self.moved_by.items(), key=lambda kv: id_key(kv[0]))},
+        }

@@ -14,8 +14,8 @@ from xml.sax.saxutils import quoteattr
 
 import numpy as np
 
-from relations.rotation import matrix_to_quat_wxyz
-from relations.scene import Block, Scene
+from relscene.relations.rotation import matrix_to_quat_wxyz
+from relscene.relations.scene import Block, Scene
 
 TIMESTEP = 0.002
 DENSITY = 200.0  # kg/m^3, a loaded carton
@@ -67,8 +67,10 @@ def scene_xml(specs: list[BodySpec], ground_z: float | None, friction: float) ->
         pose = f'pos="{_f(b.p_WB)}" quat="{_f(matrix_to_quat_wxyz(b.R_WB))}"'
         label = quoteattr(b.id)
         if s.free:
-            lines.append(f'    <body name="b{i}" {pose} user="0"><freejoint/>'
-                         f'<geom name="g{i}" {geom} density="{s.density:.9g}"/></body><!-- {label} -->')
+            lines.append(
+                f'    <body name="b{i}" {pose} user="0"><freejoint/>'
+                f'<geom name="g{i}" {geom} density="{s.density:.9g}"/></body><!-- {label} -->'
+            )
         else:
             lines.append(f'    <geom name="g{i}" {geom} {pose}/><!-- {label} -->')
     lines += ["  </worldbody>", "</mujoco>"]

@@ -16,11 +16,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from physics.mjcf import POINT_COMPLIANCE, BodySpec
-from physics.sim import World
-from relations.rotation import rpy_to_matrix
-from relations.scene import Block, Scene
-from relations.tolerances import Tolerances
+from relscene.physics.mjcf import POINT_COMPLIANCE, BodySpec
+from relscene.physics.sim import World
+from relscene.relations.rotation import rpy_to_matrix
+from relscene.relations.scene import Block, Scene
+from relscene.relations.tolerances import Tolerances
 
 WALL = 0.05  # wall thickness, m
 
@@ -46,11 +46,11 @@ def container(n_blocks: int, cfg: PileConfig) -> tuple[float, float, float]:
 
 
 def _walls(L: float, W: float, H: float) -> list[Block]:
-    I = np.eye(3)
+    eye = np.eye(3)
     return [
-        Block("wall-back", [WALL, W + 2 * WALL, H], I, [-WALL / 2, 0, H / 2], static=True),
-        Block("wall-left", [L, WALL, H], I, [L / 2, W / 2 + WALL / 2, H / 2], static=True),
-        Block("wall-right", [L, WALL, H], I, [L / 2, -W / 2 - WALL / 2, H / 2], static=True),
+        Block("wall-back", [WALL, W + 2 * WALL, H], eye, [-WALL / 2, 0, H / 2], static=True),
+        Block("wall-left", [L, WALL, H], eye, [L / 2, W / 2 + WALL / 2, H / 2], static=True),
+        Block("wall-right", [L, WALL, H], eye, [L / 2, -W / 2 - WALL / 2, H / 2], static=True),
     ]
 
 
@@ -84,12 +84,19 @@ def pile_scene(n_blocks: int, seed: int = 0, cfg: PileConfig = PileConfig(), set
     world = World(specs, 0.0, friction)
     world.settle(2 * settle_s)
     blocks = tuple(walls) + tuple(_at(world, b) for b in boxes)
-    return Scene(blocks, 0.0, friction, Tolerances(distance=cfg.tolerance), name=f"pile-{n_blocks}-{seed}", open_side="+x",
-                 compliance=POINT_COMPLIANCE)
+    return Scene(
+        blocks,
+        0.0,
+        friction,
+        Tolerances(distance=cfg.tolerance),
+        name=f"pile-{n_blocks}-{seed}",
+        open_side="+x",
+        compliance=POINT_COMPLIANCE,
+    )
 
 
 def _at(world: World, b: Block) -> Block:
-    from relations.rotation import quat_wxyz_to_matrix
+    from relscene.relations.rotation import quat_wxyz_to_matrix
 
     p, q = world.pose(b.id)
     return Block(b.id, b.size, quat_wxyz_to_matrix(q), p, b.static, b.mass)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
-from physics.mjcf import TIMESTEP, BodySpec, scene_xml
+from relscene.physics.mjcf import TIMESTEP, BodySpec, scene_xml
 
 
 class World:

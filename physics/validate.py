@@ -22,13 +22,12 @@ from the start over a long replay, but within no single step.
 
 from __future__ import annotations
 
-import time
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 
-from physics.mjcf import specs_of
-from physics.sim import World
-from relations.contacts import Contact
-from relations.scene import Scene, id_key
+from relscene.physics.mjcf import specs_of
+from relscene.physics.sim import World
+from relscene.relations.contacts import Contact
+from relscene.relations.scene import Scene, id_key
 
 DURATION_S = 2.0
 MOVE_M = 0.01
@@ -117,8 +116,13 @@ class Confusion:
 
     def as_dict(self) -> dict:
         return {
-            "tp": self.tp, "fp": self.fp, "fn": self.fn, "tn": self.tn,
-            "precision": round(self.precision, 4), "recall": round(self.recall, 4), "f1": round(self.f1, 4),
+            "tp": self.tp,
+            "fp": self.fp,
+            "fn": self.fn,
+            "tn": self.tn,
+            "precision": round(self.precision, 4),
+            "recall": round(self.recall, 4),
+            "f1": round(self.f1, 4),
             "false_positives": [list(p) for p in self.false_positives],
             "false_negatives": [list(p) for p in self.false_negatives],
         }
@@ -168,13 +172,19 @@ class Replay:
         order takes; this tells the motion the order still has to cope with
         from the motion of those.
         """
-        later = {r for r, _ in self.steps[k + 1:] if r is not None}
+        later = {r for r, _ in self.steps[k + 1 :] if r is not None}
         return tuple(b for b in self.steps[k][1] if b in later)
 
     def as_dict(self) -> dict:
-        return {"moved": list(self.moved), "removals": sum(1 for r, _ in self.steps if r is not None),
-                "disturbing": [{"step": k + 1, "removed": r, "moved": list(m), "still_to_remove": list(self.still_to_remove(k))}
-                               for k, (r, m) in enumerate(self.steps) if m]}
+        return {
+            "moved": list(self.moved),
+            "removals": sum(1 for r, _ in self.steps if r is not None),
+            "disturbing": [
+                {"step": k + 1, "removed": r, "moved": list(m), "still_to_remove": list(self.still_to_remove(k))}
+                for k, (r, m) in enumerate(self.steps)
+                if m
+            ],
+        }
 
 
 def replay(scene: Scene, order, th: Thresholds = Thresholds(), steps: int | None = None) -> Replay:
@@ -210,124 +220,3 @@ def replay(scene: Scene, order, th: Thresholds = Thresholds(), steps: int | None
 def top_down_order(scene: Scene) -> tuple[str, ...]:
     """The naive baseline: highest top first, whatever the relations say."""
     return tuple(sorted(scene.movable_ids, key=lambda b: (-float(scene.block(b).vertices_W[:, 2].max()), id_key(b))))
-
-
-@dataclass(frozen=True)
-class PlanVariant:
-    """The relations a plan comes from (a model, its largest support sets, its friction margin), and its removal checks.
-
-    Labelled "elastic", "elastic-sets3", "elastic-sets3-margin0.3", "elastic-sets3-margin0.3-pilecheck",
-    "elastic-sets3-margin0.3-pilecheck-physicscheck".
-    """
-
-    model: str
-    support_sets: int = 1
-    friction_margin: float = 0.0
-    pile_check: bool = False
-    physics_check: bool = False
-
-    @classmethod
-    def parse(cls, label: str) -> "PlanVariant":
-        model, *parts = label.split("-")
-        k, margin, check, physics = 1, 0.0, False, False
-        for part in parts:
-            if part == "pilecheck":
-                check = True
-            elif part == "physicscheck":
-                physics = True
-            elif part.startswith("sets"):
-                k = int(part[4:])
-            elif part.startswith("margin"):
-                margin = float(part[6:])
-            else:
-                raise ValueError(f"unknown plan variant {label!r}")
-        return cls(model, k, margin, check, physics)
-
-    @property
-    def label(self) -> str:
-        return (self.model + (f"-sets{self.support_sets}" if self.support_sets > 1 else "")
-                + (f"-margin{self.friction_margin:g}" if self.friction_margin else "") + ("-pilecheck" if self.pile_check else "") + ("-physicscheck" if self.physics_check else ""))
-
-    def describe(self) -> str:
-        """'elastic relations, support sets of up to 3, friction margin 0.3'"""
-        parts = [f"{self.model} relations"]
-        if self.support_sets > 1:
-            parts.append(f"support sets of up to {self.support_sets}")
-        if self.friction_margin:
-            parts.append(f"friction margin {self.friction_margin:g}")
-        if self.pile_check:
-            parts.append("pile check")
-        if self.physics_check:
-            parts.append("physics check")
-        return ", ".join(parts)
-
-
-def _up_to(a, k: int):
-    """The analysis with support sets of at most k blocks: minimal sets do not depend on how large a set was looked for."""
-    if a.support_sets <= k:
-        return a
-    sets = tuple(s for s in a.supp.sets if len(s[0]) <= k) if a.supp else ()
-    return replace(a, supp=replace(a.supp, sets=sets) if a.supp else None, support_sets=k)
-
-
-def validate_scene(scene: Scene, *, models=("paper", "cone", "elastic"), plan: bool = False, plan_models=("paper",),
-                   th: Thresholds = Thresholds(), jobs=1, friction_margin: float = 0.0) -> dict:
-    """The validate document: physics truth, confusion per model, optional plan replays.
-
-    models are judged with friction_margin; plan: replay the unloading order
-    planned from each of plan_models' relations (PlanVariant labels), and the
-    naive top-down order, counting the blocks that move. Physics always has
-    the scene's friction.
-    """
-    from relations.cpsn import contact_network
-    from relscene.analysis import analyze
-
-    t0 = time.perf_counter()
-    judged = {m: PlanVariant(m, 1, friction_margin) for m in models}
-    planned = {label: PlanVariant.parse(label) for label in plan_models} if plan else {}
-    largest: dict[tuple[str, float], int] = {}  # each model and margin analysed once, with its largest support sets
-    for v in (*judged.values(), *planned.values()):
-        key = (v.model, v.friction_margin)
-        largest[key] = max(v.support_sets, largest.get(key, 1))
-    full = {(m, f): analyze(scene, model=m, jobs=jobs, support_sets=k, friction_margin=f) for (m, f), k in largest.items()}
-
-    def relations(v: PlanVariant):
-        return _up_to(full[(v.model, v.friction_margin)], v.support_sets)
-
-    t1 = time.perf_counter()
-    contacts = contact_network(scene)
-    truth = physics_supp(scene, contacts, th)
-    t2 = time.perf_counter()
-    doc = {
-        "scene": scene.name,
-        "thresholds": {"duration_s": th.duration_s, "move_m": th.move_m, "turn_deg": th.turn_deg, "replay_step_s": th.replay_step_s},
-        "pairs": len(truth.pairs),
-        "physics_supp": [list(p) for p in sorted(truth.supp, key=lambda p: (id_key(p[0]), id_key(p[1])))],
-        "unstable": list(truth.unstable),
-        "models": {m: confusion(relations(v).supp.supp, truth).as_dict() for m, v in judged.items()},
-    }
-    if friction_margin:
-        doc["friction_margin"] = friction_margin
-    times = {"analysis_s": round(t1 - t0, 4), "physics_s": round(t2 - t1, 4)}
-    if plan:
-        from relscene.planning import plan_of
-
-        t3 = time.perf_counter()
-        doc["plans"] = {}
-        for label, v in planned.items():
-            t4 = time.perf_counter()
-            p, checks = plan_of(relations(v), pile_check=v.pile_check, physics_check=v.physics_check)
-            times[f"plan_{label}_s"] = round(time.perf_counter() - t4, 4)  # planning with its checks, not the replay
-            doc["plans"][label] = {"status": p.status, "order": list(p.plan), **replay(scene, p.plan, th).as_dict()}
-            if checks:
-                doc["plans"][label]["refused"] = list(p.refused)
-            if checks.physics is not None:
-                doc["plans"][label]["physics_check"] = checks.physics.as_dict()
-        naive = top_down_order(scene)
-        doc["top_down"] = {"order": list(naive), **replay(scene, naive, th).as_dict()}
-        alone = replay(scene, (), th, steps=len(naive)).as_dict()
-        del alone["removals"]
-        doc["left_alone"] = {"seconds": len(naive) * th.replay_step_s, **alone}
-        times["replay_s"] = round(time.perf_counter() - t3, 4)
-    doc["time_s"] = times
-    return doc

@@ -2,8 +2,8 @@
 
 from __future__ import annotations
 
-from relations.contacts import Contact
-from relations.tolerances import Tolerances
+from relscene.relations.contacts import Contact
+from relscene.relations.tolerances import Tolerances
 
 
 def act_of(c: Contact, tol: Tolerances = Tolerances()) -> tuple[str, str] | None:

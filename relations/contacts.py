@@ -24,12 +24,12 @@ thing under noise) are unstable and ignored, as in the paper.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from enum import Enum
+from enum import StrEnum
 
 import numpy as np
 
-from relations.errors import RelsceneError
-from relations.polygon import (
+from relscene.relations.errors import RelsceneError
+from relscene.relations.polygon import (
     ccw_order,
     ccw_order_batch,
     clean_batch,
@@ -39,11 +39,11 @@ from relations.polygon import (
     point_in_polygon,
     segment_crossing,
 )
-from relations.scene import Block
-from relations.tolerances import Tolerances
+from relscene.relations.scene import Block
+from relscene.relations.tolerances import Tolerances
 
 
-class ContactType(str, Enum):
+class ContactType(StrEnum):
     FACE_ON_FACE = "face-on-face"
     EDGE_ON_FACE = "edge-on-face"
     VERTEX_ON_FACE = "vertex-on-face"
@@ -77,7 +77,7 @@ class Contact:
             arr.setflags(write=False)
             object.__setattr__(self, name, arr)
 
-    def flipped(self) -> "Contact":
+    def flipped(self) -> Contact:
         """The same contact seen from b (normal reversed)."""
         return Contact(self.b, self.a, self.type, self.p_WC, -self.n_W, self.gap, self.overlap)
 
@@ -101,7 +101,7 @@ class Box:
     V: np.ndarray
 
     @staticmethod
-    def of(block: Block) -> "Box":
+    def of(block: Block) -> Box:
         return Box(block.id, block.p_WB, block.R_WB, block.half, block.vertices_W)
 
 
@@ -158,9 +158,7 @@ def _features(V, R, d, tol: Tolerances):
     j = i0 ^ (1 << k_edge)
     is_edge = ~is_face & (near[rows, j] | (np.abs(c[rows, k_edge]) <= tol.sin_angle))
     kind = np.where(is_face, FACE, np.where(is_edge, EDGE, VERTEX))
-    idx = np.where(
-        is_face[:, None], face, np.where(is_edge[:, None], np.stack([i0, j, i0, i0], 1), i0[:, None].repeat(4, 1))
-    )
+    idx = np.where(is_face[:, None], face, np.where(is_edge[:, None], np.stack([i0, j, i0, i0], 1), i0[:, None].repeat(4, 1)))
     return kind, idx, normal
 
 
@@ -221,10 +219,19 @@ def contacts_between(A: list[Box], B: list[Box], tol: Tolerances = Tolerances())
     retry = np.flatnonzero((chosen != best) & (best_sep <= tol.distance) & np.array([c is None for c in out]))
     if len(retry):
         again = _along(
-            [A[i] for i in retry], [B[i] for i in retry], VA[retry], RA[retry], pA[retry], VB[retry], RB[retry], pB[retry],
-            axes[retry, best[retry]] * signs[retry, best[retry]][:, None], np.ones(len(retry), bool), tol,
+            [A[i] for i in retry],
+            [B[i] for i in retry],
+            VA[retry],
+            RA[retry],
+            pA[retry],
+            VB[retry],
+            RB[retry],
+            pB[retry],
+            axes[retry, best[retry]] * signs[retry, best[retry]][:, None],
+            np.ones(len(retry), bool),
+            tol,
         )
-        for i, c in zip(retry, again):
+        for i, c in zip(retry, again, strict=True):
             out[i] = c
     return out
 
@@ -263,7 +270,7 @@ def _along(A, B, VA, RA, pA, VB, RB, pB, n, close, tol: Tolerances) -> list[Cont
         poly, count = clip_batch(ccw_order_batch(Pa[ff]), ccw_order_batch(Pb[ff]))
         poly, count = clean_batch(poly, count, 1e-9)
         wide = min_width_batch(poly, count) > eps  # thinner strips: parallel edges touching
-        for i, P, c, w in zip(ff, poly, count, wide):
+        for i, P, c, w in zip(ff, poly, count, wide, strict=True):
             if w:
                 sets[int(i)] = (ContactType.FACE_ON_FACE, P[:c])
     for i in np.flatnonzero(usable & ~(face_a & face_b)):

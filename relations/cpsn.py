@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from relations.broadphase import aabbs, overlapping_pairs
-from relations.contacts import Box, Contact, Interpenetration, contacts_between
-from relations.errors import SceneError
-from relations.scene import Scene, id_key
+from relscene.relations.broadphase import aabbs, overlapping_pairs
+from relscene.relations.contacts import Box, Contact, Interpenetration, contacts_between
+from relscene.relations.errors import SceneError
+from relscene.relations.scene import Scene, id_key
 
 
 def _block_key(scene: Scene, block_id: str) -> str:

@@ -6,7 +6,7 @@ import io
 
 import networkx as nx
 
-from relations.scene import id_key
+from relscene.relations.scene import id_key
 
 
 def relation_graph(blocks, act, supp=()) -> nx.MultiDiGraph:

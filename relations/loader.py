@@ -15,10 +15,10 @@ from typing import Any
 import numpy as np
 import yaml
 
-from relations.errors import SceneError
-from relations.rotation import quat_wxyz_to_matrix, quat_xyzw_to_matrix, rpy_to_matrix
-from relations.scene import GROUND_ID, Block, Scene
-from relations.tolerances import Tolerances
+from relscene.relations.errors import SceneError
+from relscene.relations.rotation import quat_wxyz_to_matrix, quat_xyzw_to_matrix, rpy_to_matrix
+from relscene.relations.scene import GROUND_ID, Block, Scene
+from relscene.relations.tolerances import Tolerances
 
 MAX_FILE_BYTES = 64 * 2**20
 
@@ -35,9 +35,7 @@ class _NoAliasLoader(yaml.SafeLoader):
     def compose_node(self, parent, index):
         if self.check_event(yaml.AliasEvent):
             event = self.peek_event()
-            raise yaml.composer.ComposerError(
-                None, None, "aliases (*name) are not allowed in scene files", event.start_mark
-            )
+            raise yaml.composer.ComposerError(None, None, "aliases (*name) are not allowed in scene files", event.start_mark)
         return super().compose_node(parent, index)
 
 
@@ -219,7 +217,7 @@ def stable_number(x: float) -> float:
 
 def scene_to_data(scene: Scene) -> dict:
     """The scene as the YAML file's data (orientation as quat_wxyz); load(dump(s)) == s."""
-    from relations.rotation import matrix_to_quat_wxyz
+    from relscene.relations.rotation import matrix_to_quat_wxyz
 
     blocks = []
     for b in scene.blocks:

@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from relations.tolerances import Tolerances
+from relscene.relations.tolerances import Tolerances
 
 GROUND_ID = "ground"
 GROUND_THICKNESS = 1.0  # metres below the ground plane; only its top face matters

@@ -67,10 +67,10 @@ import numpy as np
 from scipy.linalg import cho_factor, cho_solve
 from threadpoolctl import ThreadpoolController
 
-from relations.contacts import Contact, plane_basis
-from relations.rotation import skew
-from relations.scene import Scene, id_key
-from solvers.conic import RESIDUAL_TOL
+from relscene.relations.contacts import Contact, plane_basis
+from relscene.relations.rotation import skew
+from relscene.relations.scene import Scene, id_key
+from relscene.solvers.conic import RESIDUAL_TOL
 
 GRAVITY = 9.81
 # The normal equations are a few hundred wide: BLAS threads only contend, and
@@ -138,7 +138,7 @@ def _touching(free: list, rows: list, P: _Points) -> list[tuple[tuple[str, ...],
     parts = [[] for _ in groups]
     for i in rows:
         parts[group_of[P.a[i] if P.a[i] in group_of else P.b[i]]].append(i)
-    return [(tuple(c), tuple(part)) for c, part in zip(groups, parts)]
+    return [(tuple(c), tuple(part)) for c, part in zip(groups, parts, strict=True)]
 
 
 def _largest(per_body: dict) -> dict[str, float]:
@@ -227,7 +227,7 @@ class Assembly:
         present = set(free if present is None else present) | set(free) | set(self.static)
         P = self.pts
         inside = set(free)
-        rows = [i for i, (a, b) in enumerate(zip(P.a, P.b)) if a in present and b in present and (a in inside or b in inside)]
+        rows = [i for i, (a, b) in enumerate(zip(P.a, P.b, strict=True)) if a in present and b in present and (a in inside or b in inside)]
         unbalance, displacement = {}, {}
         for bodies, part in _touching(free, rows, P):
             extra = _stacked(helps or {}, bodies)
@@ -250,7 +250,7 @@ class Assembly:
         P = self.pts
         if not rows:  # touching nothing: it falls with its weight unbalanced, less any help
             fall = np.array([0.0, 0.0, -1.0, 0.0, 0.0, 0.0])
-            return {b: fall + extra[6 * k:6 * k + 6] for k, b in enumerate(free)}, {b: np.zeros(6) for b in free}
+            return {b: fall + extra[6 * k : 6 * k + 6] for k, b in enumerate(free)}, {b: np.zeros(6) for b in free}
         rows = np.asarray(rows)
         n, T, q, p0 = P.n[rows], P.t[rows], P.q[rows], self.preload[rows]
         ia = np.array([idx.get(P.a[i], -1) for i in rows])
@@ -348,7 +348,7 @@ class Assembly:
         X.flags.writeable = F.flags.writeable = False  # remembered: shared by every result that asks again
         return {b: F[k] for k, b in enumerate(free)}, {b: X[k] for k, b in enumerate(free)}
 
-    def as_observed(self, movable) -> "Observed":
+    def as_observed(self, movable) -> Observed:
         """The least help that balances every block of movable, all free, as observed (none if they stay).
 
         Pose noise, or too little friction (less any margin), can leave the
@@ -360,7 +360,7 @@ class Assembly:
         result = self.solve(movable)
         return Observed({} if result.stays else {b: -f for b, f in result.unbalance.items()}, result.displacement)
 
-    def removal_stays(self, present, block: str, observed: "Observed | None" = None) -> AssemblyResult:
+    def removal_stays(self, present, block: str, observed: Observed | None = None) -> AssemblyResult:
         """Taking block out of present: do the other present movable blocks, all free, stay (with the observed help)?"""
         rest = [b for b in present if b != block and b not in self.static]
         if observed is None:

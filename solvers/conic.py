@@ -26,20 +26,20 @@ solution of the paper's program, otherwise a good warm start for Ipopt.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from enum import Enum
+from enum import StrEnum
 
 import clarabel
 import numpy as np
 from scipy import sparse
 
-from relations.contacts import plane_basis
-from solvers.problem import GroupKind, TargetProblem
+from relscene.relations.contacts import plane_basis
+from relscene.solvers.problem import GroupKind, TargetProblem
 
 RESIDUAL_TOL = 1e-6  # equilibrium residual (in units of the target's weight) that counts as zero
 GRAVITY_W = np.array([0.0, 0.0, -1.0])  # the unit weight of the target, at its centroid
 
 
-class Status(str, Enum):
+class Status(StrEnum):
     FEASIBLE = "feasible"
     INFEASIBLE = "infeasible"
     UNKNOWN = "unknown"
@@ -128,8 +128,8 @@ class ConicProgram:
             return ConicResult(Status.INFEASIBLE, "equilibrium equations inconsistent", {})
 
         starts = np.cumsum([0] + [p[2] * p[3].shape[1] for p in parts])
-        ray_cols = np.concatenate([np.arange(s0, s0 + p[2]) for s0, p in zip(starts, parts) if not p[1]] or [[]])
-        soc_cols = np.concatenate([np.arange(s0, s0 + 3 * p[2], 3) for s0, p in zip(starts, parts) if p[1]] or [[]])
+        ray_cols = np.concatenate([np.arange(s0, s0 + p[2]) for s0, p in zip(starts[:-1], parts, strict=True) if not p[1]] or [[]])
+        soc_cols = np.concatenate([np.arange(s0, s0 + 3 * p[2], 3) for s0, p in zip(starts[:-1], parts, strict=True) if p[1]] or [[]])
         ray_cols, soc_cols = ray_cols.astype(int), soc_cols.astype(int)
         n_soc = len(soc_cols) if self.min_friction else 0
         ntot = nvar + n_soc
@@ -174,7 +174,7 @@ class ConicProgram:
         if np.abs(A_eq @ x - b_eq).max() > RESIDUAL_TOL:
             return ConicResult(Status.UNKNOWN, status_text + " (residual too large)", {})
         forces = {}
-        for s0, (other, _, k, M, _) in zip(starts, parts):
+        for s0, (other, _, k, M, _) in zip(starts[:-1], parts, strict=True):
             m = M.shape[1]
             forces[other] = x[s0 : s0 + k * m].reshape(k, m) @ M.T
         return ConicResult(Status.FEASIBLE, status_text, forces)

@@ -45,12 +45,11 @@ is not a proof, and the observed scene is checked first (solvers.supp).
 from __future__ import annotations
 
 import numpy as np
-
 from scipy.optimize import least_squares
 
-from relations.rotation import skew
-from solvers.conic import RESIDUAL_TOL, ConicResult, Status, _basis
-from solvers.problem import TargetProblem
+from relscene.relations.rotation import skew
+from relscene.solvers.conic import RESIDUAL_TOL, ConicResult, Status, _basis
+from relscene.solvers.problem import TargetProblem
 
 WEIGHT = np.array([0.0, 0.0, 1.0, 0.0, 0.0, 0.0])  # generalised force the contacts must supply
 
@@ -65,7 +64,7 @@ class ElasticProgram:
         for g in problem.groups:
             e1, e2 = _basis(g.n)
             T = np.column_stack([e1, e2])
-            for r, p0 in zip(g.r, g.preload):
+            for r, p0 in zip(g.r, g.preload, strict=True):
                 # theta scaled by the target's size keeps the 6x6 systems well conditioned
                 J = np.hstack([np.eye(3), -skew(r) * s])
                 self.points.append((g.other, J, g.n, T, float(p0)))
@@ -133,5 +132,10 @@ class ElasticProgram:
 
 
 # starting displacements: straight down, then down with a small turn about each horizontal axis
-_STARTS = [np.array([0, 0, -1.0, 0, 0, 0]), np.array([0, 0, -1.0, 0.3, 0, 0]), np.array([0, 0, -1.0, 0, 0.3, 0]),
-           np.array([0, 0, -1.0, -0.3, 0, 0]), np.array([0, 0, -1.0, 0, -0.3, 0])]
+_STARTS = [
+    np.array([0, 0, -1.0, 0, 0, 0]),
+    np.array([0, 0, -1.0, 0.3, 0, 0]),
+    np.array([0, 0, -1.0, 0, 0.3, 0]),
+    np.array([0, 0, -1.0, -0.3, 0, 0]),
+    np.array([0, 0, -1.0, 0, -0.3, 0]),
+]

@@ -31,8 +31,8 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from solvers.conic import GRAVITY_W, RESIDUAL_TOL, _basis
-from solvers.problem import GroupKind, TargetProblem
+from relscene.solvers.conic import GRAVITY_W, RESIDUAL_TOL, _basis
+from relscene.solvers.problem import GroupKind, TargetProblem
 
 MU_MIN = 1e-6  # the paper's 0 < mu: a strict bound made closed
 IPOPT_OPTIONS = {
@@ -119,9 +119,7 @@ class PaperProgram:
         self.lbg = -np.inf * np.ones(g_all.shape[0])
         self.ubg = np.zeros(g_all.shape[0])
         self.residual_fn = ca.Function("residual", [x], [residual])
-        self.solver = ca.nlpsol(
-            "paper", "ipopt", {"x": x, "f": ca.sum1(S), "g": g_all}, {**IPOPT_OPTIONS, **(options or {})}
-        )
+        self.solver = ca.nlpsol("paper", "ipopt", {"x": x, "f": ca.sum1(S), "g": g_all}, {**IPOPT_OPTIONS, **(options or {})})
 
     # -- conversions from the convex relaxation ---------------------------------
 
@@ -143,12 +141,12 @@ class PaperProgram:
                 ft = np.linalg.norm(T, axis=1)
                 u = T[int(np.argmax(ft))]
                 x[ia] = np.arctan2(u @ e2, u @ e1) % (2 * np.pi)
-                for (i_fn, i_ft, i_mu), a, b in zip(points, fn, ft):
+                for (i_fn, i_ft, i_mu), a, b in zip(points, fn, ft, strict=True):
                     x[i_fn], x[i_ft] = a, b
                     x[i_mu] = float(np.clip(b / a if a > 0 else self.mu_max, MU_MIN, self.mu_max))
             else:
                 d = GRAVITY_W if g.kind == GroupKind.Y_ACTS else g.n
-                for (i_f,), f in zip(points, F @ d):
+                for (i_f,), f in zip(points, F @ d, strict=True):
                     x[i_f] = max(0.0, float(f))
         x[self.n_forces :] = np.abs(np.array(self.residual_fn(x)).ravel())
         return x

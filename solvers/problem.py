@@ -9,15 +9,15 @@ weight, lengths in metres, torques about X's centroid.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from enum import Enum
+from enum import StrEnum
 
 import numpy as np
 
-from relations.contacts import Contact
-from relations.scene import Scene, id_key
+from relscene.relations.contacts import Contact
+from relscene.relations.scene import Scene, id_key
 
 
-class GroupKind(str, Enum):
+class GroupKind(StrEnum):
     """How the paper models a force group (its cases a, b, c)."""
 
     X_ACTS = "x-acts"  # (a) X acts on Y: normal + bounded friction, one friction angle per group

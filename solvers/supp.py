@@ -39,9 +39,9 @@ import os
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 
-from relations.scene import id_key
-from solvers.conic import RESIDUAL_TOL, ConicProgram, Status, coherent_friction, residual
-from solvers.problem import TargetProblem
+from relscene.relations.scene import id_key
+from relscene.solvers.conic import RESIDUAL_TOL, ConicProgram, Status, coherent_friction, residual
+from relscene.solvers.problem import TargetProblem
 
 MODELS = ("paper", "cone", "elastic")
 
@@ -94,7 +94,7 @@ class _PaperTarget:
             if residual(self.problem, forces) <= RESIDUAL_TOL:
                 return True, "certificate", "relaxation solution solves the paper's program"
         if self.program is None:
-            from solvers.paper import PaperProgram  # casadi only where Ipopt is needed
+            from relscene.solvers.paper import PaperProgram  # casadi only where Ipopt is needed
 
             self.program = PaperProgram(self.problem, self.mu_max)
         x0 = self.program.from_forces(forces) if rel.status == Status.FEASIBLE else None
@@ -126,7 +126,7 @@ def _model_target(model: str, problem: TargetProblem, mu_max: float):
     if model == "cone":
         return _ProgramTarget(ConicProgram(problem, "cone", mu_max), "cone SOCP", "certificate")
     if model == "elastic":
-        from solvers.elastic import ElasticProgram
+        from relscene.solvers.elastic import ElasticProgram
 
         return _ProgramTarget(ElasticProgram(problem, mu_max), "elastic", "elastic")
     raise ValueError(f"unknown model {model!r}")
@@ -164,7 +164,9 @@ def decide_target(problem: TargetProblem, model: str, mu_max: float, max_set: in
         target, used = _model_target("cone", problem, mu_max), "cone"
         ok, how, detail = target.feasible(frozenset())
     if ok is not True:
-        reason = f"cone model has no equilibrium as observed ({detail}): pose noise, or too little friction (mu_max, less any friction margin)"
+        reason = (
+            f"cone model has no equilibrium as observed ({detail}): pose noise, or too little friction (mu_max, less any friction margin)"
+        )
         inconsistent = reason if inconsistent is None else inconsistent + "; " + reason
         decisions = [Decision(z, problem.target, None, used, "unknown", "target inconsistent") for z in problem.removable]
     else:
@@ -203,13 +205,13 @@ def decide_supp(problems, model: str = "paper", mu_max: float = 0.5, jobs: int |
         chunks = [(problems[i::n_chunks], model, mu_max, max_set) for i in range(n_chunks)]
         with ProcessPoolExecutor(max_workers=jobs) as pool:
             outcomes = [o for part in pool.map(_decide_chunk, chunks) for o in part]
-    decisions = sorted(
-        (d for o in outcomes for d in o.decisions), key=lambda d: (id_key(d.supporter), id_key(d.target))
-    )
+    decisions = sorted((d for o in outcomes for d in o.decisions), key=lambda d: (id_key(d.supporter), id_key(d.target)))
     supp = tuple((d.supporter, d.target) for d in decisions if d.supp)
-    inconsistent = tuple(
-        sorted(((o.target, o.inconsistent) for o in outcomes if o.inconsistent), key=lambda t: id_key(t[0]))
+    inconsistent = tuple(sorted(((o.target, o.inconsistent) for o in outcomes if o.inconsistent), key=lambda t: id_key(t[0])))
+    sets = tuple(
+        sorted(
+            ((tuple(sorted(c, key=id_key)), o.target) for o in outcomes for c in o.sets),
+            key=lambda t: ([id_key(z) for z in t[0]], id_key(t[1])),
+        )
     )
-    sets = tuple(sorted(((tuple(sorted(c, key=id_key)), o.target) for o in outcomes for c in o.sets),
-                        key=lambda t: ([id_key(z) for z in t[0]], id_key(t[1]))))
     return SuppResult(supp, inconsistent, tuple(decisions), sum(o.ipopt_solves for o in outcomes), sets)

@@ -7,8 +7,8 @@ import pathlib
 import numpy as np
 import pytest
 
-from relations.scene import Block, Scene
-from relations.tolerances import Tolerances
+from relscene.relations.scene import Block, Scene
+from relscene.relations.tolerances import Tolerances
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 EXAMPLES = ROOT / "examples"

@@ -5,18 +5,18 @@ import json
 import math
 
 import pytest
-
 from conftest import EXAMPLES, box, scene
-from relations.act import act_relations
-from relations.cpsn import contact_network
-from relations.loader import load_scene
+
 from relscene.analysis import analyze
 from relscene.cli import main
 from relscene.planning import PileCheck, plan_of
-from solvers.assembly import Assembly
-from solvers.conic import Status
-from solvers.elastic import ElasticProgram
-from solvers.problem import target_problems
+from relscene.relations.act import act_relations
+from relscene.relations.cpsn import contact_network
+from relscene.relations.loader import load_scene
+from relscene.solvers.assembly import Assembly
+from relscene.solvers.conic import Status
+from relscene.solvers.elastic import ElasticProgram
+from relscene.solvers.problem import target_problems
 
 BOARD = EXAMPLES / "board-on-light-box.yaml"
 
@@ -50,13 +50,19 @@ def _elastic_stays(problem, removed, mu):
 
 def _wedge():
     """X held between L and R by pre-load only (tests/test_supp.py's fixture), S under it."""
-    sc = scene(box("L", [0.2, 0.4, 0.4], [-0.2, 0, 0.2]), box("R", [0.2, 0.4, 0.4], [0.2, 0, 0.2]),
-               box("X", [0.2006, 0.4, 0.2], [0.0, 0, 0.3]), box("S", [0.2, 0.4, 0.2], [0.0, 0, 0.1]))
+    sc = scene(
+        box("L", [0.2, 0.4, 0.4], [-0.2, 0, 0.2]),
+        box("R", [0.2, 0.4, 0.4], [0.2, 0, 0.2]),
+        box("X", [0.2006, 0.4, 0.2], [0.0, 0, 0.3]),
+        box("S", [0.2, 0.4, 0.2], [0.0, 0, 0.1]),
+    )
     return dataclasses.replace(sc, compliance=4e-4, name="wedge")
 
 
-@pytest.mark.parametrize("name", ["stack", "two-on-one", "bridge", "leaning-slab", "side-by-side", "chocked-on-ramp",
-                                  "plank-on-three", "board-on-light-box", "wedge"])
+@pytest.mark.parametrize(
+    "name",
+    ["stack", "two-on-one", "bridge", "leaning-slab", "side-by-side", "chocked-on-ramp", "plank-on-three", "board-on-light-box", "wedge"],
+)
 @pytest.mark.parametrize("mu_share", [1.0, 0.6])
 def test_one_free_body_is_the_elastic_model(name, mu_share):
     """With one block free and the rest held, the assembly's equations are solvers.elastic's, scaled by the weight."""
@@ -83,10 +89,14 @@ def test_nothing_left_to_hold_a_block():
 
 def test_stacks_that_touch_only_the_ground_are_solved_apart(monkeypatch):
     """Two stacks share only the ground: each balances on its own, and a removal from one leaves the other's answer."""
-    import solvers.assembly as assembly_module
+    import relscene.solvers.assembly as assembly_module
 
-    sc = scene(box("A", [0.2, 0.2, 0.2], [0, 0, 0.1]), box("B", [0.2, 0.2, 0.2], [0, 0, 0.3]),
-               box("C", [0.3, 0.2, 0.2], [1, 0, 0.1]), box("D", [0.2, 0.2, 0.4], [1.05, 0, 0.4]))
+    sc = scene(
+        box("A", [0.2, 0.2, 0.2], [0, 0, 0.1]),
+        box("B", [0.2, 0.2, 0.2], [0, 0, 0.3]),
+        box("C", [0.3, 0.2, 0.2], [1, 0, 0.1]),
+        box("D", [0.2, 0.2, 0.4], [1.05, 0, 0.4]),
+    )
     runs = []
     search = assembly_module._levenberg_marquardt
     monkeypatch.setattr(assembly_module, "_levenberg_marquardt", lambda r, j, x: runs.append(len(x)) or search(r, j, x))
@@ -113,7 +123,7 @@ def test_pile_check_orders_the_board_first():
 
 def test_a_removal_check_that_refuses_a_block_in_every_state():
     """plan_unloading's accept hook: the order stops short, the block is refused, the prefix is still validated."""
-    from pddl.unloading import plan_unloading
+    from relscene.pddl.unloading import plan_unloading
     from relscene.planning import task_of
 
     task = task_of(analyze(load_scene(BOARD), model="elastic", jobs=1))
@@ -185,5 +195,7 @@ def test_plan_cli_says_whom_the_check_helped(capsys):
     doc = json.loads(capsys.readouterr().out)
     assert doc["pile_check"]["helped"] == {"X": 0.0124, "Z": 0.0124} and "observed_s" in doc["time_s"]
     assert main(["plan", ramp, "--model", "elastic", "--friction-margin", "0.3", "--pile-check"]) == 0
-    assert ("pile check: removals refused on the way: 0; helped as observed (the model cannot balance them; "
-            "share of the weight): X 0.012, Z 0.012\n") in capsys.readouterr().out
+    assert (
+        "pile check: removals refused on the way: 0; helped as observed (the model cannot balance them; "
+        "share of the weight): X 0.012, Z 0.012\n"
+    ) in capsys.readouterr().out

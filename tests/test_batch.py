@@ -10,9 +10,10 @@ import sys
 import time
 
 from conftest import EXAMPLES, ROOT
+
 from relscene.cli import main
+from relscene.relations.loader import dump_scene
 from relscene.wall import wall_scene
-from relations.loader import dump_scene
 
 
 def rows(out):
@@ -126,10 +127,12 @@ def test_batch_encoding_option_and_a_planner_failure(tmp_path, monkeypatch, caps
     assert main(["batch", str(batch), "-o", str(tmp_path / "bad")]) == 2
     assert "batch.yaml: encoding: expected one of grounded, lifted, got 'ground'" in capsys.readouterr().err
 
-    import pddl.unloading
-    from pddl.planners import PlannerOutcome
+    import relscene.pddl.unloading
+    from relscene.pddl.planners import PlannerOutcome
 
-    monkeypatch.setattr(pddl.unloading, "solve", lambda problem, planner, optimal: PlannerOutcome("unsolvable", (), planner, False, (), 0.0))
+    monkeypatch.setattr(
+        relscene.pddl.unloading, "solve", lambda problem, planner, optimal: PlannerOutcome("unsolvable", (), planner, False, (), 0.0)
+    )
     batch.write_text("scenes: [s/*.yaml]\n")
     assert main(["batch", str(batch), "-o", str(tmp_path / "failed"), "--jobs", "1"]) == 1
     assert rows(tmp_path / "failed")["two-on-one"]["status"] == "planner-failed"

@@ -7,8 +7,8 @@ import sys
 
 import networkx as nx
 import pytest
-
 from conftest import EXAMPLES, ROOT
+
 from relscene.cli import main
 
 
@@ -30,7 +30,12 @@ def test_analyze_json_document(capsys):
     code, out, _ = run(capsys, "analyze", str(EXAMPLES / "counterweight.yaml"), "--json", "--model", "cone")
     doc = json.loads(out)
     assert code == 0 and doc["scene"] == "counterweight" and doc["model"] == "cone"
-    assert doc["blocks"] == [{"id": "A", "static": False}, {"id": "B", "static": False}, {"id": "D", "static": False}, {"id": "ground", "static": True}]
+    assert doc["blocks"] == [
+        {"id": "A", "static": False},
+        {"id": "B", "static": False},
+        {"id": "D", "static": False},
+        {"id": "ground", "static": True},
+    ]
     assert doc["act"] == [["A", "B"], ["B", "D"], ["D", "ground"]]
     assert doc["supp"] == [["A", "B"], ["B", "A"], ["D", "B"]]
     ab = doc["contacts"][0]
@@ -75,7 +80,11 @@ def test_json_is_byte_identical_between_runs_and_hash_seeds(tmp_path):
         env = {**os.environ, "PYTHONHASHSEED": seed}
         out = subprocess.run(
             [sys.executable, "-m", "relscene.cli", "analyze", str(EXAMPLES / "two-on-one.yaml"), "--json"],
-            capture_output=True, text=True, env=env, cwd=ROOT, check=True,
+            capture_output=True,
+            text=True,
+            env=env,
+            cwd=ROOT,
+            check=True,
         ).stdout
         doc = _without_timing(out)
         outs.append(json.dumps(doc))
@@ -109,7 +118,10 @@ def test_bench_runs_small(capsys):
 
 
 BAD_FILES = {
-    "typo.yaml": ("blocks:\n  - {id: A, size: [1, 1, 1], positon: [0, 0, 0.5]}\n", "blocks[0].positon: unknown key (did you mean 'position'?)"),
+    "typo.yaml": (
+        "blocks:\n  - {id: A, size: [1, 1, 1], positon: [0, 0, 0.5]}\n",
+        "blocks[0].positon: unknown key (did you mean 'position'?)",
+    ),
     "penetrating.yaml": (
         "blocks:\n  - {id: A, size: [1, 1, 1], position: [0, 0, 0.5]}\n  - {id: B, size: [1, 1, 1], position: [0, 0, 1.4]}\n",
         "'A' and 'B' interpenetrate",
@@ -126,7 +138,9 @@ def test_bad_input_exits_2_with_one_line_and_writes_nothing(tmp_path, name):
     out = tmp_path / "out.json"
     proc = subprocess.run(
         [sys.executable, "-m", "relscene.cli", "analyze", str(scene), "--json", "-o", str(out)],
-        capture_output=True, text=True, cwd=ROOT,
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
     )
     assert proc.returncode == 2
     assert proc.stdout == ""

@@ -4,15 +4,15 @@ import math
 
 import numpy as np
 import pytest
+from conftest import box, scene
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from conftest import box, scene
-from relations.act import act_relations
-from relations.contacts import ContactType, contact
-from relations.cpsn import contact_network
-from relations.errors import SceneError
-from relations.rotation import rpy_to_matrix, skew
+from relscene.relations.act import act_relations
+from relscene.relations.contacts import ContactType, contact
+from relscene.relations.cpsn import contact_network
+from relscene.relations.errors import SceneError
+from relscene.relations.rotation import rpy_to_matrix, skew
 
 FACE, EDGE, VERTEX, CROSS = (ContactType.FACE_ON_FACE, ContactType.EDGE_ON_FACE, ContactType.VERTEX_ON_FACE, ContactType.EDGE_CROSS_EDGE)
 H2 = 0.2 * math.sqrt(2)
@@ -79,7 +79,11 @@ GROUND_SQUARE = [[0.2, 0.2, 0], [-0.2, 0.2, 0], [-0.2, -0.2, 0], [0.2, -0.2, 0]]
 
 # scene, {pair: (type, points, normal from a to b)}, ACT set
 CASES = {
-    "stack": (stack, {("A", "B"): (FACE, SQUARE_TOP, [0, 0, 1]), ("A", "ground"): (FACE, GROUND_SQUARE, [0, 0, -1])}, {("B", "A"), ("A", "ground")}),
+    "stack": (
+        stack,
+        {("A", "B"): (FACE, SQUARE_TOP, [0, 0, 1]), ("A", "ground"): (FACE, GROUND_SQUARE, [0, 0, -1])},
+        {("B", "A"), ("A", "ground")},
+    ),
     "offset-stack": (
         offset_stack,
         {("A", "B"): (FACE, [[0.2, 0.2, 0.4], [-0.1, 0.2, 0.4], [-0.1, -0.2, 0.4], [0.2, -0.2, 0.4]], [0, 0, 1])},
@@ -245,7 +249,7 @@ def test_relations_invariant_under_rigid_motion(name, yaw, t):
     pairs, act, cs = relations_of(moved(sc, yaw, np.array(t)))
     assert pairs == base_pairs and act == base_act
     Rz = rpy_to_matrix([0, 0, yaw])
-    for c0, c1 in zip(base_cs, cs):
+    for c0, c1 in zip(base_cs, cs, strict=True):
         assert same_points(c0.p_WC @ Rz.T + t, c1.p_WC, tol=1e-6)
         assert np.allclose(Rz @ c0.n_W, c1.n_W, atol=1e-6)
 

@@ -3,9 +3,9 @@ import json
 import networkx as nx
 import numpy as np
 
-from relations.act import act_relations
-from relations.cpsn import contact_network
-from relations.graph import graph_to_dot, graph_to_graphml, graph_to_json, relation_graph
+from relscene.relations.act import act_relations
+from relscene.relations.cpsn import contact_network
+from relscene.relations.graph import graph_to_dot, graph_to_graphml, graph_to_json, relation_graph
 from relscene.wall import wall_scene
 
 
@@ -23,7 +23,7 @@ def test_relation_graph_edges_and_exports():
 
 def test_wall_is_static_deterministic_and_layered():
     a, b = wall_scene(60, 7, jitter=0.0004), wall_scene(60, 7, jitter=0.0004)
-    assert all(np.array_equal(x.p_WB, y.p_WB) and np.array_equal(x.R_WB, y.R_WB) for x, y in zip(a.blocks, b.blocks))
+    assert all(np.array_equal(x.p_WB, y.p_WB) and np.array_equal(x.R_WB, y.R_WB) for x, y in zip(a.blocks, b.blocks, strict=True))
     assert len(a.blocks) == 60
     contacts = contact_network(a)  # raises if anything floats or interpenetrates
     act = act_relations(contacts, a.tolerances)

@@ -6,8 +6,8 @@ import time
 import numpy as np
 import pytest
 
-from relations.errors import SceneError
-from relations.loader import dump_scene, load_scene, scene_from_data, parse_yaml
+from relscene.relations.errors import SceneError
+from relscene.relations.loader import dump_scene, load_scene, parse_yaml, scene_from_data
 
 GOOD = """\
 name: demo
@@ -50,7 +50,7 @@ def test_dump_round_trip(write):
     again = load_scene(write(dump_scene(sc), "again.yaml"))
     assert again.compliance == sc.compliance
     assert [b.mass for b in again.blocks] == [b.mass for b in sc.blocks]
-    for a, b in zip(sc.blocks, again.blocks):
+    for a, b in zip(sc.blocks, again.blocks, strict=True):
         assert a.id == b.id and a.static == b.static
         assert np.allclose(a.p_WB, b.p_WB) and np.allclose(a.size, b.size) and np.allclose(a.R_WB, b.R_WB, atol=1e-8)
 
@@ -72,17 +72,29 @@ BAD = [
     (blocks("{id: A, position: [0, 0, 0.5]}"), r": blocks\[0\]\.size: missing"),
     (blocks("{id: true, size: [1, 1, 1], position: [0, 0, 0.5]}"), r": blocks\[0\]\.id: expected a non-empty string or an integer"),
     (blocks("{id: ground, size: [1, 1, 1], position: [0, 0, 0.5]}"), r": blocks\[0\]\.id: 'ground' is reserved"),
-    (blocks(BLOCK, "{id: B, size: [0.1, -0.2], position: [0, 0, 0.5]}"), r"blocks\[1\]\.size: expected 3 positive numbers, got \[0\.1, -0\.2\]"),
+    (
+        blocks(BLOCK, "{id: B, size: [0.1, -0.2], position: [0, 0, 0.5]}"),
+        r"blocks\[1\]\.size: expected 3 positive numbers, got \[0\.1, -0\.2\]",
+    ),
     (blocks("{id: A, size: [1, 1, 0], position: [0, 0, 0.5]}"), r"blocks\[0\]\.size: expected 3 positive numbers"),
     (blocks("{id: A, size: big, position: [0, 0, 0.5]}"), r"blocks\[0\]\.size: expected 3 positive numbers, got 'big'"),
     (blocks("{id: A, size: [1, 1, 1], position: [0, a, 0.5]}"), r"blocks\[0\]\.position: expected 3 numbers"),
     (blocks("{id: A, size: [1, 1, 1], position: [0, .nan, 0.5]}"), r"blocks\[0\]\.position: expected 3 numbers, got \[0, nan, 0\.5\]"),
     (blocks("{id: A, size: [1, .inf, 1], position: [0, 0, 0.5]}"), r"blocks\[0\]\.size: expected 3 positive numbers"),
-    (blocks("{id: A, size: [1, 1, 1], position: [0, 0, 0.5], quat_wxyz: [0, 0, 0, 0]}"), r"blocks\[0\]\.quat_wxyz: expected a non-zero quaternion"),
+    (
+        blocks("{id: A, size: [1, 1, 1], position: [0, 0, 0.5], quat_wxyz: [0, 0, 0, 0]}"),
+        r"blocks\[0\]\.quat_wxyz: expected a non-zero quaternion",
+    ),
     (blocks("{id: A, size: [1, 1, 1], position: [0, 0, 0.5], quat_xyzw: [0, 0, 1]}"), r"blocks\[0\]\.quat_xyzw: expected 4 numbers"),
-    (blocks("{id: A, size: [1, 1, 1], position: [0, 0, 0.5], rpy: [0, 0, 0], quat_wxyz: [1, 0, 0, 0]}"), r"blocks\[0\]\.rpy: give one orientation key at most, got quat_wxyz and rpy"),
+    (
+        blocks("{id: A, size: [1, 1, 1], position: [0, 0, 0.5], rpy: [0, 0, 0], quat_wxyz: [1, 0, 0, 0]}"),
+        r"blocks\[0\]\.rpy: give one orientation key at most, got quat_wxyz and rpy",
+    ),
     (blocks("{id: A, size: [1, 1, 1], position: [0, 0, 0.5], static: yes please}"), r"blocks\[0\]\.static: expected true or false"),
-    (blocks("{id: 1, size: [1, 1, 1], position: [0, 0, 0.5]}", "{id: '1', size: [1, 1, 1], position: [0, 0, 1.5]}"), r"blocks\[1\]\.id: duplicate id '1' \(also blocks\[0\]\)"),
+    (
+        blocks("{id: 1, size: [1, 1, 1], position: [0, 0, 0.5]}", "{id: '1', size: [1, 1, 1], position: [0, 0, 1.5]}"),
+        r"blocks\[1\]\.id: duplicate id '1' \(also blocks\[0\]\)",
+    ),
     ("mu_max: -1\n" + blocks(BLOCK), r": mu_max: expected a positive number, got -1"),
     ("mu_max: .nan\n" + blocks(BLOCK), r": mu_max: expected a finite number"),
     ("tolerance: -0.1\n" + blocks(BLOCK), r": tolerance: expected a number >= 0"),
@@ -93,14 +105,17 @@ BAD = [
     ("!!python/object/apply:os.system ['echo hacked']\n", r": line \d+, column \d+: invalid YAML"),
     ("blocks: !!python/name:os.system\n", r"invalid YAML"),
     ("a: &x [1]\nblocks: *x\n", r"aliases \(\*name\) are not allowed"),
-    (blocks(BLOCK, "{id: B, size: [0.4, 0.4, 0.4], position: [0, 0, 0.59]}"), r": blocks\[0\], blocks\[1\]: blocks 'A' and 'B' interpenetrate by 10\.0 mm \(tolerance 2\.0 mm\)"),
+    (
+        blocks(BLOCK, "{id: B, size: [0.4, 0.4, 0.4], position: [0, 0, 0.59]}"),
+        r": blocks\[0\], blocks\[1\]: blocks 'A' and 'B' interpenetrate by 10\.0 mm \(tolerance 2\.0 mm\)",
+    ),
     (blocks(BLOCK, "{id: F, size: [0.4, 0.4, 0.4], position: [0, 0, 2]}"), r": blocks\[1\]: block 'F' touches nothing"),
 ]
 
 
 def load_checked(path):
     """Load and run the contact checks that need geometry (interpenetration, support)."""
-    from relations.cpsn import contact_network
+    from relscene.relations.cpsn import contact_network
 
     sc = load_scene(path)
     contact_network(sc)

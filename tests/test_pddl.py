@@ -1,5 +1,6 @@
 """PDDL: the domain file against the built model, golden problem text, parse-back and solving."""
 
+import itertools
 import json
 import os
 import re
@@ -7,19 +8,17 @@ import subprocess
 import sys
 
 import pytest
+from conftest import EXAMPLES, ROOT
 from unified_planning.io import PDDLReader
 from unified_planning.shortcuts import OneshotPlanner
 
-from conftest import EXAMPLES, ROOT
-import itertools
-
-from pddl.model import build_domain, build_grounded, build_problem, ground_problem
-from pddl.names import pddl_names
-from pddl.planners import grounded_actions, installed_planners, lifted_actions, solve, validate
-from pddl.text import print_domain, print_problem
-from relations.loader import load_scene
 from relscene.analysis import analyze
+from relscene.pddl.model import build_domain, build_grounded, build_problem, ground_problem
+from relscene.pddl.names import pddl_names
+from relscene.pddl.planners import grounded_actions, installed_planners, lifted_actions, solve, validate
+from relscene.pddl.text import print_domain, print_problem
 from relscene.planning import export_files, task_of
+from relscene.relations.loader import load_scene
 
 GOLDEN_STACK = """
 ; relscene safe-unloading problem for scene "stack"
@@ -97,7 +96,13 @@ def test_export_is_byte_identical_across_runs_and_hash_seeds(tmp_path):
     for seed in ("1", "777"):
         out = tmp_path / f"out{seed}"
         env = {**os.environ, "PYTHONHASHSEED": seed}
-        subprocess.run([sys.executable, "-m", "relscene.cli", "export", str(EXAMPLES / "two-on-one.yaml"), "-o", str(out)], check=True, env=env, cwd=ROOT, capture_output=True)
+        subprocess.run(
+            [sys.executable, "-m", "relscene.cli", "export", str(EXAMPLES / "two-on-one.yaml"), "-o", str(out)],
+            check=True,
+            env=env,
+            cwd=ROOT,
+            capture_output=True,
+        )
         outs.append({n: (out / n).read_bytes() for n in ("domain.pddl", "problem.pddl", "relations.json")})
     assert outs[0] == outs[1]
     assert b'"pddl_names"' in outs[0]["relations.json"] and b"timing" not in outs[0]["relations.json"]
@@ -140,7 +145,13 @@ def test_universal_precondition_is_compiled_away_for_pyperplan():
 def test_fast_downward_runs_from_the_repository_root():
     # the top-level package `pddl` must not shadow anything the planner imports
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
-    proc = subprocess.run([sys.executable, "-m", "relscene.cli", "plan", "examples/stack.yaml", "--encoding", "lifted"], cwd=ROOT, env=env, capture_output=True, text=True)
+    proc = subprocess.run(
+        [sys.executable, "-m", "relscene.cli", "plan", "examples/stack.yaml", "--encoding", "lifted"],
+        cwd=ROOT,
+        env=env,
+        capture_output=True,
+        text=True,
+    )
     assert proc.returncode == 0, proc.stderr
     assert "safe unloading order (first removed first): 2, 1, 0" in proc.stdout
 
@@ -177,8 +188,10 @@ def test_support_sets_in_the_problem_file(tmp_path):
     removed = [str(a.actual_parameters[0]) for a in result.plan.actions]
     assert "b-p" in removed and removed.index("b-p") < max(removed.index("b-l"), removed.index("b-m"))
     doc = json.loads(files["relations.json"])
-    assert doc["support_sets"] == 2 and doc["supp_sets"] == [{"supporters": ["L", "M"], "target": "P"},
-                                                             {"supporters": ["M", "R"], "target": "P"}]
+    assert doc["support_sets"] == 2 and doc["supp_sets"] == [
+        {"supporters": ["L", "M"], "target": "P"},
+        {"supporters": ["M", "R"], "target": "P"},
+    ]
 
 
 def test_without_support_sets_nothing_changes(tmp_path):

@@ -4,17 +4,17 @@ import json
 import math
 import struct
 
-import numpy as np
 import pytest
-
 from conftest import EXAMPLES
-from physics.mjcf import POINT_COMPLIANCE, specs_of
-from physics.pile import pile_scene
-from physics.sim import World
-from physics.validate import PlanVariant, confusion, physics_supp, replay, top_down_order
-from relations.cpsn import contact_network
-from relations.loader import dump_scene, load_scene
+
 from relscene.cli import main
+from relscene.physics.mjcf import POINT_COMPLIANCE, specs_of
+from relscene.physics.pile import pile_scene
+from relscene.physics.sim import World
+from relscene.physics.validate import confusion, physics_supp, replay, top_down_order
+from relscene.relations.cpsn import contact_network
+from relscene.relations.loader import dump_scene, load_scene
+from relscene.validation import PlanVariant
 
 
 def truth(name):
@@ -39,7 +39,8 @@ def test_generated_pile_is_deterministic_and_a_valid_scene(pile):
     assert all(1.0 <= b.mass <= 10.0 for b in sc.blocks if not b.static)  # the sampled masses, for physics
     world = World(specs_of(sc), sc.ground_z, sc.mu_max)
     assert [float(world.model.body_mass[world.body[b.id]]) for b in sc.blocks if not b.static] == pytest.approx(
-        [b.mass for b in sc.blocks if not b.static], rel=1e-6)
+        [b.mass for b in sc.blocks if not b.static], rel=1e-6
+    )
 
 
 def test_generated_pile_stays_at_rest_when_simulated_again(pile):
@@ -78,12 +79,19 @@ def test_stack_replay_top_down_moves_nothing_and_bottom_first_does():
     assert reverse.moved == ("1", "2")
     # each removal is charged with what moves within its own second: the bottom drops both, the middle the top
     assert reverse.steps == (("0", ("1", "2")), ("1", ("2",)), ("2", ()))
-    assert reverse.as_dict() == {"moved": ["1", "2"], "removals": 3, "disturbing": [
-        {"step": 1, "removed": "0", "moved": ["1", "2"], "still_to_remove": ["1", "2"]},
-        {"step": 2, "removed": "1", "moved": ["2"], "still_to_remove": ["2"]}]}
+    assert reverse.as_dict() == {
+        "moved": ["1", "2"],
+        "removals": 3,
+        "disturbing": [
+            {"step": 1, "removed": "0", "moved": ["1", "2"], "still_to_remove": ["1", "2"]},
+            {"step": 2, "removed": "1", "moved": ["2"], "still_to_remove": ["2"]},
+        ],
+    }
     stops_short = replay(sc, ("0", "1"))  # 2 stays in the pile: its motion is not one the order has to cope with
-    assert stops_short.as_dict()["disturbing"] == [{"step": 1, "removed": "0", "moved": ["1", "2"], "still_to_remove": ["1"]},
-                                                   {"step": 2, "removed": "1", "moved": ["2"], "still_to_remove": []}]
+    assert stops_short.as_dict()["disturbing"] == [
+        {"step": 1, "removed": "0", "moved": ["1", "2"], "still_to_remove": ["1"]},
+        {"step": 2, "removed": "1", "moved": ["2"], "still_to_remove": []},
+    ]
     alone = replay(sc, (), steps=3)  # left alone, the stack stays
     assert alone.moved == () and alone.steps == ((None, ()),) * 3
 
@@ -91,7 +99,8 @@ def test_stack_replay_top_down_moves_nothing_and_bottom_first_does():
 def test_left_alone_a_cube_on_its_edge_falls():
     """The baseline of a replay: blocks that move with nothing removed (here a cube tilted 30 deg onto one edge)."""
     from conftest import box, scene
-    from relations.rotation import rpy_to_matrix
+
+    from relscene.relations.rotation import rpy_to_matrix
 
     R = rpy_to_matrix([0, math.radians(30), 0])
     lowest = float(box("T", [0.3] * 3, [0, 0, 0], R).vertices_W[:, 2].min())
@@ -132,8 +141,14 @@ def test_validate_cli_json(capsys):
 
 
 def test_plan_variant_labels():
-    for label in ("paper", "elastic-sets3", "elastic-margin0.3", "elastic-sets3-margin0.3", "elastic-sets3-margin0.3-pilecheck",
-                  "cone-pilecheck"):
+    for label in (
+        "paper",
+        "elastic-sets3",
+        "elastic-margin0.3",
+        "elastic-sets3-margin0.3",
+        "elastic-sets3-margin0.3-pilecheck",
+        "cone-pilecheck",
+    ):
         assert PlanVariant.parse(label).label == label
     assert PlanVariant.parse("elastic-sets3-margin0.3") == PlanVariant("elastic", 3, 0.3)
     assert PlanVariant.parse("elastic-sets3-pilecheck") == PlanVariant("elastic", 3, 0.0, True)
@@ -145,7 +160,10 @@ def test_plan_variant_labels():
 
 def test_validate_with_a_friction_margin(capsys):
     """The margin reaches the judged relations and the plan's; physics keeps the scene's friction."""
-    assert main(["validate", str(EXAMPLES / "chocked-on-ramp.yaml"), "--json", "--plan", "--model", "elastic", "--friction-margin", "0.3"]) == 0
+    assert (
+        main(["validate", str(EXAMPLES / "chocked-on-ramp.yaml"), "--json", "--plan", "--model", "elastic", "--friction-margin", "0.3"])
+        == 0
+    )
     doc = json.loads(capsys.readouterr().out)
     assert doc["friction_margin"] == 0.3 and doc["physics_supp"] == []  # at mu 0.5, X stays on the ramp without Z
     assert doc["models"]["elastic"]["false_positives"] == [["Z", "X"]]
@@ -205,7 +223,7 @@ def test_bench_agreement_counts_add_up(tmp_path, capsys):
     text = (tmp_path / "agreement.txt").read_text()
     assert capsys.readouterr().out == text
     assert sorted(p.name for p in (tmp_path / "scenes").iterdir()) == ["pile-006-0005.yaml", "pile-013-0006.yaml"]
-    from physics.study import agreement
+    from relscene.study import agreement
 
     rows, totals, docs = agreement(str(tmp_path / "scenes"), count=2, seed=5)  # reuses the piles
     kept = [json.loads(line) for line in (tmp_path / "piles.jsonl").read_text().splitlines()]

@@ -5,14 +5,15 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
-
 from conftest import EXAMPLES
-from physics.check import PhysicsCheck
-from physics.validate import PlanVariant, replay
-from relations.loader import load_scene
+
 from relscene.analysis import analyze
 from relscene.cli import main
+from relscene.physics.check import PhysicsCheck
+from relscene.physics.validate import replay
 from relscene.planning import plan_of
+from relscene.relations.loader import load_scene
+from relscene.validation import PlanVariant
 
 BOARD = EXAMPLES / "board-on-light-box.yaml"
 
@@ -83,10 +84,10 @@ def test_physics_check_finds_the_board_order_that_the_relations_miss():
 
 def test_a_physics_checked_pile_replays_as_simulated(tmp_path):
     """A generated pile: every accepted second is the replay's, so the replay disturbs nothing and ends where the check did."""
-    from physics.pile import pile_scene
-    from physics.sim import World
-    from physics.mjcf import specs_of
-    from relations.loader import dump_scene
+    from relscene.physics.mjcf import specs_of
+    from relscene.physics.pile import pile_scene
+    from relscene.physics.sim import World
+    from relscene.relations.loader import dump_scene
 
     path = tmp_path / "pile.yaml"
     path.write_text(dump_scene(pile_scene(8, 5)))
@@ -110,8 +111,7 @@ def test_plan_cli_with_the_physics_check(capsys):
     assert doc["physics_check"] == {"refusals": 1, "trials": 4, "simulated_s": 3.1, "moved_by": {"Z": ["X", "Y"]}}
     assert "physics_check_s" in doc["time_s"]
     assert main(["plan", str(BOARD), "--model", "elastic", "--physics-check"]) == 0
-    assert ("physics check: removals refused on the way: 1 of 4 simulated; last refusal of each moved: Z: X, Y\n"
-            in capsys.readouterr().out)
+    assert "physics check: removals refused on the way: 1 of 4 simulated; last refusal of each moved: Z: X, Y\n" in capsys.readouterr().out
 
 
 def test_plan_cli_says_what_the_physics_check_refused(capsys):
@@ -155,7 +155,7 @@ def test_transfer_worlds_change_friction_or_masses_and_nothing_else():
     lower = transfer.perturbed(sc, "friction0.9")
     assert lower.mu_max == pytest.approx(0.9 * sc.mu_max) and [b.mass for b in lower.blocks] == [b.mass for b in sc.blocks]
     heavier = transfer.perturbed(sc, "mass20")
-    factors = [h.mass / b.mass for h, b in zip(heavier.blocks, sc.blocks) if not b.static]
+    factors = [h.mass / b.mass for h, b in zip(heavier.blocks, sc.blocks, strict=True) if not b.static]
     assert all(0.8 <= f <= 1.2 for f in factors) and len(set(factors)) == len(factors) and heavier.mu_max == sc.mu_max
     assert [b.mass for b in transfer.perturbed(sc, "mass20").blocks] == [b.mass for b in heavier.blocks]  # seeded by the name
 

@@ -3,16 +3,16 @@
 import json
 
 import pytest
-
 from conftest import EXAMPLES
-from pddl.model import build_problem
-from pddl.planners import lifted_actions, validate
-from pddl.task import UnloadingTask
-from pddl.unloading import blocked_blocks, blocked_by_sets, order_removals, plan_unloading, support_cycles, violations
-from relations.loader import load_scene
+
 from relscene.analysis import analyze
 from relscene.cli import main
+from relscene.pddl.model import build_problem
+from relscene.pddl.planners import lifted_actions, validate
+from relscene.pddl.task import UnloadingTask
+from relscene.pddl.unloading import blocked_blocks, blocked_by_sets, order_removals, plan_unloading, support_cycles, violations
 from relscene.planning import task_of
+from relscene.relations.loader import load_scene
 
 
 def task(path, goal=()):
@@ -153,10 +153,12 @@ def test_planner_runs_in_a_private_working_directory(tmp_path, monkeypatch):
 
 def test_a_planner_failure_exits_1_with_one_line(monkeypatch, capsys, tmp_path):
     """A planner that fails on a task the relations allow is relscene's fault, not the user's: exit 1, not 2."""
-    import pddl.unloading
-    from pddl.planners import PlannerOutcome
+    import relscene.pddl.unloading
+    from relscene.pddl.planners import PlannerOutcome
 
-    monkeypatch.setattr(pddl.unloading, "solve", lambda problem, planner, optimal: PlannerOutcome("unsolvable", (), planner, False, (), 0.0))
+    monkeypatch.setattr(
+        relscene.pddl.unloading, "solve", lambda problem, planner, optimal: PlannerOutcome("unsolvable", (), planner, False, (), 0.0)
+    )
     out = tmp_path / "plan.json"
     assert main(["plan", str(EXAMPLES / "stack.yaml"), "--json", "-o", str(out)]) == 1
     err = capsys.readouterr().err.splitlines()
@@ -180,8 +182,14 @@ def test_support_sets_make_the_plan_take_the_plank_first():
 
 
 # x stands on a and b together, each of which leans on x: one of a, b has to stay, and x with it
-SET_DEADLOCK = UnloadingTask("t", ("a", "b", "x", "y"), frozenset(), (("x", "a"), ("x", "b")),
-                             preference={"y": (0,), "x": (1,), "a": (2,), "b": (3,)}, sets=((("a", "b"), "x"),))
+SET_DEADLOCK = UnloadingTask(
+    "t",
+    ("a", "b", "x", "y"),
+    frozenset(),
+    (("x", "a"), ("x", "b")),
+    preference={"y": (0,), "x": (1,), "a": (2,), "b": (3,)},
+    sets=((("a", "b"), "x"),),
+)
 
 
 def test_a_support_set_deadlock_keeps_the_fewest_blocks():
@@ -202,8 +210,14 @@ def test_blocked_by_sets_is_cycles_and_their_supporters_for_pairwise_supp(name, 
 def test_order_with_sets_backs_out_of_a_dead_end():
     """Taking the preferred c first leaves b the last of {b, c} under x, while x waits for y and y for b.
     Built backwards, the order exists: b, y, x, c."""
-    t = UnloadingTask("t", ("b", "c", "x", "y"), frozenset(), (("y", "b"), ("x", "y")),
-                      preference={"c": (0,), "b": (1,), "y": (2,), "x": (3,)}, sets=((("b", "c"), "x"),))
+    t = UnloadingTask(
+        "t",
+        ("b", "c", "x", "y"),
+        frozenset(),
+        (("y", "b"), ("x", "y")),
+        preference={"c": (0,), "b": (1,), "y": (2,), "x": (3,)},
+        sets=((("b", "c"), "x"),),
+    )
     assert t.dropped_by("c", set(t.blocks)) == []  # allowed, and a dead end after it
     assert t.dropped_by("c", {"c", "x", "y"}) == [(("b",), "x")]  # b gone: c is the last of {b, c} under x
     assert order_removals(t, {"b", "c", "x", "y"}) == ("b", "y", "x", "c")

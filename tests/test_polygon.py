@@ -1,6 +1,6 @@
 import numpy as np
 
-from relations.polygon import ccw_order_batch, clean_batch, clip_batch, clip_segment, min_width_batch, segment_crossing
+from relscene.relations.polygon import ccw_order_batch, clean_batch, clip_batch, clip_segment, min_width_batch, segment_crossing
 
 
 def square(c=(0, 0), h=1.0, angle=0.0):

@@ -1,19 +1,19 @@
 """SUPP on the paper's scenes, both models, certificates checked against Ipopt."""
 
 import pytest
+from conftest import EXAMPLES
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from conftest import EXAMPLES
-from relations.act import act_relations
-from relations.cpsn import contact_network
-from relations.loader import load_scene
 from relscene.analysis import analyze
+from relscene.relations.act import act_relations
+from relscene.relations.cpsn import contact_network
+from relscene.relations.loader import load_scene
+from relscene.solvers.conic import Status, solve_conic
+from relscene.solvers.paper import PaperProgram
+from relscene.solvers.problem import GroupKind, target_problems
+from relscene.solvers.supp import decide_supp, decide_target, support_sets
 from relscene.wall import wall_scene
-from solvers.conic import Status, solve_conic
-from solvers.paper import PaperProgram
-from solvers.problem import GroupKind, target_problems
-from solvers.supp import decide_supp, decide_target, support_sets
 
 EXPECTED = {
     "stack": {("0", "1"), ("1", "2")},  # Fig. 7a
@@ -140,8 +140,10 @@ def test_elastic_model_has_no_squeeze():
     from conftest import box, scene
 
     sc = scene(
-        box("L", [0.2, 0.4, 0.4], [-0.2, 0, 0.2]), box("R", [0.2, 0.4, 0.4], [0.2, 0, 0.2]),
-        box("X", [0.2, 0.4, 0.2], [0.0, 0, 0.3]), box("S", [0.2, 0.4, 0.2], [0.0, 0, 0.1]),
+        box("L", [0.2, 0.4, 0.4], [-0.2, 0, 0.2]),
+        box("R", [0.2, 0.4, 0.4], [0.2, 0, 0.2]),
+        box("X", [0.2, 0.4, 0.2], [0.0, 0, 0.3]),
+        box("S", [0.2, 0.4, 0.2], [0.0, 0, 0.1]),
     )
     cs = contact_network(sc)
     problems = {p.target: p for p in target_problems(sc, cs, act_relations(cs, sc.tolerances))}
@@ -164,8 +166,10 @@ def test_elastic_pre_load_from_overlaps(overlap, holds):
     from conftest import box, scene
 
     sc = scene(
-        box("L", [0.2, 0.4, 0.4], [-0.2, 0, 0.2]), box("R", [0.2, 0.4, 0.4], [0.2, 0, 0.2]),
-        box("X", [0.2 + 2 * overlap, 0.4, 0.2], [0.0, 0, 0.3]), box("S", [0.2, 0.4, 0.2], [0.0, 0, 0.1]),
+        box("L", [0.2, 0.4, 0.4], [-0.2, 0, 0.2]),
+        box("R", [0.2, 0.4, 0.4], [0.2, 0, 0.2]),
+        box("X", [0.2 + 2 * overlap, 0.4, 0.2], [0.0, 0, 0.3]),
+        box("S", [0.2, 0.4, 0.2], [0.0, 0, 0.1]),
     )
     sc = dataclasses.replace(sc, compliance=4e-4)
     cs = contact_network(sc)

@@ -7,13 +7,13 @@ import time
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
-from pddl.names import pddl_names
-from pddl.task import UnloadingTask
-from relations.errors import SceneError
 from relscene.analysis import Analysis
+from relscene.pddl.names import pddl_names
+from relscene.pddl.task import UnloadingTask
+from relscene.relations.errors import SceneError
 
 if TYPE_CHECKING:  # physics (MuJoCo) is imported only when a plan asks for its check
-    from physics.check import PhysicsCheck
+    from relscene.physics.check import PhysicsCheck
 
 _SIDE_AXIS = {"+x": (0, 1.0), "-x": (0, -1.0), "+y": (1, 1.0), "-y": (1, -1.0)}
 
@@ -45,8 +45,9 @@ def task_of(a: Analysis, goal=()) -> UnloadingTask:
             raise SceneError(a.scene.source, "--goal", f"block '{g}' is static and is never removed")
     supp = a.supp.supp if a.supp else ()
     sets = a.supp.sets if a.supp else ()
-    return UnloadingTask(a.scene.name, tuple(ids), static, tuple(supp), tuple(a.act), tuple(dict.fromkeys(goal)),
-                         removal_preference(a), tuple(sets))
+    return UnloadingTask(
+        a.scene.name, tuple(ids), static, tuple(supp), tuple(a.act), tuple(dict.fromkeys(goal)), removal_preference(a), tuple(sets)
+    )
 
 
 class PileCheck:
@@ -61,7 +62,7 @@ class PileCheck:
     """
 
     def __init__(self, a: Analysis):
-        from solvers.assembly import Assembly
+        from relscene.solvers.assembly import Assembly
 
         self.assembly = Assembly(a.scene, a.contacts, a.mu_supp)
         self.observed = self.assembly.as_observed(a.scene.movable_ids)
@@ -93,12 +94,13 @@ class RemovalChecks:
         return all(check(present, block) for check in (self.pile, self.physics) if check is not None)
 
 
-def plan_of(a: Analysis, goal=(), planner: str | None = None, encoding: str = "grounded", pile_check: bool = False,
-            physics_check: bool = False) -> tuple:
+def plan_of(
+    a: Analysis, goal=(), planner: str | None = None, encoding: str = "grounded", pile_check: bool = False, physics_check: bool = False
+) -> tuple:
     """(the unloading plan of an analysis, its RemovalChecks)."""
     from dataclasses import replace
 
-    from pddl.unloading import plan_unloading
+    from relscene.pddl.unloading import plan_unloading
 
     task = task_of(a, goal)
     checks, times = RemovalChecks(), {}
@@ -107,7 +109,7 @@ def plan_of(a: Analysis, goal=(), planner: str | None = None, encoding: str = "g
         checks.pile = PileCheck(a)
         times["observed_s"] = time.perf_counter() - t0
     if physics_check:
-        from physics.check import PhysicsCheck
+        from relscene.physics.check import PhysicsCheck
 
         checks.physics = PhysicsCheck(a.scene)
     plan = plan_unloading(task, planner, encoding, accept=checks if checks else None)
@@ -158,7 +160,7 @@ def relations_document(a: Analysis, task: UnloadingTask) -> dict:
 
 def export_files(a: Analysis, task: UnloadingTask) -> dict[str, str]:
     """File name -> text of the export: domain.pddl, problem.pddl, relations.json."""
-    from pddl.text import print_domain, print_problem
+    from relscene.pddl.text import print_domain, print_problem
     from relscene.report import dumps
 
     return {

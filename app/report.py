@@ -5,11 +5,11 @@ from __future__ import annotations
 import json
 from collections import Counter
 
-from relations.contacts import ContactType
-from relations.graph import relation_graph
-from relations.loader import stable_number
-from relations.scene import id_key
 from relscene.analysis import Analysis
+from relscene.relations.contacts import ContactType
+from relscene.relations.graph import relation_graph
+from relscene.relations.loader import stable_number
+from relscene.relations.scene import id_key
 
 
 def _pairs(pairs):
@@ -79,22 +79,20 @@ def summary(a: Analysis) -> str:
     """A readable multi-line summary: contacts by type, relations, timings."""
     counts = Counter(c.type for c in a.contacts)
     lines = [
-        f"scene {a.scene.name}: {len(a.scene.blocks)} blocks"
-        + (", ground" if a.scene.ground_z is not None else ", no ground"),
-        f"contacts: {len(a.contacts)} ("
-        + ", ".join(f"{counts.get(t, 0)} {t.value}" for t in ContactType)
-        + ")",
+        f"scene {a.scene.name}: {len(a.scene.blocks)} blocks" + (", ground" if a.scene.ground_z is not None else ", no ground"),
+        f"contacts: {len(a.contacts)} (" + ", ".join(f"{counts.get(t, 0)} {t.value}" for t in ContactType) + ")",
         "ACT (acting -> reacting): " + (", ".join(f"{x}->{y}" for x, y in _pairs(a.act)) or "none"),
     ]
     if a.supp is not None:
         mu = f"mu_max {a.mu_max:g}" + (f", decided with {a.mu_supp:g} (friction margin {a.friction_margin:g})" if a.friction_margin else "")
         lines.append(
-            f"SUPP (supporter -> supported, {a.model} model, {mu}): "
-            + (", ".join(f"{z}->{x}" for z, x in _pairs(a.supp.supp)) or "none")
+            f"SUPP (supporter -> supported, {a.model} model, {mu}): " + (", ".join(f"{z}->{x}" for z, x in _pairs(a.supp.supp)) or "none")
         )
         if a.support_sets > 1:
-            lines.append(f"support sets (all of them -> supported, up to {a.support_sets}): "
-                         + (", ".join(f"{'+'.join(m)}->{x}" for m, x in a.supp.sets) or "none"))
+            lines.append(
+                f"support sets (all of them -> supported, up to {a.support_sets}): "
+                + (", ".join(f"{'+'.join(m)}->{x}" for m, x in a.supp.sets) or "none")
+            )
         undecided = [d for d in a.supp.decisions if d.supp is None]
         if undecided:
             lines.append("undecided: " + ", ".join(f"{d.supporter}->{d.target}" for d in undecided))

@@ -5,11 +5,11 @@ from __future__ import annotations
 import statistics
 import time
 
-from relations.act import act_relations
-from relations.cpsn import contact_network
+from relscene.relations.act import act_relations
+from relscene.relations.cpsn import contact_network
+from relscene.solvers.problem import target_problems
+from relscene.solvers.supp import decide_supp
 from relscene.wall import wall_scene
-from solvers.problem import target_problems
-from solvers.supp import decide_supp
 
 
 def bench_contacts(sizes=(100, 500, 2000), repeats: int = 5, seed: int = 0, jitter: float = 0.0004):
@@ -27,8 +27,9 @@ def bench_contacts(sizes=(100, 500, 2000), repeats: int = 5, seed: int = 0, jitt
     return rows
 
 
-def bench_supp(sizes=(20, 50, 100, 200), models=("paper", "cone", "elastic"), jobs=None, seed: int = 0, jitter: float = 0.0004,
-               support_sets: int = 1):
+def bench_supp(
+    sizes=(20, 50, 100, 200), models=("paper", "cone", "elastic"), jobs=None, seed: int = 0, jitter: float = 0.0004, support_sets: int = 1
+):
     """Rows of (blocks, contacts, model, #SUPP, #support sets, Ipopt solves, seconds of the SUPP stage)."""
     rows = []
     for n in sizes:
@@ -58,8 +59,8 @@ def bench_plan(sizes=(100, 500, 2000), planner=None, seed: int = 0, jitter: floa
     """Rows of (blocks, #SUPP, #support sets, planner seconds, validation seconds, networkx topological-order seconds)."""
     import networkx as nx
 
-    from pddl.unloading import plan_unloading
     from relscene.analysis import analyze
+    from relscene.pddl.unloading import plan_unloading
     from relscene.planning import task_of
 
     rows = []
@@ -99,30 +100,35 @@ def table(rows) -> str:
     keys = list(rows[0])
     cells = [[f"{r[k]:.4f}" if isinstance(r[k], float) else str(r[k]) for k in keys] for r in rows]
     widths = [max(len(k), *(len(c[i]) for c in cells)) for i, k in enumerate(keys)]
-    lines = ["  ".join(k.rjust(w) for k, w in zip(keys, widths))]
-    lines += ["  ".join(c.rjust(w) for c, w in zip(row, widths)) for row in cells]
+    lines = ["  ".join(k.rjust(w) for k, w in zip(keys, widths, strict=True))]
+    lines += ["  ".join(c.rjust(w) for c, w in zip(row, widths, strict=True)) for row in cells]
     return "\n".join(lines) + "\n"
 
 
 def totals_text(totals: dict) -> str:
     """The agreement totals as the README tables."""
-    from physics.study import PLAN_MODELS
-    from physics.validate import PlanVariant
+    from relscene.study import PLAN_MODELS
+    from relscene.validation import PlanVariant
 
     lines = ["| model | TP | FP | FN | precision | recall | F1 |", "| --- | ---: | ---: | ---: | ---: | ---: | ---: |"]
     for m in ("paper", "cone", "elastic"):
         if m in totals:
             t = totals[m]
             lines.append(f"| {m} | {t['tp']} | {t['fp']} | {t['fn']} | {t['precision']:.3f} | {t['recall']:.3f} | {t['f1']:.3f} |")
-    lines += ["", "| unloading order | removals | removals that moved a block within their second | piles with one "
-              "| of them, moving a block the order still removes | piles with one "
-              "| blocks moved from the start | piles with one | piles without a full safe sequence |",
-              "| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |"]
+    lines += [
+        "",
+        "| unloading order | removals | removals that moved a block within their second | piles with one "
+        "| of them, moving a block the order still removes | piles with one "
+        "| blocks moved from the start | piles with one | piles without a full safe sequence |",
+        "| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |",
+    ]
 
     def row(label, k, unsafe="-"):
         removals, taken, taken_piles = (totals.get(f"{k}_{c}", "-") for c in ("removals", "disturbing_taken", "scenes_disturbed_taken"))
-        lines.append(f"| {label} | {removals} | {totals[f'{k}_disturbing']} | {totals[f'{k}_scenes_disturbed']} | "
-                     f"{taken} | {taken_piles} | {totals[f'{k}_moved']} | {totals[f'{k}_scenes_moved']} | {unsafe} |")
+        lines.append(
+            f"| {label} | {removals} | {totals[f'{k}_disturbing']} | {totals[f'{k}_scenes_disturbed']} | "
+            f"{taken} | {taken_piles} | {totals[f'{k}_moved']} | {totals[f'{k}_scenes_moved']} | {unsafe} |"
+        )
 
     for m in totals.get("plans", PLAN_MODELS):
         if f"plan_{m}_moved" in totals:

@@ -8,21 +8,34 @@ import os
 import statistics
 import time
 
-from physics.study import ensure_pile
-from physics.validate import physics_supp
-from relations.act import act_relations
-from relations.contacts import ContactType
-from relations.cpsn import contact_network
-from relations.loader import load_scene
 from relscene.files import write_atomic
-from solvers.problem import target_problems
-from solvers.supp import MODELS, decide_supp
+from relscene.physics.validate import physics_supp
+from relscene.relations.act import act_relations
+from relscene.relations.contacts import ContactType
+from relscene.relations.cpsn import contact_network
+from relscene.relations.loader import load_scene
+from relscene.solvers.problem import target_problems
+from relscene.solvers.supp import MODELS, decide_supp
+from relscene.study import ensure_pile
 
 FULL = {"sizes": tuple(range(5, 101, 5)), "configs": 20}
 QUICK = {"sizes": (5, 10, 15, 20), "configs": 2}
 COLUMNS = (
-    "blocks", "seed", "contacts", "polygon", "segment", "point", "act", "supp_paper", "supp_cone", "supp_elastic",
-    "geometry_s", "supp_paper_s", "supp_cone_s", "supp_elastic_s", "physics_s",
+    "blocks",
+    "seed",
+    "contacts",
+    "polygon",
+    "segment",
+    "point",
+    "act",
+    "supp_paper",
+    "supp_cone",
+    "supp_elastic",
+    "geometry_s",
+    "supp_paper_s",
+    "supp_cone_s",
+    "supp_elastic_s",
+    "physics_s",
 )
 
 
@@ -101,24 +114,32 @@ def plot(rows, path: str) -> None:
     b.set_title("(b) static equilibrium analysis (SUPP)")
     b.set_ylabel("time (s)")
     b.legend()
-    for key, label in (("polygon", "polygon (face-on-face)"), ("segment", "segment (edge-on-face)"), ("point", "point (vertex-on-face, edge-cross-edge)")):
+    for key, label in (
+        ("polygon", "polygon (face-on-face)"),
+        ("segment", "segment (edge-on-face)"),
+        ("point", "point (vertex-on-face, edge-cross-edge)"),
+    ):
         c.plot(*averages(rows, key), "o-", label=label)
     c.set_title("(c) contacts by type")
     c.set_ylabel("average number")
     c.legend(fontsize=8)
-    for key, label in (("act", "ACT"), ("supp_paper", "SUPP, paper model"), ("supp_cone", "SUPP, cone model"),
-                       ("supp_elastic", "SUPP, elastic model")):
+    for key, label in (
+        ("act", "ACT"),
+        ("supp_paper", "SUPP, paper model"),
+        ("supp_cone", "SUPP, cone model"),
+        ("supp_elastic", "SUPP, elastic model"),
+    ):
         d.plot(*averages(rows, key), "o-", label=label)
     d.set_title("(d) relations")
     d.set_ylabel("average number")
     d.legend(fontsize=8)
     _, phys = averages(rows, "physics_s")
     _, supp = averages(rows, "supp_paper_s")
-    e.plot(n, [p / (g + s) for p, g, s in zip(phys, geo, supp)], "o-")
+    e.plot(n, [p / (g + s) for p, g, s in zip(phys, geo, supp, strict=True)], "o-")
     e.set_title("(e) physics check time / analysis time")
     e.set_ylabel("ratio")
     f.plot(n, phys, "o-", label="physics check (MuJoCo)")
-    f.plot(n, [g + s for g, s in zip(geo, supp)], "s--", label="analysis (paper model)")
+    f.plot(n, [g + s for g, s in zip(geo, supp, strict=True)], "s--", label="analysis (paper model)")
     f.set_title("(f) physics check against analysis")
     f.set_ylabel("time (s)")
     f.legend(fontsize=8)

@@ -18,16 +18,28 @@ import sys
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field
 
-from relations.errors import PlannerError, RelsceneError, SceneError
-from relations.loader import Checker, load_scene, parse_yaml, read_text
 from relscene.analysis import friction_margin_ok
 from relscene.files import write_atomic
-from solvers.supp import MODELS, default_jobs
+from relscene.relations.errors import PlannerError, RelsceneError, SceneError
+from relscene.relations.loader import Checker, load_scene, parse_yaml, read_text
+from relscene.solvers.supp import MODELS, default_jobs
 
 BATCH_KEYS = ("scenes", "model", "mu_max", "friction_margin", "support_sets", "pile_check", "physics_check", "planner", "encoding", "goal")
 COLUMNS = (
-    "scene", "blocks", "face-on-face", "edge-on-face", "vertex-on-face", "edge-cross-edge",
-    "act", "supp", "inconsistent", "status", "plan_length", "analysis_s", "plan_s", "message",
+    "scene",
+    "blocks",
+    "face-on-face",
+    "edge-on-face",
+    "vertex-on-face",
+    "edge-cross-edge",
+    "act",
+    "supp",
+    "inconsistent",
+    "status",
+    "plan_length",
+    "analysis_s",
+    "plan_s",
+    "message",
 )
 
 
@@ -44,10 +56,17 @@ class BatchOptions:
     physics_check: bool = False
 
     def as_dict(self) -> dict:
-        return {"model": self.model, "mu_max": self.mu_max, "friction_margin": self.friction_margin,
-                "support_sets": self.support_sets, "pile_check": self.pile_check, "physics_check": self.physics_check,
-                "planner": self.planner,
-                "encoding": self.encoding, "goal": list(self.goal)}
+        return {
+            "model": self.model,
+            "mu_max": self.mu_max,
+            "friction_margin": self.friction_margin,
+            "support_sets": self.support_sets,
+            "pile_check": self.pile_check,
+            "physics_check": self.physics_check,
+            "planner": self.planner,
+            "encoding": self.encoding,
+            "goal": list(self.goal),
+        }
 
 
 @dataclass(frozen=True)
@@ -95,11 +114,11 @@ def read_batch(path: str) -> Batch:
             c.fail(key, f"expected true or false, got {value!r}")
     planner = data.get("planner")
     if planner is not None:
-        from pddl.planners import installed_planners
+        from relscene.pddl.planners import installed_planners
 
         if planner not in installed_planners():
             c.fail("planner", f"expected an installed planner ({', '.join(installed_planners())}), got {planner!r}")
-    from pddl.unloading import ENCODINGS
+    from relscene.pddl.unloading import ENCODINGS
 
     encoding = data.get("encoding", "grounded")
     if encoding not in ENCODINGS:
@@ -107,8 +126,7 @@ def read_batch(path: str) -> Batch:
     goal = data.get("goal", [])
     if not isinstance(goal, list) or not all(isinstance(g, (str, int)) and not isinstance(g, bool) for g in goal):
         c.fail("goal", f"expected a list of block ids, got {goal!r}")
-    options = BatchOptions(model, mu_max, planner, tuple(str(g) for g in goal), encoding, support_sets, margin, pile_check,
-                           physics_check)
+    options = BatchOptions(model, mu_max, planner, tuple(str(g) for g in goal), encoding, support_sets, margin, pile_check, physics_check)
     return _checked(Batch(tuple(scenes), options), path)
 
 
@@ -183,8 +201,14 @@ def process_scene(scene_path: str, out_root: str, options: BatchOptions) -> dict
     if saved:
         return {**_row_from_outputs(name, *saved), "resumed": True}
     try:
-        a = analyze(load_scene(scene_path), model=options.model, mu_max=options.mu_max, jobs=1, support_sets=options.support_sets,
-                    friction_margin=options.friction_margin)
+        a = analyze(
+            load_scene(scene_path),
+            model=options.model,
+            mu_max=options.mu_max,
+            jobs=1,
+            support_sets=options.support_sets,
+            friction_margin=options.friction_margin,
+        )
         task = task_of(a, options.goal)
         files = export_files(a, task)
         plan, checks = plan_of(a, options.goal, options.planner, options.encoding, options.pile_check, options.physics_check)

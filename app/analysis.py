@@ -5,12 +5,12 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass, field
 
-from relations.act import act_relations
-from relations.contacts import Contact
-from relations.cpsn import contact_network
-from relations.scene import Scene
-from solvers.problem import target_problems
-from solvers.supp import SuppResult, decide_supp
+from relscene.relations.act import act_relations
+from relscene.relations.contacts import Contact
+from relscene.relations.cpsn import contact_network
+from relscene.relations.scene import Scene
+from relscene.solvers.problem import target_problems
+from relscene.solvers.supp import SuppResult, decide_supp
 
 
 @dataclass(frozen=True, eq=False)
@@ -36,8 +36,16 @@ def friction_margin_ok(margin: float) -> bool:
     return 0.0 <= margin < 1.0
 
 
-def analyze(scene: Scene, *, model: str = "paper", mu_max: float | None = None, jobs: int | None = None, supp: bool = True,
-            support_sets: int = 1, friction_margin: float = 0.0) -> Analysis:
+def analyze(
+    scene: Scene,
+    *,
+    model: str = "paper",
+    mu_max: float | None = None,
+    jobs: int | None = None,
+    supp: bool = True,
+    support_sets: int = 1,
+    friction_margin: float = 0.0,
+) -> Analysis:
     """Contacts, ACT and (supp=True) SUPP relations of a scene.
 
     mu_max overrides the scene's maximal friction factor; support_sets >= 2

@@ -11,9 +11,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from relations.rotation import rpy_to_matrix
-from relations.scene import Block, Scene
-from relations.tolerances import Tolerances
+from relscene.relations.rotation import rpy_to_matrix
+from relscene.relations.scene import Block, Scene
+from relscene.relations.tolerances import Tolerances
 
 CONTAINER_WIDTH = 2.35  # m, inside width of an ISO container
 CONTAINER_HEIGHT = 2.39  # m

@@ -5,10 +5,11 @@ from __future__ import annotations
 import os
 from concurrent.futures import ProcessPoolExecutor
 
-from physics.pile import pile_scene
-from physics.validate import Thresholds, validate_scene
-from relations.loader import dump_scene, load_scene
 from relscene.files import write_atomic
+from relscene.physics.pile import pile_scene
+from relscene.physics.validate import Thresholds
+from relscene.relations.loader import dump_scene, load_scene
+from relscene.validation import validate_scene
 
 
 def pile_path(folder: str, n: int, seed: int) -> str:
@@ -53,8 +54,16 @@ def _replay_counts(key: str, replayed: dict) -> dict:
 PLAN_MODELS = ("paper", "elastic", "elastic-sets3", "elastic-sets3-margin0.3", "elastic-sets3-margin0.3-pilecheck")
 
 
-def agreement(folder: str, count: int = 100, sizes=(6, 30), seed: int = 0, models=("paper", "cone", "elastic"), jobs: int = 1,
-              progress=None, plans=PLAN_MODELS):
+def agreement(
+    folder: str,
+    count: int = 100,
+    sizes=(6, 30),
+    seed: int = 0,
+    models=("paper", "cone", "elastic"),
+    jobs: int = 1,
+    progress=None,
+    plans=PLAN_MODELS,
+):
     """Rows per pile and the totals: micro-averaged precision, recall, F1; blocks moved by plans (PlanVariant labels)."""
     lo, hi = sizes
     plans = tuple(plans)

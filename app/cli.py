@@ -7,13 +7,13 @@ import json
 import os
 import sys
 
-from relations.errors import PlannerError, RelsceneError
-from relations.loader import dump_scene, load_scene
-from relations.graph import graph_to_dot, graph_to_graphml
 from relscene import __version__
 from relscene.analysis import friction_margin_ok
 from relscene.files import write_atomic
-from solvers.supp import MODELS
+from relscene.relations.errors import PlannerError, RelsceneError
+from relscene.relations.graph import graph_to_dot, graph_to_graphml
+from relscene.relations.loader import dump_scene, load_scene
+from relscene.solvers.supp import MODELS
 
 
 def _emit(text: str, out: str | None) -> None:
@@ -45,15 +45,16 @@ _margin = _number_arg(float, friction_margin_ok, "a number in [0, 1)")
 
 def _plan_variant(text: str) -> str:
     """An argparse type: a plan variant's label (physics.validate.PlanVariant), written the canonical way."""
-    from physics.validate import PlanVariant
+    from relscene.validation import PlanVariant
 
     try:
         variant = PlanVariant.parse(text)
     except ValueError:
         variant = None
     if variant is None or variant.model not in MODELS or variant.support_sets < 1 or not friction_margin_ok(variant.friction_margin):
-        raise argparse.ArgumentTypeError(f"expected model[-setsK][-marginM][-pilecheck][-physicscheck] "
-                                         f"with model one of {', '.join(MODELS)}, got {text!r}")
+        raise argparse.ArgumentTypeError(
+            f"expected model[-setsK][-marginM][-pilecheck][-physicscheck] with model one of {', '.join(MODELS)}, got {text!r}"
+        )
     return variant.label
 
 
@@ -66,22 +67,38 @@ def _add_model_options(p: argparse.ArgumentParser) -> None:
 
 
 def _add_friction_margin(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--friction-margin", type=_margin, default=0.0, metavar="M",
-                   help="decide SUPP with (1 - M) * mu_max: a block counts as held only if it stays with a share M "
-                        "of its friction gone (default 0; the README measures 0.3 with --support-sets 3 on MuJoCo piles)")
+    p.add_argument(
+        "--friction-margin",
+        type=_margin,
+        default=0.0,
+        metavar="M",
+        help="decide SUPP with (1 - M) * mu_max: a block counts as held only if it stays with a share M "
+        "of its friction gone (default 0; the README measures 0.3 with --support-sets 3 on MuJoCo piles)",
+    )
 
 
 def _add_support_sets(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--support-sets", type=_positive_int, default=1, metavar="K",
-                   help="also find sets of up to K neighbours that support a block only together, and plan with them "
-                        "(default 1: pairwise SUPP only, as the paper)")
+    p.add_argument(
+        "--support-sets",
+        type=_positive_int,
+        default=1,
+        metavar="K",
+        help="also find sets of up to K neighbours that support a block only together, and plan with them "
+        "(default 1: pairwise SUPP only, as the paper)",
+    )
 
 
 def _analysis(args):
     from relscene.analysis import analyze
 
-    return analyze(load_scene(args.scene), model=args.model, mu_max=args.mu_max, jobs=args.jobs, support_sets=args.support_sets,
-                   friction_margin=args.friction_margin)
+    return analyze(
+        load_scene(args.scene),
+        model=args.model,
+        mu_max=args.mu_max,
+        jobs=args.jobs,
+        support_sets=args.support_sets,
+        friction_margin=args.friction_margin,
+    )
 
 
 def cmd_analyze(args) -> int:
@@ -118,12 +135,18 @@ EXIT_NO_SAFE_SEQUENCE = 3
 
 
 def _add_checks(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--pile-check", action="store_true",
-                   help="also check each removal with every present block free at once (compliant multi-body model); "
-                        "refused removals wait, and the order stops where every one left is refused")
-    p.add_argument("--physics-check", action="store_true",
-                   help="also simulate each removal in MuJoCo with every present block free, and refuse it if a block "
-                        "moves by 1 cm or 5 deg within a second (physics in the loop; slower)")
+    p.add_argument(
+        "--pile-check",
+        action="store_true",
+        help="also check each removal with every present block free at once (compliant multi-body model); "
+        "refused removals wait, and the order stops where every one left is refused",
+    )
+    p.add_argument(
+        "--physics-check",
+        action="store_true",
+        help="also simulate each removal in MuJoCo with every present block free, and refuse it if a block "
+        "moves by 1 cm or 5 deg within a second (physics in the loop; slower)",
+    )
 
 
 def cmd_plan(args) -> int:
@@ -147,14 +170,25 @@ def cmd_plan(args) -> int:
                 lines.append("refused by the removal checks: " + ", ".join(plan.refused))
         if checks.pile is not None:
             pile = checks.pile
-            lines.append(f"pile check: removals refused on the way: {pile.refusals}"
-                         + ("; helped as observed (the model cannot balance them; share of the weight): "
-                            + ", ".join(f"{b} {h:.3f}" for b, h in pile.helped.items()) if pile.helped else ""))
+            lines.append(
+                f"pile check: removals refused on the way: {pile.refusals}"
+                + (
+                    "; helped as observed (the model cannot balance them; share of the weight): "
+                    + ", ".join(f"{b} {h:.3f}" for b, h in pile.helped.items())
+                    if pile.helped
+                    else ""
+                )
+            )
         if checks.physics is not None:
             physics = checks.physics
-            lines.append(f"physics check: removals refused on the way: {physics.refusals} of {physics.trials} simulated"
-                         + ("; last refusal of each moved: " + "; ".join(f"{b}: {', '.join(m)}" for b, m in physics.as_dict()["moved_by"].items())
-                            if physics.moved_by else ""))
+            lines.append(
+                f"physics check: removals refused on the way: {physics.refusals} of {physics.trials} simulated"
+                + (
+                    "; last refusal of each moved: " + "; ".join(f"{b}: {', '.join(m)}" for b, m in physics.as_dict()["moved_by"].items())
+                    if physics.moved_by
+                    else ""
+                )
+            )
         text = "\n".join(lines) + "\n"
     _emit(text, args.output)
     return 0 if plan.status == "solved" else EXIT_NO_SAFE_SEQUENCE
@@ -167,7 +201,7 @@ def cmd_batch(args) -> int:
 
 
 def _planner_name(text: str) -> str:
-    from pddl.planners import installed_planners
+    from relscene.pddl.planners import installed_planners
 
     names = installed_planners()
     if text not in names:
@@ -178,11 +212,11 @@ def _planner_name(text: str) -> str:
 def _pile_config(args):
     from dataclasses import replace
 
-    from physics.pile import PileConfig
+    from relscene.physics.pile import PileConfig
 
     cfg = PileConfig()
     if args.config:
-        from relations.loader import Checker, parse_yaml, read_text
+        from relscene.relations.loader import Checker, parse_yaml, read_text
 
         data = parse_yaml(read_text(args.config), args.config)
         c = Checker(args.config)
@@ -215,7 +249,7 @@ def cmd_generate(args) -> int:
 
         scene = wall_scene(args.blocks, args.seed, jitter=args.jitter)
     else:
-        from physics.pile import pile_scene
+        from relscene.physics.pile import pile_scene
 
         try:
             cfg = _pile_config(args)
@@ -228,8 +262,8 @@ def cmd_generate(args) -> int:
 
 
 def cmd_validate(args) -> int:
-    from physics.validate import PlanVariant, validate_scene
     from relscene.report import dumps
+    from relscene.validation import PlanVariant, validate_scene
 
     scene = load_scene(args.scene)
     if args.mu_max:
@@ -241,28 +275,36 @@ def cmd_validate(args) -> int:
     if args.json:
         text = dumps(doc)
     else:
-        lines = [f"scene {doc['scene']}: {doc['pairs']} movable pairs in contact, physics SUPP: "
-                 + (", ".join(f"{z}->{x}" for z, x in doc["physics_supp"]) or "none")]
+        lines = [
+            f"scene {doc['scene']}: {doc['pairs']} movable pairs in contact, physics SUPP: "
+            + (", ".join(f"{z}->{x}" for z, x in doc["physics_supp"]) or "none")
+        ]
         if doc["unstable"]:
             lines.append("moving in physics even with every neighbour present (left out): " + ", ".join(doc["unstable"]))
         if "friction_margin" in doc:
             lines.append(f"relations decided with a friction margin of {doc['friction_margin']:g} (physics has the scene's friction)")
         for m, c in doc["models"].items():
-            lines.append(f"{m:5s}: TP {c['tp']} FP {c['fp']} FN {c['fn']} TN {c['tn']}  precision {c['precision']:.3f} "
-                         f"recall {c['recall']:.3f} F1 {c['f1']:.3f}")
+            lines.append(
+                f"{m:5s}: TP {c['tp']} FP {c['fp']} FN {c['fn']} TN {c['tn']}  precision {c['precision']:.3f} "
+                f"recall {c['recall']:.3f} F1 {c['f1']:.3f}"
+            )
             if c["false_positives"]:
                 lines.append("       SUPP here, not in physics: " + ", ".join(f"{z}->{x}" for z, x in c["false_positives"]))
             if c["false_negatives"]:
                 lines.append("       SUPP in physics, not here: " + ", ".join(f"{z}->{x}" for z, x in c["false_negatives"]))
         for m, p in doc.get("plans", {}).items():
-            lines.append(f"plan from the {PlanVariant.parse(m).describe()} ({p['status']}): {', '.join(p['order']) or 'nothing'}; "
-                         f"moved: {', '.join(p['moved']) or 'none'}; {_disturbing_text(p)}")
+            lines.append(
+                f"plan from the {PlanVariant.parse(m).describe()} ({p['status']}): {', '.join(p['order']) or 'nothing'}; "
+                f"moved: {', '.join(p['moved']) or 'none'}; {_disturbing_text(p)}"
+            )
         if "top_down" in doc:
             t = doc["top_down"]
             lines.append(f"top-down baseline: moved: {', '.join(t['moved']) or 'none'}; {_disturbing_text(t)}")
             a = doc["left_alone"]
-            lines.append(f"left alone for {a['seconds']:g} s, nothing removed: moved: {', '.join(a['moved']) or 'none'}; "
-                         f"seconds within which a block moved: {len(a['disturbing'])}")
+            lines.append(
+                f"left alone for {a['seconds']:g} s, nothing removed: moved: {', '.join(a['moved']) or 'none'}; "
+                f"seconds within which a block moved: {len(a['disturbing'])}"
+            )
         text = "\n".join(lines) + "\n"
     _emit(text, args.output)
     return 0
@@ -307,16 +349,18 @@ def cmd_bench(args) -> int:
 
         preset = fig6.QUICK if args.quick else fig6.FULL
         out = args.output or "fig6"
-        rows = fig6.run(out, args.sizes or preset["sizes"], args.configs or preset["configs"],
-                        jobs=args.jobs or 1, progress=sys.stderr.isatty())
+        rows = fig6.run(
+            out, args.sizes or preset["sizes"], args.configs or preset["configs"], jobs=args.jobs or 1, progress=sys.stderr.isatty()
+        )
         print(f"wrote {os.path.join(out, 'fig6.csv')} and {os.path.join(out, 'fig6.png')} ({len(rows)} configurations)")
         return 0
     elif args.what == "agreement":
-        from physics.study import PLAN_MODELS, agreement
+        from relscene.study import PLAN_MODELS, agreement
 
         out = args.output or "agreement"
-        rows, totals, docs = agreement(os.path.join(out, "scenes"), count=args.configs or 100, seed=args.seed, jobs=args.jobs or 1,
-                                       plans=args.plans or PLAN_MODELS)
+        rows, totals, docs = agreement(
+            os.path.join(out, "scenes"), count=args.configs or 100, seed=args.seed, jobs=args.jobs or 1, plans=args.plans or PLAN_MODELS
+        )
         text = bench.table(rows) + "\n" + bench.totals_text(totals)
         write_atomic(os.path.join(out, "piles.jsonl"), "".join(json.dumps(d, sort_keys=True) + "\n" for d in docs))
         write_atomic(os.path.join(out, "agreement.txt"), text)
@@ -356,8 +400,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("scene", help="scene file (YAML)")
     p.add_argument("--planner", type=_planner_name, help="unified-planning engine (default: fast-downward; fast-downward-opt with --goal)")
     p.add_argument("--goal", nargs="+", metavar="ID", help="extract these blocks, removing only what must go first")
-    p.add_argument("--encoding", choices=("grounded", "lifted"), default="grounded",
-                   help="what the planner gets: relscene's grounding (default, fast) or the lifted domain of `export`")
+    p.add_argument(
+        "--encoding",
+        choices=("grounded", "lifted"),
+        default="grounded",
+        help="what the planner gets: relscene's grounding (default, fast) or the lifted domain of `export`",
+    )
     p.add_argument("--json", action="store_true", help="print the plan JSON document")
     p.add_argument("-o", "--output", help="write to this file instead of standard output")
     _add_model_options(p)
@@ -412,10 +460,17 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--repeats", type=_positive_int, default=5)
     p.add_argument("--seed", type=int, default=0, help="agreement: seed of the first pile (default 0; pile i has seed + i)")
     p.add_argument("--jobs", type=_positive_int)
-    p.add_argument("--support-sets", type=_positive_int, default=1, metavar="K", help="supp, plan: also find (and plan with) support sets of up to K")
-    p.add_argument("--plans", type=_plan_variant, nargs="+", metavar="LABEL",
-                   help="agreement: the plans to replay, as model[-setsK][-marginM][-pilecheck][-physicscheck] "
-                        "(default: paper, elastic, elastic-sets3, elastic-sets3-margin0.3, elastic-sets3-margin0.3-pilecheck)")
+    p.add_argument(
+        "--support-sets", type=_positive_int, default=1, metavar="K", help="supp, plan: also find (and plan with) support sets of up to K"
+    )
+    p.add_argument(
+        "--plans",
+        type=_plan_variant,
+        nargs="+",
+        metavar="LABEL",
+        help="agreement: the plans to replay, as model[-setsK][-marginM][-pilecheck][-physicscheck] "
+        "(default: paper, elastic, elastic-sets3, elastic-sets3-margin0.3, elastic-sets3-margin0.3-pilecheck)",
+    )
     p.add_argument("-o", "--output", help="output file; fig6 and agreement: output folder")
     p.set_defaults(func=cmd_bench)
     return parser

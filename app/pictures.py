@@ -11,8 +11,8 @@ import networkx as nx  # noqa: E402
 import numpy as np  # noqa: E402
 from mpl_toolkits.mplot3d.art3d import Poly3DCollection  # noqa: E402
 
-from relations.scene import id_key  # noqa: E402
 from relscene.analysis import Analysis  # noqa: E402
+from relscene.relations.scene import id_key  # noqa: E402
 
 FIGSIZE = (8.0, 6.0)
 DPI = 100  # so a picture is 800 x 600 pixels
@@ -103,8 +103,17 @@ def draw_graph(a: Analysis, path: str) -> None:
     nx.draw_networkx_edges(g, pos, edgelist=list(a.act), edge_color="#555555", arrows=True, arrowsize=14, node_size=600, ax=ax)
     supp = list(a.supp.supp) if a.supp else []
     nx.draw_networkx_edges(
-        g, pos, edgelist=supp, edge_color="#d62728", style="dashed", width=2, arrows=True, arrowsize=16,
-        connectionstyle="arc3,rad=0.25", node_size=600, ax=ax,
+        g,
+        pos,
+        edgelist=supp,
+        edge_color="#d62728",
+        style="dashed",
+        width=2,
+        arrows=True,
+        arrowsize=16,
+        connectionstyle="arc3,rad=0.25",
+        node_size=600,
+        ax=ax,
     )
     ax.plot([], [], color="#555555", label="ACT(a, b): a acts on b")
     ax.plot([], [], color="#d62728", linestyle="--", linewidth=2, label="SUPP(z, x): z supports x")

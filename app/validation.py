@@ -1,0 +1,143 @@
+"""Validation of a scene's relations and plans against physics: the app layer puts analysis, planning and the simulator together."""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, replace
+
+from relscene.physics.validate import Thresholds, confusion, physics_supp, replay, top_down_order
+from relscene.relations.scene import Scene, id_key
+
+
+@dataclass(frozen=True)
+class PlanVariant:
+    """The relations a plan comes from (a model, its largest support sets, its friction margin), and its removal checks.
+
+    Labelled "elastic", "elastic-sets3", "elastic-sets3-margin0.3", "elastic-sets3-margin0.3-pilecheck",
+    "elastic-sets3-margin0.3-pilecheck-physicscheck".
+    """
+
+    model: str
+    support_sets: int = 1
+    friction_margin: float = 0.0
+    pile_check: bool = False
+    physics_check: bool = False
+
+    @classmethod
+    def parse(cls, label: str) -> PlanVariant:
+        model, *parts = label.split("-")
+        k, margin, check, physics = 1, 0.0, False, False
+        for part in parts:
+            if part == "pilecheck":
+                check = True
+            elif part == "physicscheck":
+                physics = True
+            elif part.startswith("sets"):
+                k = int(part[4:])
+            elif part.startswith("margin"):
+                margin = float(part[6:])
+            else:
+                raise ValueError(f"unknown plan variant {label!r}")
+        return cls(model, k, margin, check, physics)
+
+    @property
+    def label(self) -> str:
+        return (
+            self.model
+            + (f"-sets{self.support_sets}" if self.support_sets > 1 else "")
+            + (f"-margin{self.friction_margin:g}" if self.friction_margin else "")
+            + ("-pilecheck" if self.pile_check else "")
+            + ("-physicscheck" if self.physics_check else "")
+        )
+
+    def describe(self) -> str:
+        """'elastic relations, support sets of up to 3, friction margin 0.3'"""
+        parts = [f"{self.model} relations"]
+        if self.support_sets > 1:
+            parts.append(f"support sets of up to {self.support_sets}")
+        if self.friction_margin:
+            parts.append(f"friction margin {self.friction_margin:g}")
+        if self.pile_check:
+            parts.append("pile check")
+        if self.physics_check:
+            parts.append("physics check")
+        return ", ".join(parts)
+
+
+def _up_to(a, k: int):
+    """The analysis with support sets of at most k blocks: minimal sets do not depend on how large a set was looked for."""
+    if a.support_sets <= k:
+        return a
+    sets = tuple(s for s in a.supp.sets if len(s[0]) <= k) if a.supp else ()
+    return replace(a, supp=replace(a.supp, sets=sets) if a.supp else None, support_sets=k)
+
+
+def validate_scene(
+    scene: Scene,
+    *,
+    models=("paper", "cone", "elastic"),
+    plan: bool = False,
+    plan_models=("paper",),
+    th: Thresholds = Thresholds(),
+    jobs=1,
+    friction_margin: float = 0.0,
+) -> dict:
+    """The validate document: physics truth, confusion per model, optional plan replays.
+
+    models are judged with friction_margin; plan: replay the unloading order
+    planned from each of plan_models' relations (PlanVariant labels), and the
+    naive top-down order, counting the blocks that move. Physics always has
+    the scene's friction.
+    """
+    from relscene.analysis import analyze
+    from relscene.relations.cpsn import contact_network
+
+    t0 = time.perf_counter()
+    judged = {m: PlanVariant(m, 1, friction_margin) for m in models}
+    planned = {label: PlanVariant.parse(label) for label in plan_models} if plan else {}
+    largest: dict[tuple[str, float], int] = {}  # each model and margin analysed once, with its largest support sets
+    for v in (*judged.values(), *planned.values()):
+        key = (v.model, v.friction_margin)
+        largest[key] = max(v.support_sets, largest.get(key, 1))
+    full = {(m, f): analyze(scene, model=m, jobs=jobs, support_sets=k, friction_margin=f) for (m, f), k in largest.items()}
+
+    def relations(v: PlanVariant):
+        return _up_to(full[(v.model, v.friction_margin)], v.support_sets)
+
+    t1 = time.perf_counter()
+    contacts = contact_network(scene)
+    truth = physics_supp(scene, contacts, th)
+    t2 = time.perf_counter()
+    doc = {
+        "scene": scene.name,
+        "thresholds": {"duration_s": th.duration_s, "move_m": th.move_m, "turn_deg": th.turn_deg, "replay_step_s": th.replay_step_s},
+        "pairs": len(truth.pairs),
+        "physics_supp": [list(p) for p in sorted(truth.supp, key=lambda p: (id_key(p[0]), id_key(p[1])))],
+        "unstable": list(truth.unstable),
+        "models": {m: confusion(relations(v).supp.supp, truth).as_dict() for m, v in judged.items()},
+    }
+    if friction_margin:
+        doc["friction_margin"] = friction_margin
+    times = {"analysis_s": round(t1 - t0, 4), "physics_s": round(t2 - t1, 4)}
+    if plan:
+        from relscene.planning import plan_of
+
+        t3 = time.perf_counter()
+        doc["plans"] = {}
+        for label, v in planned.items():
+            t4 = time.perf_counter()
+            p, checks = plan_of(relations(v), pile_check=v.pile_check, physics_check=v.physics_check)
+            times[f"plan_{label}_s"] = round(time.perf_counter() - t4, 4)  # planning with its checks, not the replay
+            doc["plans"][label] = {"status": p.status, "order": list(p.plan), **replay(scene, p.plan, th).as_dict()}
+            if checks:
+                doc["plans"][label]["refused"] = list(p.refused)
+            if checks.physics is not None:
+                doc["plans"][label]["physics_check"] = checks.physics.as_dict()
+        naive = top_down_order(scene)
+        doc["top_down"] = {"order": list(naive), **replay(scene, naive, th).as_dict()}
+        alone = replay(scene, (), th, steps=len(naive)).as_dict()
+        del alone["removals"]
+        doc["left_alone"] = {"seconds": len(naive) * th.replay_step_s, **alone}
+        times["replay_s"] = round(time.perf_counter() - t3, 4)
+    doc["time_s"] = times
+    return doc

@@ -24,7 +24,19 @@ from relscene.relations.errors import PlannerError, RelsceneError, SceneError
 from relscene.relations.loader import Checker, load_scene, parse_yaml, read_text
 from relscene.solvers.supp import MODELS, default_jobs
 
-BATCH_KEYS = ("scenes", "model", "mu_max", "friction_margin", "support_sets", "pile_check", "physics_check", "planner", "encoding", "goal")
+BATCH_KEYS = (
+    "scenes",
+    "profile",
+    "model",
+    "mu_max",
+    "friction_margin",
+    "support_sets",
+    "pile_check",
+    "physics_check",
+    "planner",
+    "encoding",
+    "goal",
+)
 COLUMNS = (
     "scene",
     "blocks",
@@ -45,6 +57,7 @@ COLUMNS = (
 
 @dataclass(frozen=True)
 class BatchOptions:
+    profile: str = "paper"  # the settings below are this profile's where the batch file does not give them
     model: str = "paper"
     mu_max: float | None = None
     planner: str | None = None
@@ -57,6 +70,7 @@ class BatchOptions:
 
     def as_dict(self) -> dict:
         return {
+            "profile": self.profile,
             "model": self.model,
             "mu_max": self.mu_max,
             "friction_margin": self.friction_margin,
@@ -98,17 +112,23 @@ def read_batch(path: str) -> Batch:
         if not matches:
             c.fail(f"scenes[{i}]", f"no file matches {pattern!r}")
         scenes += [m for m in matches if m not in scenes]
-    model = data.get("model", "paper")
+    from relscene.profiles import PROFILES
+
+    profile = data.get("profile", "paper")
+    if profile not in PROFILES:
+        c.fail("profile", f"expected one of {', '.join(PROFILES)}, got {profile!r}")
+    base_settings = PROFILES[profile].settings
+    model = data.get("model", base_settings.model)
     if model not in MODELS:
         c.fail("model", f"expected one of {', '.join(MODELS)}, got {model!r}")
     mu_max = c.number(data["mu_max"], "mu_max", positive=True) if "mu_max" in data else None
-    margin = c.number(data["friction_margin"], "friction_margin") if "friction_margin" in data else 0.0
+    margin = c.number(data["friction_margin"], "friction_margin") if "friction_margin" in data else base_settings.friction_margin
     if not friction_margin_ok(margin):
         c.fail("friction_margin", f"expected a number in [0, 1), got {data['friction_margin']!r}")
-    support_sets = data.get("support_sets", 1)
+    support_sets = data.get("support_sets", base_settings.support_sets)
     if not isinstance(support_sets, int) or isinstance(support_sets, bool) or support_sets < 1:
         c.fail("support_sets", f"expected a whole number >= 1, got {support_sets!r}")
-    pile_check, physics_check = (data.get(key, False) for key in ("pile_check", "physics_check"))
+    pile_check, physics_check = (data.get(key, getattr(base_settings, key)) for key in ("pile_check", "physics_check"))
     for key, value in (("pile_check", pile_check), ("physics_check", physics_check)):
         if not isinstance(value, bool):
             c.fail(key, f"expected true or false, got {value!r}")
@@ -126,7 +146,9 @@ def read_batch(path: str) -> Batch:
     goal = data.get("goal", [])
     if not isinstance(goal, list) or not all(isinstance(g, (str, int)) and not isinstance(g, bool) for g in goal):
         c.fail("goal", f"expected a list of block ids, got {goal!r}")
-    options = BatchOptions(model, mu_max, planner, tuple(str(g) for g in goal), encoding, support_sets, margin, pile_check, physics_check)
+    options = BatchOptions(
+        profile, model, mu_max, planner, tuple(str(g) for g in goal), encoding, support_sets, margin, pile_check, physics_check
+    )
     return _checked(Batch(tuple(scenes), options), path)
 
 
@@ -203,6 +225,7 @@ def process_scene(scene_path: str, out_root: str, options: BatchOptions) -> dict
     try:
         a = analyze(
             load_scene(scene_path),
+            profile=options.profile,
             model=options.model,
             mu_max=options.mu_max,
             jobs=1,

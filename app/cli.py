@@ -58,8 +58,21 @@ def _plan_variant(text: str) -> str:
     return variant.label
 
 
+def _add_profile(p: argparse.ArgumentParser) -> None:
+    from relscene.profiles import PROFILES
+
+    p.add_argument(
+        "--profile",
+        choices=tuple(PROFILES),
+        help="named settings: "
+        + "; ".join(f"{n}: {pr.use}" for n, pr in PROFILES.items())
+        + " (default: paper; explicit flags override it)",
+    )
+
+
 def _add_model_options(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--model", choices=MODELS, default="paper", help="equilibrium model for SUPP (default: paper)")
+    _add_profile(p)
+    p.add_argument("--model", choices=MODELS, help="equilibrium model for SUPP (default: the profile's; paper)")
     p.add_argument("--mu-max", type=_positive_float, help="maximal friction factor (default: the scene's mu_max)")
     p.add_argument("--jobs", type=_positive_int, help="worker processes for SUPP (default: all cores)")
     _add_support_sets(p)
@@ -70,10 +83,9 @@ def _add_friction_margin(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--friction-margin",
         type=_margin,
-        default=0.0,
         metavar="M",
         help="decide SUPP with (1 - M) * mu_max: a block counts as held only if it stays with a share M "
-        "of its friction gone (default 0; the README measures 0.3 with --support-sets 3 on MuJoCo piles)",
+        "of its friction gone (default: the profile's; 0)",
     )
 
 
@@ -81,10 +93,9 @@ def _add_support_sets(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--support-sets",
         type=_positive_int,
-        default=1,
         metavar="K",
         help="also find sets of up to K neighbours that support a block only together, and plan with them "
-        "(default 1: pairwise SUPP only, as the paper)",
+        "(default: the profile's; 1, pairwise SUPP only, as the paper)",
     )
 
 
@@ -93,11 +104,14 @@ def _analysis(args):
 
     return analyze(
         load_scene(args.scene),
+        profile=args.profile,
         model=args.model,
         mu_max=args.mu_max,
         jobs=args.jobs,
         support_sets=args.support_sets,
         friction_margin=args.friction_margin,
+        pile_check=getattr(args, "pile_check", None),
+        physics_check=getattr(args, "physics_check", None),
     )
 
 
@@ -137,15 +151,15 @@ EXIT_NO_SAFE_SEQUENCE = 3
 def _add_checks(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--pile-check",
-        action="store_true",
+        action=argparse.BooleanOptionalAction,
         help="also check each removal with every present block free at once (compliant multi-body model); "
-        "refused removals wait, and the order stops where every one left is refused",
+        "refused removals wait, and the order stops where every one left is refused (default: the profile's; off)",
     )
     p.add_argument(
         "--physics-check",
-        action="store_true",
+        action=argparse.BooleanOptionalAction,
         help="also simulate each removal in MuJoCo with every present block free, and refuse it if a block "
-        "moves by 1 cm or 5 deg within a second (physics in the loop; slower)",
+        "moves by 1 cm or 5 deg within a second (physics in the loop; slower; default: the profile's; off)",
     )
 
 
@@ -154,12 +168,15 @@ def cmd_plan(args) -> int:
     from relscene.report import dumps
 
     a = _analysis(args)
-    plan, checks = plan_of(a, args.goal or (), args.planner, args.encoding, args.pile_check, args.physics_check)
+    plan, checks = plan_of(a, args.goal or (), args.planner, args.encoding)
     doc = plan_document(a, plan, checks)
     if args.json:
         text = dumps(doc)
     else:
-        lines = [f"status: {plan.status} ({plan.planner or 'no planner needed'}, validated: {str(plan.validated).lower()})"]
+        lines = [
+            f"profile {a.profile}: {a.settings.describe()}",
+            f"status: {plan.status} ({plan.planner or 'no planner needed'}, validated: {str(plan.validated).lower()})",
+        ]
         lines.append("safe unloading order (first removed first): " + (", ".join(plan.plan) or "nothing to remove"))
         if plan.status != "solved":
             if plan.cycles:  # with support sets, blocks can also hold each other without a cycle
@@ -270,8 +287,19 @@ def cmd_validate(args) -> int:
         from dataclasses import replace
 
         scene = replace(scene, mu_max=args.mu_max)
-    variant = PlanVariant(args.model, args.support_sets, args.friction_margin, args.pile_check, args.physics_check)
-    doc = validate_scene(scene, plan=args.plan, plan_models=(variant.label,), jobs=args.jobs, friction_margin=args.friction_margin)
+    from relscene.profiles import resolve
+
+    settings = resolve(
+        args.profile,
+        model=args.model,
+        support_sets=args.support_sets,
+        friction_margin=args.friction_margin,
+        pile_check=args.pile_check,
+        physics_check=args.physics_check,
+    )
+    variant = PlanVariant(settings.model, settings.support_sets, settings.friction_margin, settings.pile_check, settings.physics_check)
+    doc = validate_scene(scene, plan=args.plan, plan_models=(variant.label,), jobs=args.jobs, friction_margin=settings.friction_margin)
+    doc = {"profile": args.profile or "paper", "settings": settings.as_dict(), **doc}
     if args.json:
         text = dumps(doc)
     else:
@@ -331,7 +359,7 @@ def cmd_show(args) -> int:
         if args.plan:
             from relscene.planning import plan_of
 
-            order = plan_of(a, pile_check=args.pile_check, physics_check=args.physics_check)[0].plan
+            order = plan_of(a)[0].plan
         draw_scene(a, args.output, order)
     return 0
 
@@ -433,7 +461,8 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("validate", help="SUPP and plans against MuJoCo physics")
     p.add_argument("scene", help="scene file (YAML)")
     p.add_argument("--plan", action="store_true", help="also replay the planned unloading order (and a top-down one)")
-    p.add_argument("--model", choices=MODELS, default="paper", help="relations the replayed plan comes from")
+    _add_profile(p)
+    p.add_argument("--model", choices=MODELS, help="relations the replayed plan comes from (default: the profile's; paper)")
     _add_support_sets(p)
     _add_friction_margin(p)
     _add_checks(p)

@@ -95,12 +95,20 @@ class RemovalChecks:
 
 
 def plan_of(
-    a: Analysis, goal=(), planner: str | None = None, encoding: str = "grounded", pile_check: bool = False, physics_check: bool = False
+    a: Analysis,
+    goal=(),
+    planner: str | None = None,
+    encoding: str = "grounded",
+    pile_check: bool | None = None,
+    physics_check: bool | None = None,
 ) -> tuple:
-    """(the unloading plan of an analysis, its RemovalChecks)."""
+    """(the unloading plan of an analysis, its RemovalChecks); a check left None is the analysis's setting (its profile's)."""
     from dataclasses import replace
 
     from relscene.pddl.unloading import plan_unloading
+
+    pile_check = a.settings.pile_check if pile_check is None else pile_check
+    physics_check = a.settings.physics_check if physics_check is None else physics_check
 
     task = task_of(a, goal)
     checks, times = RemovalChecks(), {}
@@ -127,6 +135,8 @@ def plan_document(a: Analysis, plan, checks: RemovalChecks | None = None) -> dic
     checks = checks or RemovalChecks()
     doc = {
         "scene": a.scene.name,
+        "profile": a.profile,
+        "settings": settings_document(a, checks),
         "status": plan.status,
         "plan": list(plan.plan),
         "goal": list(plan.goal),
@@ -146,6 +156,21 @@ def plan_document(a: Analysis, plan, checks: RemovalChecks | None = None) -> dic
     timing = {k: round(v, 6) for k, v in a.timing.items()}
     timing.update({k: round(v, 6) for k, v in plan.time_s.items()})
     doc["time_s"] = timing
+    return doc
+
+
+def settings_document(a: Analysis, checks: RemovalChecks | None = None) -> dict:
+    """Every setting the relations (and, given its checks, the plan) were made with."""
+    from relscene.relations.loader import stable_number
+
+    doc = {
+        "model": a.model,
+        "mu_max": stable_number(a.mu_max),
+        "support_sets": a.support_sets,
+        "friction_margin": stable_number(a.friction_margin),
+    }
+    if checks is not None:
+        doc.update(pile_check=checks.pile is not None, physics_check=checks.physics is not None)
     return doc
 
 

@@ -21,6 +21,7 @@ def document(a: Analysis, *, timing: bool = True) -> dict:
     blocks = sorted(a.scene.all_blocks(), key=lambda b: id_key(b.id))
     doc = {
         "scene": a.scene.name,
+        "profile": a.profile,
         "model": a.model,
         "mu_max": stable_number(a.mu_max),
         "tolerance": stable_number(a.scene.tolerances.distance),
@@ -80,6 +81,7 @@ def summary(a: Analysis) -> str:
     counts = Counter(c.type for c in a.contacts)
     lines = [
         f"scene {a.scene.name}: {len(a.scene.blocks)} blocks" + (", ground" if a.scene.ground_z is not None else ", no ground"),
+        f"profile {a.profile}: {a.settings.describe()}",
         f"contacts: {len(a.contacts)} (" + ", ".join(f"{counts.get(t, 0)} {t.value}" for t in ContactType) + ")",
         "ACT (acting -> reacting): " + (", ".join(f"{x}->{y}" for x, y in _pairs(a.act)) or "none"),
     ]

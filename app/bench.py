@@ -106,7 +106,7 @@ def table(rows) -> str:
 
 
 def totals_text(totals: dict) -> str:
-    """The agreement totals as the README tables."""
+    """The agreement totals as the tables of docs/agreement.md."""
     from relscene.study import PLAN_MODELS
     from relscene.validation import PlanVariant
 

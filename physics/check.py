@@ -1,7 +1,7 @@
 """Physics in the loop: a removal check that takes the block out of a simulated pile.
 
 The relations, and the pile check over them, are models; a removal they
-allow can still move a block in MuJoCo (README, "Agreement with physics").
+allow can still move a block in MuJoCo (docs/agreement.md).
 A cell that has the simulator can ask it before each removal: PhysicsCheck
 keeps a MuJoCo world of the scene with every movable block free, in the state
 the removals so far have left it in, exactly as a replay (physics.validate)

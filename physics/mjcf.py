@@ -24,7 +24,7 @@ DENSITY = 200.0  # kg/m^3, a loaded carton
 # elastic model's pre-load (solvers.elastic), written to generated scenes as
 # ``compliance``. Calibrated, not measured: `relscene bench agreement` over
 # piles of seeds 0-99 gives F1 0.900-0.905 for 2.4-4.2 micrometres (3 is the
-# middle of that plateau) and was checked on seeds 100-199 (README). Direct
+# middle of that plateau) and was checked on seeds 100-199 (docs/agreement.md). Direct
 # measurements bracket it: a cube on a fixed cube sinks 0.4 micrometres per
 # weight over its 4 contact points (1.6 per point) without the ground plane,
 # and creeps on to 2.1 (8.5 per point) in 2 s with it.

@@ -4,7 +4,7 @@ SUPP and support sets ask about one target at a time, every other block held
 where it is. A pile does not hold its blocks there: when a removal lets one
 block settle a little, the blocks resting on it follow, and a block that was
 safe with its neighbours fixed can slide with them. Against MuJoCo, that is
-most of what the plans from SUPP and support sets still disturb (README,
+most of what the plans from SUPP and support sets still disturb (docs/agreement.md,
 "Agreement with physics").
 
 This program is solvers.elastic's compliant contacts with every block of a
@@ -44,7 +44,7 @@ more: what a block needed its neighbours for is still needed of them. (Holding
 the worst blocks where they are instead lets their neighbours lean on them
 without limit; on two hundred generated piles that let through 77 removals
 that moved a block and 22 that moved one the plan still took, against 52 and
-12 this way: README, "Agreement with physics".)
+12 this way: docs/agreement.md.)
 
 Cost. Blocks that touch one another only through fixed ones (static, or
 held) balance independently, so each group that touches is its own search,
@@ -52,7 +52,7 @@ and its answer is remembered: a removal changes the group it was in, and the
 next removal check asks the same of every other group (on a 28-block pile
 that needs help as observed, 40 searches instead of 169). With the dense
 normal equations the check over the piles of seeds 0-99 takes 82 s instead
-of 513 s (README, "Benchmarks").
+of 513 s (docs/benchmarks.md).
 
 Like the one-body model this is a local search: a residual it cannot bring to
 zero is evidence, not proof, that the set cannot stay.
@@ -355,7 +355,7 @@ class Assembly:
         observed pile without a compliant equilibrium, though it stands. The
         least-squares search then ends at the displacement that leaves the
         least residual; the negated residual is the help each block needed, a
-        constant wrench that later checks keep (README, "Pile check").
+        constant wrench that later checks keep (docs/method.md, "Pile check").
         """
         result = self.solve(movable)
         return Observed({} if result.stays else {b: -f for b, f in result.unbalance.items()}, result.displacement)

@@ -6,7 +6,7 @@ target, or a block above pressing it down, so hard that friction carries it.
 Blocks that merely rest on each other hold no such pre-load: in physics (MuJoCo
 and real piles) a contact pushes only where the target, settling under its
 own weight, presses into it. Against MuJoCo, most of the cone model's misses
-were such forces (see README, "Agreement with physics").
+were such forces (see docs/agreement.md).
 
 This model makes contacts compliant, as physics does. Every force point is a
 linear spring, normal and tangential, of one stiffness 1 / compliance (only
@@ -26,7 +26,7 @@ between its neighbours: the weight of the blocks above, stored in the
 contacts' overlaps, presses it from the sides and friction carries it. The
 elastic model without pre-load (no compliance) lets a contact push only where
 the target, settling under its own weight, presses into it; against MuJoCo
-piles it over-predicts support (README, "Agreement with physics"). Only the
+piles it over-predicts support (docs/agreement.md). Only the
 pre-load's ratio to the target's weight matters, so compliance is per unit
 weight: MuJoCo's soft contacts yield the same under any mass. Tangential
 springs start unloaded. Springs per point, not per contact, is how MuJoCo's

@@ -87,3 +87,15 @@ def test_uninstalling_pddl_leaves_relscene_whole(env):
     )
     assert got.returncode == 0, got.stderr
     assert got.stdout.strip() == "0 ; Safe unloading (relscen"
+
+
+def test_an_editable_install_maps_every_package_to_its_folder(tmp_path):
+    venv.create(tmp_path / "venv", with_pip=True)
+    python = str(tmp_path / "venv" / "bin" / "python")
+    got = _pip(python, "install", "--no-deps", "-e", str(ROOT))
+    assert got.returncode == 0, got.stderr
+    names = ("relscene", "relscene.relations", "relscene.solvers", "relscene.pddl", "relscene.domains", "relscene.physics")
+    got = _run(python, "import importlib.util\n" + "".join(f"print(importlib.util.find_spec({n!r}).origin)\n" for n in names))
+    assert got.returncode == 0, got.stderr
+    folders = ("app", "relations", "solvers", "pddl", "domains", "physics")  # pyproject.toml's package-dir
+    assert got.stdout.split() == [str(ROOT / f / "__init__.py") for f in folders]

@@ -11,6 +11,7 @@ from relscene.analysis import Analysis
 from relscene.pddl.names import pddl_names
 from relscene.pddl.task import UnloadingTask
 from relscene.relations.errors import SceneError
+from relscene.report import settings_document
 
 if TYPE_CHECKING:  # physics (MuJoCo) is imported only when a plan asks for its check
     from relscene.physics.check import PhysicsCheck
@@ -136,7 +137,7 @@ def plan_document(a: Analysis, plan, checks: RemovalChecks | None = None) -> dic
     doc = {
         "scene": a.scene.name,
         "profile": a.profile,
-        "settings": settings_document(a, checks),
+        "settings": settings_document(a, checks),  # with the checks the plan was made with
         "status": plan.status,
         "plan": list(plan.plan),
         "goal": list(plan.goal),
@@ -156,21 +157,6 @@ def plan_document(a: Analysis, plan, checks: RemovalChecks | None = None) -> dic
     timing = {k: round(v, 6) for k, v in a.timing.items()}
     timing.update({k: round(v, 6) for k, v in plan.time_s.items()})
     doc["time_s"] = timing
-    return doc
-
-
-def settings_document(a: Analysis, checks: RemovalChecks | None = None) -> dict:
-    """Every setting the relations (and, given its checks, the plan) were made with."""
-    from relscene.relations.loader import stable_number
-
-    doc = {
-        "model": a.model,
-        "mu_max": stable_number(a.mu_max),
-        "support_sets": a.support_sets,
-        "friction_margin": stable_number(a.friction_margin),
-    }
-    if checks is not None:
-        doc.update(pile_check=checks.pile is not None, physics_check=checks.physics is not None)
     return doc
 
 

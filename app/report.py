@@ -22,6 +22,7 @@ def document(a: Analysis, *, timing: bool = True) -> dict:
     doc = {
         "scene": a.scene.name,
         "profile": a.profile,
+        "settings": settings_document(a),
         "model": a.model,
         "mu_max": stable_number(a.mu_max),
         "tolerance": stable_number(a.scene.tolerances.distance),
@@ -63,6 +64,19 @@ def document(a: Analysis, *, timing: bool = True) -> dict:
         doc["supp_sets"] = [{"supporters": list(m), "target": x} for m, x in a.supp.sets] if a.supp else []
     if timing:
         doc["timing"] = {k: round(v, 6) for k, v in a.timing.items()}
+    return doc
+
+
+def settings_document(a: Analysis, checks=None) -> dict:
+    """Every setting the relations were made with; given a plan's RemovalChecks, which of them it applied."""
+    doc = {
+        "model": a.model,
+        "mu_max": stable_number(a.mu_max),
+        "support_sets": a.support_sets,
+        "friction_margin": stable_number(a.friction_margin),
+    }
+    if checks is not None:
+        doc.update(pile_check=checks.pile is not None, physics_check=checks.physics is not None)
     return doc
 
 

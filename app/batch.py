@@ -19,7 +19,7 @@ from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field
 
 from relscene.analysis import friction_margin_ok
-from relscene.files import write_atomic
+from relscene.files import make_folder, write_atomic
 from relscene.relations.errors import PlannerError, RelsceneError, SceneError
 from relscene.relations.loader import Checker, load_scene, parse_yaml, read_text
 from relscene.solvers.supp import MODELS, default_jobs
@@ -217,6 +217,7 @@ def process_scene(scene_path: str, out_root: str, options: BatchOptions) -> dict
         kind = "bad-input" if isinstance(exc, SceneError) else "planner-failed" if isinstance(exc, PlannerError) else "error"
         message = str(exc) if isinstance(exc, RelsceneError) else f"{scene_path}: {type(exc).__name__}: {exc}"
         return {"scene": name, "status": kind, "message": message}
+    os.makedirs(out_dir, exist_ok=True)  # the scene's own folder; run_batch made out_root
     for file_name, text in files.items():
         write_atomic(os.path.join(out_dir, file_name), text)
     write_atomic(os.path.join(out_dir, "plan.json"), dumps(plan_doc))  # last: marks the scene complete
@@ -236,7 +237,7 @@ def run_batch(batch_path: str, out_root: str, *, jobs: int | None = None, progre
     """Run a batch; returns the exit code (0 all fine, 2 a bad scene, 1 another failure)."""
     batch = read_batch(batch_path)
     jobs = default_jobs() if jobs is None else jobs
-    os.makedirs(out_root, exist_ok=True)
+    make_folder(out_root)
     for stale in glob.glob(os.path.join(out_root, "**", ".tmp-*"), recursive=True):
         os.unlink(stale)  # temporary files of a killed run; the files they were for were never written
     rows: dict[str, dict] = {}

@@ -9,11 +9,23 @@ import sys
 
 from relscene import __version__
 from relscene.analysis import friction_margin_ok
-from relscene.files import write_atomic
+from relscene.files import check_output_file, check_output_folder, make_folder, write_atomic
 from relscene.relations.errors import PlannerError, RelsceneError
 from relscene.relations.graph import graph_to_dot, graph_to_graphml
 from relscene.relations.loader import dump_scene, load_scene
 from relscene.solvers.supp import MODELS
+
+
+class OneLineParser(argparse.ArgumentParser):
+    """An ArgumentParser whose errors are one line: 'relscene CMD: error: ... (see relscene CMD --help)', exit 2."""
+
+    def error(self, message: str):
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
+def _refuse(args, message: str):
+    """Refuse an option value found wrong after parsing, as argparse refuses one (one line, exit 2)."""
+    OneLineParser(prog=f"relscene {args.command}").error(message)
 
 
 def _emit(text: str, out: str | None) -> None:
@@ -39,6 +51,8 @@ def _number_arg(kind, ok, expected: str):
 
 
 _positive_int = _number_arg(int, lambda v: v >= 1, "a positive integer")
+_nonnegative_int = _number_arg(int, lambda v: v >= 0, "an integer >= 0")
+_nonnegative_float = _number_arg(float, lambda v: 0 <= v < float("inf"), "a number >= 0")
 _positive_float = _number_arg(float, lambda v: 0 < v < float("inf"), "a positive number")
 _margin = _number_arg(float, friction_margin_ok, "a number in [0, 1)")
 
@@ -104,6 +118,10 @@ def _analysis(args):
 def cmd_analyze(args) -> int:
     from relscene.report import document, dumps, graph, summary
 
+    if args.json and args.format not in (None, "json"):
+        _refuse(args, f"argument --json: not allowed with --format {args.format}")
+    if args.output:
+        check_output_file(args.output)
     a = _analysis(args)
     scene = a.scene
     if args.format == "graphml":
@@ -123,8 +141,10 @@ def cmd_export(args) -> int:
 
     from relscene.planning import export_files, task_of
 
+    check_output_folder(args.output)
     a = _analysis(args)
     files = export_files(a, task_of(a, args.goal or ()))
+    make_folder(args.output)
     for name, text in files.items():
         write_atomic(os.path.join(args.output, name), text)
     print(f"wrote {', '.join(os.path.join(args.output, n) for n in files)}")
@@ -132,6 +152,15 @@ def cmd_export(args) -> int:
 
 
 EXIT_NO_SAFE_SEQUENCE = 3
+
+
+class PILE_DEFAULTS:
+    size = (0.12, 0.4)
+    mass = (1.0, 10.0)
+    friction = (0.5, 0.8)
+
+
+FIG6_QUICK_TAKES = "about 20 s with --jobs 1"  # measured 21 s (2 cores, shared): relscene bench fig6 --quick --jobs 1
 
 
 def _add_checks(p: argparse.ArgumentParser) -> None:
@@ -153,6 +182,8 @@ def cmd_plan(args) -> int:
     from relscene.planning import plan_document, plan_of
     from relscene.report import dumps
 
+    if args.output:
+        check_output_file(args.output)
     a = _analysis(args)
     plan, checks = plan_of(a, args.goal or (), args.planner, args.encoding, args.pile_check, args.physics_check)
     doc = plan_document(a, plan, checks)
@@ -197,7 +228,10 @@ def cmd_plan(args) -> int:
 def cmd_batch(args) -> int:
     from relscene.batch import run_batch
 
-    return run_batch(args.batch, args.output, jobs=args.jobs, progress=sys.stderr.isatty())
+    check_output_folder(args.output)
+    code = run_batch(args.batch, args.output, jobs=args.jobs, progress=sys.stderr.isatty())
+    print(f"wrote {os.path.join(args.output, 'summary.csv')} and a folder per scene in {args.output}")
+    return code
 
 
 def _planner_name(text: str) -> str:
@@ -236,28 +270,45 @@ def _pile_config(args):
         cfg = replace(cfg, **values)
     for key in ("size", "mass", "friction"):
         if getattr(args, key):
-            lo, hi = getattr(args, key)
-            if not 0 < lo <= hi:
-                raise argparse.ArgumentTypeError(f"--{key}: expected 0 < min <= max, got {lo} {hi}")
-            cfg = replace(cfg, **{key: (lo, hi)})
+            cfg = replace(cfg, **{key: tuple(getattr(args, key))})
     return cfg
 
 
+def _check_generate(args) -> None:
+    """Refuse generator option values that would make a scene relscene rejects, or that the kind ignores."""
+    from relscene.wall import MAX_JITTER_SHARE, WALL_TOLERANCE
+
+    unused = ("jitter",) if args.kind == "pile" else ("size", "mass", "friction", "config")
+    for key in unused:
+        if getattr(args, key) is not None:
+            _refuse(args, f"argument --{key}: not used by --kind {args.kind}")
+    for key in ("size", "mass", "friction"):
+        if getattr(args, key) and getattr(args, key)[0] > getattr(args, key)[1]:
+            lo, hi = getattr(args, key)
+            _refuse(args, f"argument --{key}: expected MIN <= MAX, got {lo:g} {hi:g}")
+    if args.jitter is not None and args.jitter > MAX_JITTER_SHARE * WALL_TOLERANCE:
+        _refuse(
+            args,
+            f"argument --jitter: expected at most {MAX_JITTER_SHARE * WALL_TOLERANCE:g} m (a quarter of the wall's "
+            f"{WALL_TOLERANCE:g} m contact tolerance: more makes neighbours gap or interpenetrate), got {args.jitter:g}",
+        )
+    if args.output:
+        check_output_file(args.output)
+
+
 def cmd_generate(args) -> int:
+    _check_generate(args)
     if args.kind == "wall":
         from relscene.wall import wall_scene
 
-        scene = wall_scene(args.blocks, args.seed, jitter=args.jitter)
+        scene = wall_scene(args.blocks, args.seed, jitter=args.jitter or 0.0)
     else:
         from relscene.physics.pile import pile_scene
 
-        try:
-            cfg = _pile_config(args)
-        except argparse.ArgumentTypeError as exc:
-            print(f"relscene: {exc}", file=sys.stderr)
-            return 2
-        scene = pile_scene(args.blocks, args.seed, cfg)
+        scene = pile_scene(args.blocks, args.seed, _pile_config(args))
     _emit(dump_scene(scene), args.output)
+    if args.output:
+        print(f"wrote {args.output} ({len(scene.movable_ids)} movable blocks)")
     return 0
 
 
@@ -265,6 +316,8 @@ def cmd_validate(args) -> int:
     from relscene.report import dumps
     from relscene.validation import PlanVariant, validate_scene
 
+    if args.output:
+        check_output_file(args.output)
     scene = load_scene(args.scene)
     if args.mu_max:
         from dataclasses import replace
@@ -319,10 +372,11 @@ def _disturbing_text(replayed: dict) -> str:
 
 def cmd_show(args) -> int:
     from relscene.pictures import draw_graph, draw_scene
+    from relscene.relations.errors import OutputError
 
     if not args.output.lower().endswith((".png", ".svg", ".pdf")):
-        print(f"relscene: -o {args.output}: expected a .png, .svg or .pdf file", file=sys.stderr)
-        return 2
+        raise OutputError(args.output, "-o", "expected a .png, .svg or .pdf file name")
+    check_output_file(args.output)
     a = _analysis(args)
     if args.graph:
         draw_graph(a, args.output)
@@ -333,12 +387,17 @@ def cmd_show(args) -> int:
 
             order = plan_of(a, pile_check=args.pile_check, physics_check=args.physics_check)[0].plan
         draw_scene(a, args.output, order)
+    print(f"wrote {args.output}")
     return 0
 
 
 def cmd_bench(args) -> int:
     from relscene import bench
 
+    if args.output and args.what in ("fig6", "agreement"):
+        make_folder(args.output)
+    elif args.output:
+        check_output_file(args.output)
     if args.what == "contacts":
         sizes = args.sizes or [100, 500, 2000]
         rows = bench.bench_contacts(sizes, repeats=args.repeats)
@@ -374,7 +433,7 @@ def cmd_bench(args) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = OneLineParser(
         prog="relscene",
         description="Contacts, ACT/SUPP relations and safe unloading plans for scenes of boxes.",
     )
@@ -383,9 +442,11 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("analyze", help="contacts, ACT and SUPP relations of a scene")
     p.add_argument("scene", help="scene file (YAML)")
-    p.add_argument("--json", action="store_true", help="print the JSON document")
-    p.add_argument("--format", choices=("text", "json", "graphml", "dot"), help="output format (graphml/dot: the relation graph)")
-    p.add_argument("-o", "--output", help="write to this file instead of standard output")
+    p.add_argument("--json", action="store_true", help="print the JSON document (the same as --format json; default: text)")
+    p.add_argument(
+        "--format", choices=("text", "json", "graphml", "dot"), help="output format (graphml/dot: the relation graph; default: text)"
+    )
+    p.add_argument("-o", "--output", help="write to this file instead of standard output (default: standard output)")
     _add_model_options(p)
     p.set_defaults(func=cmd_analyze)
 
@@ -406,41 +467,82 @@ def build_parser() -> argparse.ArgumentParser:
         default="grounded",
         help="what the planner gets: relscene's grounding (default, fast) or the lifted domain of `export`",
     )
-    p.add_argument("--json", action="store_true", help="print the plan JSON document")
-    p.add_argument("-o", "--output", help="write to this file instead of standard output")
+    p.add_argument("--json", action="store_true", help="print the plan JSON document (default: text)")
+    p.add_argument("-o", "--output", help="write to this file instead of standard output (default: standard output)")
     _add_model_options(p)
     _add_checks(p)
     p.set_defaults(func=cmd_plan)
 
-    p = sub.add_parser("batch", help="analyse, export and plan many scenes")
+    from relscene.batch import BATCH_KEYS
+
+    p = sub.add_parser(
+        "batch",
+        help="analyse, export and plan many scenes",
+        description="Analyse, export and plan many scenes into OUT/<scene>/, resumably; OUT/summary.csv at the end.",
+        epilog=f"BATCH.yaml keys: {', '.join(BATCH_KEYS)}. 'scenes' (required) lists scene files or globs; the others "
+        "take the values of the plan command's options of the same name (e.g. support_sets: 3, pile_check: true).",
+    )
     p.add_argument("batch", help="BATCH.yaml (scene files or globs and shared options) or a folder of *.yaml scenes")
-    p.add_argument("-o", "--output", required=True, help="output folder")
+    p.add_argument("-o", "--output", required=True, help="output folder (created if its parent exists)")
     p.add_argument("--jobs", type=_positive_int, help="scenes in parallel (default: all cores)")
     p.set_defaults(func=cmd_batch)
 
     p = sub.add_parser("generate", help="generate a scene file: a synthetic wall, or a pile simulated in MuJoCo")
-    p.add_argument("--kind", choices=("wall", "pile"), default="wall")
+    from relscene.wall import MAX_JITTER_SHARE, WALL_TOLERANCE
+
+    pile = PILE_DEFAULTS  # physics.pile.PileConfig's (a test keeps them equal); importing MuJoCo here would slow every command
+    p.add_argument(
+        "--kind",
+        choices=("wall", "pile"),
+        default="wall",
+        help="wall: cartons stacked in a container (no physics); pile: boxes dropped and settled in MuJoCo (default: wall)",
+    )
     p.add_argument("--blocks", type=_positive_int, required=True, help="number of blocks")
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--jitter", type=float, default=0.0, help="wall: pose noise in metres (keep below tolerance/4)")
-    p.add_argument("--size", type=_positive_float, nargs=2, metavar=("MIN", "MAX"), help="pile: box edge lengths (m)")
-    p.add_argument("--mass", type=_positive_float, nargs=2, metavar=("MIN", "MAX"), help="pile: box masses (kg)")
-    p.add_argument("--friction", type=_positive_float, nargs=2, metavar=("MIN", "MAX"), help="pile: friction factor")
-    p.add_argument("--config", help="pile: YAML file with size, mass, friction, tilt_deg, per_round, tolerance")
+    p.add_argument("--seed", type=_nonnegative_int, default=0, help="random seed, an integer >= 0; same seed, same scene (default: 0)")
+    p.add_argument(
+        "--jitter",
+        type=_nonnegative_float,
+        metavar="M",
+        help=f"wall: pose noise in metres, at most {MAX_JITTER_SHARE * WALL_TOLERANCE:g} (a quarter of the contact tolerance; default: 0)",
+    )
+    p.add_argument(
+        "--size",
+        type=_positive_float,
+        nargs=2,
+        metavar=("MIN", "MAX"),
+        help=f"pile: box edge lengths (m) (default: {pile.size[0]:g} {pile.size[1]:g})",
+    )
+    p.add_argument(
+        "--mass",
+        type=_positive_float,
+        nargs=2,
+        metavar=("MIN", "MAX"),
+        help=f"pile: box masses (kg) (default: {pile.mass[0]:g} {pile.mass[1]:g})",
+    )
+    p.add_argument(
+        "--friction",
+        type=_positive_float,
+        nargs=2,
+        metavar=("MIN", "MAX"),
+        help=f"pile: friction factor, one drawn per pile (default: {pile.friction[0]:g} {pile.friction[1]:g})",
+    )
+    p.add_argument(
+        "--config", help="pile: YAML file with size, mass, friction, tilt_deg, per_round, tolerance (default: none; options override it)"
+    )
     p.add_argument("-o", "--output", help="scene file to write (default: standard output)")
     p.set_defaults(func=cmd_generate)
 
     p = sub.add_parser("validate", help="SUPP and plans against MuJoCo physics")
     p.add_argument("scene", help="scene file (YAML)")
     p.add_argument("--plan", action="store_true", help="also replay the planned unloading order (and a top-down one)")
-    p.add_argument("--model", choices=MODELS, default="paper", help="relations the replayed plan comes from")
+    p.add_argument("--model", choices=MODELS, default="paper", help="relations the replayed plan comes from (default: paper)")
     _add_support_sets(p)
     _add_friction_margin(p)
     _add_checks(p)
-    p.add_argument("--json", action="store_true")
-    p.add_argument("--mu-max", type=_positive_float, help="friction in the analysis and the simulation")
-    p.add_argument("--jobs", type=_positive_int, default=1)
-    p.add_argument("-o", "--output")
+    p.add_argument("--json", action="store_true", help="print the validation JSON document (default: text)")
+    p.add_argument("--mu-max", type=_positive_float, help="friction in the analysis and the simulation (default: the scene's mu_max)")
+    p.add_argument("--jobs", type=_positive_int, default=1, help="worker processes for the simulations (default: 1)")
+    p.add_argument("-o", "--output", help="write to this file instead of standard output (default: standard output)")
     p.set_defaults(func=cmd_validate)
 
     p = sub.add_parser("show", help="a picture of the scene (3-D) or of its relation graph")
@@ -453,15 +555,24 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_show)
 
     p = sub.add_parser("bench", help="benchmarks: contacts, supp, plan; fig6 and agreement (MuJoCo piles)")
-    p.add_argument("what", choices=("contacts", "supp", "plan", "fig6", "agreement"))
-    p.add_argument("--quick", action="store_true", help="fig6: a minute-long preset (N = 5..20, 2 configurations)")
+    p.add_argument("what", choices=("contacts", "supp", "plan", "fig6", "agreement"), help="what to measure")
+    p.add_argument("--quick", action="store_true", help=f"fig6: a short preset (N = 5..20, 2 configurations; {FIG6_QUICK_TAKES})")
     p.add_argument("--configs", type=_positive_int, help="fig6: configurations per N (default 20); agreement: piles (default 100)")
-    p.add_argument("--sizes", type=_positive_int, nargs="+", help="scene sizes in blocks")
-    p.add_argument("--repeats", type=_positive_int, default=5)
-    p.add_argument("--seed", type=int, default=0, help="agreement: seed of the first pile (default 0; pile i has seed + i)")
-    p.add_argument("--jobs", type=_positive_int)
     p.add_argument(
-        "--support-sets", type=_positive_int, default=1, metavar="K", help="supp, plan: also find (and plan with) support sets of up to K"
+        "--sizes",
+        type=_positive_int,
+        nargs="+",
+        help="scene sizes in blocks (default: contacts, plan 100 500 2000; supp 20 50 100 200; fig6 5 10 ... 100)",
+    )
+    p.add_argument("--repeats", type=_positive_int, default=5, help="contacts: timed repetitions per size, the best is kept (default: 5)")
+    p.add_argument("--seed", type=int, default=0, help="agreement: seed of the first pile (default 0; pile i has seed + i)")
+    p.add_argument("--jobs", type=_positive_int, help="worker processes (default: all cores; fig6 and agreement: 1)")
+    p.add_argument(
+        "--support-sets",
+        type=_positive_int,
+        default=1,
+        metavar="K",
+        help="supp, plan: also find (and plan with) support sets of up to K (default: 1)",
     )
     p.add_argument(
         "--plans",
@@ -471,7 +582,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="agreement: the plans to replay, as model[-setsK][-marginM][-pilecheck][-physicscheck] "
         "(default: paper, elastic, elastic-sets3, elastic-sets3-margin0.3, elastic-sets3-margin0.3-pilecheck)",
     )
-    p.add_argument("-o", "--output", help="output file; fig6 and agreement: output folder")
+    p.add_argument("-o", "--output", help="output file; fig6 and agreement: output folder (default: standard output; fig6, agreement)")
     p.set_defaults(func=cmd_bench)
     return parser
 

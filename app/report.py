@@ -79,7 +79,8 @@ def summary(a: Analysis) -> str:
     """A readable multi-line summary: contacts by type, relations, timings."""
     counts = Counter(c.type for c in a.contacts)
     lines = [
-        f"scene {a.scene.name}: {len(a.scene.blocks)} blocks" + (", ground" if a.scene.ground_z is not None else ", no ground"),
+        f"scene {a.scene.name}: {len(a.scene.movable_ids)} movable blocks, {sum(b.static for b in a.scene.blocks)} static"
+        + (", ground" if a.scene.ground_z is not None else ", no ground"),
         f"contacts: {len(a.contacts)} (" + ", ".join(f"{counts.get(t, 0)} {t.value}" for t in ContactType) + ")",
         "ACT (acting -> reacting): " + (", ".join(f"{x}->{y}" for x, y in _pairs(a.act)) or "none"),
     ]

@@ -17,6 +17,8 @@ from relscene.relations.tolerances import Tolerances
 
 CONTAINER_WIDTH = 2.35  # m, inside width of an ISO container
 CONTAINER_HEIGHT = 2.39  # m
+WALL_TOLERANCE = 0.002  # m, contact tolerance of a generated wall
+MAX_JITTER_SHARE = 0.25  # jitter up to this share of the tolerance keeps every neighbour within it
 
 
 def wall_scene(
@@ -30,7 +32,7 @@ def wall_scene(
     carton_height=(0.2, 0.45),
     carton_depth=(0.3, 0.6),
     mu_max: float = 0.5,
-    tolerance: float = 0.002,
+    tolerance: float = WALL_TOLERANCE,
 ) -> Scene:
     """A wall scene of n_blocks cartons, deterministic per seed.
 

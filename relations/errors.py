@@ -26,6 +26,20 @@ class SceneError(RelsceneError):
         super().__init__(where + message)
 
 
+class OutputError(RelsceneError):
+    """An output path (``-o``) cannot take what relscene would write there.
+
+    The message reads ``<path>: <option>: <what is wrong>``, e.g.
+    ``out/x.txt: -o: the folder 'out' does not exist (relscene does not create it)``.
+    """
+
+    def __init__(self, path: str, option: str, message: str):
+        self.path = str(path)
+        self.option = option
+        self.message = message
+        super().__init__(f"{self.path}: {option}: {message}")
+
+
 class SolverError(RelsceneError):
     """An equilibrium solver could not be set up or run."""
 

@@ -19,6 +19,7 @@ from relscene.relations.errors import SceneError
 from relscene.relations.rotation import quat_wxyz_to_matrix, quat_xyzw_to_matrix, rpy_to_matrix
 from relscene.relations.scene import GROUND_ID, Block, Scene
 from relscene.relations.tolerances import Tolerances
+from relscene.relations.units import MAX_ANGLE_RAD, MAX_POSITION_M, MAX_SIZE_M, angle_hint, length_hint
 
 MAX_FILE_BYTES = 64 * 2**20
 
@@ -86,6 +87,12 @@ class Checker:
             self.fail(key, f"{expected}, got {_fmt(value)}")
         return arr
 
+    def bounded(self, arr: np.ndarray, raw, key: str, bound: float, hint: str) -> np.ndarray:
+        """arr, refused with a unit hint when an entry's magnitude exceeds bound (relations.units)."""
+        if np.any(np.abs(arr) > bound):
+            self.fail(key, f"expected magnitudes up to {bound:g} ({hint}), got {_fmt(raw)}")
+        return arr
+
     def boolean(self, value, key: str) -> bool:
         if not isinstance(value, bool):
             self.fail(key, f"expected true or false, got {_fmt(value)}")
@@ -100,7 +107,8 @@ def _orientation(c: Checker, raw: dict, key: str) -> np.ndarray:
         return np.eye(3)
     k = given[0]
     if k == "rpy":
-        return rpy_to_matrix(c.vector(raw[k], f"{key}.rpy", 3, "angles in radians"))
+        rpy = c.vector(raw[k], f"{key}.rpy", 3, "angles in radians")
+        return rpy_to_matrix(c.bounded(rpy, raw[k], f"{key}.rpy", MAX_ANGLE_RAD, angle_hint()))
     q = c.vector(raw[k], f"{key}.{k}", 4)
     if np.linalg.norm(q) < 1e-9:
         c.fail(f"{key}.{k}", f"expected a non-zero quaternion, got {_fmt(raw[k])}")
@@ -120,7 +128,9 @@ def _block(c: Checker, raw, index: int) -> Block:
     if bid == GROUND_ID:
         c.fail(f"{key}.id", f"'{GROUND_ID}' is reserved for the flat ground")
     size = c.vector(raw["size"], f"{key}.size", 3, positive=True)
+    c.bounded(size, raw["size"], f"{key}.size", MAX_SIZE_M, length_hint(MAX_SIZE_M))
     position = c.vector(raw["position"], f"{key}.position", 3)
+    c.bounded(position, raw["position"], f"{key}.position", MAX_POSITION_M, length_hint(MAX_POSITION_M))
     R = _orientation(c, raw, key)
     static = c.boolean(raw.get("static", False), f"{key}.static")
     mass = c.number(raw["mass"], f"{key}.mass", positive=True) if raw.get("mass") is not None else None
@@ -161,6 +171,7 @@ def scene_from_data(data, path: str = "<scene>") -> Scene:
         else:
             c.mapping(g, "ground", GROUND_KEYS)
             ground_z = c.number(g.get("z", 0.0), "ground.z")
+            c.bounded(np.array([ground_z]), g.get("z"), "ground.z", MAX_POSITION_M, length_hint(MAX_POSITION_M))
     open_side = data.get("open_side")
     if open_side is not None and open_side not in OPEN_SIDES:
         c.fail("open_side", f"expected one of {', '.join(OPEN_SIDES)}, got {_fmt(open_side)}")

@@ -65,7 +65,9 @@ def test_friction_margin_option(capsys):
             main(["analyze", ramp, "--friction-margin", bad])
         out, err = capsys.readouterr()
         assert info.value.code == 2 and out == ""
-        assert err.splitlines()[-1].endswith(f"argument --friction-margin: expected a number in [0, 1), got '{bad}'")
+        assert err.splitlines() == [
+            f"relscene analyze: error: argument --friction-margin: expected a number in [0, 1), got '{bad}' (see relscene analyze --help)"
+        ]
 
 
 def _without_timing(text):
@@ -109,7 +111,7 @@ def test_generate_is_deterministic(tmp_path, capsys):
         assert run(capsys, "generate", "--kind", "wall", "--blocks", "25", "--seed", "4", "--jitter", "0.0004", "-o", str(p))[0] == 0
     assert a.read_bytes() == b.read_bytes()
     code, out, _ = run(capsys, "analyze", str(a))
-    assert code == 0 and "scene wall-25-4: 25 blocks" in out
+    assert code == 0 and "scene wall-25-4: 25 movable blocks, 0 static, ground" in out
 
 
 def test_bench_runs_small(capsys):

@@ -460,7 +460,12 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("plan", help="a safe unloading sequence from a planner")
     p.add_argument("scene", help="scene file (YAML)")
     p.add_argument("--planner", type=_planner_name, help="unified-planning engine (default: fast-downward; fast-downward-opt with --goal)")
-    p.add_argument("--goal", nargs="+", metavar="ID", help="extract these blocks, removing only what must go first")
+    p.add_argument(
+        "--goal",
+        nargs="+",
+        metavar="ID",
+        help="extract these blocks, removing only what must go first (default: remove every movable block)",
+    )
     p.add_argument(
         "--encoding",
         choices=("grounded", "lifted"),
@@ -588,7 +593,9 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv=None) -> int:
-    args = build_parser().parse_args(argv)
+    args, extra = build_parser().parse_known_args(argv)
+    if extra:  # named by the command they were given to, not by the top-level parser
+        _refuse(args, f"unrecognized arguments: {' '.join(extra)}")
     try:
         return args.func(args)
     except PlannerError as exc:

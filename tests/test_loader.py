@@ -110,7 +110,37 @@ BAD = [
         r": blocks\[0\], blocks\[1\]: blocks 'A' and 'B' interpenetrate by 10\.0 mm \(tolerance 2\.0 mm\)",
     ),
     (blocks(BLOCK, "{id: F, size: [0.4, 0.4, 0.4], position: [0, 0, 2]}"), r": blocks\[1\]: block 'F' touches nothing"),
+    ("name: [a, b]\n" + blocks(BLOCK), r": name: expected a string, got \['a', 'b'\]"),
+    ("open_side: front\n" + blocks(BLOCK), r": open_side: expected one of \+x, -x, \+y, -y, got 'front'"),
+    # units (relations/units.py): millimetres and degrees by mistake
+    (
+        blocks("{id: A, size: [400, 400, 400], position: [0, 0, 0.2]}"),
+        r": blocks\[0\]\.size: expected magnitudes up to 20 \(lengths are in metres",
+    ),
+    (
+        blocks("{id: A, size: [0.4, 0.4, 0.4], position: [0, 0, 1200]}"),
+        r": blocks\[0\]\.position: expected magnitudes up to 1000 \(lengths are in metres",
+    ),
+    (blocks("{id: A, size: [0.4, 0.4, 0.4], position: [0, 0, 0.2], rpy: [0, 45, 0]}"), r": blocks\[0\]\.rpy: .*angles are in radians"),
+    ("ground: {z: -5000}\n" + blocks(BLOCK), r": ground\.z: expected magnitudes up to 1000 \(lengths are in metres"),
 ]
+
+
+def test_unit_bounds_are_inclusive_and_a_container_loads(write):
+    """The bounds of relations.units: 12.2 m (a 40 ft container's length) and a full turn load; just beyond does not."""
+    import math as m
+
+    from relscene.relations.units import MAX_ANGLE_RAD, MAX_POSITION_M, MAX_SIZE_M
+
+    assert MAX_SIZE_M >= 12.2 and MAX_ANGLE_RAD == 2 * m.pi
+    ok = blocks(f"{{id: A, size: [{MAX_SIZE_M}, 2.35, 0.2], position: [0, 0, 0.1], rpy: [0, 0, {MAX_ANGLE_RAD!r}]}}")
+    assert load_scene(write(ok)).blocks[0].size[0] == MAX_SIZE_M
+    over = blocks(f"{{id: A, size: [{MAX_SIZE_M * (1 + 1e-9)!r}, 2.35, 0.2], position: [0, 0, 0.1]}}")
+    with pytest.raises(SceneError, match="size"):
+        load_scene(write(over))
+    far = blocks(f"{{id: A, size: [1, 1, 1], position: [{-MAX_POSITION_M * (1 + 1e-9)!r}, 0, 0.5]}}")
+    with pytest.raises(SceneError, match="position"):
+        load_scene(write(far))
 
 
 def load_checked(path):

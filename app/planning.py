@@ -11,6 +11,7 @@ from relscene.analysis import Analysis
 from relscene.pddl.names import pddl_names
 from relscene.pddl.task import UnloadingTask
 from relscene.relations.errors import SceneError
+from relscene.relations.scene import id_key
 
 if TYPE_CHECKING:  # physics (MuJoCo) is imported only when a plan asks for its check
     from relscene.physics.check import PhysicsCheck
@@ -43,7 +44,8 @@ def task_of(a: Analysis, goal=()) -> UnloadingTask:
             raise SceneError(a.scene.source, "--goal", f"no block '{g}' in the scene")
         if g in static:
             raise SceneError(a.scene.source, "--goal", f"block '{g}' is static and is never removed")
-    supp = a.supp.supp if a.supp else ()
+    # a marginal stay (solvers.tolerances: the target stays only by the tolerance) counts as a support: the doubt is against removal
+    supp = tuple(sorted(set(a.supp.supp) | set(a.supp.marginal), key=lambda p: (id_key(p[0]), id_key(p[1])))) if a.supp else ()
     sets = a.supp.sets if a.supp else ()
     return UnloadingTask(
         a.scene.name, tuple(ids), static, tuple(supp), tuple(a.act), tuple(dict.fromkeys(goal)), removal_preference(a), tuple(sets)

@@ -40,6 +40,7 @@ def document(a: Analysis, *, timing: bool = True) -> dict:
         "act": _pairs(a.act),
         "supp": _pairs(a.supp.supp) if a.supp else [],
         "inconsistent": [{"block": t, "reason": r} for t, r in a.supp.inconsistent] if a.supp else [],
+        "marginal": _pairs(a.supp.marginal) if a.supp else [],  # stays only by the tolerance: planned as a support
         "supp_detail": [
             {
                 "supporter": d.supporter,
@@ -48,6 +49,7 @@ def document(a: Analysis, *, timing: bool = True) -> dict:
                 "model": d.model,
                 "decided_by": d.decided_by,
                 "detail": d.detail,
+                "marginal": d.marginal,
             }
             for d in a.supp.decisions
         ]
@@ -93,6 +95,11 @@ def summary(a: Analysis) -> str:
             lines.append(
                 f"support sets (all of them -> supported, up to {a.support_sets}): "
                 + (", ".join(f"{'+'.join(m)}->{x}" for m, x in a.supp.sets) or "none")
+            )
+        if a.supp.marginal:
+            lines.append(
+                "marginal (stays only by the tolerance; planned as a support): "
+                + ", ".join(f"{z}->{x}" for z, x in _pairs(a.supp.marginal))
             )
         undecided = [d for d in a.supp.decisions if d.supp is None]
         if undecided:

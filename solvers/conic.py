@@ -21,10 +21,18 @@ is one everywhere, and relscene certifies with it.
 The program minimises the total friction force subject to equilibrium (see
 solve_conic), so its solution uses friction only where needed: often already a
 solution of the paper's program, otherwise a good warm start for Ipopt.
+
+Tolerance (solvers.tolerances): a target stays if forces in the model's sets
+meet the equilibrium equations to within RESIDUAL_TOL, as Ipopt's path judges.
+The exact program (equations met exactly) decides first; where it is
+infeasible but its certificate cannot rule out a residual below FIRM_MARGIN,
+the tolerant form (ConicProgram.solve_tolerant: the largest residual
+minimised) decides, and a stay found only so is marginal.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from enum import StrEnum
 
@@ -34,8 +42,9 @@ from scipy import sparse
 
 from relscene.relations.contacts import plane_basis
 from relscene.solvers.problem import GroupKind, TargetProblem
+from relscene.solvers.tolerances import CONSISTENCY_CUT, FIRM_MARGIN, MARGINAL_TOL, RESIDUAL_TOL
 
-RESIDUAL_TOL = 1e-6  # equilibrium residual (in units of the target's weight) that counts as zero
+TOLERANT_WEIGHT = 1e3  # tolerant form: cost of a unit of residual against a unit of friction (residual first)
 GRAVITY_W = np.array([0.0, 0.0, -1.0])  # the unit weight of the target, at its centroid
 
 
@@ -51,11 +60,18 @@ class ConicResult:
 
     forces : dict neighbour -> (k, 3) forces on the target at its force points (FEASIBLE only)
     solver_status : Clarabel's status text
+    margin : float, INFEASIBLE: a lower bound on the largest equilibrium residual any forces in the
+        model leave (weights; 0 when no bound is known, inf when none can balance it)
+    residual : float, FEASIBLE: the largest equilibrium residual the forces leave
+    marginal : bool, FEASIBLE only by the tolerance (the exact program is infeasible)
     """
 
     status: Status
     solver_status: str
     forces: dict
+    margin: float = 0.0
+    residual: float = math.nan
+    marginal: bool = False
 
 
 def _basis(n: np.ndarray):
@@ -108,11 +124,26 @@ class ConicProgram:
             cols = np.vstack([np.tile(M, (1, k)), torque.reshape(k * m, 3).T / problem.scale])
             self.parts.append((g.other, coulomb, k, M, cols))
 
+    def decide(self, removed: frozenset[str] = frozenset()) -> ConicResult:
+        """Whether the target stays with ``removed`` gone, judged with RESIDUAL_TOL (solvers.tolerances).
+
+        The exact program first; where it is infeasible without a firm margin, the tolerant form.
+        """
+        exact = self.solve(removed)
+        if exact.status == Status.FEASIBLE or exact.margin > FIRM_MARGIN:
+            return exact
+        tolerant = self.solve_tolerant(removed)
+        if tolerant.status == Status.UNKNOWN:  # the exact answer stands
+            return exact
+        if tolerant.status == Status.FEASIBLE and exact.status == Status.INFEASIBLE:  # exactly infeasible: only the tolerance holds it
+            return ConicResult(Status.FEASIBLE, tolerant.solver_status, tolerant.forces, residual=tolerant.residual, marginal=True)
+        return tolerant
+
     def solve(self, removed: frozenset[str] = frozenset()) -> ConicResult:
-        """Whether the target can be in equilibrium with ``removed`` neighbours gone."""
+        """Whether the target can be in equilibrium with ``removed`` neighbours gone (equations met exactly)."""
         parts = [p for p in self.parts if p[0] not in removed]
         if not parts:
-            return ConicResult(Status.INFEASIBLE, "no contacts left", {})
+            return ConicResult(Status.INFEASIBLE, "no contacts left", {}, margin=math.inf)
         A_eq = np.hstack([p[4] for p in parts])
         b_eq = np.concatenate([-GRAVITY_W, np.zeros(3)])
         nvar = A_eq.shape[1]
@@ -122,10 +153,17 @@ class ConicProgram:
         # algebra alone proves infeasibility; otherwise keep an independent set
         # of rows, which interior-point solvers need to converge.
         U, S, Vt = np.linalg.svd(A_eq, full_matrices=False)
-        rank = int(np.sum(S > 1e-9 * S.max()))
+        rank = int(np.sum(S > CONSISTENCY_CUT * S.max()))
         coeff = U[:, :rank].T @ b_eq
-        if np.linalg.norm(b_eq - U[:, :rank] @ coeff) > RESIDUAL_TOL:
-            return ConicResult(Status.INFEASIBLE, "equilibrium equations inconsistent", {})
+        gap = float(np.linalg.norm(b_eq - U[:, :rank] @ coeff))
+        if gap > RESIDUAL_TOL:
+            # forces of norm F reach at most F * CONSISTENCY_CUT * S.max() along the dropped directions
+            limit = RESIDUAL_TOL / (CONSISTENCY_CUT * S.max())
+            # the 2-norm gap bounds the largest of six residuals from below by gap / sqrt(6), less what forces below limit reach
+            margin = max(0.0, (gap - RESIDUAL_TOL) / math.sqrt(6))
+            return ConicResult(
+                Status.INFEASIBLE, f"equilibrium equations inconsistent for forces up to {limit:.0e} weights", {}, margin=margin
+            )
 
         starts = np.cumsum([0] + [p[2] * p[3].shape[1] for p in parts])
         ray_cols = np.concatenate([np.arange(s0, s0 + p[2]) for s0, p in zip(starts[:-1], parts, strict=True) if not p[1]] or [[]])
@@ -167,17 +205,87 @@ class ConicProgram:
         sol = clarabel.DefaultSolver(P, q_obj, A, b, cones, _settings()).solve()
         status_text = str(sol.status)
         if sol.status in (clarabel.SolverStatus.PrimalInfeasible, clarabel.SolverStatus.AlmostPrimalInfeasible):
-            return ConicResult(Status.INFEASIBLE, status_text, {})
+            # Farkas ray z (A^T z = 0, b^T z = -1, z in the dual cones): changing the equations' right side by d
+            # (|d| <= t each) changes b^T z by at most sqrt(6) t |z_eq|, so no forces reach a residual below the margin
+            z = np.array(sol.z)
+            norm = math.sqrt(6) * float(np.linalg.norm(z[:rank]))
+            margin = -float(b @ z) / norm if norm > 0 and sol.status == clarabel.SolverStatus.PrimalInfeasible else 0.0
+            return ConicResult(Status.INFEASIBLE, status_text, {}, margin=max(margin, 0.0))
         if sol.status not in (clarabel.SolverStatus.Solved, clarabel.SolverStatus.AlmostSolved):
             return ConicResult(Status.UNKNOWN, status_text, {})
         x = np.array(sol.x)[:nvar]
-        if np.abs(A_eq @ x - b_eq).max() > RESIDUAL_TOL:
+        r = float(np.abs(A_eq @ x - b_eq).max())
+        if r > RESIDUAL_TOL:
             return ConicResult(Status.UNKNOWN, status_text + " (residual too large)", {})
+        return ConicResult(Status.FEASIBLE, status_text, self._forces(parts, starts, x), residual=r)
+
+    @staticmethod
+    def _forces(parts, starts, x) -> dict:
         forces = {}
         for s0, (other, _, k, M, _) in zip(starts[:-1], parts, strict=True):
             m = M.shape[1]
             forces[other] = x[s0 : s0 + k * m].reshape(k, m) @ M.T
-        return ConicResult(Status.FEASIBLE, status_text, forces)
+        return forces
+
+    def solve_tolerant(self, removed: frozenset[str] = frozenset()) -> ConicResult:
+        """The tolerant form: the smallest largest-equilibrium-residual t any forces in the model reach.
+
+        minimise TOLERANT_WEIGHT t (+ the total friction with the relaxation) subject to
+        -t <= A_eq x - b_eq <= t and the cones. FEASIBLE (marginal) when t <= RESIDUAL_TOL,
+        INFEASIBLE with margin t otherwise.
+        """
+        parts = [p for p in self.parts if p[0] not in removed]
+        if not parts:
+            return ConicResult(Status.INFEASIBLE, "no contacts left", {}, margin=math.inf)
+        A_eq = np.hstack([p[4] for p in parts])
+        b_eq = np.concatenate([-GRAVITY_W, np.zeros(3)])
+        nvar = A_eq.shape[1]
+        starts = np.cumsum([0] + [p[2] * p[3].shape[1] for p in parts])
+        ray_cols = [np.arange(s0, s0 + p[2]) for s0, p in zip(starts[:-1], parts, strict=True) if not p[1]]
+        soc_cols = [np.arange(s0, s0 + 3 * p[2], 3) for s0, p in zip(starts[:-1], parts, strict=True) if p[1]]
+        ray_cols = np.concatenate(ray_cols).astype(int) if ray_cols else np.zeros(0, int)
+        soc_cols = np.concatenate(soc_cols).astype(int) if soc_cols else np.zeros(0, int)
+        n_soc = len(soc_cols) if self.min_friction else 0
+        t_col = nvar + n_soc
+        ntot = t_col + 1
+        # rows: A_eq x - t <= b_eq and -A_eq x - t <= -b_eq (12), rays >= 0, one cone per Coulomb point (and epigraph)
+        r_box, c_box = np.indices((6, nvar))
+        rows_i = [r_box.ravel(), 6 + r_box.ravel(), np.arange(12)]
+        cols_i = [c_box.ravel(), c_box.ravel(), np.full(12, t_col)]
+        vals = [A_eq.ravel(), -A_eq.ravel(), -np.ones(12)]
+        row = 12
+        cones = [clarabel.NonnegativeConeT(12)]
+        if len(ray_cols):
+            rows_i.append(row + np.arange(len(ray_cols)))
+            cols_i.append(ray_cols)
+            vals.append(-np.ones(len(ray_cols)))
+            row += len(ray_cols)
+            cones.append(clarabel.NonnegativeConeT(len(ray_cols)))
+        heads = [(soc_cols, self.mu_max)] + ([(nvar + np.arange(len(soc_cols)), 1.0)] if n_soc else [])
+        for head_cols, head_scale in heads:
+            q = len(soc_cols)
+            base = row + 3 * np.arange(q)
+            rows_i += [base, base + 1, base + 2]
+            cols_i += [head_cols, soc_cols + 1, soc_cols + 2]
+            vals += [np.full(q, -head_scale), -np.ones(q), -np.ones(q)]
+            row += 3 * q
+            cones += [clarabel.SecondOrderConeT(3)] * q
+        A = sparse.csc_matrix((np.concatenate(vals), (np.concatenate(rows_i), np.concatenate(cols_i))), shape=(row, ntot))
+        b = np.zeros(row)
+        b[:12] = np.concatenate([b_eq, -b_eq])
+        P = sparse.diags(np.concatenate([np.full(nvar, 1e-6), np.zeros(n_soc + 1)]), format="csc")
+        q_obj = np.concatenate([np.zeros(nvar), np.ones(n_soc), [TOLERANT_WEIGHT]])
+        sol = clarabel.DefaultSolver(P, q_obj, A, b, cones, _settings()).solve()
+        status_text = str(sol.status)
+        if sol.status not in (clarabel.SolverStatus.Solved, clarabel.SolverStatus.AlmostSolved):
+            return ConicResult(Status.UNKNOWN, "tolerant form: " + status_text, {})
+        x = np.array(sol.x)
+        r = float(np.abs(A_eq @ x[:nvar] - b_eq).max())
+        if r > RESIDUAL_TOL:
+            return ConicResult(Status.INFEASIBLE, f"no forces balance it to within {RESIDUAL_TOL:g} (best residual {r:.1e})", {}, margin=r)
+        marginal = r > MARGINAL_TOL
+        text = f"balanced only by the tolerance (residual {r:.1e} <= {RESIDUAL_TOL:g})" if marginal else f"tolerant form: residual {r:.1e}"
+        return ConicResult(Status.FEASIBLE, text, self._forces(parts, starts, x[:nvar]), residual=r, marginal=marginal)
 
 
 def solve_conic(problem: TargetProblem, model: str, mu_max: float, removed: frozenset[str] = frozenset()) -> ConicResult:

@@ -14,7 +14,10 @@ requiring each term to vanish. Here the absolute values become slack variables:
 minimise sum(s) subject to -s <= residual <= s, which is smooth and always
 feasible, so Ipopt always has a well-posed problem to converge on. The target
 is in equilibrium iff the optimum residual is below RESIDUAL_TOL (1e-6 of X's
-weight; torques divided by X's half diagonal). Ipopt is local: a positive local
+weight; torques divided by X's half diagonal; solvers.tolerances), the
+friction bounds re-checked (Ipopt relaxes bounds by about 1e-8, so a solution
+may use a hair more friction than mu_max grants: the excess, in weights, counts
+as residual). Ipopt is local: a positive local
 optimum is "no solution found", so each such answer is retried from other
 friction angles, and relscene runs Ipopt only where the convex relaxation
 (solvers.conic) is feasible.
@@ -26,13 +29,14 @@ removal.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import casadi as ca
 import numpy as np
 
 from relscene.solvers.conic import GRAVITY_W, RESIDUAL_TOL, _basis
 from relscene.solvers.problem import GroupKind, TargetProblem
+from relscene.solvers.tolerances import MARGINAL_TOL
 
 MU_MIN = 1e-6  # the paper's 0 < mu: a strict bound made closed
 IPOPT_OPTIONS = {
@@ -41,18 +45,25 @@ IPOPT_OPTIONS = {
     "print_time": False,
     "ipopt.max_iter": 300,
     "ipopt.tol": 1e-10,
+    "ipopt.bound_relax_factor": 0.0,  # bounds met exactly: the friction bounds are the decision (solvers.tolerances)
 }
 CONVERGED = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
 
 
 @dataclass(frozen=True)
 class IpoptResult:
-    """feasible: True / False (local optimum with residual) / None (not converged)."""
+    """feasible: True / False (local optimum with residual) / None (not converged).
+
+    residual : the largest equilibrium residual or friction-bound excess (weights) of the best solution
+    marginal : feasible only by the tolerance (residual above MARGINAL_TOL)
+    """
 
     feasible: bool | None
     return_status: str
     residual: float
     starts: int
+    marginal: bool = False
+    solution: np.ndarray | None = field(default=None, compare=False, repr=False)  # Ipopt's x of the accepted solve
 
 
 class PaperProgram:
@@ -103,6 +114,8 @@ class PaperProgram:
                 self.layout.append((g, None, points))
             self.slots[g.other] = zero_slots
         self.n_forces = idx
+        self.friction_points = np.array([p for _, ia, pts in self.layout if ia is not None for p in pts], dtype=int).reshape(-1, 3)
+        self.ray_points = np.array([p[0] for _, ia, pts in self.layout if ia is None for p in pts], dtype=int)
         s = [var(f"s{k}", 0.0, np.inf)[0] for k in range(6)]
 
         F = ca.DM(GRAVITY_W)
@@ -152,7 +165,17 @@ class PaperProgram:
         return x
 
     def residual(self, x) -> float:
-        return float(np.abs(np.array(self.residual_fn(x[: len(self.lbx)]))).max())
+        """Largest equilibrium residual of x, or larger: how far x leaves the friction bounds (weights).
+
+        Ipopt meets bounds only to within its relaxation (about 1e-8, relative);
+        the bounds are re-checked here against mu_max exactly: friction above
+        mu_max * Fn and negative magnitudes count as residual.
+        """
+        x = np.asarray(x, dtype=float)[: len(self.lbx)]
+        eq = float(np.abs(np.array(self.residual_fn(x))).max())
+        fn, ft = x[self.friction_points[:, 0]], x[self.friction_points[:, 1]]
+        over = np.concatenate([ft - self.mu_max * np.maximum(fn, 0.0), -fn, -ft, -x[self.ray_points], [0.0]])
+        return max(eq, float(over.max()))
 
     # -- solving ------------------------------------------------------------------
 
@@ -179,10 +202,11 @@ class PaperProgram:
             last_status = stats["return_status"]
             if last_status not in CONVERGED:
                 continue
-            res = self.residual(np.array(sol["x"]).ravel())
+            x = np.array(sol["x"]).ravel()
+            res = self.residual(x)
             best = min(best, res)
             if res <= RESIDUAL_TOL:
-                return IpoptResult(True, last_status, res, k + 1)
+                return IpoptResult(True, last_status, res, k + 1, marginal=res > MARGINAL_TOL, solution=x)
         if np.isfinite(best):
             return IpoptResult(False, last_status, best, starts)
         return IpoptResult(None, last_status, float("nan"), starts)

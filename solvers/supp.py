@@ -28,8 +28,15 @@ Observed-scene consistency: X is first checked with all neighbours present.
 Where the paper's (or the elastic) model has no equilibrium even then (pose
 noise, or the paper's case (b) letting an acting block push only straight
 down), X is listed as ``inconsistent`` and its relations are decided with the
-cone model; where the cone model has none either, no SUPP is decided for X
-(``unknown``).
+cone model, labelled ``cone-fallback`` (not ``certificate``: the model asked
+for did not decide them, and its "no" may have been a local Ipopt answer);
+where the cone model has none either, no SUPP is decided for X (``unknown``).
+
+Tolerance and marginal decisions (solvers.tolerances): every path judges
+equilibrium to within RESIDUAL_TOL, the friction bounds included. A target
+that stays only by that tolerance is ``marginal``: SUPP is not decided, but
+SuppResult.marginal lists the pair, and the planner (relscene.planning) counts
+it as a supporter, since for safety the doubt counts against removal.
 """
 
 from __future__ import annotations
@@ -54,8 +61,9 @@ class Decision:
     target: str
     supp: bool | None
     model: str
-    decided_by: str  # "certificate" | "ipopt" | "elastic" | "unknown"
+    decided_by: str  # "certificate" | "cone-fallback" | "ipopt" | "elastic" | "unknown"
     detail: str
+    marginal: bool = False  # stays only by the tolerance (solvers.tolerances); the planner counts it as a support
 
 
 @dataclass(frozen=True)
@@ -74,6 +82,7 @@ class SuppResult:
     decisions: tuple[Decision, ...]
     ipopt_solves: int
     sets: tuple[tuple[tuple[str, ...], str], ...] = ()  # (supporters, target): removing all of them drops the target
+    marginal: tuple[tuple[str, str], ...] = ()  # (z, x): x stays without z only by the tolerance; planned as a support
 
 
 class _PaperTarget:
@@ -85,14 +94,20 @@ class _PaperTarget:
         self.program = None
         self.ipopt_solves = 0
 
-    def feasible(self, removed: frozenset[str]) -> tuple[bool | None, str, str]:
-        rel = self.relaxation.solve(removed)
+    def feasible(self, removed: frozenset[str]) -> tuple[bool | None, str, str, bool]:
+        """(stays?, decided_by, detail, marginal) for the target with ``removed`` gone."""
+        rel = self.relaxation.decide(removed)
         if rel.status == Status.INFEASIBLE:
-            return False, "certificate", f"convex relaxation infeasible ({rel.solver_status})"
+            return False, "certificate", f"convex relaxation infeasible ({rel.solver_status})", False
         if rel.status == Status.FEASIBLE:
             forces = coherent_friction(self.problem, rel.forces)
-            if residual(self.problem, forces) <= RESIDUAL_TOL:
-                return True, "certificate", "relaxation solution solves the paper's program"
+            r = residual(self.problem, forces)
+            if r <= RESIDUAL_TOL:
+                # marginal only where the relaxation itself needs the tolerance (exactly infeasible); a residual
+                # left by projecting nearly coherent friction is the projection's, not a friction shortfall
+                text = "relaxation solution solves the paper's program"
+                text += f", {rel.solver_status}" if rel.marginal else ""
+                return True, "certificate", text, rel.marginal
         if self.program is None:
             from relscene.solvers.paper import PaperProgram  # casadi only where Ipopt is needed
 
@@ -101,22 +116,22 @@ class _PaperTarget:
         result = self.program.solve(removed, x0)
         self.ipopt_solves += result.starts
         if result.feasible is None:
-            return None, "unknown", f"Ipopt: {result.return_status}"
-        text = f"Ipopt: {result.return_status}, residual {result.residual:.1e}"
-        return result.feasible, "ipopt", text
+            return None, "unknown", f"Ipopt: {result.return_status}", False
+        text = f"Ipopt: {result.return_status}, residual {result.residual:.1e}" + (" (only by the tolerance)" if result.marginal else "")
+        return result.feasible, "ipopt", text, result.marginal
 
 
 class _ProgramTarget:
     """A model answered by one program per removal: the cone SOCP (exact) or the elastic solve (local)."""
 
-    def __init__(self, program, label: str, decided_by: str):
-        self.program, self.label, self.decided_by = program, label, decided_by
+    def __init__(self, solve, label: str, decided_by: str):
+        self.solve, self.label, self.decided_by = solve, label, decided_by  # solve: removed -> ConicResult
 
-    def feasible(self, removed: frozenset[str]) -> tuple[bool | None, str, str]:
-        res = self.program.solve(removed)
+    def feasible(self, removed: frozenset[str]) -> tuple[bool | None, str, str, bool]:
+        res = self.solve(removed)
         if res.status == Status.UNKNOWN:
-            return None, "unknown", f"{self.label}: {res.solver_status}"
-        return res.status == Status.FEASIBLE, self.decided_by, f"{self.label}: {res.solver_status}"
+            return None, "unknown", f"{self.label}: {res.solver_status}", False
+        return res.status == Status.FEASIBLE, self.decided_by, f"{self.label}: {res.solver_status}", res.marginal
 
 
 def _model_target(model: str, problem: TargetProblem, mu_max: float):
@@ -124,11 +139,11 @@ def _model_target(model: str, problem: TargetProblem, mu_max: float):
     if model == "paper":
         return _PaperTarget(problem, mu_max)
     if model == "cone":
-        return _ProgramTarget(ConicProgram(problem, "cone", mu_max), "cone SOCP", "certificate")
+        return _ProgramTarget(ConicProgram(problem, "cone", mu_max).decide, "cone SOCP", "certificate")
     if model == "elastic":
         from relscene.solvers.elastic import ElasticProgram
 
-        return _ProgramTarget(ElasticProgram(problem, mu_max), "elastic", "elastic")
+        return _ProgramTarget(ElasticProgram(problem, mu_max).solve, "elastic", "elastic")
     raise ValueError(f"unknown model {model!r}")
 
 
@@ -158,11 +173,12 @@ def decide_target(problem: TargetProblem, model: str, mu_max: float, max_set: in
     target, used = primary, model
     inconsistent = None
     sets: tuple[tuple[str, ...], ...] = ()
-    ok, how, detail = target.feasible(frozenset())
+    ok, how, detail, _ = target.feasible(frozenset())
+    fallback = False
     if ok is not True and used != "cone":
         inconsistent = f"{used} model has no equilibrium as observed ({detail}); decided with the cone model"
-        target, used = _model_target("cone", problem, mu_max), "cone"
-        ok, how, detail = target.feasible(frozenset())
+        target, used, fallback = _model_target("cone", problem, mu_max), "cone", True
+        ok, how, detail, _ = target.feasible(frozenset())
     if ok is not True:
         reason = (
             f"cone model has no equilibrium as observed ({detail}): pose noise, or too little friction (mu_max, less any friction margin)"
@@ -172,8 +188,10 @@ def decide_target(problem: TargetProblem, model: str, mu_max: float, max_set: in
     else:
         decisions = []
         for z in problem.removable:
-            ok, how, detail = target.feasible(frozenset([z]))
-            decisions.append(Decision(z, problem.target, None if ok is None else not ok, used, how, detail))
+            ok, how, detail, marginal = target.feasible(frozenset([z]))
+            if fallback and how == "certificate":
+                how = "cone-fallback"  # the cone model's answer, for a model that could not balance the observed scene
+            decisions.append(Decision(z, problem.target, None if ok is None else not ok, used, how, detail, bool(marginal and ok)))
         if max_set > 1:
             sets = support_sets(target, problem.removable, {d.supporter for d in decisions if d.supp}, max_set)
     return TargetOutcome(problem.target, inconsistent, tuple(decisions), getattr(primary, "ipopt_solves", 0), sets)
@@ -207,6 +225,7 @@ def decide_supp(problems, model: str = "paper", mu_max: float = 0.5, jobs: int |
             outcomes = [o for part in pool.map(_decide_chunk, chunks) for o in part]
     decisions = sorted((d for o in outcomes for d in o.decisions), key=lambda d: (id_key(d.supporter), id_key(d.target)))
     supp = tuple((d.supporter, d.target) for d in decisions if d.supp)
+    marginal = tuple((d.supporter, d.target) for d in decisions if d.marginal)
     inconsistent = tuple(sorted(((o.target, o.inconsistent) for o in outcomes if o.inconsistent), key=lambda t: id_key(t[0])))
     sets = tuple(
         sorted(
@@ -214,4 +233,4 @@ def decide_supp(problems, model: str = "paper", mu_max: float = 0.5, jobs: int |
             key=lambda t: ([id_key(z) for z in t[0]], id_key(t[1])),
         )
     )
-    return SuppResult(supp, inconsistent, tuple(decisions), sum(o.ipopt_solves for o in outcomes), sets)
+    return SuppResult(supp, inconsistent, tuple(decisions), sum(o.ipopt_solves for o in outcomes), sets, marginal)

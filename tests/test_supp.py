@@ -40,7 +40,26 @@ def test_example_supp_sets(name, model):
     a = analyze(load_scene(EXAMPLES / f"{name}.yaml"), model=model, jobs=1)
     assert set(a.supp.supp) == EXPECTED[name]
     assert all(d.supp is not None for d in a.supp.decisions)
-    assert {d.decided_by for d in a.supp.decisions} <= {"certificate", "ipopt", "elastic", "unknown"}
+    # how each decision was made follows from the model and the target's consistency, nothing else:
+    # a target the model cannot balance as observed is decided by the cone model ("cone-fallback");
+    # the others by the model itself: the cone SOCP and the paper model's certificates, the elastic solve
+    fell_back = {t for t, _ in a.supp.inconsistent} if model != "cone" else set()
+    own = {"paper": {"certificate", "ipopt"}, "cone": {"certificate"}, "elastic": {"elastic"}}[model]
+    for d in a.supp.decisions:
+        if d.target in fell_back:
+            assert (d.model, d.decided_by) == ("cone", "cone-fallback"), d
+        else:
+            assert d.model == model and d.decided_by in own, d
+    assert sum(d.decided_by == "ipopt" for d in a.supp.decisions) <= a.supp.ipopt_solves
+    assert a.supp.marginal == ()  # no example stands within a part in a million of its friction limit
+
+
+def test_the_paper_model_falls_back_to_the_cone_on_the_leaning_pair():
+    """A leans on B's face across a plane 65 deg from horizontal: the paper's case (b) lets B push A only
+    straight down, so A has no equilibrium in the paper's model (see the test below) and its decisions are
+    the cone model's, labelled so; B's are the paper model's certificates."""
+    a = analyze(load_scene(EXAMPLES / "leaning-pair.yaml"), model="paper", jobs=1)
+    assert {(d.target, d.decided_by) for d in a.supp.decisions} == {("A", "cone-fallback"), ("B", "certificate")}
 
 
 def test_stack_every_act_has_its_supp():
@@ -98,12 +117,37 @@ def test_ipopt_status_is_read_not_assumed():
     assert full.solve(frozenset(["A"])).residual > 1e-3
 
 
-def test_mu_max_changes_the_answer_on_the_leaning_slab():
-    # the slab needs friction at its foot: about tan(30 deg) * ... > 0.05
+def leaning_slab_threshold() -> float:
+    """The least friction factor that holds the slab of examples/leaning-slab.yaml, derived by hand.
+
+    The slab S (length 1, thickness t = 0.05) leans at th = 30 deg: its lower face's foot edge A on the
+    ground, the same face on C's top edge B at distance d = 0.8 from A along the slab (C's edge at
+    z = 0.4 = d sin th). In S's vertical plane, with S's weight 1 at its centre:
+
+    * moments about A: the weight's lever is the centre's horizontal distance from A,
+      h = (L/2) cos th - (t/2) sin th; B's normal force N_B (normal to the slab) has lever d, and B's
+      friction F_B (along the slab) passes through A. So N_B = h / d.
+    * forces: horizontally F_A = N_B sin th - F_B cos th; vertically N_A = 1 - N_B cos th - F_B sin th.
+    * with |F_B| <= mu N_B, friction at B up the slab helps most (F_B = mu N_B): |F_A| <= mu N_A then reads
+      N_B sin th - mu N_B cos th <= mu (1 - N_B cos th - mu N_B sin th), and with th = 30 deg,
+      a = N_B / 2: a (1 + mu^2) <= mu, so mu* = (1 - sqrt(1 - 4 a^2)) / (2 a).
+    """
+    import math
+
+    th, L, t, d = math.radians(30), 1.0, 0.05, 0.8
+    a = ((L / 2) * math.cos(th) - (t / 2) * math.sin(th)) / d / 2
+    return (1 - math.sqrt(1 - 4 * a * a)) / (2 * a)
+
+
+@pytest.mark.parametrize("model", ["paper", "cone"])
+def test_the_leaning_slab_holds_from_its_hand_derived_friction_on(model):
+    mu_star = leaning_slab_threshold()
+    assert mu_star == pytest.approx(0.28402, abs=1e-5)
     sc = load_scene(EXAMPLES / "leaning-slab.yaml")
-    low = analyze(sc, model="cone", mu_max=0.05, jobs=1)
-    assert [t for t, _ in low.supp.inconsistent] == ["S"]
-    assert analyze(sc, model="cone", mu_max=0.5, jobs=1).supp.inconsistent == ()
+    below = analyze(sc, model=model, mu_max=mu_star * 0.999, jobs=1)  # 0.1 % short: the slab slides
+    assert [t for t, _ in below.supp.inconsistent] == ["S"]
+    above = analyze(sc, model=model, mu_max=mu_star * 1.001, jobs=1)  # 0.1 % more: it holds, and needs C
+    assert above.supp.inconsistent == () and above.supp.supp == (("C", "S"),)
 
 
 @pytest.mark.parametrize("model", ["paper", "cone", "elastic"])

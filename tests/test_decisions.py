@@ -1,0 +1,280 @@
+"""How SUPP decisions are made: one tolerance on both paths, marginal stays, the Ipopt path, and the certificates
+against an independent polygonal-cone LP (scipy's HiGHS) over random walls and piles."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+
+import numpy as np
+import pytest
+from conftest import EXAMPLES, ROOT, box, scene
+from hypothesis import HealthCheck, assume, given, settings
+from hypothesis import strategies as st
+from scipy.optimize import linprog
+
+from relscene.analysis import analyze
+from relscene.planning import task_of
+from relscene.relations.act import act_relations
+from relscene.relations.cpsn import contact_network
+from relscene.relations.errors import SceneError
+from relscene.relations.loader import load_scene
+from relscene.solvers.conic import ConicProgram, Status, _basis, coherent_friction, residual
+from relscene.solvers.paper import PaperProgram
+from relscene.solvers.problem import GroupKind, target_problems
+from relscene.solvers.supp import decide_target
+from relscene.solvers.tolerances import MARGINAL_TOL, RESIDUAL_TOL
+from relscene.wall import wall_scene
+
+DATA = ROOT / "tests" / "data"
+TAN20 = math.tan(math.radians(20))
+
+
+def problems(sc):
+    cs = contact_network(sc)
+    return {p.target: p for p in target_problems(sc, cs, act_relations(cs, sc.tolerances))}
+
+
+def ramp_crate():
+    return problems(load_scene(EXAMPLES / "chocked-on-ramp.yaml"))["X"]
+
+
+# -- one tolerance on both paths ------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("delta", [1e-7, 3e-7, 1e-6, 3e-6])
+def test_near_the_friction_limit_both_paths_give_one_answer(delta):
+    """The crate X on the 20 deg ramp, its chock Z removed, with mu_max = tan 20 deg (1 - delta).
+
+    Alone on the ramp X needs a contact force straight up (its weight), which lies in the friction cone
+    around the ramp's normal only if mu >= tan 20. With mu short of tan 20 by delta (relative), the
+    vertical lies outside the cone by eps = 20 deg - atan(mu) ~ cos^2 20 * tan 20 * delta = sin 20 cos 20
+    delta (radians). The cone's edge e = (sin eps, cos eps) (x uphill, z up) reaches (0, 1) to within
+    max(t sin eps, 1 - t cos eps), least for t = 1 / (sin eps + cos eps): eps / (1 + eps) ~ eps. So the
+    best forces leave a residual of about sin 20 cos 20 delta = 0.321 delta weights: within RESIDUAL_TOL =
+    1e-6 for delta up to 3.1e-6, while exactly the relaxation is infeasible. Both paths must say: X stays,
+    marginal. (The reviewer's case is delta = 1e-7: mu_max 0.3639699.)
+    """
+    X = ramp_crate()
+    mu = TAN20 * (1 - delta)
+    best = math.sin(math.radians(20)) * math.cos(math.radians(20)) * delta  # the residual the shortfall leaves, derived above
+    assert best <= RESIDUAL_TOL
+    assert ConicProgram(X, "relaxation", mu).solve(frozenset(["Z"])).status == Status.INFEASIBLE  # exactly: no
+    decision = {d.supporter: d for d in decide_target(X, "paper", mu).decisions}["Z"]
+    assert (decision.supp, decision.decided_by, decision.marginal) == (False, "certificate", True)
+    cold = PaperProgram(X, mu).solve(frozenset(["Z"]))  # Ipopt, cold, on the paper's program
+    assert cold.feasible is True and cold.marginal is True
+    assert cold.residual == pytest.approx(best, rel=0.01)  # Ipopt's best residual is the shortfall, bounds re-checked
+    cone = {d.supporter: d for d in decide_target(X, "cone", mu).decisions}["Z"]
+    assert (cone.supp, cone.marginal) == (False, True)
+
+
+@pytest.mark.parametrize("delta", [5e-6, 1e-4])
+def test_beyond_the_tolerance_both_paths_say_it_falls(delta):
+    X = ramp_crate()
+    mu = TAN20 * (1 - delta)
+    assert math.sin(math.radians(20)) * math.cos(math.radians(20)) * delta > RESIDUAL_TOL  # beyond the tolerance (see above)
+    decision = {d.supporter: d for d in decide_target(X, "paper", mu).decisions}["Z"]
+    assert (decision.supp, decision.decided_by, decision.marginal) == (True, "certificate", False)
+    assert PaperProgram(X, mu).solve(frozenset(["Z"])).feasible is False
+
+
+def test_with_friction_to_spare_nothing_is_marginal():
+    X = ramp_crate()
+    decision = {d.supporter: d for d in decide_target(X, "paper", TAN20 * 1.01).decisions}["Z"]
+    assert (decision.supp, decision.marginal) == (False, False)
+    assert PaperProgram(X, TAN20 * 1.01).solve(frozenset(["Z"])).residual < MARGINAL_TOL
+
+
+def test_a_marginal_stay_is_planned_as_a_support(tmp_path):
+    """At mu_max = tan 20 (1 - 1e-6) each crate stays without the other only by the tolerance (residual
+    0.321e-6, see above; X pushing on Z doubles Z's shortfall as observed, 0.64e-6, still within it).
+    No SUPP is decided, but the planner keeps both as supports: neither is removed first."""
+    sc = replace(load_scene(EXAMPLES / "chocked-on-ramp.yaml"), mu_max=TAN20 * (1 - 1e-6))
+    a = analyze(sc, jobs=1)
+    assert a.supp.supp == () and a.supp.inconsistent == () and a.supp.marginal == (("X", "Z"), ("Z", "X"))
+    assert set(task_of(a, ()).supp) == {("X", "Z"), ("Z", "X")}
+    assert not set(task_of(analyze(replace(sc, mu_max=TAN20 * 1.01), jobs=1), ()).supp)  # with friction to spare: none
+
+
+def test_ipopt_residual_rechecks_the_friction_bounds():
+    """A solution found with mu_max = tan 20 (1 + 1e-3) judged with mu_max = tan 20 (1 - 1e-3).
+
+    Its frictions sum to sin 20 and its normal forces to cos 20 (X alone on the ramp), so
+    sum_j (ft_j - mu fn_j) = cos 20 (tan 20 - mu) = 3.4e-4 over 4 points: one point exceeds its bound by
+    at least 8.5e-5 weights, which the residual must count although the equations balance.
+    """
+    X = ramp_crate()
+    loose = PaperProgram(X, TAN20 * (1 + 1e-3))
+    found = loose.solve(frozenset(["Z"]))
+    assert found.feasible is True and found.solution is not None
+    tight = PaperProgram(X, TAN20 * (1 - 1e-3))
+    shortfall = math.cos(math.radians(20)) * TAN20 * 1e-3 / 4  # cos 20 (tan 20 - mu) over 4 points
+    assert shortfall == pytest.approx(8.55e-5, rel=1e-2)
+    assert tight.residual(found.solution) >= shortfall * 0.999
+    assert float(np.abs(np.array(tight.residual_fn(found.solution[: len(tight.lbx)]))).max()) <= RESIDUAL_TOL  # balanced
+
+
+# -- the Ipopt path ---------------------------------------------------------------------------------------
+
+
+def _check_paper_witness(program: PaperProgram, x: np.ndarray, removed: frozenset[str]) -> float:
+    """Verify x solves the paper's program, from its variables; returns the residual (independent sums)."""
+    mu_max = program.mu_max
+    F = np.array([0.0, 0.0, -1.0])
+    tau = np.zeros(3)
+    for g, ia, points in program.layout:
+        if g.kind == GroupKind.X_ACTS:
+            e1, e2 = _basis(g.n)
+            t = math.cos(x[ia]) * e1 + math.sin(x[ia]) * e2  # one friction direction for the whole group
+            assert abs(t @ g.n) < 1e-12 and abs(np.linalg.norm(t) - 1) < 1e-12
+            for r, (i_fn, i_ft, _) in zip(g.r, points, strict=True):
+                fn, ft = x[i_fn], x[i_ft]
+                assert fn >= -1e-12 and ft >= -1e-12 and ft <= mu_max * fn + 1e-9
+                if g.other in removed:
+                    assert fn == 0 and ft == 0
+                f = fn * g.n + ft * t
+                F, tau = F + f, tau + np.cross(r, f)
+        else:
+            d = np.array([0.0, 0.0, -1.0]) if g.kind == GroupKind.Y_ACTS else g.n
+            for r, (i_f,) in zip(g.r, points, strict=True):
+                assert x[i_f] >= -1e-12 and (g.other not in removed or x[i_f] == 0)
+                F, tau = F + x[i_f] * d, tau + np.cross(r, x[i_f] * d)
+    return float(np.abs(np.concatenate([F, tau / program.problem.scale])).max())
+
+
+@pytest.mark.parametrize("name,target,supporter", [("ipopt-path-a", "9", "8"), ("ipopt-path-b", "13", "6")])
+def test_ipopt_decides_where_the_relaxation_is_not_coherent(name, target, supporter):
+    sc = load_scene(DATA / f"{name}.yaml")
+    problem = problems(sc)[target]
+    removed = frozenset([supporter])
+    rel = ConicProgram(problem, "relaxation", sc.mu_max).solve(removed)
+    assert rel.status == Status.FEASIBLE
+    assert residual(problem, coherent_friction(problem, rel.forces)) > RESIDUAL_TOL  # why the certificate cannot decide
+    outcome = decide_target(problem, "paper", sc.mu_max)
+    d = {d.supporter: d for d in outcome.decisions}[supporter]
+    assert (d.supp, d.decided_by, d.marginal) == (False, "ipopt", False) and outcome.ipopt_solves >= 1
+    # Ipopt's answer is checked on its solution: one friction direction per group, bounds, equilibrium
+    program = PaperProgram(problem, sc.mu_max)
+    warm = program.solve(removed, program.from_forces(coherent_friction(problem, rel.forces)))
+    assert warm.feasible is True
+    assert _check_paper_witness(program, warm.solution, removed) <= RESIDUAL_TOL
+    # and the independent outer LP agrees that forces exist
+    assert polygonal_lp(problem, sc.mu_max, "relaxation", removed, outer=True, eps=2 * RESIDUAL_TOL)
+
+
+# -- certificates against an independent polygonal-cone LP ---------------------------------------------
+
+
+def _frame(n):
+    """Any two unit tangents of n (not the code's plane_basis)."""
+    a = np.array([1.0, 0.0, 0.0]) if abs(n[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+    u = np.cross(n, a)
+    u /= np.linalg.norm(u)
+    return u, np.cross(n, u)
+
+
+def polygonal_lp(problem, mu, model, removed, *, outer: bool, eps: float, sides: int = 16) -> bool:
+    """Whether forces in polygonal friction cones balance the target to within eps (the largest of six residuals).
+
+    Inner (outer=False): a pyramid of `sides` edges inscribed in each Coulomb cone (mu) -- inside it.
+    Outer: the pyramid circumscribed (edges at mu / cos(pi / sides)) -- containing it. Rays as the model says:
+    relaxation: cones for case (a), (0, 0, -1) for (b), the normal for (c); cone: cones everywhere.
+    """
+    reach = mu / math.cos(math.pi / sides) if outer else mu
+    cols = []
+    for g in problem.groups:
+        if g.other in removed:
+            continue
+        if model == "cone" or g.kind == GroupKind.X_ACTS:
+            u, v = _frame(g.n)
+            th = 2 * math.pi * np.arange(sides) / sides
+            dirs = g.n[None] + reach * (np.cos(th)[:, None] * u[None] + np.sin(th)[:, None] * v[None])
+        else:
+            dirs = (np.array([0.0, 0.0, -1.0]) if g.kind == GroupKind.Y_ACTS else g.n)[None]
+        for r in g.r:
+            for d in dirs:
+                cols.append(np.concatenate([d, np.cross(r, d) / problem.scale]))
+    b = np.array([0.0, 0.0, 1.0, 0.0, 0.0, 0.0])  # the weight, balanced
+    if not cols:
+        return bool(np.abs(b).max() <= eps)
+    A = np.array(cols).T
+    k = A.shape[1]
+    # the least largest residual t: minimise t subject to -t <= A lam - b <= t, lam >= 0 (always feasible)
+    ones = np.ones((6, 1))
+    res = linprog(
+        np.r_[np.zeros(k), 1.0],
+        A_ub=np.vstack([np.hstack([A, -ones]), np.hstack([-A, -ones])]),
+        b_ub=np.r_[b, -b],
+        bounds=[(0, None)] * (k + 1),
+        method="highs",
+    )
+    assert res.status == 0, res.message
+    return bool(res.fun <= eps)
+
+
+def _check_certificates(sc, model):
+    for problem in problems(sc).values():
+        mu = sc.mu_max
+        outcome = decide_target(problem, model, mu)
+        convex = "relaxation" if model == "paper" else "cone"
+        checks = [(frozenset(), outcome.inconsistent is None)] if model == "cone" or outcome.inconsistent is None else []
+        checks += [(frozenset([d.supporter]), not d.supp) for d in outcome.decisions if d.model == model and d.decided_by == "certificate"]
+        for removed, stays in checks:
+            if stays:  # certified feasible: the outer pyramids hold forces too
+                assert polygonal_lp(problem, mu, convex, removed, outer=True, eps=2 * RESIDUAL_TOL), (problem.target, removed)
+            else:  # certified infeasible: not even the inner pyramids hold forces, with half the tolerance
+                assert not polygonal_lp(problem, mu, convex, removed, outer=False, eps=RESIDUAL_TOL / 2), (problem.target, removed)
+
+
+@settings(max_examples=6, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.integers(6, 10), st.integers(0, 10_000), st.floats(0.0, 0.0005), st.sampled_from(["paper", "cone"]))
+def test_certificates_against_polygonal_lp_on_random_walls(n, seed, jitter, model):
+    _check_certificates(wall_scene(n, seed, jitter=jitter), model)
+
+
+@st.composite
+def piles(draw):
+    """Random piles by hand: boxes stacked in 1-3 columns, each box shifted, turned and sized at random, at random friction."""
+    blocks = []
+    for col in range(draw(st.integers(1, 3))):
+        z, x0, w_below = 0.0, 0.9 * col, None
+        for level in range(draw(st.integers(1, 4))):
+            w, d, h = (draw(st.floats(0.1, 0.5)) for _ in range(3))
+            shift = 0.0 if w_below is None else draw(st.floats(-0.45, 0.45)) * (w + w_below)
+            yaw = draw(st.floats(-0.3, 0.3))
+            c, s = math.cos(yaw), math.sin(yaw)
+            R = np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]])
+            blocks.append(box(f"{col}{level}", [w, d, h], [x0 + shift, 0.0, z + h / 2], R=R))
+            z, x0, w_below = z + h, x0 + shift, w
+    return replace(scene(*blocks), mu_max=draw(st.floats(0.05, 1.0)))
+
+
+@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(piles(), st.sampled_from(["paper", "cone"]))
+def test_certificates_against_polygonal_lp_on_random_piles(sc, model):
+    try:
+        contact_network(sc)
+    except SceneError:
+        assume(False)  # boxes that interpenetrate or float: not a scene
+    _check_certificates(sc, model)
+
+
+@settings(max_examples=15, deadline=None)
+@given(
+    st.sampled_from(["leaning-slab", "leaning-pair", "chocked-on-ramp", "bridge", "counterweight", "board-on-light-box"]),
+    st.floats(0.05, 1.0),
+)
+def test_certificates_against_polygonal_lp_on_tilted_examples_at_random_friction(name, mu):
+    _check_certificates(replace(load_scene(EXAMPLES / f"{name}.yaml"), mu_max=mu), "paper")
+
+
+def test_the_lp_tells_inner_from_outer_at_the_ramp_limit():
+    """The LP itself can fail: X alone on the 20 deg ramp needs mu >= tan 20 whatever the friction's direction.
+
+    The outer pyramid grants at most mu / cos(pi / 16) = 1.02 mu, short at mu = 0.9 tan 20; the inner one at
+    least mu cos(pi / 16) = 0.98 mu in any direction, enough at mu = 1.1 tan 20."""
+    X = ramp_crate()
+    removed = frozenset(["Z"])
+    assert not polygonal_lp(X, TAN20 * 0.9, "relaxation", removed, outer=True, eps=RESIDUAL_TOL)  # too little friction
+    assert polygonal_lp(X, TAN20 * 1.1, "relaxation", removed, outer=False, eps=RESIDUAL_TOL)  # enough, even inside

@@ -42,6 +42,7 @@ def document(a: Analysis, *, timing: bool = True) -> dict:
         "act": _pairs(a.act),
         "supp": _pairs(a.supp.supp) if a.supp else [],
         "inconsistent": [{"block": t, "reason": r} for t, r in a.supp.inconsistent] if a.supp else [],
+        "marginal": _pairs(a.supp.marginal) if a.supp else [],  # stays only by the tolerance: planned as a support
         "supp_detail": [
             {
                 "supporter": d.supporter,
@@ -50,6 +51,7 @@ def document(a: Analysis, *, timing: bool = True) -> dict:
                 "model": d.model,
                 "decided_by": d.decided_by,
                 "detail": d.detail,
+                "marginal": d.marginal,
             }
             for d in a.supp.decisions
         ]
@@ -94,7 +96,8 @@ def summary(a: Analysis) -> str:
     """A readable multi-line summary: contacts by type, relations, timings."""
     counts = Counter(c.type for c in a.contacts)
     lines = [
-        f"scene {a.scene.name}: {len(a.scene.blocks)} blocks" + (", ground" if a.scene.ground_z is not None else ", no ground"),
+        f"scene {a.scene.name}: {len(a.scene.movable_ids)} movable blocks, {sum(b.static for b in a.scene.blocks)} static"
+        + (", ground" if a.scene.ground_z is not None else ", no ground"),
         f"profile {a.profile}: {a.settings.describe()}",
         f"contacts: {len(a.contacts)} (" + ", ".join(f"{counts.get(t, 0)} {t.value}" for t in ContactType) + ")",
         "ACT (acting -> reacting): " + (", ".join(f"{x}->{y}" for x, y in _pairs(a.act)) or "none"),
@@ -108,6 +111,11 @@ def summary(a: Analysis) -> str:
             lines.append(
                 f"support sets (all of them -> supported, up to {a.support_sets}): "
                 + (", ".join(f"{'+'.join(m)}->{x}" for m, x in a.supp.sets) or "none")
+            )
+        if a.supp.marginal:
+            lines.append(
+                "marginal (stays only by the tolerance; planned as a support): "
+                + ", ".join(f"{z}->{x}" for z, x in _pairs(a.supp.marginal))
             )
         undecided = [d for d in a.supp.decisions if d.supp is None]
         if undecided:

@@ -43,7 +43,9 @@ def test_analyze_json_document(capsys):
     assert sorted(map(tuple, ab["points"])) == [(-0.15, -0.2, 0.5), (-0.15, 0.2, 0.5), (0.15, -0.2, 0.5), (0.15, 0.2, 0.5)]
     assert ab["overlap"] == [0.0] * 4 and doc["compliance"] is None
     assert set(doc["timing"]) == {"contacts_s", "act_s", "supp_s"}
-    assert all(d["decided_by"] in ("certificate", "ipopt", "unknown") for d in doc["supp_detail"])
+    # the cone model decides each pair itself, exactly (solvers.supp): every decision a certificate, none marginal
+    assert {(d["decided_by"], d["model"], d["marginal"]) for d in doc["supp_detail"]} == {("certificate", "cone", False)}
+    assert doc["marginal"] == []
 
 
 def test_friction_margin_option(capsys):
@@ -65,7 +67,9 @@ def test_friction_margin_option(capsys):
             main(["analyze", ramp, "--friction-margin", bad])
         out, err = capsys.readouterr()
         assert info.value.code == 2 and out == ""
-        assert err.splitlines()[-1].endswith(f"argument --friction-margin: expected a number in [0, 1), got '{bad}'")
+        assert err.splitlines() == [
+            f"relscene analyze: error: argument --friction-margin: expected a number in [0, 1), got '{bad}' (see relscene analyze --help)"
+        ]
 
 
 def _without_timing(text):
@@ -109,7 +113,7 @@ def test_generate_is_deterministic(tmp_path, capsys):
         assert run(capsys, "generate", "--kind", "wall", "--blocks", "25", "--seed", "4", "--jitter", "0.0004", "-o", str(p))[0] == 0
     assert a.read_bytes() == b.read_bytes()
     code, out, _ = run(capsys, "analyze", str(a))
-    assert code == 0 and "scene wall-25-4: 25 blocks" in out
+    assert code == 0 and "scene wall-25-4: 25 movable blocks, 0 static, ground" in out
 
 
 def test_bench_runs_small(capsys):

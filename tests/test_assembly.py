@@ -128,10 +128,21 @@ def test_a_removal_check_that_refuses_a_block_in_every_state():
 
     task = task_of(analyze(load_scene(BOARD), model="elastic", jobs=1))
     seen = []
-    plan = plan_unloading(task, accept=lambda present, block: seen.append((len(present), block)) or block != "Z")
+    plan = plan_unloading(task, accept=lambda present, block: seen.append((frozenset(present), block)) or block != "Z")
     assert plan.plan == ("X", "Y") and plan.refused == ("Z",)
     assert plan.status == "no-safe-sequence" and plan.validated and plan.blocked == ()
-    assert seen == [(4, "Z"), (4, "X"), (3, "Z"), (3, "Y"), (2, "Z")]  # preferred first; present counts the ground
+    # the hook is asked about present blocks only, never twice about one block in one state, and in every
+    # state the refused Z is asked again; the accepted answers, in order, are the plan
+    assert all(block in present for present, block in seen) and len(seen) == len(set(seen))
+    assert tuple(block for _, block in seen if block != "Z") == plan.plan
+    states = list(dict.fromkeys(present for present, _ in seen))
+    assert [len(s) for s in states] == [4, 3, 2]  # X, Y, Z and the ground; then without X; then without Y too
+    assert all((s, "Z") in seen for s in states)
+    # within a state, blocks are asked in the unchecked planner's order (Z, X, Y: Z first, as nothing needs it)
+    unchecked = plan_unloading(task).plan
+    for s in states:
+        asked = [b for p, b in seen if p == s]
+        assert asked == [b for b in unchecked if b in asked]
 
 
 def test_pile_check_with_a_goal_it_refuses(capsys):

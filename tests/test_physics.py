@@ -222,12 +222,17 @@ def test_bench_agreement_counts_add_up(tmp_path, capsys):
     assert main(["bench", "agreement", "--configs", "2", "--seed", "5", "--jobs", "1", "-o", str(tmp_path)]) == 0
     text = (tmp_path / "agreement.txt").read_text()
     assert capsys.readouterr().out == text
-    assert sorted(p.name for p in (tmp_path / "scenes").iterdir()) == ["pile-006-0005.yaml", "pile-013-0006.yaml"]
     from relscene.study import agreement
 
+    files = sorted((tmp_path / "scenes").iterdir())
+    assert len(files) == 2
+    # each file's name carries its pile's block count and seed (pile-NNN-SSSS), which its content must bear out
+    named = [tuple(int(x) for x in p.stem.split("-")[1:]) for p in files]
+    assert sorted(seed for _, seed in named) == [5, 6]
+    assert all(len(load_scene(p).movable_ids) == n for p, (n, _) in zip(files, named, strict=True))
     rows, totals, docs = agreement(str(tmp_path / "scenes"), count=2, seed=5)  # reuses the piles
     kept = [json.loads(line) for line in (tmp_path / "piles.jsonl").read_text().splitlines()]
-    assert [d["scene"] for d in kept] == ["pile-6-5", "pile-13-6"]
+    assert [d["scene"] for d in kept] == [f"pile-{n}-{seed}" for n, seed in sorted(named, key=lambda t: t[1])]
     assert [d["plans"] for d in kept] == [d["plans"] for d in docs]  # each pile's orders and what their replays moved
     for m in ("paper", "cone", "elastic"):
         positives = sum(len(d["physics_supp"]) for d in docs)

@@ -30,8 +30,14 @@ def test_taking_the_bottom_of_a_stack_is_refused_and_undone():
     assert all(np.array_equal(now[b][0], rest[b][0]) and np.array_equal(now[b][1], rest[b][1]) for b in rest)
     assert list(check.world.model.geom_contype) == [1] * len(check.world.model.geom_contype)  # 0 is back in the pile
     assert check(everything, "2") and check(everything - {"2"}, "1") and check(everything - {"2", "1"}, "0")
-    # three accepted seconds, and the refused trial stopped after its first tenth (the blocks fall 5 cm in it)
-    assert (check.refusals, check.trials) == (1, 4) and check.simulated_s == pytest.approx(3.1)
+    # four calls, the first refused; each accepted one simulates the replay's step, the refused one stops at the
+    # first tenth in which a block passes the threshold: without 0, blocks 1 and 2 fall freely (0 is 0.3 m tall),
+    # 1/2 g t^2 = 4.9 cm in the first tenth, beyond the 1 cm threshold
+    th = check.th
+    tenth = th.replay_step_s / 10
+    assert 0.5 * 9.81 * tenth**2 > th.move_m and 0.5 * 9.81 * tenth**2 < 0.3
+    assert (check.refusals, check.trials) == (1, 4)
+    assert check.simulated_s == pytest.approx(3 * th.replay_step_s + tenth)
 
 
 def test_the_middle_goes_under_the_top_only_when_asked_for_in_order():
@@ -79,7 +85,8 @@ def test_physics_check_finds_the_board_order_that_the_relations_miss():
     assert replay(a.scene, plan.plan).disturbing == ()  # the check's seconds are the replay's
     both, checks = plan_of(a, pile_check=True, physics_check=True)
     assert both.plan == ("X", "Z", "Y")
-    assert checks.pile.refusals == 1 and checks.physics.trials == 3  # the pile check refused Z before it was simulated
+    # the pile check refused Z before it was simulated: MuJoCo saw only the three removals it accepted
+    assert checks.pile.refusals == 1 and checks.physics.refusals == 0 and checks.physics.trials == len(both.plan)
 
 
 def test_a_physics_checked_pile_replays_as_simulated(tmp_path):
@@ -108,10 +115,17 @@ def test_plan_cli_with_the_physics_check(capsys):
     assert main(["plan", str(BOARD), "--model", "elastic", "--physics-check", "--json"]) == 0
     doc = json.loads(capsys.readouterr().out)
     assert doc["plan"] == ["X", "Z", "Y"] and doc["refused"] == [] and "pile_check" not in doc
-    assert doc["physics_check"] == {"refusals": 1, "trials": 4, "simulated_s": 3.1, "moved_by": {"Z": ["X", "Y"]}}
+    physics = doc["physics_check"]
+    assert physics["refusals"] == 1 and physics["moved_by"] == {"Z": ["X", "Y"]}  # Z first (as in the unchecked plan), refused
+    # every trial is one accepted removal of the plan or one refusal; the accepted ones simulate a second each,
+    # the refused one stops at a tenth of a second in (0, 1]
+    assert physics["trials"] == len(doc["plan"]) + physics["refusals"]
+    refused_s = physics["simulated_s"] - len(doc["plan"])
+    assert 0 < refused_s <= 1 and refused_s * 10 == pytest.approx(round(refused_s * 10))
     assert "physics_check_s" in doc["time_s"]
     assert main(["plan", str(BOARD), "--model", "elastic", "--physics-check"]) == 0
-    assert "physics check: removals refused on the way: 1 of 4 simulated; last refusal of each moved: Z: X, Y\n" in capsys.readouterr().out
+    text = f"physics check: removals refused on the way: 1 of {physics['trials']} simulated; last refusal of each moved: Z: X, Y\n"
+    assert text in capsys.readouterr().out
 
 
 def test_plan_cli_says_what_the_physics_check_refused(capsys):

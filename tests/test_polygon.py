@@ -37,15 +37,31 @@ def test_square_turned_45_degrees_gives_a_regular_octagon():
 
 
 def test_corner_overlap_gives_a_triangle():
-    P = clip(square(), square((2.2, 0.0), angle=np.pi / 4))  # one diamond corner pokes in
+    """A diamond (the unit-half square turned 45 deg) centred at (2.2, 0) pokes its left corner into the square.
+
+    Its corner lies at x = 2.2 - sqrt(2) = 0.7858; its edges leave it at +-45 deg, so they cross the square's
+    right side x = 1 at y = +-(1 - 0.7858): the triangle (2.2 - sqrt 2, 0), (1, -c), (1, c) with c = sqrt(2) - 1.2,
+    of area c^2.
+    """
+    P = clip(square(), square((2.2, 0.0), angle=np.pi / 4))
+    c = np.sqrt(2) - 1.2
+    expected = sorted([(2.2 - np.sqrt(2), 0.0), (1.0, -c), (1.0, c)])
     assert len(P) == 3
+    assert np.allclose(sorted(map(tuple, P)), expected, atol=1e-12)
+    assert np.isclose(area(P), c * c)
 
 
-def test_disjoint_and_strip():
+def test_disjoint_squares_and_a_thin_strip():
     assert len(clip(square(), square((3, 0)))) == 0
-    P, n = clip_batch(ccw_order_batch(square()[None]), ccw_order_batch(square((2.0005, 0))[None]))
+    assert len(clip(square(), square((2.0005, 0)))) == 0  # 0.5 mm apart: nothing in common
+    # overlapping by 0.5 mm: [-1, 1]^2 and [0.9995, 2.9995] x [-1, 1] share the strip [0.9995, 1] x [-1, 1]
+    P, n = clip_batch(ccw_order_batch(square()[None]), ccw_order_batch(square((1.9995, 0))[None]))
     P, n = clean_batch(P, n, 1e-12)
-    assert min_width_batch(P, n)[0] <= 0.001
+    strip = P[0, : n[0]]
+    assert n[0] == 4
+    assert np.allclose(sorted(map(tuple, strip)), [(0.9995, -1), (0.9995, 1), (1, -1), (1, 1)], atol=1e-12)
+    assert np.isclose(area(strip), 0.0005 * 2)
+    assert np.isclose(min_width_batch(P, n)[0], 0.0005)  # the width across the strip, not its length 2
 
 
 def test_segment_helpers():

@@ -64,8 +64,10 @@ def _wedge():
     ["stack", "two-on-one", "bridge", "leaning-slab", "side-by-side", "chocked-on-ramp", "plank-on-three", "board-on-light-box", "wedge"],
 )
 @pytest.mark.parametrize("mu_share", [1.0, 0.6])
-def test_one_free_body_is_the_elastic_model(name, mu_share):
-    """With one block free and the rest held, the assembly's equations are solvers.elastic's, scaled by the weight."""
+def test_regression_one_free_body_is_the_elastic_model(name, mu_share):
+    """Regression test: with one block free and the rest held, the assembly's equations are solvers.elastic's,
+    scaled by the weight. The hand-derived checks beside it: the board's masses (test_board_on_a_light_box...)
+    and the crate's help on the ramp, sin(20 deg - atan 0.35) (test_the_help_a_crate_needs_on_a_ramp...)."""
     sc = _wedge() if name == "wedge" else load_scene(EXAMPLES / f"{name}.yaml")
     mu = sc.mu_max * mu_share
     contacts = contact_network(sc)

@@ -120,7 +120,9 @@ def plank_with_sets():
 
 
 @pytest.mark.parametrize("name", ["two-on-one", "counterweight", "plank-on-three with support sets"])
-def test_grounded_encoding_accepts_exactly_the_orders_of_the_lifted_one(name):
+def test_regression_grounded_encoding_accepts_exactly_the_orders_of_the_lifted_one(name):
+    """Regression test (relscene's grounding against its lifted domain); the hand-written orders are in
+    test_validator_accepts_safe_and_rejects_unsafe_orders and tests/test_plan.py."""
     t = plank_with_sets() if name.endswith("support sets") else task(name)
     lifted = build_problem(t)
     grounded, action_block = build_grounded(t)

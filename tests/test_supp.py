@@ -90,8 +90,11 @@ def test_vertical_push_on_a_steep_plane_lies_outside_the_cone():
 
 
 @pytest.mark.parametrize("name", sorted(EXPECTED))
-def test_certificates_agree_with_ipopt(name):
-    """Every certified paper-model decision is what Ipopt finds on the paper's program, cold-started."""
+def test_regression_certificates_agree_with_ipopt(name):
+    """Regression test (two of relscene's solvers compared): every certified paper-model decision is what
+    Ipopt finds on the paper's program, cold-started. No evidence of correctness on its own; the hand-derived
+    checks beside it are EXPECTED above (the paper's figures), the leaning slab's threshold and the ramp's
+    (tests/test_decisions.py), and the independent polygonal-cone LP (tests/test_decisions.py)."""
     sc, problems = problems_of(name)
     for problem in problems:
         outcome = decide_target(problem, "paper", sc.mu_max)
@@ -169,7 +172,8 @@ def test_friction_margin_on_the_chocked_ramp(model):
         analyze(sc, model=model, friction_margin=1.0)
 
 
-def test_parallel_equals_serial():
+def test_regression_parallel_equals_serial():
+    """Regression test: worker processes change nothing (the hand-derived SUPP sets are EXPECTED above)."""
     sc = wall_scene(30, 3, jitter=0.0004)
     cs = contact_network(sc)
     problems = target_problems(sc, cs, act_relations(cs, sc.tolerances))

@@ -243,8 +243,34 @@ def _pile_config(args):
     return cfg
 
 
+def _container(args):
+    """The container scene of generate --kind container; bad option values exit 2 with one line naming the option."""
+    from relscene.container import CartonSizes, container_scene, max_shift
+
+    sizes = CartonSizes()
+    if args.size:
+        lo, hi = args.size
+        if not lo <= hi <= 1.0:
+            raise argparse.ArgumentTypeError(f"--size: expected MIN <= MAX <= 1 (metres), got {lo:g} {hi:g}")
+        sizes = CartonSizes.uniform(lo, hi)
+    if not 0 <= args.shift <= max_shift(sizes):
+        raise argparse.ArgumentTypeError(
+            f"--shift: expected metres in [0, {max_shift(sizes):g}] (a tenth of the smallest carton edge), got {args.shift:g}"
+        )
+    try:
+        return container_scene(args.blocks, args.seed, shift=args.shift, sizes=sizes)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(f"--{exc}") from None
+
+
 def cmd_generate(args) -> int:
-    if args.kind == "wall":
+    if args.kind == "container":
+        try:
+            scene = _container(args)
+        except argparse.ArgumentTypeError as exc:
+            print(f"relscene: {exc}", file=sys.stderr)
+            return 2
+    elif args.kind == "wall":
         from relscene.wall import wall_scene
 
         scene = wall_scene(args.blocks, args.seed, jitter=args.jitter)
@@ -418,12 +444,15 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--jobs", type=_positive_int, help="scenes in parallel (default: all cores)")
     p.set_defaults(func=cmd_batch)
 
-    p = sub.add_parser("generate", help="generate a scene file: a synthetic wall, or a pile simulated in MuJoCo")
-    p.add_argument("--kind", choices=("wall", "pile"), default="wall")
+    p = sub.add_parser("generate", help="generate a scene file: a synthetic wall or container load, or a pile simulated in MuJoCo")
+    p.add_argument("--kind", choices=("wall", "pile", "container"), default="wall")
     p.add_argument("--blocks", type=_positive_int, required=True, help="number of blocks")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--jitter", type=float, default=0.0, help="wall: pose noise in metres (keep below tolerance/4)")
-    p.add_argument("--size", type=_positive_float, nargs=2, metavar=("MIN", "MAX"), help="pile: box edge lengths (m)")
+    p.add_argument("--size", type=_positive_float, nargs=2, metavar=("MIN", "MAX"), help="pile, container: box edge lengths (m)")
+    p.add_argument(
+        "--shift", type=float, default=0.0, metavar="M", help="container: cartons moved in transit by up to M metres and a degree"
+    )
     p.add_argument("--mass", type=_positive_float, nargs=2, metavar=("MIN", "MAX"), help="pile: box masses (kg)")
     p.add_argument("--friction", type=_positive_float, nargs=2, metavar=("MIN", "MAX"), help="pile: friction factor")
     p.add_argument("--config", help="pile: YAML file with size, mass, friction, tilt_deg, per_round, tolerance")

@@ -3,8 +3,14 @@
 The wall is built slice by slice from the back of the container (x = 0) to its
 door (+x). A slice has one depth; its layers have one height each, so every
 layer's top is flat and the next layer rests on it; in a layer, cartons of
-random widths stand side by side across the container (y). Every carton rests
-on the ground or on cartons below, so the scene is static by construction.
+random widths stand side by side across the container (y), and the last one
+of a row takes up what is left of the width, so that every layer spans the
+whole width. Every carton rests on the ground or on cartons below, with its
+whole bottom face on them, so the scene is static by construction, even
+without friction. (Until 0.1.0 a row could stop up to half a carton short of
+the side, and a carton above could stand past its support: 5 of 5000 cartons
+were inconsistent in the paper model.) relscene.container builds whole
+container loads.
 """
 
 from __future__ import annotations
@@ -48,13 +54,12 @@ def wall_scene(
             h = rng.uniform(*carton_height)
             if z0 + h > height:
                 break
-            y0 = -width / 2
-            while len(blocks) < n_blocks:
+            y0, last = -width / 2, False
+            while len(blocks) < n_blocks and not last:
                 w = rng.uniform(*carton_width)
-                if y0 + w > width / 2:
+                last = width / 2 - (y0 + w) < carton_width[0] / 2
+                if last:  # no room for another carton: this one fills the row
                     w = width / 2 - y0
-                    if w < carton_width[0] / 2:
-                        break
                 p = np.array([x0 + depth / 2, y0 + w / 2, z0 + h / 2])
                 R = np.eye(3)
                 if jitter > 0:

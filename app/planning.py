@@ -95,9 +95,15 @@ class RemovalChecks:
 
 
 def plan_of(
-    a: Analysis, goal=(), planner: str | None = None, encoding: str = "grounded", pile_check: bool = False, physics_check: bool = False
+    a: Analysis,
+    goal=(),
+    planner: str | None = None,
+    encoding: str = "grounded",
+    pile_check: bool = False,
+    physics_check: bool = False,
+    reuse=None,
 ) -> tuple:
-    """(the unloading plan of an analysis, its RemovalChecks)."""
+    """(the unloading plan of an analysis, its RemovalChecks); reuse: see pddl.unloading.plan_unloading."""
     from dataclasses import replace
 
     from relscene.pddl.unloading import plan_unloading
@@ -112,7 +118,7 @@ def plan_of(
         from relscene.physics.check import PhysicsCheck
 
         checks.physics = PhysicsCheck(a.scene)
-    plan = plan_unloading(task, planner, encoding, accept=checks if checks else None)
+    plan = plan_unloading(task, planner, encoding, accept=checks if checks else None, reuse=reuse)
     if physics_check:
         times["physics_check_s"] = checks.physics.wall_s
     return replace(plan, time_s={**plan.time_s, **times}), checks

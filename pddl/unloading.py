@@ -54,6 +54,8 @@ class UnloadingPlan:
     goal: tuple[str, ...]
     time_s: dict
     refused: tuple[str, ...] = ()  # planned, but the removal check refused them in every state the order reached
+    chosen: tuple[str, ...] = ()  # the blocks the planner's plan removes (its answer, before relscene orders them)
+    planner_called: bool = False  # False where no planner was needed or its earlier answer was reused (plan_unloading's reuse)
 
 
 def supp_graph(task: UnloadingTask) -> nx.DiGraph:
@@ -268,6 +270,26 @@ def violations(task: UnloadingTask, order) -> list[str]:
     return problems
 
 
+def grounded_valid(task: UnloadingTask, order) -> bool:
+    """Whether an order is a valid plan of the task's grounded problem (pddl.model.build_grounded), in one pass.
+
+    Each removal needs its block present and movable, and nothing it drops
+    (task.dropped_by); the goal is every goal block removed. Linear in the
+    order and the relations; a test checks that it accepts exactly the orders
+    unified-planning's validator accepts, on random tasks with and without
+    support sets.
+    """
+    present = set(task.blocks)
+    movable = set(task.movable)
+    for b in order:
+        if b not in present or b not in movable or task.dropped_by(b, present):
+            return False
+        present.discard(b)
+    return not any(g in present for g in task.goal_blocks)
+
+
+UP_VALIDATION_MAX = 200  # removals up to which plans are also validated by unified-planning's validator (it grows superlinearly)
+DIRECT_ENGINES = ("fast-downward", "fast-downward-opt")  # run on relscene's own PDDL text (pddl.fastdownward), grounded encoding
 ENCODINGS = ("grounded", "lifted")
 
 
@@ -295,7 +317,7 @@ def _encode(task: UnloadingTask, names: dict[str, str], encoding: str):
     return problem, block_of, actions_of
 
 
-def plan_unloading(task: UnloadingTask, planner: str | None = None, encoding: str = "grounded", accept=None) -> UnloadingPlan:
+def plan_unloading(task: UnloadingTask, planner: str | None = None, encoding: str = "grounded", accept=None, reuse=None) -> UnloadingPlan:
     """The safe unloading plan of a task (goal: task.goal, or every movable block).
 
     encoding: "grounded" (default) gives the planner relscene's grounding of the
@@ -305,6 +327,18 @@ def plan_unloading(task: UnloadingTask, planner: str | None = None, encoding: st
     With an explicit goal the plan is minimal in the number of removals: the
     default planner is then Fast Downward's optimal configuration with a
     plan-length metric. accept: a removal check (module docstring).
+
+    Fast Downward (the default) on the grounded encoding gets relscene's own
+    PDDL text (pddl.fastdownward); other engines and the lifted encoding go
+    through unified-planning. Plans of up to UP_VALIDATION_MAX removals are
+    validated by unified-planning's validator and grounded_valid, longer ones
+    by grounded_valid alone.
+
+    reuse: the blocks an earlier plan's planner removed (UnloadingPlan.chosen),
+    of a task this one follows (relscene.session). For a full unloading with
+    pairwise SUPP every valid plan removes exactly the blocks no support cycle
+    holds, so where reuse, less the blocks gone, is that set, it is the
+    planner's answer and the planner is not run again.
     """
     if encoding not in ENCODINGS:
         raise ValueError(f"unknown encoding {encoding!r}")
@@ -323,15 +357,27 @@ def plan_unloading(task: UnloadingTask, planner: str | None = None, encoding: st
     optimal = False
     valid = True  # the empty plan
     refused: tuple[str, ...] = ()
+    chosen: list[str] = []
+    called = False
     if reachable:
         sub = task.with_goal(reachable)
-        problem, block_of, actions_of = _encode(sub, names, encoding)
-        outcome = solve(problem, planner, optimal=explicit)
-        times["planner_s"] = outcome.time_s
-        if outcome.status != "solved":
-            raise PlannerError(f"planner '{planner}' found no plan for blocks that no support cycle holds (a bug)")
-        optimal = outcome.optimal
-        chosen = [block_of(a) for a in outcome.actions]
+        if reuse is not None and not explicit and not task.sets and set(reuse) & set(task.blocks) == set(reachable):
+            chosen = list(reachable)
+        elif planner in DIRECT_ENGINES and encoding == "grounded":
+            from relscene.pddl.fastdownward import solve_grounded
+
+            status, chosen, times["planner_s"] = solve_grounded(sub, names, planner)
+            chosen, called, optimal = list(chosen), True, planner == "fast-downward-opt"
+            if status != "solved":
+                raise PlannerError(f"planner '{planner}' found no plan for blocks that no support cycle holds (a bug)")
+        else:
+            problem, block_of, actions_of = _encode(sub, names, encoding)
+            outcome = solve(problem, planner, optimal=explicit)
+            times["planner_s"] = outcome.time_s
+            if outcome.status != "solved":
+                raise PlannerError(f"planner '{planner}' found no plan for blocks that no support cycle holds (a bug)")
+            optimal, called = outcome.optimal, True
+            chosen = [block_of(a) for a in outcome.actions]
         try:  # also with a check: it proves the planner's removals can be ordered safely at all
             order = order_removals(task, chosen)
         except ValueError as exc:
@@ -340,12 +386,15 @@ def plan_unloading(task: UnloadingTask, planner: str | None = None, encoding: st
         if accept is not None:
             order, refused = checked_order(task, chosen, accept)
             times["check_s"] = time.perf_counter() - t1
-            if refused and order:  # the order stops short of the planner's goal: validate it against its own
-                problem, block_of, actions_of = _encode(task.with_goal(order), names, encoding)
         if order:
             t1 = time.perf_counter()
-            valid = validate(problem, actions_of(order)) and not violations(task, order)
+            checked = task.with_goal(order) if refused else sub  # an order that stops short is validated against its own goal
+            valid = grounded_valid(checked, order)
+            if valid and len(order) <= UP_VALIDATION_MAX:
+                problem, _, actions_of = _encode(checked, names, encoding)
+                valid = validate(problem, actions_of(order))
             times["validate_s"] = time.perf_counter() - t1
+    need = must_go_first(task, goal) if blocked else set()
     return UnloadingPlan(
         status="solved" if len(reachable) == len(goal) and not refused else "no-safe-sequence",
         plan=order,
@@ -353,8 +402,10 @@ def plan_unloading(task: UnloadingTask, planner: str | None = None, encoding: st
         optimal=optimal,
         validated=valid,
         cycles=cycles,
-        blocked=tuple(b for b in blocked if b in must_go_first(task, goal)),
+        blocked=tuple(b for b in blocked if b in need),
         goal=goal,
         time_s=times,
         refused=refused,
+        chosen=tuple(sorted(chosen, key=id_key)),
+        planner_called=called,
     )

@@ -1,0 +1,348 @@
+"""A running analysis that follows a scene from pick to pick, re-deciding only what a change can affect.
+
+A robot cell keeps one Session and hands it each newly perceived scene: the
+picked carton gone, a few others moved. A block counts as moved when one of its
+corners moved by more than the scene's tolerance (or its size, static flag or
+mass changed); a block that moved less keeps the pose the session has, so
+what was decided for it stands (Session.scene is the scene the relations are
+of). For moved, new and removed blocks the contacts are found again; every
+movable block that is one of them or touched one of them before or after is a
+target whose SUPP decisions are made again (solvers.supp.decide_supp on those
+targets alone); the others keep theirs. ACT, the unloading task and the plan
+are then made from the whole network, which costs little next to SUPP.
+
+The ground is a static box that reaches a metre beyond every block, so it
+changes with the scene's extent; its contacts are then found again and a
+target counts as touched only where its ground contact is not the same.
+
+The planner: for a full unloading with pairwise SUPP every valid plan removes
+exactly the blocks no support cycle holds, so after the first plan the
+planner's answer, less the blocks gone, is reused while it is still that set
+(the order is made and validated anew each time); otherwise the planner runs.
+So ``Session(s).update(t).plan()`` returns what ``Session(t).plan()`` does,
+timings apart, whenever the blocks of t that did not move kept their poses
+exactly (tests/test_session.py checks it over sequences of picks).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from relscene.analysis import Analysis, friction_margin_ok
+from relscene.relations.act import act_relations
+from relscene.relations.contacts import Box, Contact, Interpenetration, contacts_between
+from relscene.relations.cpsn import contact_network
+from relscene.relations.errors import SceneError
+from relscene.relations.scene import Block, Scene, id_key
+from relscene.solvers.problem import target_problems
+from relscene.solvers.supp import MODELS, SuppResult, decide_supp
+
+
+@dataclass(frozen=True)
+class UpdateStats:
+    """What one update did: blocks moved/added/removed, contacts found again, targets decided again."""
+
+    full: bool  # the whole analysis was made again (first scene, or the scene's friction, tolerance, ground or compliance changed)
+    moved: tuple[str, ...] = ()
+    added: tuple[str, ...] = ()
+    removed: tuple[str, ...] = ()
+    pairs_checked: int = 0  # block pairs whose contact was computed again
+    targets: tuple[str, ...] = ()  # targets whose SUPP decisions were made again
+    time_s: dict = field(default_factory=dict)
+
+
+def _load(scene) -> Scene:
+    if isinstance(scene, Scene):
+        return scene
+    from relscene.relations.loader import load_scene
+
+    return load_scene(scene)
+
+
+def _same_setting(a: Scene, b: Scene) -> bool:
+    return a.mu_max == b.mu_max and a.tolerances == b.tolerances and a.ground_z == b.ground_z and a.compliance == b.compliance
+
+
+def _same_block(a: Block, b: Block) -> bool:
+    return a.static == b.static and a.mass == b.mass and np.array_equal(a.size, b.size)
+
+
+def _same_contact(a: Contact, b: Contact) -> bool:
+    return (
+        a.a == b.a
+        and a.b == b.b
+        and a.type == b.type
+        and a.gap == b.gap
+        and np.array_equal(a.p_WC, b.p_WC)
+        and np.array_equal(a.n_W, b.n_W)
+        and np.array_equal(a.overlap, b.overlap)
+    )
+
+
+def _block_key(scene: Scene, block_id: str) -> str:
+    for i, b in enumerate(scene.blocks):
+        if b.id == block_id:
+            return f"blocks[{i}]"
+    return block_id
+
+
+class Session:
+    """Relations and unloading plans of a scene that changes between picks, kept up to date.
+
+    Session(scene, **options): scene is a scene file's path or a loaded
+    relscene.relations.scene.Scene; the options are the CLI's, by the same
+    names: model ("paper", "cone", "elastic"), mu_max, jobs (worker processes
+    for the first analysis; updates decide in this process), support_sets,
+    friction_margin, goal (block ids), planner, encoding ("grounded",
+    "lifted"), pile_check, physics_check.
+
+    .plan() returns the document of ``relscene plan --json``.
+    .update(new_scene) takes the next perceived scene (a path or a Scene) and
+    re-decides only what its changes can affect (module docstring); it returns
+    UpdateStats. .analysis() is the current Analysis (the document of
+    ``relscene analyze --json`` is relscene.report.document of it).
+
+    Bad scenes raise relscene.relations.errors.SceneError, as the CLI's
+    loading does; the session then keeps its previous scene.
+
+    Example (a robot cell's loop)::
+
+        session = Session("container.yaml", jobs=2)
+        doc = session.plan()              # {"status": "solved", "plan": [...], ...}
+        while doc["plan"]:
+            pick(doc["plan"][0])          # the robot takes the first carton
+            session.update(perceive())    # the scene seen after the pick: a Scene or a file
+            doc = session.plan()
+    """
+
+    def __init__(
+        self,
+        scene,
+        *,
+        model: str = "paper",
+        mu_max: float | None = None,
+        jobs: int | None = None,
+        support_sets: int = 1,
+        friction_margin: float = 0.0,
+        goal=(),
+        planner: str | None = None,
+        encoding: str = "grounded",
+        pile_check: bool = False,
+        physics_check: bool = False,
+    ):
+        if model not in MODELS:
+            raise ValueError(f"model: expected one of {', '.join(MODELS)}, got {model!r}")
+        if not friction_margin_ok(friction_margin):
+            raise ValueError(f"friction_margin must be in [0, 1), got {friction_margin!r}")
+        if int(support_sets) < 1:
+            raise ValueError(f"support_sets must be >= 1, got {support_sets!r}")
+        self.model, self.mu_max, self.jobs = model, mu_max, jobs
+        self.support_sets, self.friction_margin = int(support_sets), float(friction_margin)
+        self.goal, self.planner, self.encoding = tuple(goal), planner, encoding
+        self.pile_check, self.physics_check = bool(pile_check), bool(physics_check)
+        self.planner_calls = 0  # times .plan() ran the planner (the rest reused its answer)
+        self.ipopt_solves = 0  # Ipopt solves of every decision this session made
+        self._chosen: frozenset[str] | None = None  # the planner's last answer: the blocks it removes
+        self.last_update = self._full(_load(scene))
+
+    @property
+    def scene(self) -> Scene:
+        """The scene the session's relations are of (blocks that moved within the tolerance keep their earlier poses)."""
+        return self._scene
+
+    def _mu(self, scene: Scene) -> float:
+        return scene.mu_max if self.mu_max is None else float(self.mu_max)
+
+    def _full(self, scene: Scene) -> UpdateStats:
+        t0 = time.perf_counter()
+        contacts = contact_network(scene)
+        t1 = time.perf_counter()
+        act = act_relations(contacts, scene.tolerances)
+        t2 = time.perf_counter()
+        result = decide_supp(target_problems(scene, contacts, act), self.model, self._mu_supp(scene), self.jobs, self.support_sets)
+        t3 = time.perf_counter()
+        self._scene, self._act = scene, act
+        self._contacts = {(c.a, c.b): c for c in contacts}
+        self._outcomes: dict[str, tuple] = {x: ((), None, ()) for x in scene.movable_ids}
+        self._merge(result, scene.movable_ids)
+        self._timing = {"contacts_s": t1 - t0, "act_s": t2 - t1, "supp_s": t3 - t2}
+        return UpdateStats(True, targets=scene.movable_ids, pairs_checked=-1, time_s=dict(self._timing))
+
+    def _mu_supp(self, scene: Scene) -> float:
+        return self._mu(scene) * (1.0 - self.friction_margin)
+
+    def _merge(self, result: SuppResult, targets) -> None:
+        """Store a decide_supp result as per-target (decisions, inconsistent reason, sets)."""
+        per = {x: ([], None, []) for x in targets}
+        for d in result.decisions:
+            per[d.target][0].append(d)
+        for x, reason in result.inconsistent:
+            per[x] = (per[x][0], reason, per[x][2])
+        for members, x in result.sets:
+            per[x][2].append(members)
+        for x, (decisions, reason, sets) in per.items():
+            self._outcomes[x] = (tuple(decisions), reason, tuple(sets))
+        self.ipopt_solves += result.ipopt_solves
+
+    def _supp(self) -> SuppResult:
+        """The SUPP result of the whole scene, ordered as solvers.supp.decide_supp orders it."""
+        outcomes = self._outcomes
+        decisions = sorted((d for o in outcomes.values() for d in o[0]), key=lambda d: (id_key(d.supporter), id_key(d.target)))
+        inconsistent = tuple(sorted(((x, o[1]) for x, o in outcomes.items() if o[1]), key=lambda t: id_key(t[0])))
+        sets = tuple(
+            sorted(
+                ((m, x) for x, o in outcomes.items() for m in o[2]),
+                key=lambda t: ([id_key(z) for z in t[0]], id_key(t[1])),
+            )
+        )
+        supp = tuple((d.supporter, d.target) for d in decisions if d.supp)
+        return SuppResult(supp, inconsistent, tuple(decisions), self.ipopt_solves, sets)
+
+    def analysis(self) -> Analysis:
+        """The current analysis, as relscene.analysis.analyze makes it of Session.scene."""
+        contacts = tuple(sorted(self._contacts.values(), key=lambda c: (id_key(c.a), id_key(c.b))))
+        return Analysis(
+            self._scene,
+            contacts,
+            self._act,
+            self._supp(),
+            self.model,
+            self._mu(self._scene),
+            dict(self._timing),
+            self.support_sets,
+            self.friction_margin,
+        )
+
+    def update(self, scene) -> UpdateStats:
+        """Take the next perceived scene (a path or a Scene); re-decide what its changes can affect."""
+        new = _load(scene)
+        if not _same_setting(self._scene, new):
+            self.last_update = self._full(new)
+            return self.last_update
+        t0 = time.perf_counter()
+        old = self._scene
+        tol = old.tolerances.distance
+        old_by_id = {b.id: b for b in old.blocks}
+        blocks, moved, added = [], [], []
+        kept = [(b, old_by_id[b.id]) for b in new.blocks if b.id in old_by_id and _same_block(b, old_by_id[b.id])]
+        if kept:
+            shift = np.abs(np.stack([b.vertices_W for b, _ in kept]) - np.stack([o.vertices_W for _, o in kept])).max(axis=(1, 2))
+            stays = {b.id for (b, _), s in zip(kept, shift, strict=True) if s <= tol}
+        else:
+            stays = set()
+        for b in new.blocks:
+            if b.id in stays:
+                blocks.append(old_by_id[b.id])
+            else:
+                blocks.append(b)
+                (moved if b.id in old_by_id else added).append(b.id)
+        removed = sorted(set(old_by_id) - {b.id for b in new.blocks}, key=id_key)
+        scene = Scene(tuple(blocks), new.ground_z, new.mu_max, new.tolerances, new.name, new.source, new.open_side, new.compliance)
+        changed = set(moved) | set(added)
+        gone = changed | set(removed)
+        old_ground, ground = old.ground_block(), scene.ground_block()
+        ground_moved = ground is not None and not (
+            np.array_equal(ground.p_WB, old_ground.p_WB) and np.array_equal(ground.size, old_ground.size)
+        )
+
+        # contacts of the changed blocks (and of the ground, if it changed) with everything
+        every = scene.all_blocks()
+        index = {b.id: i for i, b in enumerate(every)}
+        V = np.stack([b.vertices_W for b in every])
+        margin = scene.tolerances.distance / 2 + 1e-9
+        lo, hi = V.min(axis=1) - margin, V.max(axis=1) + margin
+        redo = sorted((index[x] for x in changed | ({ground.id} if ground_moved else set())), key=lambda i: id_key(every[i].id))
+        pairs = set()
+        for i in redo:
+            near = np.flatnonzero(np.all(lo <= hi[i], axis=1) & np.all(hi >= lo[i], axis=1))
+            for j in near:
+                if j != i and not (every[i].static and every[j].static):
+                    a, b = (every[i].id, every[j].id) if id_key(every[i].id) < id_key(every[j].id) else (every[j].id, every[i].id)
+                    pairs.add((a, b))
+        pairs = sorted(pairs, key=lambda p: (id_key(p[0]), id_key(p[1])))
+        boxes = {}
+
+        def box(x):
+            if x not in boxes:
+                boxes[x] = Box.of(every[index[x]])
+            return boxes[x]
+
+        try:
+            found = contacts_between([box(a) for a, _ in pairs], [box(b) for _, b in pairs], scene.tolerances)
+        except Interpenetration as exc:
+            raise SceneError(
+                scene.source,
+                f"{_block_key(scene, exc.a)}, {_block_key(scene, exc.b)}",
+                f"blocks '{exc.a}' and '{exc.b}' interpenetrate by {exc.depth * 1000:.1f} mm "
+                f"(tolerance {scene.tolerances.distance * 1000:.1f} mm): not a static configuration",
+            ) from None
+        t1 = time.perf_counter()
+
+        contacts = dict(self._contacts)
+        touched = set(changed)
+        for key in list(contacts):
+            if key[0] in gone or key[1] in gone:
+                touched.update(key)
+                del contacts[key]
+            elif ground_moved and ground.id in key:
+                del contacts[key]
+        for key, c in zip(pairs, found, strict=True):
+            if c is None:
+                continue
+            if key[0] in changed or key[1] in changed:
+                touched.update(key)
+            else:  # a ground contact of a block that did not move: touched only if it is not the same
+                before = self._contacts.get(key)
+                if before is None or not _same_contact(before, c):
+                    touched.update(key)
+            contacts[key] = c
+        if ground_moved:
+            for key in self._contacts:
+                if ground.id in key and key not in contacts and not (gone & set(key)):
+                    touched.update(key)  # a ground contact that is gone
+        movable = set(scene.movable_ids)
+        targets = sorted(touched & movable, key=id_key)
+        in_contact = {x for key in contacts for x in key}
+        for x in targets:
+            if x not in in_contact:
+                raise SceneError(
+                    scene.source, _block_key(scene, x), f"block '{x}' touches nothing: a movable block in the air cannot be static"
+                )
+        ordered = tuple(sorted(contacts.values(), key=lambda c: (id_key(c.a), id_key(c.b))))
+        act = act_relations(ordered, scene.tolerances)
+        t2 = time.perf_counter()
+        target_set = set(targets)
+        theirs = tuple(c for c in ordered if c.a in target_set or c.b in target_set)
+        problems = [p for p in target_problems(scene, theirs, act) if p.target in target_set]
+        result = decide_supp(problems, self.model, self._mu_supp(scene), 1, self.support_sets)
+        t3 = time.perf_counter()
+
+        self._scene, self._contacts, self._act = scene, contacts, act
+        for x in removed:
+            self._outcomes.pop(x, None)
+        self._merge(result, targets)
+        self._timing = {"contacts_s": t1 - t0, "act_s": t2 - t1, "supp_s": t3 - t2}
+        self.last_update = UpdateStats(
+            False,
+            tuple(sorted(moved, key=id_key)),
+            tuple(sorted(added, key=id_key)),
+            tuple(removed),
+            len(pairs),
+            tuple(targets),
+            dict(self._timing),
+        )
+        return self.last_update
+
+    def plan(self) -> dict:
+        """The document of ``relscene plan --json`` for the current scene."""
+        from relscene.planning import plan_document, plan_of
+
+        a = self.analysis()
+        plan, checks = plan_of(a, self.goal, self.planner, self.encoding, self.pile_check, self.physics_check, reuse=self._chosen)
+        if plan.planner_called:
+            self.planner_calls += 1
+        self._chosen = frozenset(plan.chosen)
+        return plan_document(a, plan, checks)

@@ -153,12 +153,14 @@ def test_planner_runs_in_a_private_working_directory(tmp_path, monkeypatch):
 
 def test_a_planner_failure_exits_1_with_one_line(monkeypatch, capsys, tmp_path):
     """A planner that fails on a task the relations allow is relscene's fault, not the user's: exit 1, not 2."""
+    import relscene.pddl.fastdownward
     import relscene.pddl.unloading
     from relscene.pddl.planners import PlannerOutcome
 
     monkeypatch.setattr(
         relscene.pddl.unloading, "solve", lambda problem, planner, optimal: PlannerOutcome("unsolvable", (), planner, False, (), 0.0)
     )
+    monkeypatch.setattr(relscene.pddl.fastdownward, "solve_grounded", lambda task, names, planner: ("unsolvable", (), 0.0))
     out = tmp_path / "plan.json"
     assert main(["plan", str(EXAMPLES / "stack.yaml"), "--json", "-o", str(out)]) == 1
     err = capsys.readouterr().err.splitlines()

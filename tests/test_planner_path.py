@@ -1,0 +1,99 @@
+"""The planner path at scale: the linear plan check against unified-planning's validator, Fast Downward on relscene's
+own PDDL text against the same engine through unified-planning, and the reuse of a planner's answer."""
+
+from __future__ import annotations
+
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from relscene.pddl.fastdownward import grounded_text, solve_grounded
+from relscene.pddl.model import build_grounded, build_problem
+from relscene.pddl.names import pddl_names
+from relscene.pddl.planners import lifted_actions, solve, validate
+from relscene.pddl.task import UnloadingTask
+from relscene.pddl.unloading import grounded_valid, order_removals, plan_unloading
+
+
+@st.composite
+def tasks_and_orders(draw):
+    """A random task of 2-5 movable blocks and a static one (pairs as SUPP, maybe support sets), and orders of its blocks."""
+    n = draw(st.integers(2, 5))
+    movable = [f"m{i}" for i in range(n)]
+    blocks = (*movable, "w")
+    pairs = [(z, x) for z in movable for x in (*movable,) if z != x]
+    supp = tuple(draw(st.lists(st.sampled_from(pairs), unique=True, max_size=4)))
+    sets = ()
+    if draw(st.booleans()) and n >= 3:
+        members = tuple(sorted(draw(st.lists(st.sampled_from(movable), min_size=2, max_size=2, unique=True))))
+        target = draw(st.sampled_from([m for m in movable if m not in members]))
+        sets = ((members, target),)
+    goal = tuple(draw(st.lists(st.sampled_from(movable), unique=True, max_size=n)))
+    task = UnloadingTask("t", blocks, frozenset({"w"}), supp, (), goal, sets=sets)
+    orders = draw(st.lists(st.lists(st.sampled_from(blocks), max_size=n + 1), min_size=1, max_size=6))
+    return task, orders
+
+
+@settings(max_examples=30, deadline=None)
+@given(tasks_and_orders())
+def test_the_linear_check_accepts_exactly_what_unified_planning_accepts(case):
+    """grounded_valid against unified-planning's validator on the lifted problem (any object, static and repeated ones too)."""
+    task, orders = case
+    lifted = build_problem(task)
+    names = pddl_names(task.blocks)
+    for order in orders:
+        assert grounded_valid(task, order) == validate(lifted, lifted_actions(lifted, [names[b] for b in order])), order
+
+
+def _chain(n: int) -> UnloadingTask:
+    """Stacks of three: block 3k+1 supports 3k+2, 3k supports 3k+1; the static floor 'f'."""
+    ids = [str(i) for i in range(n)]
+    supp = tuple((str(i), str(i + 1)) for i in range(n) if i % 3 != 2 and i + 1 < n)
+    return UnloadingTask("chain", (*ids, "f"), frozenset({"f"}), supp)
+
+
+def test_direct_fast_downward_plans_like_the_engine_through_unified_planning():
+    task = _chain(9)
+    names = pddl_names(task.blocks)
+    status, order, _ = solve_grounded(task, names, "fast-downward")
+    problem, action_block = build_grounded(task, names)
+    outcome = solve(problem, "fast-downward")
+    assert status == outcome.status == "solved"
+    assert grounded_valid(task, order) and validate(problem, outcome.actions)
+    assert sorted(order) == sorted(action_block[a.action.name] for a in outcome.actions) == sorted(task.movable)
+    # extraction of block 4 is minimal with the optimal configuration: 5 then 4 (4 supports 5), as through unified-planning
+    sub = task.with_goal(("4",))
+    status, order, _ = solve_grounded(sub, names, "fast-downward-opt")
+    problem, action_block = build_grounded(sub, names)
+    via_up = solve(problem, "fast-downward-opt", optimal=True)
+    assert status == "solved" and order == ("5", "4") and len(via_up.actions) == 2 and via_up.optimal
+    # an unsolvable goal: block 2 supports 0 and 0 supports 2 (a cycle)
+    cycle = UnloadingTask("cycle", ("0", "1", "2", "f"), frozenset({"f"}), (("0", "2"), ("2", "0")))
+    assert solve_grounded(cycle, pddl_names(cycle.blocks), "fast-downward")[0] == "unsolvable"
+
+
+def test_grounded_text_is_the_grounding_of_build_grounded():
+    """Hand-written expectation for a stack of two on a floor, 'a' under 'b': remove_b-a needs b removed."""
+    task = UnloadingTask("two", ("a", "b", "f"), frozenset({"f"}), (("a", "b"),))
+    domain, problem = grounded_text(task, pddl_names(task.blocks))
+    assert " (:action remove_b-a\n  :parameters ()\n  :precondition (and (present-b-a) (removed-b-b))\n" in domain
+    assert "  :precondition (and (present-b-b))\n" in domain
+    assert "(:init (present-b-a) (present-b-b))" in problem and "(:goal (and (removed-b-a) (removed-b-b)))" in problem
+
+
+def test_a_planners_answer_is_reused_only_where_it_is_the_whole_answer():
+    task = _chain(6)
+    first = plan_unloading(task)
+    assert first.planner_called and first.chosen == tuple(task.movable) and first.validated
+    picked = first.plan[0]
+    rest = tuple(b for b in task.blocks if b != picked)
+    after = UnloadingTask("chain", rest, task.static, tuple(p for p in task.supp if picked not in p))
+    reused = plan_unloading(after, reuse=first.chosen)
+    fresh = plan_unloading(after)
+    assert not reused.planner_called and fresh.planner_called
+    assert (reused.plan, reused.status, reused.validated, reused.chosen) == (fresh.plan, fresh.status, fresh.validated, fresh.chosen)
+    assert reused.plan == order_removals(after, after.movable)
+    # a new SUPP pair that closes a cycle: the old answer is no longer the set to remove, so the planner runs
+    cyclic = UnloadingTask("chain", after.blocks, after.static, (*after.supp, ("5", "4")))
+    again = plan_unloading(cyclic, reuse=first.chosen)
+    assert again.planner_called and again.status == "no-safe-sequence"
+    assert plan_unloading(after.with_goal(("4",)), reuse=first.chosen).planner_called  # an extraction always plans

@@ -1,0 +1,131 @@
+"""Session: updates between picks give what a fresh analysis gives, and re-decide only the targets a change touches."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+from conftest import EXAMPLES
+
+from relscene import Session
+from relscene.analysis import analyze
+from relscene.cli import main
+from relscene.container import container_scene
+from relscene.relations.cpsn import contact_network
+from relscene.relations.errors import SceneError
+from relscene.relations.scene import Block, Scene
+from relscene.report import document
+from relscene.wall import wall_scene
+
+
+def _strip(doc: dict) -> dict:
+    return {k: v for k, v in doc.items() if k != "time_s"}
+
+
+def _with(scene: Scene, blocks) -> Scene:
+    return Scene(tuple(blocks), scene.ground_z, scene.mu_max, scene.tolerances, scene.name, scene.source, scene.open_side, scene.compliance)
+
+
+def _moved(b: Block, d) -> Block:
+    return Block(b.id, b.size, b.R_WB, b.p_WB + np.asarray(d, float), b.static, b.mass)
+
+
+def _next_scene(scene: Scene, picked: str, rng, n_moves: int, step: float) -> tuple[Scene, list[str]]:
+    """The scene after a pick: `picked` gone, and n_moves other cartons moved by `step` along x or y where that stays a valid scene."""
+    blocks = [b for b in scene.blocks if b.id != picked]
+    movable = [i for i, b in enumerate(blocks) if not b.static]
+    moved = []
+    for i in rng.permutation(movable):
+        if len(moved) == n_moves:
+            break
+        for d in ([step, 0, 0], [-step, 0, 0], [0, step, 0], [0, -step, 0]):
+            trial = list(blocks)
+            trial[i] = _moved(blocks[i], d)
+            try:
+                contact_network(_with(scene, trial))
+            except SceneError:
+                continue
+            blocks, moved = trial, [*moved, blocks[i].id]
+            break
+    return _with(scene, blocks), moved
+
+
+def _pairs(doc: dict) -> set[tuple[str, str]]:
+    return {(c["a"], c["b"]) for c in doc["contacts"]}
+
+
+def _ground_contacts(doc: dict) -> dict:
+    return {c["a"] if c["b"] == "ground" else c["b"]: c for c in doc["contacts"] if "ground" in (c["a"], c["b"])}
+
+
+@pytest.mark.parametrize(
+    "scene",
+    [wall_scene(60, 3, jitter=0.0004), container_scene(90, 2, shift=0.01)],
+    ids=["wall", "container"],
+)
+def test_updates_over_picks_equal_a_fresh_session_and_touch_only_neighbours(scene):
+    rng = np.random.default_rng(0)
+    session = Session(scene, jobs=1)
+    doc = session.plan()
+    before = document(analyze(scene, jobs=1), timing=False)
+    assert _strip(doc) == _strip(Session(scene, jobs=1).plan())
+    for _ in range(4):
+        picked = doc["plan"][0]
+        scene, moved = _next_scene(scene, picked, rng, 2, 0.003)  # 3 mm: more than the 2 mm tolerance
+        assert len(moved) == 2
+        stats = session.update(scene)
+        doc = session.plan()
+        fresh = analyze(scene, jobs=1)
+        after = document(fresh, timing=False)
+        assert document(session.analysis(), timing=False) == after  # contacts, ACT, SUPP and every decision
+        assert _strip(doc) == _strip(Session(scene, jobs=1).plan())
+        assert stats.removed == (picked,) and sorted(stats.moved) == sorted(moved) and not stats.full
+        # independently, from the two fresh analyses: the moved cartons, and every carton that touched a moved or
+        # picked one before or touches a moved one after, and every carton whose ground contact is not the same
+        changed = set(moved) | {picked}
+        touching = {x for a, b in _pairs(before) | _pairs(after) for x, y in ((a, b), (b, a)) if y in changed}
+        g0, g1 = _ground_contacts(before), _ground_contacts(after)
+        ground = {x for x in set(g0) | set(g1) if g0.get(x) != g1.get(x)}
+        expected = (set(moved) | touching | ground) & set(scene.movable_ids)
+        assert set(stats.targets) == expected
+        assert len(stats.targets) < len(scene.movable_ids) / 2
+        before = after
+    assert session.planner_calls == 1  # no support cycle came or went: the planner's first answer held throughout
+
+
+def test_a_move_within_the_tolerance_keeps_the_pose_the_session_has():
+    scene = container_scene(40, 5, shift=0.01)
+    session = Session(scene, jobs=1)
+    carton = next(b for b in scene.blocks if b.id == "7")
+    nudged = _with(scene, [_moved(b, [0.001, 0, 0]) if b.id == "7" else b for b in scene.blocks])  # 1 mm < 2 mm
+    stats = session.update(nudged)
+    assert stats.moved == () and stats.targets == () and stats.pairs_checked == 0
+    assert session.scene.block("7") is carton
+    assert _strip(session.plan()) == _strip(Session(scene, jobs=1).plan())
+
+
+def test_plan_is_the_cli_document_and_options_pass_through(tmp_path, capsys):
+    for name, options, argv in [
+        ("stack", {}, []),
+        ("plank-on-three", {"support_sets": 2}, ["--support-sets", "2"]),
+        ("two-on-one", {"model": "cone", "friction_margin": 0.3}, ["--model", "cone", "--friction-margin", "0.3"]),
+    ]:
+        path = EXAMPLES / f"{name}.yaml"
+        assert main(["plan", str(path), "--json", "--jobs", "1", *argv]) in (0, 3)
+        cli = json.loads(capsys.readouterr().out)
+        assert _strip(Session(str(path), jobs=1, **options).plan()) == _strip(cli)
+
+
+def test_a_changed_friction_analyses_again_and_a_bad_scene_keeps_the_last():
+    scene = container_scene(30, 1)
+    session = Session(scene, jobs=1)
+    stats = session.update(Scene(scene.blocks, 0.0, 0.3, scene.tolerances, scene.name, open_side="+x"))
+    assert stats.full and session.scene.mu_max == 0.3
+    pushed = [_moved(b, [0, -0.05, 0]) if b.id == "29" else b for b in scene.blocks]  # 5 cm into its neighbour
+    kept = session.scene
+    with pytest.raises(SceneError, match="interpenetrate"):
+        session.update(Scene(tuple(pushed), 0.0, 0.3, scene.tolerances, scene.name, open_side="+x"))
+    assert session.scene is kept
+    with pytest.raises(ValueError, match="model"):
+        Session(scene, model="nope")

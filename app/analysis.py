@@ -45,6 +45,7 @@ def analyze(
     supp: bool = True,
     support_sets: int = 1,
     friction_margin: float = 0.0,
+    progress: bool = False,
 ) -> Analysis:
     """Contacts, ACT and (supp=True) SUPP relations of a scene.
 
@@ -53,6 +54,7 @@ def analyze(
     friction_margin in [0, 1) decides SUPP with only (1 - friction_margin) *
     mu_max: a block then counts as staying only if it would stay with that
     share of its friction gone (a design margin; see the README).
+    progress: a bar over the SUPP targets on stderr (relscene.progress).
     """
     if not friction_margin_ok(friction_margin):
         raise ValueError(f"friction_margin must be in [0, 1), got {friction_margin!r}")
@@ -67,6 +69,40 @@ def analyze(
     timing["act_s"] = t2 - t1
     result = None
     if supp:
-        result = decide_supp(target_problems(scene, contacts, act), model, mu * (1.0 - friction_margin), jobs, support_sets)
+        problems = target_problems(scene, contacts, act)
+        mu_supp = mu * (1.0 - friction_margin)
+        if progress:
+            result = _decide_with_bar(problems, model, mu_supp, jobs, support_sets)
+        else:
+            result = decide_supp(problems, model, mu_supp, jobs, support_sets)
         timing["supp_s"] = time.perf_counter() - t2
     return Analysis(scene, contacts, act, result, model, mu, timing, support_sets, float(friction_margin))
+
+
+def merge_supp(results) -> SuppResult:
+    """One SuppResult of several over disjoint targets, ordered as solvers.supp.decide_supp orders its own."""
+    from relscene.relations.scene import id_key
+
+    results = list(results)
+    decisions = sorted((d for r in results for d in r.decisions), key=lambda d: (id_key(d.supporter), id_key(d.target)))
+    inconsistent = tuple(sorted((t for r in results for t in r.inconsistent), key=lambda t: id_key(t[0])))
+    sets = tuple(sorted((s for r in results for s in r.sets), key=lambda t: ([id_key(z) for z in t[0]], id_key(t[1]))))
+    supp = tuple((d.supporter, d.target) for d in decisions if d.supp)
+    return SuppResult(supp, inconsistent, tuple(decisions), sum(r.ipopt_solves for r in results), sets)
+
+
+def _decide_with_bar(problems, model: str, mu_supp: float, jobs, support_sets: int) -> SuppResult:
+    """decide_supp in about 20 parts, with a bar over the targets decided (each target is decided on its own)."""
+    from relscene.progress import bar
+    from relscene.solvers.supp import default_jobs
+
+    problems = list(problems)
+    workers = default_jobs() if jobs is None else max(1, int(jobs))
+    size = max(8 * workers, -(-len(problems) // 20), 1)
+    parts = []
+    with bar(len(problems), "SUPP", "target", enabled=True) as b:
+        for i in range(0, len(problems), size):
+            chunk = problems[i : i + size]
+            parts.append(decide_supp(chunk, model, mu_supp, jobs, support_sets))
+            b.update(len(chunk))
+    return merge_supp(parts)

@@ -98,6 +98,7 @@ def _analysis(args):
         jobs=args.jobs,
         support_sets=args.support_sets,
         friction_margin=args.friction_margin,
+        progress=sys.stderr.isatty(),
     )
 
 
@@ -154,7 +155,8 @@ def cmd_plan(args) -> int:
     from relscene.report import dumps
 
     a = _analysis(args)
-    plan, checks = plan_of(a, args.goal or (), args.planner, args.encoding, args.pile_check, args.physics_check)
+    progress = sys.stderr.isatty()
+    plan, checks = plan_of(a, args.goal or (), args.planner, args.encoding, args.pile_check, args.physics_check, progress=progress)
     doc = plan_document(a, plan, checks)
     if args.json:
         text = dumps(doc)
@@ -282,7 +284,10 @@ def cmd_generate(args) -> int:
         except argparse.ArgumentTypeError as exc:
             print(f"relscene: {exc}", file=sys.stderr)
             return 2
-        scene = pile_scene(args.blocks, args.seed, cfg)
+        from relscene.progress import bar
+
+        with bar(args.blocks, "pile", "box", enabled=sys.stderr.isatty()) as b:
+            scene = pile_scene(args.blocks, args.seed, cfg, progress=b.update)
     _emit(dump_scene(scene), args.output)
     return 0
 
@@ -297,7 +302,10 @@ def cmd_validate(args) -> int:
 
         scene = replace(scene, mu_max=args.mu_max)
     variant = PlanVariant(args.model, args.support_sets, args.friction_margin, args.pile_check, args.physics_check)
-    doc = validate_scene(scene, plan=args.plan, plan_models=(variant.label,), jobs=args.jobs, friction_margin=args.friction_margin)
+    progress = sys.stderr.isatty()
+    doc = validate_scene(
+        scene, plan=args.plan, plan_models=(variant.label,), jobs=args.jobs, friction_margin=args.friction_margin, progress=progress
+    )
     if args.json:
         text = dumps(doc)
     else:

@@ -102,8 +102,12 @@ def plan_of(
     pile_check: bool = False,
     physics_check: bool = False,
     reuse=None,
+    progress: bool = False,
 ) -> tuple:
-    """(the unloading plan of an analysis, its RemovalChecks); reuse: see pddl.unloading.plan_unloading."""
+    """(the unloading plan of an analysis, its RemovalChecks); reuse: see pddl.unloading.plan_unloading.
+
+    progress: with removal checks, a bar on stderr over the removals they let through (relscene.progress).
+    """
     from dataclasses import replace
 
     from relscene.pddl.unloading import plan_unloading
@@ -118,7 +122,22 @@ def plan_of(
         from relscene.physics.check import PhysicsCheck
 
         checks.physics = PhysicsCheck(a.scene)
-    plan = plan_unloading(task, planner, encoding, accept=checks if checks else None, reuse=reuse)
+    accept = checks if checks else None
+    if accept is not None and progress:
+        from relscene.progress import bar
+
+        counter = bar(len(task.goal_blocks), "removals checked", "removal", enabled=True)
+
+        def accept(present, block, check=checks):
+            ok = check(present, block)
+            counter.update(ok)
+            return ok
+
+    try:
+        plan = plan_unloading(task, planner, encoding, accept=accept, reuse=reuse)
+    finally:
+        if accept is not None and progress:
+            counter.close()
     if physics_check:
         times["physics_check_s"] = checks.physics.wall_s
     return replace(plan, time_s={**plan.time_s, **times}), checks

@@ -27,11 +27,11 @@ exactly (tests/test_session.py checks it over sequences of picks).
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from relscene.analysis import Analysis, friction_margin_ok
+from relscene.analysis import Analysis, friction_margin_ok, merge_supp
 from relscene.relations.act import act_relations
 from relscene.relations.contacts import Box, Contact, Interpenetration, contacts_between
 from relscene.relations.cpsn import contact_network
@@ -189,17 +189,8 @@ class Session:
 
     def _supp(self) -> SuppResult:
         """The SUPP result of the whole scene, ordered as solvers.supp.decide_supp orders it."""
-        outcomes = self._outcomes
-        decisions = sorted((d for o in outcomes.values() for d in o[0]), key=lambda d: (id_key(d.supporter), id_key(d.target)))
-        inconsistent = tuple(sorted(((x, o[1]) for x, o in outcomes.items() if o[1]), key=lambda t: id_key(t[0])))
-        sets = tuple(
-            sorted(
-                ((m, x) for x, o in outcomes.items() for m in o[2]),
-                key=lambda t: ([id_key(z) for z in t[0]], id_key(t[1])),
-            )
-        )
-        supp = tuple((d.supporter, d.target) for d in decisions if d.supp)
-        return SuppResult(supp, inconsistent, tuple(decisions), self.ipopt_solves, sets)
+        parts = [SuppResult((), ((x, o[1]),) if o[1] else (), o[0], 0, tuple((m, x) for m in o[2])) for x, o in self._outcomes.items()]
+        return replace(merge_supp(parts), ipopt_solves=self.ipopt_solves)
 
     def analysis(self) -> Analysis:
         """The current analysis, as relscene.analysis.analyze makes it of Session.scene."""

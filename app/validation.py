@@ -81,13 +81,15 @@ def validate_scene(
     th: Thresholds = Thresholds(),
     jobs=1,
     friction_margin: float = 0.0,
+    progress: bool = False,
 ) -> dict:
     """The validate document: physics truth, confusion per model, optional plan replays.
 
     models are judged with friction_margin; plan: replay the unloading order
     planned from each of plan_models' relations (PlanVariant labels), and the
     naive top-down order, counting the blocks that move. Physics always has
-    the scene's friction.
+    the scene's friction. progress: bars on stderr over the analyses' targets,
+    the physics targets and the replay steps (relscene.progress).
     """
     from relscene.analysis import analyze
     from relscene.relations.cpsn import contact_network
@@ -99,14 +101,19 @@ def validate_scene(
     for v in (*judged.values(), *planned.values()):
         key = (v.model, v.friction_margin)
         largest[key] = max(v.support_sets, largest.get(key, 1))
-    full = {(m, f): analyze(scene, model=m, jobs=jobs, support_sets=k, friction_margin=f) for (m, f), k in largest.items()}
+    from relscene.progress import bar
+
+    full = {
+        (m, f): analyze(scene, model=m, jobs=jobs, support_sets=k, friction_margin=f, progress=progress) for (m, f), k in largest.items()
+    }
 
     def relations(v: PlanVariant):
         return _up_to(full[(v.model, v.friction_margin)], v.support_sets)
 
     t1 = time.perf_counter()
     contacts = contact_network(scene)
-    truth = physics_supp(scene, contacts, th)
+    with bar(len(scene.movable_ids), "physics SUPP", "target", enabled=progress) as b:
+        truth = physics_supp(scene, contacts, th, progress=b.update)
     t2 = time.perf_counter()
     doc = {
         "scene": scene.name,
@@ -126,16 +133,18 @@ def validate_scene(
         doc["plans"] = {}
         for label, v in planned.items():
             t4 = time.perf_counter()
-            p, checks = plan_of(relations(v), pile_check=v.pile_check, physics_check=v.physics_check)
+            p, checks = plan_of(relations(v), pile_check=v.pile_check, physics_check=v.physics_check, progress=progress)
             times[f"plan_{label}_s"] = round(time.perf_counter() - t4, 4)  # planning with its checks, not the replay
-            doc["plans"][label] = {"status": p.status, "order": list(p.plan), **replay(scene, p.plan, th).as_dict()}
+            with bar(len(p.plan), f"replay {label}", "removal", enabled=progress) as b:
+                doc["plans"][label] = {"status": p.status, "order": list(p.plan), **replay(scene, p.plan, th, progress=b.update).as_dict()}
             if checks:
                 doc["plans"][label]["refused"] = list(p.refused)
             if checks.physics is not None:
                 doc["plans"][label]["physics_check"] = checks.physics.as_dict()
         naive = top_down_order(scene)
-        doc["top_down"] = {"order": list(naive), **replay(scene, naive, th).as_dict()}
-        alone = replay(scene, (), th, steps=len(naive)).as_dict()
+        with bar(2 * len(naive), "replay top-down, left alone", "step", enabled=progress) as b:
+            doc["top_down"] = {"order": list(naive), **replay(scene, naive, th, progress=b.update).as_dict()}
+            alone = replay(scene, (), th, steps=len(naive), progress=b.update).as_dict()
         del alone["removals"]
         doc["left_alone"] = {"seconds": len(naive) * th.replay_step_s, **alone}
         times["replay_s"] = round(time.perf_counter() - t3, 4)

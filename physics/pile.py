@@ -54,8 +54,8 @@ def _walls(L: float, W: float, H: float) -> list[Block]:
     ]
 
 
-def pile_scene(n_blocks: int, seed: int = 0, cfg: PileConfig = PileConfig(), settle_s: float = 3.0) -> Scene:
-    """A simulated pile of n_blocks boxes at rest in an open container."""
+def pile_scene(n_blocks: int, seed: int = 0, cfg: PileConfig = PileConfig(), settle_s: float = 3.0, progress=None) -> Scene:
+    """A simulated pile of n_blocks boxes at rest in an open container; progress(n) is told each round's n boxes dropped."""
     rng = np.random.default_rng(seed)
     L, W, H = container(n_blocks, cfg)
     walls = _walls(L, W, H)
@@ -80,6 +80,8 @@ def pile_scene(n_blocks: int, seed: int = 0, cfg: PileConfig = PileConfig(), set
         world = World(specs, 0.0, friction)
         world.settle(settle_s + 0.3 * cfg.per_round)
         boxes = [_at(world, b) for b in boxes + new]
+        if progress is not None:
+            progress(len(new))
     specs = [BodySpec(w, False) for w in walls] + [BodySpec(b, True) for b in boxes]
     world = World(specs, 0.0, friction)
     world.settle(2 * settle_s)

@@ -64,14 +64,16 @@ def neighbour_pairs(scene: Scene, contacts: tuple[Contact, ...]) -> tuple[tuple[
     return tuple(sorted(pairs, key=lambda p: (id_key(p[1]), id_key(p[0]))))
 
 
-def physics_supp(scene: Scene, contacts: tuple[Contact, ...], th: Thresholds = Thresholds()) -> PhysicsTruth:
-    """SUPP in physics for every movable pair in contact (see the module docstring)."""
+def physics_supp(scene: Scene, contacts: tuple[Contact, ...], th: Thresholds = Thresholds(), progress=None) -> PhysicsTruth:
+    """SUPP in physics for every movable pair in contact (see the module docstring); progress(1) is told of each target done."""
     pairs = neighbour_pairs(scene, contacts)
     by_target: dict[str, list[str]] = {}
     for z, x in pairs:
         by_target.setdefault(x, []).append(z)
     supp, unstable, motion = set(), [], {}
     for x, zs in by_target.items():
+        if progress is not None:
+            progress(1)
         world = World(specs_of(scene, free={x}), scene.ground_z, scene.mu_max)
         start = world.poses([x])
         snap = world.snapshot()
@@ -187,11 +189,12 @@ class Replay:
         }
 
 
-def replay(scene: Scene, order, th: Thresholds = Thresholds(), steps: int | None = None) -> Replay:
+def replay(scene: Scene, order, th: Thresholds = Thresholds(), steps: int | None = None, progress=None) -> Replay:
     """Carry out a removal order in physics with every movable block free; what moved, overall and per step.
 
     steps: replay steps to simulate (default: one per removal); steps beyond the
     order remove nothing, so ``replay(scene, (), steps=n)`` leaves the pile alone.
+    progress(1) is told of each step.
     """
     world = World(specs_of(scene), scene.ground_z, scene.mu_max)
     movable = list(scene.movable_ids)
@@ -201,6 +204,8 @@ def replay(scene: Scene, order, th: Thresholds = Thresholds(), steps: int | None
     order = list(order)
     per_step = []
     for k in range(len(order) if steps is None else steps):
+        if progress is not None:
+            progress(1)
         gone = order[k] if k < len(order) else None
         if gone is not None:
             removed.add(gone)

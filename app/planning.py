@@ -7,6 +7,8 @@ import time
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
+import numpy as np
+
 from relscene.analysis import Analysis
 from relscene.pddl.names import pddl_names
 from relscene.pddl.task import UnloadingTask
@@ -22,15 +24,16 @@ def removal_preference(a: Analysis) -> dict:
     """id -> sort key: highest top first (in steps of 5 tolerances), then nearest the open side."""
     scene = a.scene
     step = max(5 * scene.tolerances.distance, 0.005)
-    prefs = {}
-    for b in scene.blocks:
-        V = b.vertices_W
-        key = [-math.floor(V[:, 2].max() / step + 1e-9)]
-        if scene.open_side:
-            axis, sign = _SIDE_AXIS[scene.open_side]
-            reach = V[:, axis].max() if sign > 0 else -V[:, axis].min()  # how far out towards the door
-            key.append(-round(float(reach), 6))
-        prefs[b.id] = tuple(key)
+    if not scene.blocks:
+        return {}
+    V = np.stack([b.vertices_W for b in scene.blocks])  # (n, 8, 3), one pass over the blocks
+    tops = [-math.floor(z / step + 1e-9) for z in V[:, :, 2].max(axis=1).tolist()]
+    if scene.open_side:
+        axis, sign = _SIDE_AXIS[scene.open_side]
+        reach = V[:, :, axis].max(axis=1) if sign > 0 else -V[:, :, axis].min(axis=1)  # how far out towards the door
+        prefs = {b.id: (t, -round(r, 6)) for b, t, r in zip(scene.blocks, tops, reach.tolist(), strict=True)}
+    else:
+        prefs = {b.id: (t,) for b, t in zip(scene.blocks, tops, strict=True)}
     return prefs
 
 

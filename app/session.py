@@ -307,7 +307,12 @@ class Session:
         t2 = time.perf_counter()
         target_set = set(targets)
         theirs = tuple(c for c in ordered if c.a in target_set or c.b in target_set)
-        problems = [p for p in target_problems(scene, theirs, act) if p.target in target_set]
+        # target_problems makes a problem for every movable block: hand it only the targets and their neighbours
+        near = {x for c in theirs for x in (c.a, c.b)} | target_set
+        local = Scene(
+            tuple(b for b in scene.blocks if b.id in near), scene.ground_z, scene.mu_max, scene.tolerances, compliance=scene.compliance
+        )
+        problems = [p for p in target_problems(local, theirs, act) if p.target in target_set]
         result = decide_supp(problems, self.model, self._mu_supp(scene), 1, self.support_sets)
         t3 = time.perf_counter()
 

@@ -74,6 +74,8 @@ def support_cycles(task: UnloadingTask) -> tuple[tuple[str, ...], ...]:
 
 def blocked_blocks(task: UnloadingTask, cycles) -> tuple[str, ...]:
     """Cycle members and every block that supports one of them, directly or transitively."""
+    if not cycles:
+        return ()
     g = supp_graph(task)
     blocked = set()
     for c in cycles:

@@ -10,6 +10,15 @@ up-fast-downward installs, with the configuration its unified-planning engines
 use: the ``lama-first`` alias for ``fast-downward``, ``astar(lmcut())`` with
 unit costs for ``fast-downward-opt``. A test checks that both paths give valid
 plans of the same length on the same tasks.
+
+Above LARGE_TASK movable blocks, ``fast-downward`` searches with
+``lazy_greedy([goalcount()])`` instead of lama-first: lama-first's landmark
+graph and FF heuristic take 4.1 s of CPU at 2000 blocks (goal counting 1.4 s,
+translator included), and in this domain goal counting guides as well: every
+applicable removal reaches one more goal and, without support sets, no removal
+leads into a dead end. For a full unloading without support sets every valid
+plan removes the same blocks, and relscene orders them itself, so the plan is
+the same with either search.
 """
 
 from __future__ import annotations
@@ -29,6 +38,8 @@ ENGINES = {  # engine name -> the Fast Downward arguments unified-planning's eng
     "fast-downward": ("--alias", "lama-first"),
     "fast-downward-opt": ("--search", "astar(lmcut())"),
 }
+LARGE_TASK = 500  # movable blocks above which fast-downward searches with LARGE_SEARCH
+LARGE_SEARCH = ("--search", "lazy_greedy([goalcount()])")
 SEARCH_UNSOLVABLE, TRANSLATE_UNSOLVABLE = 12, 11  # Fast Downward driver exit codes
 
 
@@ -81,7 +92,7 @@ def solve_grounded(task: UnloadingTask, names: dict[str, str], planner: str) -> 
                 f.write(text)
         plan_file = os.path.join(tmp, "plan")
         cmd = [sys.executable, str(path), "--plan-file", plan_file, "--log-level", "warning"]
-        args = ENGINES[planner]
+        args = LARGE_SEARCH if planner == "fast-downward" and len(task.movable) > LARGE_TASK else ENGINES[planner]
         if args[0] == "--alias":
             cmd += [*args, "domain.pddl", "problem.pddl"]
         else:

@@ -71,6 +71,20 @@ def test_direct_fast_downward_plans_like_the_engine_through_unified_planning():
     assert solve_grounded(cycle, pddl_names(cycle.blocks), "fast-downward")[0] == "unsolvable"
 
 
+def test_large_tasks_search_by_goal_count_and_plan_the_same(monkeypatch):
+    """The search fast-downward uses above LARGE_TASK blocks gives a valid plan of the same blocks as lama-first."""
+    import relscene.pddl.fastdownward as fd
+
+    task = _chain(30)
+    names = pddl_names(task.blocks)
+    lama = solve_grounded(task, names, "fast-downward")
+    monkeypatch.setattr(fd, "LARGE_TASK", 10)  # the same task counts as large: the goal-count search runs
+    counted = solve_grounded(task, names, "fast-downward")
+    assert lama[0] == counted[0] == "solved" and grounded_valid(task, lama[1]) and grounded_valid(task, counted[1])
+    assert sorted(lama[1]) == sorted(counted[1]) == sorted(task.movable)
+    assert order_removals(task, lama[1]) == order_removals(task, counted[1])
+
+
 def test_grounded_text_is_the_grounding_of_build_grounded():
     """Hand-written expectation for a stack of two on a floor, 'a' under 'b': remove_b-a needs b removed."""
     task = UnloadingTask("two", ("a", "b", "f"), frozenset({"f"}), (("a", "b"),))

@@ -105,6 +105,17 @@ def test_a_move_within_the_tolerance_keeps_the_pose_the_session_has():
     assert _strip(session.plan()) == _strip(Session(scene, jobs=1).plan())
 
 
+def test_a_carton_put_back_is_added_and_decided_again():
+    scene = container_scene(40, 3, shift=0.01)
+    session = Session(scene, jobs=1)
+    picked = session.plan()["plan"][0]
+    session.update(_with(scene, [b for b in scene.blocks if b.id != picked]))
+    stats = session.update(scene)  # put back where it was
+    assert stats.added == (picked,) and picked in stats.targets
+    assert document(session.analysis(), timing=False) == document(analyze(scene, jobs=1), timing=False)
+    assert _strip(session.plan()) == _strip(Session(scene, jobs=1).plan())
+
+
 def test_plan_is_the_cli_document_and_options_pass_through(tmp_path, capsys):
     for name, options, argv in [
         ("stack", {}, []),

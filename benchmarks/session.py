@@ -5,8 +5,9 @@
 Each step removes the carton the last plan takes first and moves two other
 cartons by 3 mm (more than the 2 mm tolerance) along x or y, where that
 leaves a valid scene; then times Session.update(scene) followed by
-Session.plan(). The first analysis and plan (the planner's only call) are
-timed apart. Prints one line per pick and a summary; figures in docs/container.md.
+Session.plan(), in wall seconds and in CPU seconds of this process (the
+figure that a loaded machine disturbs least). The first analysis and plan
+(the planner's only call) are timed apart. Prints one line per pick and a summary; figures in docs/container.md.
 """
 
 from __future__ import annotations
@@ -68,25 +69,27 @@ def main(argv=None) -> None:
     print(f"first analysis {t1 - t0:.2f} s, first plan {t2 - t1:.2f} s")
     print(f"  first plan time_s: {first}")
     rng = np.random.default_rng(args.seed)
-    steps = []
+    steps, cpu = [], []  # wall seconds (update, plan); CPU seconds of this process for both (the planner, a child, is not run)
     for k in range(args.picks):
         picked = doc["plan"][0]
         scene, moved = next_scene(scene, picked, rng)
-        t0 = time.perf_counter()
+        c0, t0 = time.process_time(), time.perf_counter()
         stats = session.update(scene)
         t1 = time.perf_counter()
         doc = session.plan()
-        t2 = time.perf_counter()
+        t2, c2 = time.perf_counter(), time.process_time()
         steps.append((t1 - t0, t2 - t1))
+        cpu.append(c2 - c0)
         print(
             f"pick {k + 1:2d}: took {picked}, moved {', '.join(moved)}; targets decided again {len(stats.targets)}, "
-            f"pairs checked {stats.pairs_checked}; update {t1 - t0:.3f} s, plan {t2 - t1:.3f} s, both {t2 - t0:.3f} s ({doc['status']})"
+            f"pairs checked {stats.pairs_checked}; update {t1 - t0:.3f} s, plan {t2 - t1:.3f} s, both {t2 - t0:.3f} s "
+            f"(CPU {cpu[-1]:.3f} s; {doc['status']})"
         )
     both = [u + q for u, q in steps]
     print(
         f"update + plan over {len(both)} picks: median {statistics.median(both):.3f} s, max {max(both):.3f} s; "
         f"update median {statistics.median(u for u, _ in steps):.3f} s, plan median {statistics.median(q for _, q in steps):.3f} s; "
-        f"planner calls {session.planner_calls}"
+        f"CPU median {statistics.median(cpu):.3f} s, max {max(cpu):.3f} s; planner calls {session.planner_calls}"
     )
 
 

@@ -65,8 +65,27 @@ def supp_graph(task: UnloadingTask) -> nx.DiGraph:
     return g
 
 
+def _has_cycle(task: UnloadingTask) -> bool:
+    """Whether the SUPP graph has a cycle (a self-loop or a strong component of two or more), with scipy: a quick first look."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    if not task.supp:
+        return False
+    index = {b: i for i, b in enumerate(task.blocks)}
+    z = [index[a] for a, _ in task.supp]
+    x = [index[b] for _, b in task.supp]
+    if any(i == j for i, j in zip(z, x, strict=True)):
+        return True
+    n = len(task.blocks)
+    count, _ = connected_components(coo_matrix(([1] * len(z), (z, x)), shape=(n, n)), directed=True, connection="strong")
+    return count < n
+
+
 def support_cycles(task: UnloadingTask) -> tuple[tuple[str, ...], ...]:
     """Strongly connected components of the SUPP graph with a cycle, each and all sorted."""
+    if not _has_cycle(task):
+        return ()
     g = supp_graph(task)
     cycles = [sorted(c, key=id_key) for c in nx.strongly_connected_components(g) if len(c) > 1 or g.has_edge(*(list(c) * 2))]
     return tuple(tuple(c) for c in sorted(cycles, key=lambda c: id_key(c[0])))

@@ -49,7 +49,7 @@ class UpdateStats:
     moved: tuple[str, ...] = ()
     added: tuple[str, ...] = ()
     removed: tuple[str, ...] = ()
-    pairs_checked: int = 0  # block pairs whose contact was computed again
+    pairs_checked: int = 0  # block pairs whose contact was computed again (-1 after a full analysis: all of them)
     targets: tuple[str, ...] = ()  # targets whose SUPP decisions were made again
     time_s: dict = field(default_factory=dict)
 

@@ -127,12 +127,14 @@ def test_batch_encoding_option_and_a_planner_failure(tmp_path, monkeypatch, caps
     assert main(["batch", str(batch), "-o", str(tmp_path / "bad")]) == 2
     assert "batch.yaml: encoding: expected one of grounded, lifted, got 'ground'" in capsys.readouterr().err
 
+    import relscene.pddl.fastdownward
     import relscene.pddl.unloading
     from relscene.pddl.planners import PlannerOutcome
 
     monkeypatch.setattr(
         relscene.pddl.unloading, "solve", lambda problem, planner, optimal: PlannerOutcome("unsolvable", (), planner, False, (), 0.0)
     )
+    monkeypatch.setattr(relscene.pddl.fastdownward, "solve_grounded", lambda task, names, planner: ("unsolvable", (), 0.0))
     batch.write_text("scenes: [s/*.yaml]\n")
     assert main(["batch", str(batch), "-o", str(tmp_path / "failed"), "--jobs", "1"]) == 1
     assert rows(tmp_path / "failed")["two-on-one"]["status"] == "planner-failed"

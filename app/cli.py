@@ -126,6 +126,7 @@ def _analysis(args):
         friction_margin=args.friction_margin,
         pile_check=getattr(args, "pile_check", None),
         physics_check=getattr(args, "physics_check", None),
+        progress=sys.stderr.isatty(),
     )
 
 
@@ -199,7 +200,7 @@ def cmd_plan(args) -> int:
     if args.output:
         check_output_file(args.output)
     a = _analysis(args)
-    plan, checks = plan_of(a, args.goal or (), args.planner, args.encoding)
+    plan, checks = plan_of(a, args.goal or (), args.planner, args.encoding, progress=sys.stderr.isatty())
     doc = plan_document(a, plan, checks)
     if args.json:
         text = dumps(doc)
@@ -295,7 +296,11 @@ def _check_generate(args) -> None:
     """Refuse generator option values that would make a scene relscene rejects, or that the kind ignores."""
     from relscene.wall import MAX_JITTER_SHARE, WALL_TOLERANCE
 
-    unused = ("jitter",) if args.kind == "pile" else ("size", "mass", "friction", "config")
+    unused = {
+        "pile": ("jitter", "shift"),
+        "wall": ("size", "mass", "friction", "config", "shift"),
+        "container": ("jitter", "mass", "friction", "config"),
+    }[args.kind]
     for key in unused:
         if getattr(args, key) is not None:
             _refuse(args, f"argument --{key}: not used by --kind {args.kind}")
@@ -313,16 +318,44 @@ def _check_generate(args) -> None:
         check_output_file(args.output)
 
 
+def _container(args):
+    """The container scene of generate --kind container; bad option values exit 2 with one line naming the option."""
+    from relscene.container import CartonSizes, container_scene, max_shift
+
+    sizes = CartonSizes()
+    if args.size:
+        lo, hi = args.size
+        if not lo <= hi <= 1.0:
+            raise argparse.ArgumentTypeError(f"--size: expected MIN <= MAX <= 1 (metres), got {lo:g} {hi:g}")
+        sizes = CartonSizes.uniform(lo, hi)
+    if not 0 <= (args.shift or 0.0) <= max_shift(sizes):
+        raise argparse.ArgumentTypeError(
+            f"--shift: expected metres in [0, {max_shift(sizes):g}] (a tenth of the smallest carton edge), got {args.shift:g}"
+        )
+    try:
+        return container_scene(args.blocks, args.seed, shift=args.shift or 0.0, sizes=sizes)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(f"--{exc}") from None
+
+
 def cmd_generate(args) -> int:
     _check_generate(args)
-    if args.kind == "wall":
+    if args.kind == "container":
+        try:
+            scene = _container(args)
+        except argparse.ArgumentTypeError as exc:
+            print(f"relscene: {exc}", file=sys.stderr)
+            return 2
+    elif args.kind == "wall":
         from relscene.wall import wall_scene
 
         scene = wall_scene(args.blocks, args.seed, jitter=args.jitter or 0.0)
     else:
         from relscene.physics.pile import pile_scene
+        from relscene.progress import bar
 
-        scene = pile_scene(args.blocks, args.seed, _pile_config(args))
+        with bar(args.blocks, "pile", "box", enabled=sys.stderr.isatty()) as b:
+            scene = pile_scene(args.blocks, args.seed, _pile_config(args), progress=b.update)
     _emit(dump_scene(scene), args.output)
     if args.output:
         print(f"wrote {args.output} ({len(scene.movable_ids)} movable blocks)")
@@ -351,7 +384,14 @@ def cmd_validate(args) -> int:
         physics_check=args.physics_check,
     )
     variant = PlanVariant(settings.model, settings.support_sets, settings.friction_margin, settings.pile_check, settings.physics_check)
-    doc = validate_scene(scene, plan=args.plan, plan_models=(variant.label,), jobs=args.jobs, friction_margin=settings.friction_margin)
+    doc = validate_scene(
+        scene,
+        plan=args.plan,
+        plan_models=(variant.label,),
+        jobs=args.jobs,
+        friction_margin=settings.friction_margin,
+        progress=sys.stderr.isatty(),
+    )
     doc = {"profile": args.profile or "paper", "settings": settings.as_dict(), **doc}
     if args.json:
         text = dumps(doc)
@@ -520,15 +560,16 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--jobs", type=_positive_int, help="scenes in parallel (default: all cores)")
     p.set_defaults(func=cmd_batch)
 
-    p = sub.add_parser("generate", help="generate a scene file: a synthetic wall, or a pile simulated in MuJoCo")
+    p = sub.add_parser("generate", help="generate a scene file: a synthetic wall or container load, or a pile simulated in MuJoCo")
     from relscene.wall import MAX_JITTER_SHARE, WALL_TOLERANCE
 
     pile = PILE_DEFAULTS  # physics.pile.PileConfig's (a test keeps them equal); importing MuJoCo here would slow every command
     p.add_argument(
         "--kind",
-        choices=("wall", "pile"),
+        choices=("wall", "pile", "container"),
         default="wall",
-        help="wall: cartons stacked in a container (no physics); pile: boxes dropped and settled in MuJoCo (default: wall)",
+        help="wall: cartons stacked in one wall (no physics); container: a floor-loaded container of mixed cartons, stable "
+        "by construction; pile: boxes dropped and settled in MuJoCo (default: wall)",
     )
     p.add_argument("--blocks", type=_positive_int, required=True, help="number of blocks")
     p.add_argument("--seed", type=_nonnegative_int, default=0, help="random seed, an integer >= 0; same seed, same scene (default: 0)")
@@ -543,7 +584,14 @@ def build_parser() -> argparse.ArgumentParser:
         type=_positive_float,
         nargs=2,
         metavar=("MIN", "MAX"),
-        help=f"pile: box edge lengths (m) (default: {pile.size[0]:g} {pile.size[1]:g})",
+        help=f"pile: box edge lengths (m) (default: {pile.size[0]:g} {pile.size[1]:g}); container: carton edge lengths "
+        "(default: the container generator's mix of carton sizes)",
+    )
+    p.add_argument(
+        "--shift",
+        type=_nonnegative_float,
+        metavar="M",
+        help="container: cartons moved in transit by up to M metres and a degree, still at rest (default: 0)",
     )
     p.add_argument(
         "--mass",

@@ -7,6 +7,8 @@ import time
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
+import numpy as np
+
 from relscene.analysis import Analysis
 from relscene.pddl.names import pddl_names
 from relscene.pddl.task import UnloadingTask
@@ -24,15 +26,16 @@ def removal_preference(a: Analysis) -> dict:
     """id -> sort key: highest top first (in steps of 5 tolerances), then nearest the open side."""
     scene = a.scene
     step = max(5 * scene.tolerances.distance, 0.005)
-    prefs = {}
-    for b in scene.blocks:
-        V = b.vertices_W
-        key = [-math.floor(V[:, 2].max() / step + 1e-9)]
-        if scene.open_side:
-            axis, sign = _SIDE_AXIS[scene.open_side]
-            reach = V[:, axis].max() if sign > 0 else -V[:, axis].min()  # how far out towards the door
-            key.append(-round(float(reach), 6))
-        prefs[b.id] = tuple(key)
+    if not scene.blocks:
+        return {}
+    V = np.stack([b.vertices_W for b in scene.blocks])  # (n, 8, 3), one pass over the blocks
+    tops = [-math.floor(z / step + 1e-9) for z in V[:, :, 2].max(axis=1).tolist()]
+    if scene.open_side:
+        axis, sign = _SIDE_AXIS[scene.open_side]
+        reach = V[:, :, axis].max(axis=1) if sign > 0 else -V[:, :, axis].min(axis=1)  # how far out towards the door
+        prefs = {b.id: (t, -round(r, 6)) for b, t, r in zip(scene.blocks, tops, reach.tolist(), strict=True)}
+    else:
+        prefs = {b.id: (t,) for b, t in zip(scene.blocks, tops, strict=True)}
     return prefs
 
 
@@ -104,8 +107,14 @@ def plan_of(
     encoding: str = "grounded",
     pile_check: bool | None = None,
     physics_check: bool | None = None,
+    reuse=None,
+    progress: bool = False,
 ) -> tuple:
-    """(the unloading plan of an analysis, its RemovalChecks); a check left None is the analysis's setting (its profile's)."""
+    """(the unloading plan of an analysis, its RemovalChecks); a check left None is the analysis's setting (its profile's).
+
+    reuse: see pddl.unloading.plan_unloading. progress: with removal checks, a bar on stderr over the removals they let
+    through (relscene.progress).
+    """
     from dataclasses import replace
 
     from relscene.pddl.unloading import plan_unloading
@@ -123,7 +132,22 @@ def plan_of(
         from relscene.physics.check import PhysicsCheck
 
         checks.physics = PhysicsCheck(a.scene)
-    plan = plan_unloading(task, planner, encoding, accept=checks if checks else None)
+    accept = checks if checks else None
+    if accept is not None and progress:
+        from relscene.progress import bar
+
+        counter = bar(len(task.goal_blocks), "removals checked", "removal", enabled=True)
+
+        def accept(present, block, check=checks):
+            ok = check(present, block)
+            counter.update(ok)
+            return ok
+
+    try:
+        plan = plan_unloading(task, planner, encoding, accept=accept, reuse=reuse)
+    finally:
+        if accept is not None and progress:
+            counter.close()
     if physics_check:
         times["physics_check_s"] = checks.physics.wall_s
     return replace(plan, time_s={**plan.time_s, **times}), checks

@@ -320,6 +320,17 @@ def _disturbing_text(replayed: dict) -> str:
 def cmd_show(args) -> int:
     from relscene.pictures import draw_graph, draw_scene
 
+    if args.html is not None:  # the page in the browser (relscene.viewer)
+        if args.output or args.graph:
+            print(f"relscene: --html {args.html}: give either --html or -o (and --graph only with -o)", file=sys.stderr)
+            return 2
+        if not args.html.lower().endswith((".html", ".htm")):
+            print(f"relscene: --html {args.html}: expected an .html file", file=sys.stderr)
+            return 2
+        return _show_html(args)
+    if not args.output:
+        print("relscene: show: give -o PICTURE (.png, .svg or .pdf) or --html PAGE.html", file=sys.stderr)
+        return 2
     if not args.output.lower().endswith((".png", ".svg", ".pdf")):
         print(f"relscene: -o {args.output}: expected a .png, .svg or .pdf file", file=sys.stderr)
         return 2
@@ -333,6 +344,21 @@ def cmd_show(args) -> int:
 
             order = plan_of(a, pile_check=args.pile_check, physics_check=args.physics_check)[0].plan
         draw_scene(a, args.output, order)
+    return 0
+
+
+def _show_html(args) -> int:
+    from relscene.viewer import page
+
+    a = _analysis(args)
+    plan_doc = None
+    if args.plan:
+        from relscene.planning import plan_document, plan_of
+
+        plan, checks = plan_of(a, pile_check=args.pile_check, physics_check=args.physics_check)
+        plan_doc = plan_document(a, plan, checks)
+    _emit(page(a, plan_doc), args.html)
+    print(f"wrote {args.html}")
     return 0
 
 
@@ -445,8 +471,14 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("show", help="a picture of the scene (3-D) or of its relation graph")
     p.add_argument("scene", help="scene file (YAML)")
-    p.add_argument("-o", "--output", required=True, help="picture file (.png, .svg or .pdf)")
-    p.add_argument("--plan", action="store_true", help="number the blocks by unloading order")
+    p.add_argument("-o", "--output", help="picture file (.png, .svg or .pdf)")
+    p.add_argument(
+        "--html",
+        metavar="PAGE",
+        help="write a self-contained HTML page instead (turn the scene around, toggle relations and contacts; "
+        "with --plan, a slider over the removals); opens offline",
+    )
+    p.add_argument("--plan", action="store_true", help="number the blocks by unloading order (--html: a slider over the steps)")
     p.add_argument("--graph", action="store_true", help="draw the ACT/SUPP relation graph instead")
     _add_model_options(p)
     _add_checks(p)

@@ -9,6 +9,7 @@ name, so a page that fetches anything fails to get it.
 from __future__ import annotations
 
 import base64
+import contextlib
 import json
 import os
 import shutil
@@ -76,7 +77,8 @@ class Chromium:
         port = int(port_file.read_text().split()[0])
         with urllib.request.urlopen(f"http://127.0.0.1:{port}/json/list", timeout=self.timeout_s) as r:
             pages = [t for t in json.load(r) if t["type"] == "page"]
-        self._ws = connect(pages[0]["webSocketDebuggerUrl"], max_size=None, open_timeout=self.timeout_s)
+        self._exit = contextlib.ExitStack()
+        self._ws = self._exit.enter_context(connect(pages[0]["webSocketDebuggerUrl"], max_size=None, open_timeout=self.timeout_s))
         self.call("Page.enable")
         self.call("Runtime.enable")
         self.call("Emulation.setDeviceMetricsOverride", width=self.width, height=self.height, deviceScaleFactor=1, mobile=False)
@@ -84,7 +86,7 @@ class Chromium:
 
     def __exit__(self, *exc) -> None:
         try:
-            self._ws.close()
+            self._exit.close()
         finally:
             self._stop()
 

@@ -5,6 +5,8 @@ from __future__ import annotations
 import json
 from collections import Counter
 
+import networkx as nx
+
 from relscene.analysis import Analysis
 from relscene.relations.contacts import ContactType
 from relscene.relations.graph import relation_graph
@@ -100,3 +102,16 @@ def summary(a: Analysis) -> str:
             lines.append(f"inconsistent {t}: {reason}")
     lines.append("timing: " + ", ".join(f"{k[:-2]} {v * 1000:.1f} ms" for k, v in a.timing.items()))
     return "\n".join(lines) + "\n"
+
+
+def support_depth(a: Analysis) -> dict[str, int]:
+    """Longest chain of SUPP edges ending at each movable block (0: no movable block supports it); a cycle counts once."""
+    g = nx.DiGraph()
+    g.add_nodes_from(a.scene.movable_ids)
+    g.add_edges_from(a.supp.supp if a.supp else ())
+    c = nx.condensation(g)
+    depth_c = dict.fromkeys(c, 0)
+    for n in nx.topological_sort(c):
+        for m in c.successors(n):
+            depth_c[m] = max(depth_c[m], depth_c[n] + 1)
+    return {b: depth_c[n] for n, bs in nx.get_node_attributes(c, "members").items() for b in bs}

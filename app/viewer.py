@@ -26,14 +26,15 @@ from __future__ import annotations
 
 import json
 from dataclasses import dataclass
+from html import escape
 
-import networkx as nx
 import numpy as np
 import plotly.graph_objects as go
 from plotly.colors import sample_colorscale
 
 from relscene.analysis import Analysis
 from relscene.relations.scene import Block, id_key
+from relscene.report import support_depth
 
 NEVER = 1_000_000_000  # the tag of a block no step removes
 DENSITY = 200.0  # kg/m^3, the mass of a block whose scene gives none (physics.mjcf.DENSITY)
@@ -89,19 +90,6 @@ def plan_steps(plan_doc: dict | None) -> tuple[Step, ...]:
     return tuple(Step((str(b),)) for b in plan_doc.get("plan", ()))
 
 
-def support_depth(a: Analysis) -> dict[str, int]:
-    """Longest chain of SUPP edges ending at each movable block (0: no movable block supports it); a cycle counts once."""
-    g = nx.DiGraph()
-    g.add_nodes_from(a.scene.movable_ids)
-    g.add_edges_from(a.supp.supp if a.supp else ())
-    c = nx.condensation(g)
-    depth_c = dict.fromkeys(c, 0)
-    for n in nx.topological_sort(c):
-        for m in c.successors(n):
-            depth_c[m] = max(depth_c[m], depth_c[n] + 1)
-    return {b: depth_c[n] for n, bs in nx.get_node_attributes(c, "members").items() for b in bs}
-
-
 def left_reasons(a: Analysis, plan_doc: dict | None) -> dict[str, str]:
     """Movable block -> why the plan leaves it: in a support cycle, holding one up, refused by the checks, or not asked for."""
     if not plan_doc:
@@ -131,7 +119,7 @@ def _fmt(v: float) -> str:
 
 
 def _ids(ids) -> str:
-    return ", ".join(sorted(ids, key=id_key)) or "none"
+    return ", ".join(escape(i) for i in sorted(ids, key=id_key)) or "none"
 
 
 def hover_texts(a: Analysis, plan_doc: dict | None = None) -> dict[str, str]:
@@ -153,7 +141,7 @@ def hover_texts(a: Analysis, plan_doc: dict | None = None) -> dict[str, str]:
     for b in a.scene.blocks:
         mass = b.mass if b.mass else DENSITY * b.volume
         lines = [
-            f"<b>block {b.id}</b>" + (" (static)" if b.static else ""),
+            f"<b>block {escape(b.id)}</b>" + (" (static)" if b.static else ""),
             "size " + " x ".join(_fmt(v) for v in b.size) + " m",
             f"mass {_fmt(mass)} kg" + ("" if b.mass else " (default density)"),
         ]
@@ -577,10 +565,20 @@ _STEP_SCRIPT = """
     });
     return Plotly.redraw(gd).then(function () { gd.setAttribute('data-step', String(k)); });
   }
-  gd.on('plotly_sliderchange', function (e) { show(parseInt(e.step.value, 10)); });
+  // hover texts travel once per box in the file; every vertex of a box gets its box's
+  model.hover.forEach(function (h) {
+    var out = new Array(8 * h[1].length);
+    for (var m = 0; m < h[1].length; m++) for (var c = 0; c < 8; c++) out[8 * m + c] = h[1][m];
+    gd.data[h[0]].hovertext = out;
+  });
   gd.relsceneShow = show;  // show(k): draw step k (tests and other scripts)
-  var s = gd.layout.sliders[0];
-  show(parseInt(s.steps[s.active || 0].value, 10));
+  var s = gd.layout.sliders && gd.layout.sliders[0];
+  if (s) {
+    gd.on('plotly_sliderchange', function (e) { show(parseInt(e.step.value, 10)); });
+    show(parseInt(s.steps[s.active || 0].value, 10));
+  } else {
+    Plotly.redraw(gd).then(function () { gd.setAttribute('data-step', 'none'); });
+  }
 })();
 """
 
@@ -588,12 +586,14 @@ _STEP_SCRIPT = """
 def page(a: Analysis, plan_doc: dict | None = None, *, profile: str | None = None) -> str:
     """The self-contained HTML page: Plotly's JavaScript embedded, nothing fetched, the same bytes for the same input."""
     fig, model = figure(a, plan_doc, profile=profile)
-    script = None
-    if model["pools"]:
-        script = _STEP_SCRIPT.replace("__MODEL__", json.dumps(model, separators=(",", ":"))).replace(
-            "__TRIANGLES__", json.dumps(CUBE_TRIANGLES.tolist(), separators=(",", ":"))
-        )
-    return fig.to_html(
+    model["hover"] = []
+    for n, t in enumerate(fig.data):
+        if isinstance(t, go.Mesh3d) and t.hovertext is not None and len(t.hovertext) == len(t.x):
+            model["hover"].append([n, list(t.hovertext[::8])])  # the same for a box's 8 corners (texts8)
+            t.hovertext = None
+    text = json.dumps(model, separators=(",", ":"), ensure_ascii=False).replace("</", "<\\/")  # no "</script>" inside
+    script = _STEP_SCRIPT.replace("__MODEL__", text).replace("__TRIANGLES__", json.dumps(CUBE_TRIANGLES.tolist(), separators=(",", ":")))
+    html = fig.to_html(
         include_plotlyjs=True,
         full_html=True,
         div_id=DIV_ID,
@@ -602,3 +602,4 @@ def page(a: Analysis, plan_doc: dict | None = None, *, profile: str | None = Non
         default_width="100%",
         default_height="100vh",
     )
+    return html.replace("<head>", f"<head>\n    <title>relscene: {escape(a.scene.name)}</title>", 1)

@@ -1,0 +1,232 @@
+"""The HTML viewer: the figure built from an analysis and a plan, its page, and the page in headless Chromium."""
+
+import json
+import re
+
+import numpy as np
+import plotly.graph_objects as go
+import pytest
+import yaml
+from conftest import EXAMPLES
+
+from relscene.analysis import analyze
+from relscene.browser import Chromium, chromium_path
+from relscene.cli import main
+from relscene.planning import plan_document, plan_of
+from relscene.relations.loader import load_scene
+from relscene.viewer import DIV_ID, NEVER, figure, left_reasons, page, plan_steps, support_depth
+
+
+def _analysis(name, **kw):
+    return analyze(load_scene(str(EXAMPLES / name)), jobs=1, **kw)
+
+
+def _plan_doc(a):
+    plan, checks = plan_of(a)
+    return plan_document(a, plan, checks)
+
+
+def _meshes(fig):
+    return {t.name: t for t in fig.data if isinstance(t, go.Mesh3d)}
+
+
+def test_support_depth_counts_a_cycle_once():
+    # counterweight: SUPP A->B, B->A, D->B (README). A and B form one cycle, which D supports:
+    # D has depth 0, the cycle {A, B} depth 1.
+    assert support_depth(_analysis("counterweight.yaml")) == {"A": 1, "B": 1, "D": 0}
+    # stack: SUPP 0->1, 1->2, a chain: depths 0, 1, 2
+    assert support_depth(_analysis("stack.yaml")) == {"0": 0, "1": 1, "2": 2}
+
+
+def test_one_mesh_per_colour_with_eight_corners_and_twelve_triangles_per_box():
+    a = _analysis("stack.yaml")
+    fig, model = figure(a)
+    meshes = _meshes(fig)
+    # the ground quad and one mesh per support depth 0, 1, 2, each holding one block of the stack
+    assert sorted(meshes) == ["ground", "support depth 0", "support depth 1", "support depth 2"]
+    for d, bid in enumerate("012"):
+        m = meshes[f"support depth {d}"]
+        P = np.column_stack([m.x, m.y, m.z])
+        assert P.shape == (8, 3) and len(m.i) == 12
+        b = a.scene.block(bid)
+        np.testing.assert_allclose(P.min(axis=0), b.p_WB - b.size / 2, atol=1e-6)  # float32 corners
+        np.testing.assert_allclose(P.max(axis=0), b.p_WB + b.size / 2, atol=1e-6)
+        # the 12 triangles cover the box's surface: their areas add up to 2 (xy + yz + zx)
+        T = P[np.column_stack([m.i, m.j, m.k])]
+        area = 0.5 * np.linalg.norm(np.cross(T[:, 1] - T[:, 0], T[:, 2] - T[:, 0]), axis=1).sum()
+        sx, sy, sz = b.size
+        assert area == pytest.approx(2 * (sx * sy + sy * sz + sz * sx), rel=1e-5)
+    assert model["pools"] == []  # no plan: nothing changes with a step
+
+
+def test_a_wall_of_any_size_has_as_many_box_meshes_as_colours():
+    from relscene.wall import wall_scene
+
+    for n in (12, 60):
+        a = analyze(wall_scene(n, 0), jobs=1)
+        meshes = [t for t in _meshes(figure(a)[0]).values() if t.name != "ground"]
+        assert len(meshes) == len(set(support_depth(a).values()))
+        assert sum(len(m.x) for m in meshes) == 8 * n
+
+
+def test_hover_texts_say_what_a_block_supports_and_what_supports_it():
+    a = _analysis("counterweight.yaml")
+    fig, _ = figure(a, _plan_doc(a))
+    texts = {t for m in _meshes(fig).values() if m.hovertext is not None for t in m.hovertext}
+    by_id = {re.match(r"<b>block (\w+)</b>", t).group(1): t for t in texts}
+    assert sorted(by_id) == ["A", "B", "D"]
+    # SUPP A->B, B->A, D->B: A supports B and is supported by B; B is supported by A and D
+    assert "supports: B<br>supported by: B" in by_id["A"]
+    assert "supports: A<br>supported by: A, D" in by_id["B"]
+    assert "supports: B<br>supported by: none" in by_id["D"]
+    # A is 0.3 x 0.4 x 0.4 m without a mass (examples/counterweight.yaml): 200 kg/m^3 x 0.048 m^3 = 9.6 kg
+    assert "size 0.3 x 0.4 x 0.4 m<br>mass 9.6 kg (default density)" in by_id["A"]
+    assert "not removed: in the support cycle A <-> B" in by_id["A"]
+    assert "not removed: holds up a support cycle" in by_id["D"]
+
+
+def test_blocks_left_by_the_plan_are_marked_with_their_reason():
+    a = _analysis("counterweight.yaml")
+    doc = _plan_doc(a)
+    # A <-> B is a cycle and D supports B: nothing can go (README, "Safe unloading")
+    assert plan_steps(doc) == ()
+    cycle = "in the support cycle A <-> B"
+    assert left_reasons(a, doc) == {"A": cycle, "B": cycle, "D": "holds up a support cycle"}
+    fig, _ = figure(a, doc)
+    marks = {t.name: list(t.text) for t in fig.data if isinstance(t, go.Scatter3d) and t.name.startswith("left:")}
+    assert marks == {"left: holds up a support cycle": ["D"], "left: in the support cycle A <-> B": ["A", "B"]}
+    assert "plan: no-safe-sequence, 0 steps, 3 left" in fig.layout.title.text
+
+
+def test_the_plan_steps_tag_each_block_by_its_removal_step():
+    a = _analysis("stack.yaml")
+    doc = _plan_doc(a)
+    assert doc["plan"] == ["2", "1", "0"]  # top down: 2 rests on 1, which rests on 0
+    fig, model = figure(a, doc)
+    assert [s["label"] for s in fig.layout.sliders[0].steps] == ["#1: 2", "#2: 1", "#3: 0"]
+    names = [t.name for t in fig.data]
+    pools = {names[p[0]]: (p[1], p[2]) for p in model["pools"]}
+    # block 0 (depth 0) goes at step 3, block 1 at step 2, block 2 at step 1
+    assert pools["support depth 0"] == ("present", [3])
+    assert pools["support depth 2"] == ("present", [1])
+    assert pools["removed (ghost)"] == ("gone", [1, 2, 3])
+    # at step 1 (the page's start) the block taken is drawn highlighted, none ghosted, block 2 not among the present
+    meshes = _meshes(fig)
+    assert len(meshes["taken at this step"].i) == 12 and list(meshes["taken at this step"].i[:1]) == [0]
+    assert set(meshes["removed (ghost)"].i) == {0} and len(meshes["removed (ghost)"].i) == 1  # one degenerate triangle
+    assert set(meshes["support depth 2"].i) == {0} and len(meshes["support depth 2"].i) == 1
+    # the SUPP line 1 -> 2 is there until one of its blocks is gone: its tag is min(2, 1) = 1
+    supp = next(p for p in model["pools"] if names[p[0]] == "SUPP (z supports x)" and p[3][0] == "x" and "hovertext" in p[3])
+    assert supp[2] == [2, 2, 2, 1, 1, 1]  # SUPP 0->1 (min(3, 2)) then 1->2 (min(2, 1)), three points per line
+
+
+def test_corridors_are_drawn_only_where_the_plan_document_gives_them():
+    a = _analysis("stack.yaml")
+    steps = [{"remove": ["2"], "via": "top"}, {"remove": ["1", "0"]}]
+    doc = {"scene": "stack", "status": "solved", "plan": ["2", "1", "0"], "steps": steps}
+    assert [s.remove for s in plan_steps(doc)] == [("2",), ("1", "0")]
+    fig, model = figure(a, doc)
+    corridor = _meshes(fig)["corridor of the block taken"]
+    P = np.column_stack([corridor.x, corridor.y, corridor.z])
+    # block 2: 0.3 x 0.3 x 0.25 at (-0.01, 0.02, 0.725), top at 0.85, the highest point of the scene.
+    # Its corridor goes up from its bottom (0.6) to the scene's top plus its own height: 0.85 + 0.25 = 1.1.
+    np.testing.assert_allclose(P.min(axis=0), [-0.16, -0.13, 0.6], atol=1e-6)
+    np.testing.assert_allclose(P.max(axis=0), [0.14, 0.17, 1.1], atol=1e-6)
+    assert [s["label"] for s in fig.layout.sliders[0].steps] == ["#1: 2 via top", "#2: 1, 0"]
+    without = {"scene": "stack", "status": "solved", "plan": ["2", "1", "0"]}
+    assert "corridor of the block taken" not in _meshes(figure(a, without)[0])
+
+
+def test_the_page_is_self_contained_and_the_same_bytes_every_time():
+    a = _analysis("plank-on-three.yaml", support_sets=2)
+    doc = _plan_doc(a)
+    first, second = page(a, doc), page(analyze(load_scene(str(EXAMPLES / "plank-on-three.yaml")), jobs=1, support_sets=2), doc)
+    assert first == second
+    assert f'id="{DIV_ID}"' in first
+    assert not re.search(r"<script[^>]+src=", first)  # Plotly's JavaScript is inside, nothing is fetched
+    assert "support sets (all of them support x)" in first
+
+
+def test_cli_writes_the_page_and_refuses_a_bad_name(tmp_path, capsys):
+    out = tmp_path / "stack.html"
+    assert main(["show", str(EXAMPLES / "stack.yaml"), "--html", str(out), "--plan", "--jobs", "1"]) == 0
+    assert capsys.readouterr().out == f"wrote {out}\n"
+    assert out.read_text().startswith("<!doctype html>\n<html>\n<head>\n    <title>relscene: stack</title>")
+    bad = tmp_path / "stack.png"
+    assert main(["show", str(EXAMPLES / "stack.yaml"), "--html", str(bad)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "expected an .html file" in err and not bad.exists()
+
+
+# ---- in a real browser ------------------------------------------------------------------------------------------
+
+needs_chromium = pytest.mark.skipif(chromium_path() is None, reason="chromium is not installed (Debian: apt-get install chromium)")
+
+GD = f"document.getElementById('{DIV_ID}')"
+READY = f"(function (g) {{ return g && g._fullLayout && g.querySelector('canvas') && g.getAttribute('data-step'); }})({GD})"
+HOVER_TEXTS = (
+    "(function (g) { var out = [];"
+    " g._fullData.forEach(function (t) { if (t.hovertext && t.hovertext.forEach) t.hovertext.forEach(function (h) { out.push(h); }); });"
+    f" return out; }})({GD})"
+)
+OFFSITE = "performance.getEntriesByType('resource').filter(function (r) { return !r.name.startsWith('file:'); }).length"
+
+
+@pytest.fixture(scope="module")
+def browser():
+    if chromium_path() is None:
+        pytest.skip("chromium is not installed (Debian: apt-get install chromium)")
+    with Chromium(width=1200, height=800) as c:
+        yield c
+
+
+def _coloured_share(png_path) -> float:
+    """Share of the screenshot's pixels with a strong colour (the blocks; page, axes and text are grey)."""
+    from PIL import Image
+
+    rgb = np.asarray(Image.open(png_path).convert("RGB"), dtype=int)
+    return float(((rgb.max(axis=2) - rgb.min(axis=2)) > 60).mean())
+
+
+@needs_chromium
+def test_every_block_is_in_the_rendered_page_and_the_slider_has_a_step_per_removal(browser, tmp_path, capsys):
+    scene_file = EXAMPLES / "two-on-one.yaml"
+    out = tmp_path / "two-on-one.html"
+    assert main(["show", str(scene_file), "--html", str(out), "--plan", "--jobs", "1"]) == 0
+    assert main(["plan", str(scene_file), "--json", "--jobs", "1"]) == 0
+    planned = json.loads(capsys.readouterr().out.split("\n", 1)[1])["plan"]
+    ids = [str(b["id"]) for b in yaml.safe_load(scene_file.read_text())["blocks"]]  # read apart from relscene's loader
+    browser.open(out)
+    browser.wait_for(READY)
+    texts = browser.evaluate(HOVER_TEXTS)
+    assert {i for i in ids if any(t.startswith(f"<b>block {i}</b>") for t in texts)} == set(ids)
+    steps = browser.evaluate(f"document.getElementById('{DIV_ID}')._fullLayout.sliders[0].steps.map(function (s) {{ return s.label; }})")
+    assert len(steps) == len(planned) == 4 and steps[0] == f"#1: {planned[0]}"
+    # step 3 through the page's own script: two blocks ghosted, one highlighted (12 triangles a box)
+    faces = browser.evaluate(
+        f"document.getElementById('{DIV_ID}').relsceneShow(3).then(function () {{"
+        f" var g = document.getElementById('{DIV_ID}'), n = {{}};"
+        " g._fullData.forEach(function (t) { if (t.type === 'mesh3d') n[t.name] = t.i.length; }); return n; })"
+    )
+    assert faces["removed (ghost)"] == 24 and faces["taken at this step"] == 12
+    assert browser.evaluate(f"document.getElementById('{DIV_ID}').getAttribute('data-step')") == "3"
+    # nothing came from the network: every resource the page loaded is the page itself
+    assert browser.evaluate(OFFSITE) == 0
+    shot = tmp_path / "two-on-one.png"
+    browser.screenshot(shot)
+    assert _coloured_share(shot) > 0.01  # WebGL drew the boxes
+
+
+@needs_chromium
+def test_a_page_without_a_plan_has_no_slider_and_every_block(browser, tmp_path):
+    a = _analysis("plank-on-three.yaml", support_sets=2)
+    out = tmp_path / "plank.html"
+    out.write_text(page(a))
+    browser.open(out)
+    browser.wait_for(READY)
+    texts = browser.evaluate(HOVER_TEXTS)
+    assert {t.split("</b>")[0] for t in texts if t.startswith("<b>block ")} == {f"<b>block {i}" for i in "LMRP"}
+    assert browser.evaluate(f"(document.getElementById('{DIV_ID}')._fullLayout.sliders || []).length") == 0
+    names = browser.evaluate(f"document.getElementById('{DIV_ID}')._fullData.map(function (t) {{ return t.name; }})")
+    assert "support sets (all of them support x)" in names  # {L, M} and {M, R} support P (the scene's comment)
+    assert NEVER > 10**6

@@ -57,6 +57,7 @@ class Chromium:
         if self.executable is None:
             raise BrowserError("chromium is not installed (Debian: apt-get install chromium)")
         self._next_id = 0
+        self.events: list[str] = []  # DevTools events (their method names) since the last open
 
     def __enter__(self) -> Chromium:
         from websockets.sync.client import connect
@@ -100,7 +101,7 @@ class Chromium:
         shutil.rmtree(self._profile, ignore_errors=True)
 
     def call(self, method: str, **params) -> dict:
-        """Send one DevTools command and return its result (events that arrive meanwhile are dropped)."""
+        """Send one DevTools command and return its result (the events that arrive meanwhile are kept in self.events)."""
         self._next_id += 1
         self._ws.send(json.dumps({"id": self._next_id, "method": method, "params": params}))
         while True:
@@ -109,10 +110,20 @@ class Chromium:
                 if "error" in msg:
                     raise BrowserError(f"{method}: {msg['error'].get('message')}")
                 return msg.get("result", {})
+            if "method" in msg:
+                self.events.append(msg["method"])
 
     def open(self, path: str | os.PathLike) -> None:
-        """Navigate to a local file by its file:// URL."""
-        self.call("Page.navigate", url=Path(path).resolve().as_uri())
+        """Navigate to a local file by its file:// URL and wait for its load event (its scripts have run)."""
+        path = Path(path).resolve()
+        if not path.is_file():
+            raise BrowserError(f"{path}: no such file")
+        self.events = []
+        self.call("Page.navigate", url=path.as_uri())
+        while "Page.loadEventFired" not in self.events:
+            msg = json.loads(self._ws.recv(timeout=self.timeout_s))
+            if "method" in msg:
+                self.events.append(msg["method"])
 
     def evaluate(self, expression: str):
         """The value of a JavaScript expression in the page (a promise is awaited); BrowserError if it throws."""

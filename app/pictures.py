@@ -15,7 +15,7 @@ from mpl_toolkits.mplot3d import proj3d  # noqa: E402
 from mpl_toolkits.mplot3d.art3d import Poly3DCollection  # noqa: E402
 
 from relscene.analysis import Analysis  # noqa: E402
-from relscene.relations.scene import id_key  # noqa: E402
+from relscene.relations.scene import Scene, id_key  # noqa: E402
 from relscene.report import support_depth  # noqa: E402
 
 FIGSIZE = (8.0, 6.0)
@@ -23,7 +23,7 @@ DPI = 100  # so a picture is 800 x 600 pixels
 _FACES = [[0, 1, 3, 2], [4, 5, 7, 6], [0, 1, 5, 4], [2, 3, 7, 6], [0, 2, 6, 4], [1, 3, 7, 5]]
 
 
-def _label_anchors(a: Analysis, view_W: np.ndarray) -> dict[str, np.ndarray | None]:
+def label_anchors(scene: Scene, view_W: np.ndarray) -> dict[str, np.ndarray | None]:
     """Movable block -> where its label shows (centre of a face turned to the viewer, seen by no other block), or None.
 
     view_W : (3,) unit vector from the scene towards the viewer (orthographic).
@@ -31,7 +31,7 @@ def _label_anchors(a: Analysis, view_W: np.ndarray) -> dict[str, np.ndarray | No
     movable block (static blocks are drawn see-through). Faces are tried
     largest on screen first.
     """
-    movable = [a.scene.block(i) for i in a.scene.movable_ids]
+    movable = [scene.block(i) for i in scene.movable_ids]
     if not movable:
         return {}
     p = np.array([b.p_WB for b in movable])  # (m, 3)
@@ -69,7 +69,8 @@ def _label_anchors(a: Analysis, view_W: np.ndarray) -> dict[str, np.ndarray | No
 ELEV, AZIM = 28.0, -58.0  # degrees: the camera of draw_scene, from the front left and above
 
 
-def _view_W(elev: float, azim: float) -> np.ndarray:
+def view_W(elev: float, azim: float) -> np.ndarray:
+    """(3,) unit vector from the scene towards a camera at elevation elev and azimuth azim (degrees, matplotlib's)."""
     e, z = np.radians(elev), np.radians(azim)
     return np.array([np.cos(e) * np.cos(z), np.cos(e) * np.sin(z), np.sin(e)])
 
@@ -116,7 +117,7 @@ def draw_scene(a: Analysis, path: str, order=None) -> None:
     labels = {b: (f"#{rank[b]}" if b in rank else "left") if order is not None else b for b in a.scene.movable_ids}
     many = len(labels) > 30
     size = 8 if many else 10
-    anchors = _label_anchors(a, _view_W(ELEV, AZIM))
+    anchors = label_anchors(a.scene, view_W(ELEV, AZIM))
     box = {"boxstyle": "round,pad=0.15", "facecolor": "white", "edgecolor": "none", "alpha": 0.8}
     hidden = []
     for b, q in anchors.items():

@@ -248,7 +248,7 @@ def title_text(a: Analysis, plan_doc: dict | None, profile: str | None = None) -
     """The title line: scene name, profile and settings, counts, plan status."""
     movable = len(a.scene.movable_ids)
     static = sum(1 for b in a.scene.blocks if b.static)
-    settings = [f"{a.model} model", f"mu_max {a.mu_max:g}"]
+    settings = [f"{a.model} model", f"mu_max {a.mu_max:.3g}"]
     if a.support_sets > 1:
         settings.append(f"support sets up to {a.support_sets}")
     if a.friction_margin:
@@ -447,7 +447,7 @@ def figure(a: Analysis, plan_doc: dict | None = None, *, profile: str | None = N
     # blocks the plan leaves, one legend item per reason
     reasons = left_reasons(a, plan_doc)
     for reason in sorted(set(reasons.values())):
-        bs = [scene.block(b) for b in scene.movable_ids if reasons[b] == reason]
+        bs = [scene.block(b) for b in scene.movable_ids if reasons.get(b) == reason]
         P = np.array([[*b.p_WB[:2], b.vertices_W[:, 2].max() + 0.03] for b in bs], dtype=np.float32)
         add(
             go.Scatter3d(
@@ -509,7 +509,7 @@ def figure(a: Analysis, plan_doc: dict | None = None, *, profile: str | None = N
                     "active": 0,
                     "x": 0.03,
                     "len": 0.94,
-                    "currentvalue": {"prefix": "step ", "font": {"size": 15}},
+                    "currentvalue": {"prefix": "step ", "font": {"size": 15, "color": "#222222"}},
                     "pad": {"t": 10, "b": 10},
                     "font": {"size": 11, "color": "#444444" if len(steps) <= 15 else "rgba(0,0,0,0)"},  # past 15, ticks only
                     "steps": [

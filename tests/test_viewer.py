@@ -230,3 +230,22 @@ def test_a_page_without_a_plan_has_no_slider_and_every_block(browser, tmp_path):
     names = browser.evaluate(f"document.getElementById('{DIV_ID}')._fullData.map(function (t) {{ return t.name; }})")
     assert "support sets (all of them support x)" in names  # {L, M} and {M, R} support P (the scene's comment)
     assert NEVER > 10**6
+
+
+def test_a_plan_that_stops_short_marks_only_the_blocks_it_leaves():
+    a = _analysis("stack.yaml")
+    # as a removal check would leave it: 2 taken, then 1 refused, and 0 under it never reached
+    doc = {
+        "scene": "stack",
+        "status": "no-safe-sequence",
+        "plan": ["2"],
+        "blocked": [],
+        "cycles": [],
+        "refused": ["0", "1"],
+        "pile_check": {},
+    }
+    assert left_reasons(a, doc) == {"0": "refused by the pile check", "1": "refused by the pile check"}
+    fig, _ = figure(a, doc)
+    marks = {t.name: list(t.text) for t in fig.data if isinstance(t, go.Scatter3d) and t.name.startswith("left:")}
+    assert marks == {"left: refused by the pile check": ["0", "1"]}
+    assert len(fig.layout.sliders[0].steps) == 1

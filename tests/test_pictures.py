@@ -1,0 +1,49 @@
+"""The PNG of `relscene show`: where labels go, and the picture's size."""
+
+import numpy as np
+import pytest
+from conftest import EXAMPLES
+
+from relscene.analysis import analyze
+from relscene.pictures import AZIM, ELEV, draw_scene, label_anchors, view_W
+from relscene.relations.loader import load_scene
+from relscene.relations.scene import Block, Scene
+
+
+def test_the_view_vector_is_matplotlibs_camera_direction():
+    # elevation 0, azimuth 0: the camera sits on +x; elevation 90: straight above
+    np.testing.assert_allclose(view_W(0, 0), [1, 0, 0], atol=1e-12)
+    np.testing.assert_allclose(view_W(90, 0), [0, 0, 1], atol=1e-12)
+    np.testing.assert_allclose(view_W(0, 90), [0, 1, 0], atol=1e-12)
+
+
+def test_a_block_behind_a_larger_one_gets_no_label_on_its_faces():
+    v = view_W(ELEV, AZIM)
+    # A: a 1 m cube at the origin. B: a 0.2 m cube 1 m behind it along the line of sight. From B's faces
+    # (0.1 m from its centre) the ray towards the viewer passes A's centre region after ~1 m: B is hidden.
+    A = Block("A", [1.0, 1.0, 1.0], np.eye(3), [0.0, 0.0, 0.0])
+    B = Block("B", [0.2, 0.2, 0.2], np.eye(3), -1.0 * v)
+    # C: beside A, out of its shadow (2 m along +y is off the line of sight), is seen
+    C = Block("C", [0.2, 0.2, 0.2], np.eye(3), [0.0, 2.0, 0.0])
+    anchors = label_anchors(Scene((A, B, C), None), v)
+    assert anchors["B"] is None
+    assert anchors["A"] is not None and anchors["C"] is not None
+    # A's label sits on the face that looks most at the viewer: v = (0.47, -0.75, 0.47), so the -y face (y = -0.5)
+    assert anchors["A"][1] == pytest.approx(-0.5, abs=0.01) and abs(anchors["A"][0]) < 1e-9
+
+
+def test_every_block_of_a_stack_is_seen():
+    a = analyze(load_scene(str(EXAMPLES / "stack.yaml")), jobs=1)
+    assert all(q is not None for q in label_anchors(a.scene, view_W(ELEV, AZIM)).values())
+
+
+def test_a_wall_and_a_plan_are_drawn_at_800_by_600(tmp_path):
+    from PIL import Image
+
+    from relscene.wall import wall_scene
+
+    a = analyze(wall_scene(12, 0), jobs=1)
+    for order in (None, [str(i) for i in range(11, -1, -1)]):
+        out = tmp_path / "wall.png"
+        draw_scene(a, str(out), order)
+        assert Image.open(out).size == (800, 600)

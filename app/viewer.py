@@ -291,6 +291,7 @@ def figure(a: Analysis, plan_doc: dict | None = None, *, profile: str | None = N
     typical = float(np.median(sizes.min(axis=1)))
     traces: list = []
     model: list = []
+    labels: list = []  # per block taken: where its "#k id" label goes, and its step
 
     def add(trace, role=None, tags=None, keys=()):
         trace.uid = f"t{len(traces)}"
@@ -357,15 +358,12 @@ def figure(a: Analysis, plan_doc: dict | None = None, *, profile: str | None = N
                           legendgroup="plan"),
                 "next", [k for _, _, k in ways],
             )  # fmt: skip
-        label_at = np.array([[*b.p_WB[:2], b.vertices_W[:, 2].max() + 0.05] for b in taken]).reshape(-1, 3).astype(np.float32)
-        labels = [f"#{tag(b.id)} {b.id}" for b in taken]
-        add(
-            go.Scatter3d(
-                x=label_at[:, 0], y=label_at[:, 1], z=label_at[:, 2], mode="text", text=labels, textfont={"size": 16, "color": "#000000"},
-                name="step label", hoverinfo="skip", showlegend=False,
-            ),
-            "next", [tag(b.id) for b in taken], ("x", "y", "z", "text"),
-        )  # fmt: skip
+        # the label of the block taken: a 3-D annotation (drawn as SVG; text in a Scatter3d costs a mesh per string)
+        for b in taken:
+            top_W = b.vertices_W[:, 2].max()
+            labels.append(
+                {"x": float(b.p_WB[0]), "y": float(b.p_WB[1]), "z": float(top_W), "text": f"#{tag(b.id)} {escape(b.id)}", "step": tag(b.id)}
+            )
     # box edges, so that neighbours of one colour stay apart
     if scene.blocks:
         E = [b.vertices_W[CUBE_EDGES].reshape(-1, 2, 3) for b in movable]
@@ -451,7 +449,8 @@ def figure(a: Analysis, plan_doc: dict | None = None, *, profile: str | None = N
         P = np.array([[*b.p_WB[:2], b.vertices_W[:, 2].max() + 0.03] for b in bs], dtype=np.float32)
         add(
             go.Scatter3d(
-                x=P[:, 0], y=P[:, 1], z=P[:, 2], mode="markers+text", text=[b.id for b in bs], textposition="top center",
+                x=P[:, 0], y=P[:, 1], z=P[:, 2], mode="markers+text" if len(reasons) <= 40 else "markers", text=[b.id for b in bs],
+                textposition="top center",
                 marker={"symbol": "x", "size": 7, "color": LEFT_COLOUR}, textfont={"color": LEFT_COLOUR, "size": 14},
                 name=f"left: {reason}", hovertext=[texts[b.id] for b in bs], hoverinfo="text", legendgroup="plan",
             )
@@ -525,7 +524,17 @@ def figure(a: Analysis, plan_doc: dict | None = None, *, profile: str | None = N
             ]
         )
         fig.update_layout(margin={"b": 90})
-    return fig, {"pools": model, "never": NEVER}
+        fig.update_layout(scene_annotations=_annotations(labels, 1))
+    return fig, {"pools": model, "never": NEVER, "labels": labels}
+
+
+def _annotations(labels: list, k: int) -> list[dict]:
+    """The scene's 3-D annotations at step k: the label of each block taken then (the page's script does the same)."""
+    return [
+        {"x": d["x"], "y": d["y"], "z": d["z"], "text": d["text"], "showarrow": True, "arrowhead": 0, "ax": 0, "ay": -40,
+         "font": {"size": 15, "color": "#000000"}, "bgcolor": "rgba(255,255,255,0.85)", "bordercolor": NEXT_COLOUR}
+        for d in labels if d["step"] == k
+    ]  # fmt: skip
 
 
 _STEP_SCRIPT = """
@@ -563,6 +572,12 @@ _STEP_SCRIPT = """
         });
       }
     });
+    var template = (gd.layout.scene.annotations || [])[0];
+    if (template) {
+      gd.layout.scene.annotations = model.labels.filter(function (d) { return d.step === k; }).map(function (d) {
+        return Object.assign({}, template, {x: d.x, y: d.y, z: d.z, text: d.text});
+      });
+    }
     return Plotly.redraw(gd).then(function () { gd.setAttribute('data-step', String(k)); });
   }
   // hover texts travel once per box in the file; every vertex of a box gets its box's
@@ -586,6 +601,13 @@ _STEP_SCRIPT = """
 def page(a: Analysis, plan_doc: dict | None = None, *, profile: str | None = None) -> str:
     """The self-contained HTML page: Plotly's JavaScript embedded, nothing fetched, the same bytes for the same input."""
     fig, model = figure(a, plan_doc, profile=profile)
+    return html_of(fig, model, a.scene.name)
+
+
+def html_of(fig: go.Figure, model: dict, name: str) -> str:
+    """The page of a figure and its step model (figure); the figure's Mesh3d hover texts move into the page's script."""
+    fig = go.Figure(fig)
+    model = dict(model)
     model["hover"] = []
     for n, t in enumerate(fig.data):
         if isinstance(t, go.Mesh3d) and t.hovertext is not None and len(t.hovertext) == len(t.x):
@@ -602,4 +624,4 @@ def page(a: Analysis, plan_doc: dict | None = None, *, profile: str | None = Non
         default_width="100%",
         default_height="100vh",
     )
-    return html.replace("<head>", f"<head>\n    <title>relscene: {escape(a.scene.name)}</title>", 1)
+    return html.replace("<head>", f"<head>\n    <title>relscene: {escape(name)}</title>", 1)

@@ -104,6 +104,8 @@ def test_the_plan_steps_tag_each_block_by_its_removal_step():
     assert doc["plan"] == ["2", "1", "0"]  # top down: 2 rests on 1, which rests on 0
     fig, model = figure(a, doc)
     assert [s["label"] for s in fig.layout.sliders[0].steps] == ["#1: 2", "#2: 1", "#3: 0"]
+    assert [n.text for n in fig.layout.scene.annotations] == ["#1 2"]  # the block taken first, labelled at its top
+    assert fig.layout.scene.annotations[0].z == pytest.approx(0.725 + 0.25 / 2)
     names = [t.name for t in fig.data]
     pools = {names[p[0]]: (p[1], p[2]) for p in model["pools"]}
     # block 0 (depth 0) goes at step 3, block 1 at step 2, block 2 at step 1
@@ -209,6 +211,8 @@ def test_every_block_is_in_the_rendered_page_and_the_slider_has_a_step_per_remov
         " g._fullData.forEach(function (t) { if (t.type === 'mesh3d') n[t.name] = t.i.length; }); return n; })"
     )
     assert faces["removed (ghost)"] == 24 and faces["taken at this step"] == 12
+    notes = browser.evaluate(f"{GD}._fullLayout.scene.annotations.map(function (a) {{ return a.text; }})")
+    assert notes == [f"#3 {planned[2]}"]
     assert browser.evaluate(f"document.getElementById('{DIV_ID}').getAttribute('data-step')") == "3"
     # nothing came from the network: every resource the page loaded is the page itself
     assert browser.evaluate(OFFSITE) == 0

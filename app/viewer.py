@@ -337,7 +337,8 @@ def figure(a: Analysis, plan_doc: dict | None = None, *, profile: str | None = N
             "present" if steps else None, [tag(b.id) for b in members],
         )  # fmt: skip
     if steps:
-        taken = [scene.block(b) for s in steps for b in s.remove if b in scene._by_id]
+        known = set(scene.movable_ids)
+        taken = [scene.block(b) for s in steps for b in s.remove if b in known]
         V = np.array([b.vertices_W for b in taken]).reshape(-1, 8, 3)
         add(
             _box_mesh(V, color=GONE_COLOUR, opacity=0.12, name="removed (ghost)", hoverinfo="skip", legendgroup="plan",
@@ -350,7 +351,7 @@ def figure(a: Analysis, plan_doc: dict | None = None, *, profile: str | None = N
             "next", [tag(b.id) for b in taken],
         )  # fmt: skip
         # corridor hook (issue 18): drawn only for steps whose plan document gives "via"
-        ways = [(scene.block(b), s.via, k) for k, s in enumerate(steps, 1) for b in s.remove if s.via and b in scene._by_id]
+        ways = [(scene.block(b), s.via, k) for k, s in enumerate(steps, 1) for b in s.remove if s.via and b in known]
         if ways:
             C = np.array([_corridor(b, via, lo, hi, scene.open_side) for b, via, _ in ways])
             add(

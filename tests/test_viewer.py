@@ -253,3 +253,11 @@ def test_a_plan_that_stops_short_marks_only_the_blocks_it_leaves():
     marks = {t.name: list(t.text) for t in fig.data if isinstance(t, go.Scatter3d) and t.name.startswith("left:")}
     assert marks == {"left: refused by the pile check": ["0", "1"]}
     assert len(fig.layout.sliders[0].steps) == 1
+
+
+def test_show_asks_for_one_output(tmp_path, capsys):
+    scene = str(EXAMPLES / "stack.yaml")
+    assert main(["show", scene]) == 2
+    assert capsys.readouterr().err == "relscene: show: give -o PICTURE (.png, .svg or .pdf) or --html PAGE.html\n"
+    assert main(["show", scene, "--html", str(tmp_path / "a.html"), "-o", str(tmp_path / "a.png")]) == 2
+    assert capsys.readouterr().err.count("\n") == 1 and list(tmp_path.iterdir()) == []

@@ -473,14 +473,15 @@ def cmd_show(args) -> int:
 def _show_html(args) -> int:
     from relscene.viewer import page
 
+    check_output_file(args.html)
     a = _analysis(args)
     plan_doc = None
     if args.plan:
         from relscene.planning import plan_document, plan_of
 
-        plan, checks = plan_of(a, pile_check=args.pile_check, physics_check=args.physics_check)
+        plan, checks = plan_of(a)  # the checks of the profile, or of --pile-check / --physics-check
         plan_doc = plan_document(a, plan, checks)
-    _emit(page(a, plan_doc), args.html)
+    _emit(page(a, plan_doc, profile=a.profile), args.html)
     print(f"wrote {args.html}")
     return 0
 

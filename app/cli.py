@@ -51,9 +51,15 @@ def _plan_variant(text: str) -> str:
         variant = PlanVariant.parse(text)
     except ValueError:
         variant = None
-    if variant is None or variant.model not in MODELS or variant.support_sets < 1 or not friction_margin_ok(variant.friction_margin):
+    if (
+        variant is None
+        or variant.model not in MODELS
+        or variant.support_sets < 1
+        or variant.together < 1
+        or not friction_margin_ok(variant.friction_margin)
+    ):
         raise argparse.ArgumentTypeError(
-            f"expected model[-setsK][-marginM][-pilecheck][-physicscheck] with model one of {', '.join(MODELS)}, got {text!r}"
+            f"expected model[-setsK][-marginM][-pilecheck][-physicscheck][-togetherK] with model one of {', '.join(MODELS)}, got {text!r}"
         )
     return variant.label
 
@@ -149,18 +155,54 @@ def _add_checks(p: argparse.ArgumentParser) -> None:
     )
 
 
+def _add_together(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--together",
+        type=_positive_int,
+        default=1,
+        metavar="K",
+        help="allow a step that takes up to K blocks at once (a support cycle, a support set with its target, "
+        "a block with one it supports), reachable and with nothing outside it depending on them "
+        "(default 1: one at a time, as the paper)",
+    )
+
+
+def _plan_text(plan, checks) -> list[str]:
+    """The plan's first lines: status, what it was checked against, its steps with their corridors."""
+    named = checks.names
+    valid = "plan valid against the relations" if plan.pddl_valid else "plan NOT valid against the relations"
+    lines = [
+        f"status: {plan.status} ({plan.planner or 'no planner needed'}; {valid}"
+        + (f"; removal checks: {', '.join(named)})" if named else "; no removal checks)")
+    ]
+    lines.append("safe unloading order (first removed first): " + (", ".join(plan.plan) or "nothing to remove"))
+    if any(len(g) > 1 or via == "door" for g, via in plan.steps):  # by the top, one at a time: the order says it all
+        lines.append("steps: " + "; ".join(f"{' + '.join(g)} by {via}" for g, via in plan.steps))
+    return lines
+
+
+def _left_text(left: dict) -> str:
+    why = {
+        "refused": "refused by the removal checks",
+        "support-cycle": "support cycle with {}, larger than --together",
+        "supports": "holds {}, left behind",
+        "support-set": "last of a support set of {}",
+        "corridor": "every corridor blocked by {}",
+    }
+    return "left: " + "; ".join(f"{b}: {why[r['why']].format(', '.join(r.get('with', ())))}" for b, r in left.items())
+
+
 def cmd_plan(args) -> int:
     from relscene.planning import plan_document, plan_of
     from relscene.report import dumps
 
     a = _analysis(args)
-    plan, checks = plan_of(a, args.goal or (), args.planner, args.encoding, args.pile_check, args.physics_check)
+    plan, checks = plan_of(a, args.goal or (), args.planner, args.encoding, args.pile_check, args.physics_check, args.together)
     doc = plan_document(a, plan, checks)
     if args.json:
         text = dumps(doc)
     else:
-        lines = [f"status: {plan.status} ({plan.planner or 'no planner needed'}, validated: {str(plan.validated).lower()})"]
-        lines.append("safe unloading order (first removed first): " + (", ".join(plan.plan) or "nothing to remove"))
+        lines = _plan_text(plan, checks)
         if plan.status != "solved":
             if plan.cycles:  # with support sets, blocks can also hold each other without a cycle
                 lines.append("support cycles: " + "; ".join(" <-> ".join(c) for c in plan.cycles))
@@ -168,6 +210,8 @@ def cmd_plan(args) -> int:
                 lines.append("cannot be removed safely: " + ", ".join(plan.blocked))
             if plan.refused:
                 lines.append("refused by the removal checks: " + ", ".join(plan.refused))
+            if plan.left:
+                lines.append(_left_text(plan.left))
         if checks.pile is not None:
             pile = checks.pile
             lines.append(
@@ -270,7 +314,7 @@ def cmd_validate(args) -> int:
         from dataclasses import replace
 
         scene = replace(scene, mu_max=args.mu_max)
-    variant = PlanVariant(args.model, args.support_sets, args.friction_margin, args.pile_check, args.physics_check)
+    variant = PlanVariant(args.model, args.support_sets, args.friction_margin, args.pile_check, args.physics_check, args.together)
     doc = validate_scene(scene, plan=args.plan, plan_models=(variant.label,), jobs=args.jobs, friction_margin=args.friction_margin)
     if args.json:
         text = dumps(doc)
@@ -331,7 +375,7 @@ def cmd_show(args) -> int:
         if args.plan:
             from relscene.planning import plan_of
 
-            order = plan_of(a, pile_check=args.pile_check, physics_check=args.physics_check)[0].plan
+            order = plan_of(a, pile_check=args.pile_check, physics_check=args.physics_check, together=args.together)[0].plan
         draw_scene(a, args.output, order)
     return 0
 
@@ -410,6 +454,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("-o", "--output", help="write to this file instead of standard output")
     _add_model_options(p)
     _add_checks(p)
+    _add_together(p)
     p.set_defaults(func=cmd_plan)
 
     p = sub.add_parser("batch", help="analyse, export and plan many scenes")
@@ -437,6 +482,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_support_sets(p)
     _add_friction_margin(p)
     _add_checks(p)
+    _add_together(p)
     p.add_argument("--json", action="store_true")
     p.add_argument("--mu-max", type=_positive_float, help="friction in the analysis and the simulation")
     p.add_argument("--jobs", type=_positive_int, default=1)
@@ -450,6 +496,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--graph", action="store_true", help="draw the ACT/SUPP relation graph instead")
     _add_model_options(p)
     _add_checks(p)
+    _add_together(p)
     p.set_defaults(func=cmd_show)
 
     p = sub.add_parser("bench", help="benchmarks: contacts, supp, plan; fig6 and agreement (MuJoCo piles)")
@@ -468,7 +515,7 @@ def build_parser() -> argparse.ArgumentParser:
         type=_plan_variant,
         nargs="+",
         metavar="LABEL",
-        help="agreement: the plans to replay, as model[-setsK][-marginM][-pilecheck][-physicscheck] "
+        help="agreement: the plans to replay, as model[-setsK][-marginM][-pilecheck][-physicscheck][-togetherK] "
         "(default: paper, elastic, elastic-sets3, elastic-sets3-margin0.3, elastic-sets3-margin0.3-pilecheck)",
     )
     p.add_argument("-o", "--output", help="output file; fig6 and agreement: output folder")

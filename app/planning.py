@@ -11,6 +11,7 @@ from relscene.analysis import Analysis
 from relscene.pddl.names import pddl_names
 from relscene.pddl.task import UnloadingTask
 from relscene.relations.errors import SceneError
+from relscene.relations.scene import id_key
 
 if TYPE_CHECKING:  # physics (MuJoCo) is imported only when a plan asks for its check
     from relscene.physics.check import PhysicsCheck
@@ -34,8 +35,14 @@ def removal_preference(a: Analysis) -> dict:
     return prefs
 
 
-def task_of(a: Analysis, goal=()) -> UnloadingTask:
-    """The unloading task of an analysis; goal ids are checked against the scene (SceneError)."""
+def task_of(a: Analysis, goal=(), together: int = 1, reach: bool = True) -> UnloadingTask:
+    """The unloading task of an analysis, with its corridors (relations.corridors); goal ids are checked against the scene (SceneError).
+
+    together: blocks a group step may take at once (1: one at a time);
+    reach: False leaves corridors out (the paper's task: every block reachable).
+    """
+    from relscene.relations.corridors import all_obstructs, corridors_of
+
     ids = [b.id for b in a.scene.all_blocks()]
     static = a.scene.static_ids
     for g in goal:
@@ -45,8 +52,19 @@ def task_of(a: Analysis, goal=()) -> UnloadingTask:
             raise SceneError(a.scene.source, "--goal", f"block '{g}' is static and is never removed")
     supp = a.supp.supp if a.supp else ()
     sets = a.supp.sets if a.supp else ()
+    obstructs = tuple((c, y, x) for c, pairs in all_obstructs(a.scene).items() for y, x in pairs) if reach else ()
     return UnloadingTask(
-        a.scene.name, tuple(ids), static, tuple(supp), tuple(a.act), tuple(dict.fromkeys(goal)), removal_preference(a), tuple(sets)
+        a.scene.name,
+        tuple(ids),
+        static,
+        tuple(supp),
+        tuple(a.act),
+        tuple(dict.fromkeys(goal)),
+        removal_preference(a),
+        tuple(sets),
+        corridors=corridors_of(a.scene) if reach else (),
+        obstructs=obstructs,
+        together=together,
     )
 
 
@@ -90,19 +108,30 @@ class RemovalChecks:
     def __bool__(self) -> bool:
         return self.pile is not None or self.physics is not None
 
+    @property
+    def names(self) -> list[str]:
+        """The checks applied, as the plan JSON's "checks" lists them."""
+        return [n for n, c in (("pile", self.pile), ("physics", self.physics)) if c is not None]
+
     def __call__(self, present, block: str) -> bool:
         return all(check(present, block) for check in (self.pile, self.physics) if check is not None)
 
 
 def plan_of(
-    a: Analysis, goal=(), planner: str | None = None, encoding: str = "grounded", pile_check: bool = False, physics_check: bool = False
+    a: Analysis,
+    goal=(),
+    planner: str | None = None,
+    encoding: str = "grounded",
+    pile_check: bool = False,
+    physics_check: bool = False,
+    together: int = 1,
 ) -> tuple:
-    """(the unloading plan of an analysis, its RemovalChecks)."""
+    """(the unloading plan of an analysis, its RemovalChecks); together: blocks a group step may take at once."""
     from dataclasses import replace
 
     from relscene.pddl.unloading import plan_unloading
 
-    task = task_of(a, goal)
+    task = task_of(a, goal, together)
     checks, times = RemovalChecks(), {}
     if pile_check:
         t0 = time.perf_counter()
@@ -132,11 +161,16 @@ def plan_document(a: Analysis, plan, checks: RemovalChecks | None = None) -> dic
         "goal": list(plan.goal),
         "planner": plan.planner,
         "optimal": plan.optimal,
-        "validated": plan.validated,
+        "pddl_valid": plan.pddl_valid,
+        "validated": plan.pddl_valid,  # deprecated alias of pddl_valid, kept one release
+        "checks": checks.names,
+        "steps": [{"remove": list(g), "via": via, **({"together": True} if len(g) > 1 else {})} for g, via in plan.steps],
     }
     if plan.status != "solved":
         doc["blocked"] = list(plan.blocked)
         doc["cycles"] = [list(c) for c in plan.cycles]
+        if plan.left:
+            doc["left"] = {b: plan.left[b] for b in sorted(plan.left, key=id_key)}
     if checks:
         doc["refused"] = list(plan.refused)
     if checks.pile is not None:
@@ -164,7 +198,7 @@ def export_files(a: Analysis, task: UnloadingTask) -> dict[str, str]:
     from relscene.report import dumps
 
     return {
-        "domain.pddl": print_domain(bool(task.sets)),
+        "domain.pddl": print_domain(task=task),
         "problem.pddl": print_problem(task, names_of(task)),
         "relations.json": dumps(relations_document(a, task)),
     }

@@ -14,7 +14,7 @@ class PlanVariant:
     """The relations a plan comes from (a model, its largest support sets, its friction margin), and its removal checks.
 
     Labelled "elastic", "elastic-sets3", "elastic-sets3-margin0.3", "elastic-sets3-margin0.3-pilecheck",
-    "elastic-sets3-margin0.3-pilecheck-physicscheck".
+    "elastic-sets3-margin0.3-pilecheck-physicscheck", "paper-together2-physicscheck" (group steps of up to 2).
     """
 
     model: str
@@ -22,11 +22,12 @@ class PlanVariant:
     friction_margin: float = 0.0
     pile_check: bool = False
     physics_check: bool = False
+    together: int = 1
 
     @classmethod
     def parse(cls, label: str) -> PlanVariant:
         model, *parts = label.split("-")
-        k, margin, check, physics = 1, 0.0, False, False
+        k, margin, check, physics, together = 1, 0.0, False, False, 1
         for part in parts:
             if part == "pilecheck":
                 check = True
@@ -36,9 +37,11 @@ class PlanVariant:
                 k = int(part[4:])
             elif part.startswith("margin"):
                 margin = float(part[6:])
+            elif part.startswith("together"):
+                together = int(part[8:])
             else:
                 raise ValueError(f"unknown plan variant {label!r}")
-        return cls(model, k, margin, check, physics)
+        return cls(model, k, margin, check, physics, together)
 
     @property
     def label(self) -> str:
@@ -48,6 +51,7 @@ class PlanVariant:
             + (f"-margin{self.friction_margin:g}" if self.friction_margin else "")
             + ("-pilecheck" if self.pile_check else "")
             + ("-physicscheck" if self.physics_check else "")
+            + (f"-together{self.together}" if self.together > 1 else "")
         )
 
     def describe(self) -> str:
@@ -61,6 +65,8 @@ class PlanVariant:
             parts.append("pile check")
         if self.physics_check:
             parts.append("physics check")
+        if self.together > 1:
+            parts.append(f"group steps of up to {self.together}")
         return ", ".join(parts)
 
 
@@ -126,9 +132,14 @@ def validate_scene(
         doc["plans"] = {}
         for label, v in planned.items():
             t4 = time.perf_counter()
-            p, checks = plan_of(relations(v), pile_check=v.pile_check, physics_check=v.physics_check)
+            p, checks = plan_of(relations(v), pile_check=v.pile_check, physics_check=v.physics_check, together=v.together)
             times[f"plan_{label}_s"] = round(time.perf_counter() - t4, 4)  # planning with its checks, not the replay
-            doc["plans"][label] = {"status": p.status, "order": list(p.plan), **replay(scene, p.plan, th).as_dict()}
+            groups = [g[0] if len(g) == 1 else g for g, _ in p.steps] if p.steps else list(p.plan)
+            doc["plans"][label] = {"status": p.status, "order": list(p.plan), **replay(scene, groups, th).as_dict()}
+            if v.together > 1:
+                doc["plans"][label]["steps"] = [{"remove": list(g), "via": via} for g, via in p.steps]
+            if p.left:
+                doc["plans"][label]["left"] = p.left
             if checks:
                 doc["plans"][label]["refused"] = list(p.refused)
             if checks.physics is not None:
@@ -136,7 +147,7 @@ def validate_scene(
         naive = top_down_order(scene)
         doc["top_down"] = {"order": list(naive), **replay(scene, naive, th).as_dict()}
         alone = replay(scene, (), th, steps=len(naive)).as_dict()
-        del alone["removals"]
+        del alone["removals"], alone["removal_steps"]
         doc["left_alone"] = {"seconds": len(naive) * th.replay_step_s, **alone}
         times["replay_s"] = round(time.perf_counter() - t3, 4)
     doc["time_s"] = times

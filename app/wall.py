@@ -65,4 +65,4 @@ def wall_scene(
                 y0 += w
             z0 += h
         x0 += depth
-    return Scene(tuple(blocks), 0.0, mu_max, Tolerances(distance=tolerance), name=f"wall-{n_blocks}-{seed}")
+    return Scene(tuple(blocks), 0.0, mu_max, Tolerances(distance=tolerance), name=f"wall-{n_blocks}-{seed}", open_side="+x")

@@ -68,7 +68,7 @@ def _variants(problem, optimal: bool):
     compilers predict (resulting_problem_kind) are too conservative.
     """
     variants = [problem]
-    if optimal:
+    if optimal and not problem.quality_metrics:
         with_metric = problem.clone()
         with_metric.add_quality_metric(MinimizeSequentialPlanLength())
         variants.insert(0, with_metric)

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from functools import cached_property
 
 from relscene.relations.scene import id_key
@@ -21,6 +21,10 @@ class UnloadingTask:
         keys go first (relscene: highest top first, then nearest the door)
     sets : (supporters, x): x loses equilibrium once every one of these two or
         more blocks is removed (minimal support sets; solvers.supp)
+    corridors : the corridors a block may leave by ("door", "top"); empty: no
+        reachability (every block reachable, the paper's task)
+    obstructs : (corridor, y, x): y lies in the corridor x sweeps (relations.corridors)
+    together : blocks a group step may take at once (1: one at a time)
     """
 
     name: str
@@ -31,6 +35,9 @@ class UnloadingTask:
     goal: tuple[str, ...] = ()
     preference: dict = field(default_factory=dict, compare=False)
     sets: tuple[tuple[tuple[str, ...], str], ...] = ()
+    corridors: tuple[str, ...] = ()
+    obstructs: tuple[tuple[str, str, str], ...] = ()
+    together: int = 1
 
     @property
     def movable(self) -> tuple[str, ...]:
@@ -41,7 +48,70 @@ class UnloadingTask:
         return tuple(sorted(self.goal, key=id_key)) if self.goal else self.movable
 
     def with_goal(self, goal) -> UnloadingTask:
-        return UnloadingTask(self.name, self.blocks, self.static, self.supp, self.act, tuple(goal), self.preference, self.sets)
+        return replace(self, goal=tuple(goal))
+
+    @property
+    def reach(self) -> bool:
+        """Whether reachability constrains removals (some block lies in another's corridor)."""
+        return bool(self.corridors and self.obstructs)
+
+    @cached_property
+    def blockers(self) -> dict[tuple[str, str], tuple[str, ...]]:
+        """(x, corridor) -> the blocks in x's corridor, sorted."""
+        out: dict[tuple[str, str], list[str]] = {}
+        for c, y, x in self.obstructs:
+            out.setdefault((x, c), []).append(y)
+        return {k: tuple(sorted(v, key=id_key)) for k, v in out.items()}
+
+    def via(self, group, present) -> str | None:
+        """The first corridor through which every block of group can leave (its blockers gone or in the group); None if none.
+
+        Without corridors every block is reachable: "any".
+        """
+        if not self.corridors:
+            return "any"
+        inside = set(group)
+        for c in self.corridors:
+            if all(y in inside or y not in present for x in group for y in self.blockers.get((x, c), ())):
+                return c
+        return None
+
+    @cached_property
+    def groups(self) -> tuple[tuple[str, ...], ...]:
+        """Candidate group steps of 2..together blocks: support cycles, support sets with their target, SUPP pairs.
+
+        Sorted by size, then by id; each group sorted by id.
+        """
+        if self.together < 2:
+            return ()
+        import networkx as nx
+
+        movable = set(self.movable)
+        g = nx.DiGraph()
+        g.add_nodes_from(sorted(movable, key=id_key))
+        g.add_edges_from(p for p in self.supp if p[0] in movable and p[1] in movable)
+        found = set()
+        for c in nx.strongly_connected_components(g):
+            if 2 <= len(c) <= self.together:
+                found.add(frozenset(c))
+        for members, x in self.sets:
+            if len(members) + 1 <= self.together and x in movable and all(m in movable for m in members):
+                found.add(frozenset((*members, x)))
+        for z, x in self.supp:
+            if z in movable and x in movable and z != x:
+                found.add(frozenset((z, x)))
+        groups = [tuple(sorted(f, key=id_key)) for f in found]
+        return tuple(sorted(groups, key=lambda gr: (len(gr), [id_key(b) for b in gr])))
+
+    def dropped_by_group(self, group, present) -> list[tuple[tuple[str, ...], str]]:
+        """dropped_by for a group taken out at once: targets outside the group it leaves without support."""
+        inside = set(group)
+        out = []
+        for z in group:
+            for others, x in self.holds.get(z, ()):
+                if x in present and x not in inside and not any(w in present and w not in inside for w in others):
+                    out.append((others, x))
+        return out
 
     @cached_property
     def holds(self) -> dict[str, list[tuple[tuple[str, ...], str]]]:

@@ -30,11 +30,12 @@ from __future__ import annotations
 
 import heapq
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import networkx as nx
 
-from relscene.pddl.model import build_grounded, build_problem
+from relscene.pddl.cell import cell_order, flat, left_reasons, step_violations
+from relscene.pddl.model import build_grounded, build_grounded_cell, build_problem, unit_names
 from relscene.pddl.names import pddl_names
 from relscene.pddl.planners import DEFAULT_OPTIMAL_PLANNER, DEFAULT_PLANNER, grounded_actions, lifted_actions, solve, validate
 from relscene.pddl.task import UnloadingTask
@@ -48,12 +49,19 @@ class UnloadingPlan:
     plan: tuple[str, ...]  # block ids, first removed first
     planner: str | None
     optimal: bool
-    validated: bool
+    pddl_valid: bool  # unified-planning's validator accepted the steps against the PDDL relations (nothing about physics)
     cycles: tuple[tuple[str, ...], ...]
     blocked: tuple[str, ...]
     goal: tuple[str, ...]
     time_s: dict
     refused: tuple[str, ...] = ()  # planned, but the removal check refused them in every state the order reached
+    steps: tuple = ()  # ((blocks removed at once, corridor), ...): the plan's steps (pddl.cell)
+    left: dict = field(default_factory=dict, compare=False)  # block left -> why (pddl.cell.left_reasons), with corridors or groups
+
+    @property
+    def validated(self) -> bool:
+        """Deprecated alias of pddl_valid (one release)."""
+        return self.pddl_valid
 
 
 def supp_graph(task: UnloadingTask) -> nx.DiGraph:
@@ -308,6 +316,8 @@ def plan_unloading(task: UnloadingTask, planner: str | None = None, encoding: st
     """
     if encoding not in ENCODINGS:
         raise ValueError(f"unknown encoding {encoding!r}")
+    if task.reach or task.groups:
+        return _plan_cell(task, planner, encoding, accept)
     explicit = bool(task.goal)
     planner = planner or (DEFAULT_OPTIMAL_PLANNER if explicit else DEFAULT_PLANNER)
     times = {}
@@ -346,15 +356,122 @@ def plan_unloading(task: UnloadingTask, planner: str | None = None, encoding: st
             t1 = time.perf_counter()
             valid = validate(problem, actions_of(order)) and not violations(task, order)
             times["validate_s"] = time.perf_counter() - t1
+    present = set(task.blocks)
+    steps = []
+    for b in order:
+        steps.append(((b,), task.via((b,), present)))
+        present.discard(b)
     return UnloadingPlan(
         status="solved" if len(reachable) == len(goal) and not refused else "no-safe-sequence",
         plan=order,
         planner=planner if reachable else None,
         optimal=optimal,
-        validated=valid,
+        pddl_valid=valid,
+        steps=tuple(steps),
         cycles=cycles,
         blocked=tuple(b for b in blocked if b in must_go_first(task, goal)),
         goal=goal,
         time_s=times,
         refused=refused,
+    )
+
+
+def _encode_cell(task: UnloadingTask, names: dict[str, str], encoding: str):
+    """(problem, steps of a plan's actions, actions of given steps) for the cell encodings (corridors, group steps)."""
+    if encoding == "grounded":
+        problem, action_step = build_grounded_cell(task, names)
+        by_step = {v: k for k, v in action_step.items()}
+
+        def steps_of(actions):
+            return [action_step[a.action.name] for a in actions]
+
+        def actions_of(steps):
+            return grounded_actions(problem, [by_step[(tuple(g), c)] for g, c in steps])
+
+        return problem, steps_of, actions_of
+    from unified_planning.plans import ActionInstance
+
+    problem = build_problem(task, names)
+    by_name = {v: k for k, v in names.items()}
+    unit_of = {g: u for u, g in zip(unit_names(task), task.groups, strict=True)} if task.groups else {}
+    group_of = {u: g for g, u in unit_of.items()}
+
+    def steps_of(actions):  # noqa: F811 - one per encoding
+        out = []
+        for a in actions:
+            corridor = a.action.name.rsplit("-", 1)[1]
+            arg = a.actual_parameters[0].object().name
+            out.append((group_of[arg], corridor) if a.action.name.startswith("remove-together-") else ((by_name[arg],), corridor))
+        return out
+
+    def actions_of(steps):  # noqa: F811
+        out = []
+        for g, c in steps:
+            if len(g) == 1:
+                out.append(ActionInstance(problem.action(f"remove-{c}"), (problem.object(names[g[0]]),)))
+            else:
+                out.append(ActionInstance(problem.action(f"remove-together-{c}"), (problem.object(unit_of[tuple(g)]),)))
+        return out
+
+    return problem, steps_of, actions_of
+
+
+def _plan_cell(task: UnloadingTask, planner, encoding: str, accept) -> UnloadingPlan:
+    """plan_unloading with corridors or group steps (pddl.cell): steps through a free corridor, groups where allowed.
+
+    What can go at all is what cell_order takes without a check (all any order
+    can take, without support sets); the planner is asked for those goal blocks
+    and its removals ordered by cell_order, with the check if given, then
+    validated against the encoding.
+    """
+    explicit = bool(task.goal)
+    planner = planner or (DEFAULT_OPTIMAL_PLANNER if explicit else DEFAULT_PLANNER)
+    times = {}
+    t0 = time.perf_counter()
+    cycles = support_cycles(task)
+    possible, _ = cell_order(task, task.movable)
+    can_go = set(flat(possible))
+    goal = task.goal_blocks
+    reachable = tuple(b for b in goal if b in can_go)
+    times["cycles_s"] = time.perf_counter() - t0
+    names = pddl_names(task.blocks)
+    steps: tuple = ()
+    optimal, valid, refused = False, True, ()
+    if reachable:
+        problem, steps_of, actions_of = _encode_cell(task.with_goal(reachable), names, encoding)
+        outcome = solve(problem, planner, optimal=explicit)
+        times["planner_s"] = outcome.time_s
+        if outcome.status != "solved":
+            raise PlannerError(f"planner '{planner}' found no plan for blocks that an order can take (a bug)")
+        optimal = outcome.optimal
+        chosen = flat(steps_of(outcome.actions))
+        t1 = time.perf_counter()
+        steps, refused = cell_order(task, chosen, accept)
+        if accept is not None:
+            times["check_s"] = time.perf_counter() - t1
+        taken = flat(steps)
+        if accept is None and set(taken) != set(chosen):
+            raise PlannerError(f"planner '{planner}' returned removals no safe order takes: {', '.join(sorted(set(chosen) - set(taken)))}")
+        if steps:
+            if set(taken) != set(reachable):
+                problem, steps_of, actions_of = _encode_cell(task.with_goal(taken), names, encoding)
+            t1 = time.perf_counter()
+            valid = validate(problem, actions_of(steps)) and not step_violations(task, steps)
+            times["validate_s"] = time.perf_counter() - t1
+    taken = set(flat(steps))
+    left = left_reasons(task, steps, refused)
+    missing = [b for b in goal if b not in taken]
+    return UnloadingPlan(
+        status="solved" if not missing else "no-safe-sequence",
+        plan=flat(steps),
+        planner=planner if reachable else None,
+        optimal=optimal,
+        pddl_valid=valid,
+        cycles=cycles,
+        blocked=tuple(b for b in task.movable if b not in can_go and b in must_go_first(task, goal)),
+        goal=goal,
+        time_s=times,
+        refused=refused,
+        steps=steps,
+        left=left if missing else {},
     )

@@ -55,15 +55,18 @@ class PhysicsCheck:
         self.wall_s = 0.0
         self.moved_by: dict[str, tuple[str, ...]] = {}  # refused block -> what its last trial moved
 
-    def __call__(self, present, block: str) -> bool:
+    def __call__(self, present, block) -> bool:
+        """block: an id, or a tuple of ids taken out at once (one simultaneous removal: a group step)."""
         t0 = time.perf_counter()
+        group = (block,) if isinstance(block, str) else tuple(block)
         removed = frozenset(self.movable) - frozenset(present)
-        if block in removed or block not in self.movable:
+        if any(b in removed or b not in self.movable for b in group):
             raise ValueError(f"block {block!r} is not a present movable block")
         self._go_to(removed)
-        others = [b for b in self.movable if b not in removed and b != block]
+        others = [b for b in self.movable if b not in removed and b not in group]
         before = self.world.poses(others)
-        self.world.remove(block)
+        for b in group:
+            self.world.remove(b)
         moved = ()
         for k in range(_CHUNKS):  # noqa: B007 (k counts the chunks simulated, read after the loop); the replay's second in tenths: a refusal is seen as soon as a block passes
             self.world.step(self.th.replay_step_s / _CHUNKS)
@@ -80,10 +83,10 @@ class PhysicsCheck:
         self.simulated_s += self.th.replay_step_s * (k + 1) / _CHUNKS
         if moved:
             self.refusals += 1
-            self.moved_by[block] = moved
+            self.moved_by["+".join(group)] = moved
             self._go_to(removed, force=True)
         else:
-            self.removed = removed | {block}
+            self.removed = removed | set(group)
             self._states[self.removed] = self.world.snapshot()
         self.wall_s += time.perf_counter() - t0
         return not moved

@@ -153,7 +153,7 @@ class Replay:
 
     moved : blocks (never the removed ones) that moved by the thresholds from
         their pose at the start, at any step, in id order
-    steps : one (removed block, or None where the step removes nothing; blocks
+    steps : one (removed block, a tuple of blocks removed at once, or None where the step removes nothing; blocks
         that moved by the thresholds within that step) per simulated step
     """
 
@@ -172,15 +172,21 @@ class Replay:
         order takes; this tells the motion the order still has to cope with
         from the motion of those.
         """
-        later = {r for r, _ in self.steps[k + 1 :] if r is not None}
+        later = {b for r, _ in self.steps[k + 1 :] if r is not None for b in ((r,) if isinstance(r, str) else r)}
         return tuple(b for b in self.steps[k][1] if b in later)
 
     def as_dict(self) -> dict:
         return {
             "moved": list(self.moved),
-            "removals": sum(1 for r, _ in self.steps if r is not None),
+            "removals": sum(1 if isinstance(r, str) else len(r) for r, _ in self.steps if r is not None),
+            "removal_steps": sum(1 for r, _ in self.steps if r is not None),
             "disturbing": [
-                {"step": k + 1, "removed": r, "moved": list(m), "still_to_remove": list(self.still_to_remove(k))}
+                {
+                    "step": k + 1,
+                    "removed": r if r is None or isinstance(r, str) else list(r),
+                    "moved": list(m),
+                    "still_to_remove": list(self.still_to_remove(k)),
+                }
                 for k, (r, m) in enumerate(self.steps)
                 if m
             ],
@@ -189,6 +195,8 @@ class Replay:
 
 def replay(scene: Scene, order, th: Thresholds = Thresholds(), steps: int | None = None) -> Replay:
     """Carry out a removal order in physics with every movable block free; what moved, overall and per step.
+
+    order: block ids, or tuples of ids that a group step takes out at once.
 
     steps: replay steps to simulate (default: one per removal); steps beyond the
     order remove nothing, so ``replay(scene, (), steps=n)`` leaves the pile alone.
@@ -202,12 +210,12 @@ def replay(scene: Scene, order, th: Thresholds = Thresholds(), steps: int | None
     per_step = []
     for k in range(len(order) if steps is None else steps):
         gone = order[k] if k < len(order) else None
-        if gone is not None:
-            removed.add(gone)
+        group = () if gone is None else (gone,) if isinstance(gone, str) else tuple(gone)
+        removed.update(group)
         present = [m for m in movable if m not in removed]
         before = world.poses(present)
-        if gone is not None:
-            world.remove(gone)
+        for b in group:  # a group step: every block of it out at once, then one step simulated
+            world.remove(b)
         world.step(th.replay_step_s)
         for bid, motion in world.moved(start, present).items():
             if th.exceeded(motion):

@@ -22,8 +22,9 @@ from relscene.relations.tolerances import Tolerances
 
 MAX_FILE_BYTES = 64 * 2**20
 
-SCENE_KEYS = ("name", "mu_max", "tolerance", "compliance", "ground", "open_side", "blocks")
+SCENE_KEYS = ("name", "mu_max", "tolerance", "compliance", "ground", "open_side", "access", "blocks")
 OPEN_SIDES = ("+x", "-x", "+y", "-y")
+ACCESS = ("door", "top")
 BLOCK_KEYS = ("id", "size", "position", "quat_wxyz", "quat_xyzw", "rpy", "static", "mass")
 GROUND_KEYS = ("z",)
 ORIENTATION_KEYS = ("quat_wxyz", "quat_xyzw", "rpy")
@@ -164,9 +165,17 @@ def scene_from_data(data, path: str = "<scene>") -> Scene:
     open_side = data.get("open_side")
     if open_side is not None and open_side not in OPEN_SIDES:
         c.fail("open_side", f"expected one of {', '.join(OPEN_SIDES)}, got {_fmt(open_side)}")
+    access = data.get("access")
+    if access is not None:
+        if not isinstance(access, list) or not access or any(a not in ACCESS for a in access) or len(set(access)) != len(access):
+            c.fail("access", f"expected a non-empty list of distinct corridors from {', '.join(ACCESS)}, got {_fmt(access)}")
+        if "door" in access and open_side is None:
+            c.fail("access", "the door corridor needs the scene's open_side")
+        access = tuple(a for a in ACCESS if a in access)
     return Scene(
         blocks=tuple(blocks),
         open_side=open_side,
+        access=access,
         compliance=compliance,
         ground_z=ground_z,
         mu_max=mu_max,
@@ -236,6 +245,7 @@ def scene_to_data(scene: Scene) -> dict:
         **({"compliance": float(scene.compliance)} if scene.compliance else {}),
         "ground": "none" if scene.ground_z is None else {"z": stable_number(scene.ground_z)},
         **({"open_side": scene.open_side} if scene.open_side else {}),
+        **({"access": list(scene.access)} if scene.access is not None else {}),
         "blocks": blocks,
     }
 

@@ -88,6 +88,8 @@ class Scene:
     open_side : the open side of a container ("+x", "-x", "+y", "-y") or None
     compliance : metres a contact point yields per weight of the target it carries,
         or None (unknown: contacts carry no pre-load); see solvers.elastic
+    access : the corridors a robot may take blocks out by ("door", "top"), or None
+        for both (the door only with an open_side); see relations.corridors
     """
 
     blocks: tuple[Block, ...]
@@ -98,6 +100,7 @@ class Scene:
     source: str = "<scene>"
     open_side: str | None = None  # "+x", "-x", "+y" or "-y": the container's door, where a robot reaches in
     compliance: float | None = None
+    access: tuple[str, ...] | None = None
 
     def block(self, block_id: str) -> Block:
         """The block (or the ground) with this id; KeyError if none."""

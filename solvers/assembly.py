@@ -360,9 +360,10 @@ class Assembly:
         result = self.solve(movable)
         return Observed({} if result.stays else {b: -f for b, f in result.unbalance.items()}, result.displacement)
 
-    def removal_stays(self, present, block: str, observed: Observed | None = None) -> AssemblyResult:
-        """Taking block out of present: do the other present movable blocks, all free, stay (with the observed help)?"""
-        rest = [b for b in present if b != block and b not in self.static]
+    def removal_stays(self, present, block, observed: Observed | None = None) -> AssemblyResult:
+        """Taking block (an id, or a tuple of ids taken at once) out of present: do the other present movable blocks, all free, stay?"""
+        gone = {block} if isinstance(block, str) else set(block)
+        rest = [b for b in present if b not in gone and b not in self.static]
         if observed is None:
             return self.solve(rest)
         return self.solve(rest, helps=observed.help, start=observed.displacement)

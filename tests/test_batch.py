@@ -153,7 +153,8 @@ def one_scene_batch(tmp_path, example: str, stem: str, options: str):
 def test_batch_support_sets_key(tmp_path, capsys):
     out = one_scene_batch(tmp_path, "plank-on-three.yaml", "plank", "support_sets: 2\nmodel: cone\n")
     assert json.loads((out / "relations.json").read_text())["supp_sets"][0] == {"supporters": ["L", "M"], "target": "P"}
-    assert "(:domain safe-unloading-sets)" in (out / "problem.pddl").read_text()
+    problem = (out / "problem.pddl").read_text()  # P lies in the legs' top corridors: the reach domain, with the sets
+    assert "(:domain safe-unloading-reach)" in problem and "(member b-l s-1)" in problem and "(blocks-top b-p b-l)" in problem
     assert json.loads((out / "plan.json").read_text())["batch"]["options"]["support_sets"] == 2
     for bad in ("0", "two", "true"):
         assert one_scene_batch(tmp_path / bad, "plank-on-three.yaml", "plank", f"support_sets: {bad}\n") is None

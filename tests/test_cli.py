@@ -56,8 +56,12 @@ def test_friction_margin_option(capsys):
     assert "friction_margin" not in json.loads(out)  # documents without a margin are unchanged
     code, out, _ = run(capsys, "analyze", ramp, "--friction-margin", "0.3", "--jobs", "1")
     assert "SUPP (supporter -> supported, paper model, mu_max 0.5, decided with 0.35 (friction margin 0.3)): Z->X" in out
-    # extracting the chock: alone at the real friction, after the crate it holds with the margin
-    assert run(capsys, "plan", ramp, "--goal", "Z", "--json")[1].count('"X"') == 0
+    # extracting the chock: X lies in Z's only corridor (lifted straight up, Z's uphill face, 20 deg off vertical,
+    # runs into X), so X goes first at the real friction too; with the margin, X also needs Z (SUPP above)
+    assert json.loads(run(capsys, "plan", ramp, "--goal", "Z", "--json")[1])["steps"] == [
+        {"remove": ["X"], "via": "top"},
+        {"remove": ["Z"], "via": "top"},
+    ]
     code, out, _ = run(capsys, "plan", ramp, "--goal", "Z", "--json", "--friction-margin", "0.3")
     assert code == 0 and json.loads(out)["plan"] == ["X", "Z"]
     for bad in ("1", "-0.1", "lots"):

@@ -28,13 +28,15 @@ GOLDEN_STACK = """
 ;   b-2 = "2"
 ;   ground = "ground"
 (define (problem stack)
-  (:domain safe-unloading)
+  (:domain safe-unloading-reach)
   (:objects b-0 b-1 b-2 ground - block)
   (:init
     (present b-0) (present b-1) (present b-2) (present ground)
     (static ground)
     (supports b-0 b-1) (supports b-1 b-2)
-    (acts-on b-0 ground) (acts-on b-1 b-0) (acts-on b-2 b-1))
+    (acts-on b-0 ground) (acts-on b-1 b-0) (acts-on b-2 b-1)
+    (access top)
+    (blocks-top b-1 b-0) (blocks-top b-2 b-0) (blocks-top b-2 b-1))
   (:goal (and (not (present b-0)) (not (present b-1)) (not (present b-2)))))
 """
 
@@ -43,8 +45,8 @@ def normalised(text):
     return re.sub(r"\s+", " ", text).replace("( ", "(").replace(" )", ")").strip()
 
 
-def task(name, goal=()):
-    return task_of(analyze(load_scene(EXAMPLES / f"{name}.yaml"), jobs=1), goal)
+def task(name, goal=(), reach=True):
+    return task_of(analyze(load_scene(EXAMPLES / f"{name}.yaml"), jobs=1), goal, reach=reach)
 
 
 def write_files(tmp_path, name, goal=()):
@@ -109,19 +111,19 @@ def test_export_is_byte_identical_across_runs_and_hash_seeds(tmp_path):
 
 
 def test_validator_accepts_safe_and_rejects_unsafe_orders():
-    problem = build_problem(task("stack"))
+    problem = build_problem(task("stack", reach=False))
     assert validate(problem, lifted_actions(problem, ["b-2", "b-1", "b-0"]))
     assert not validate(problem, lifted_actions(problem, ["b-0", "b-1", "b-2"]))  # the bottom first: the stack falls
     assert not validate(problem, lifted_actions(problem, ["b-2", "b-1"]))  # goal not reached
 
 
 def plank_with_sets():
-    return task_of(analyze(load_scene(EXAMPLES / "plank-on-three.yaml"), jobs=1, support_sets=2))
+    return task_of(analyze(load_scene(EXAMPLES / "plank-on-three.yaml"), jobs=1, support_sets=2), reach=False)
 
 
 @pytest.mark.parametrize("name", ["two-on-one", "counterweight", "plank-on-three with support sets"])
 def test_grounded_encoding_accepts_exactly_the_orders_of_the_lifted_one(name):
-    t = plank_with_sets() if name.endswith("support sets") else task(name)
+    t = plank_with_sets() if name.endswith("support sets") else task(name, reach=False)  # the paper's task; corridors: test_cell.py
     lifted = build_problem(t)
     grounded, action_block = build_grounded(t)
     names = pddl_names(t.blocks)
@@ -167,7 +169,7 @@ def test_sets_domain_file_equals_the_built_domain(tmp_path):
 
 def plank_files(tmp_path, goal=()):
     a = analyze(load_scene(EXAMPLES / "plank-on-three.yaml"), jobs=1, support_sets=2)
-    t = task_of(a, goal)
+    t = task_of(a, goal, reach=False)  # the paper's task; P lies in the legs' top corridors (test_cell.py)
     files = export_files(a, t)
     for file_name, text in files.items():
         (tmp_path / file_name).write_text(text)
@@ -196,6 +198,6 @@ def test_support_sets_in_the_problem_file(tmp_path):
 
 def test_without_support_sets_nothing_changes(tmp_path):
     a = analyze(load_scene(EXAMPLES / "plank-on-three.yaml"), jobs=1)
-    files = export_files(a, task_of(a))
+    files = export_files(a, task_of(a, reach=False))
     assert files["domain.pddl"] == print_domain() and "(:domain safe-unloading)" in files["problem.pddl"]
     assert "group" not in files["problem.pddl"] and "supp_sets" not in json.loads(files["relations.json"])

@@ -15,8 +15,8 @@ from relscene.planning import task_of
 from relscene.relations.loader import load_scene
 
 
-def task(path, goal=()):
-    return task_of(analyze(load_scene(path), jobs=1), goal)
+def task(path, goal=(), reach=True):
+    return task_of(analyze(load_scene(path), jobs=1), goal, reach=reach)
 
 
 SOLVABLE = ["stack", "two-on-one", "bridge", "leaning-slab", "side-by-side"]
@@ -33,7 +33,7 @@ def test_full_unloading_is_valid_and_consistent_with_supp(name, encoding):
 
 
 def test_stack_order_and_reverse_rejected():
-    t = task(EXAMPLES / "stack.yaml")
+    t = task(EXAMPLES / "stack.yaml", reach=False)
     assert plan_unloading(t).plan == ("2", "1", "0")
     problem = build_problem(t)
     assert violations(t, ["0", "1", "2"]) and not validate(problem, lifted_actions(problem, ["b-0", "b-1", "b-2"]))
@@ -162,13 +162,13 @@ def test_a_planner_failure_exits_1_with_one_line(monkeypatch, capsys, tmp_path):
     out = tmp_path / "plan.json"
     assert main(["plan", str(EXAMPLES / "stack.yaml"), "--json", "-o", str(out)]) == 1
     err = capsys.readouterr().err.splitlines()
-    assert err == ["relscene: planner 'fast-downward' found no plan for blocks that no support cycle holds (a bug)"]
+    assert err == ["relscene: planner 'fast-downward' found no plan for blocks that an order can take (a bug)"]
     assert not out.exists()
 
 
 def test_support_sets_make_the_plan_take_the_plank_first():
     """Taking legs L and M: pairwise SUPP lets both go under the plank; their support set {L, M} does not."""
-    pairwise = task(EXAMPLES / "plank-on-three.yaml", ("L", "M"))
+    pairwise = task(EXAMPLES / "plank-on-three.yaml", ("L", "M"), reach=False)  # the paper's task: P lies in the legs' top corridors
     assert plan_unloading(pairwise).plan == ("L", "M")
     a = analyze(load_scene(EXAMPLES / "plank-on-three.yaml"), jobs=1, support_sets=2)
     t = task_of(a, ("L", "M"))

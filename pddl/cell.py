@@ -1,0 +1,197 @@
+"""The unloading a cell does: removal steps through a free corridor, groups of blocks taken at once.
+
+A *step* takes one block, or a group of up to task.together blocks at once,
+through one corridor (task.via). A step is allowed when every block of it is
+present, no present block outside it loses its support (SUPP, support sets:
+task.dropped_by_group), and a corridor is free of present blocks outside it.
+
+Without support sets both conditions only get easier as blocks go, so taking
+whatever is allowed never shuts a later removal out: cell_order's greedy order
+(the preferred allowed single removal; a group step only where no single one
+is allowed, the smallest first) removes every block any order could. With
+support sets it can run into a dead end; the blocks left are then reported.
+
+cell_order keeps, per block, the count of present blocks it supports and of
+present blocks in each of its corridors, so each step costs the removed
+block's relations, not a scan of the scene.
+"""
+
+from __future__ import annotations
+
+import heapq
+
+from relscene.pddl.task import UnloadingTask
+from relscene.relations.scene import id_key
+
+Step = tuple[tuple[str, ...], str]  # (blocks removed at once, sorted; corridor)
+
+
+class _Counts:
+    """Per block: present blocks it supports, present blocks in each corridor (static ones never leave)."""
+
+    def __init__(self, task: UnloadingTask, present: set[str]):
+        self.task = task
+        self.supports = {b: 0 for b in task.blocks}
+        self.supporters: dict[str, list[str]] = {}
+        for z, x in task.supp:
+            if x in present:
+                self.supports[z] += 1
+            self.supporters.setdefault(x, []).append(z)
+        self.corridor = {(b, c): 0 for b in task.blocks for c in task.corridors}
+        self.blocked: dict[str, list[tuple[str, str]]] = {}
+        for c, y, x in task.obstructs:
+            if c in task.corridors:
+                if y in present:
+                    self.corridor[(x, c)] += 1
+                self.blocked.setdefault(y, []).append((x, c))
+
+    def gone(self, b: str) -> list[str]:
+        """Count b as removed; the blocks whose counts changed."""
+        changed = []
+        for z in self.supporters.get(b, ()):
+            self.supports[z] -= 1
+            changed.append(z)
+        for x, c in self.blocked.get(b, ()):
+            self.corridor[(x, c)] -= 1
+            changed.append(x)
+        return changed
+
+    def ready(self, b: str) -> bool:
+        """No present block b supports, and a free corridor (or no corridors at all)."""
+        if self.supports[b]:
+            return False
+        return not self.task.corridors or any(self.corridor[(b, c)] == 0 for c in self.task.corridors)
+
+
+def cell_order(task: UnloadingTask, removals, accept=None) -> tuple[tuple[Step, ...], tuple[str, ...]]:
+    """(steps, refused): the preferred allowed step that accept(present, block or group) passes, at each step.
+
+    removals: the blocks the order may take. A group step is tried only when
+    no single removal is allowed and accepted. refused: blocks the relations
+    would let go at the end (alone or in a group) but the check refused.
+    """
+    key = task.preferred
+    removals = set(removals) - set(task.static)
+    present = set(task.blocks)
+    counts = _Counts(task, present)
+    heap = [key(b) for b in removals if counts.ready(b)]
+    heapq.heapify(heap)
+    queued = {k[-1] for k in heap}
+    aside: list = []  # ready, but dropping a set's target or refused: asked again after the next step
+    steps: list[Step] = []
+    refused: set[str] = set()
+
+    def take(group, via):
+        steps.append((tuple(sorted(group, key=id_key)), via))
+        for b in group:
+            present.discard(b)
+            queued.discard(b)
+        for b in group:
+            for z in counts.gone(b):
+                if z in removals and z in present and z not in queued and counts.ready(z):
+                    heapq.heappush(heap, key(z))
+                    queued.add(z)
+        for k in aside:
+            if k[-1] in present:
+                heapq.heappush(heap, k)
+        aside.clear()
+        refused.clear()
+
+    while True:
+        picked = False
+        while heap:
+            k = heapq.heappop(heap)
+            b = k[-1]
+            if b not in present:
+                continue
+            aside.append(k)
+            if task.dropped_by(b, present):
+                continue
+            via = task.via((b,), present)
+            if accept is None or accept(frozenset(present), b):
+                aside.pop()
+                take((b,), via)
+                picked = True
+                break
+            refused.add(b)
+        if picked:
+            continue
+        for group in task.groups:
+            if not all(b in present and b in removals for b in group) or task.dropped_by_group(group, present):
+                continue
+            via = task.via(group, present)
+            if via is None:
+                continue
+            if accept is None or accept(frozenset(present), group):
+                take(group, via)
+                picked = True
+                break
+            refused.update(group)
+        if not picked:
+            break
+    return tuple(steps), tuple(sorted(refused, key=id_key))
+
+
+def flat(steps) -> tuple[str, ...]:
+    """The blocks of steps in removal order (a group's in id order)."""
+    return tuple(b for group, _ in steps for b in group)
+
+
+def step_violations(task: UnloadingTask, steps) -> list[str]:
+    """Every step that removes a static block, drops a block outside it, or goes by a corridor a present block is in."""
+    present = set(task.blocks)
+    problems = []
+    for group, via in steps:
+        inside = set(group)
+        for b in group:
+            if b in task.static:
+                problems.append(f"'{b}' is static")
+            if b not in present:
+                problems.append(f"'{b}' is not present")
+        if len(group) > max(task.together, 1):
+            problems.append(f"{', '.join(group)}: more than {task.together} blocks at once")
+        for _, x in task.dropped_by_group(group, present):
+            problems.append(f"{', '.join(group)} removed while '{x}', which they support, is present")
+        if task.corridors:
+            if via not in task.corridors:
+                problems.append(f"{', '.join(group)}: corridor {via!r} is not allowed")
+            else:
+                for b in group:
+                    held = [y for y in task.blockers.get((b, via), ()) if y in present and y not in inside]
+                    if held:
+                        problems.append(f"'{b}' taken by the {via} corridor while {', '.join(held)} lie in it")
+        present -= inside
+    return problems
+
+
+def left_reasons(task: UnloadingTask, steps, refused=()) -> dict[str, dict]:
+    """Why each movable block the steps leave stays: refused by a check, a support cycle, a blocked corridor, or what it holds.
+
+    id -> {"why": "refused" | "support-cycle" | "corridor" | "supports" | "support-set",
+    "with": the blocks concerned, sorted}. A cycle larger than task.together
+    is "support-cycle"; "supports": it holds a block left behind.
+    """
+    import networkx as nx
+
+    present = set(task.blocks) - set(flat(steps))
+    left = [b for b in task.movable if b in present]
+    g = nx.DiGraph()
+    g.add_nodes_from(left)
+    g.add_edges_from((z, x) for z, x in task.supp if z in present and x in present)
+    scc = {b: c for c in nx.strongly_connected_components(g) for b in c}
+    out: dict[str, dict] = {}
+    refused = set(refused)
+    for b in left:
+        cycle = sorted(scc[b] - {b}, key=id_key)
+        if b in refused:
+            out[b] = {"why": "refused"}
+        elif cycle:
+            out[b] = {"why": "support-cycle", "with": cycle}
+        elif any(x in present for z, x in task.supp if z == b):
+            out[b] = {"why": "supports", "with": sorted({x for z, x in task.supp if z == b and x in present}, key=id_key)}
+        elif task.dropped_by(b, present):
+            out[b] = {"why": "support-set", "with": sorted({x for _, x in task.dropped_by(b, present)}, key=id_key)}
+        else:
+            held = {y for c in task.corridors for y in task.blockers.get((b, c), ()) if y in present}
+            out[b] = {"why": "corridor", "with": sorted(held, key=id_key)}
+    return out

@@ -1,0 +1,246 @@
+"""Reachability (OBSTRUCTS, corridors) and group steps: hand-computed corridors, plans that respect them, both encodings."""
+
+import itertools
+import json
+
+import numpy as np
+import pytest
+from conftest import EXAMPLES, box
+from unified_planning.io import PDDLReader
+
+from relscene.analysis import analyze
+from relscene.cli import main
+from relscene.pddl.cell import cell_order, flat
+from relscene.pddl.model import build_problem
+from relscene.pddl.names import pddl_names
+from relscene.pddl.planners import solve, validate
+from relscene.pddl.unloading import _encode_cell, plan_unloading
+from relscene.planning import export_files, task_of
+from relscene.relations.corridors import all_obstructs, obstructs
+from relscene.relations.loader import load_scene, scene_from_data
+from relscene.relations.rotation import rpy_to_matrix
+from relscene.relations.scene import Scene
+from relscene.relations.tolerances import Tolerances
+from relscene.wall import wall_scene
+
+
+def cube_wall(access=None):
+    """2 x 2 x 2 unit cubes, block "xyz" at [x, x+1] x [y, y+1] x [z, z+1], the door at +x."""
+    blocks = [
+        {"id": f"{x}{y}{z}", "size": [1, 1, 1], "position": [x + 0.5, y + 0.5, z + 0.5]} for x in (0, 1) for y in (0, 1) for z in (0, 1)
+    ]
+    data = {"open_side": "+x", "blocks": blocks}
+    if access:
+        data["access"] = access
+    return scene_from_data(data, "wall.yaml")
+
+
+def test_corridors_of_a_two_by_two_by_two_wall():
+    # moved out along +x, cube 0yz sweeps x in [0, inf) at its own y, z: it runs into 1yz, nothing else
+    # (the cubes beside and below it touch it within the tolerance only); lifted, xy0 runs into xy1
+    door = [("100", "000"), ("101", "001"), ("110", "010"), ("111", "011")]
+    top = [("001", "000"), ("011", "010"), ("101", "100"), ("111", "110")]
+    assert all_obstructs(cube_wall()) == {"door": tuple(door), "top": tuple(top)}
+    assert all_obstructs(cube_wall(["top"])) == {"top": tuple(top)}
+
+
+def test_each_wall_cube_goes_by_a_free_corridor():
+    a = analyze(cube_wall(), jobs=1)
+    plan = plan_unloading(task_of(a))
+    assert plan.status == "solved" and plan.pddl_valid and len(plan.steps) == 8
+    # the highest and nearest the door first: 111 and 101 (front top); the back cubes leave after the front
+    # ones of their row, or by the top when the one above is gone
+    present = {b.id for b in a.scene.blocks}
+    pairs = {c: set(p) for c, p in all_obstructs(a.scene).items()}
+    for (group,), via in plan.steps:
+        assert not {y for y, x in pairs[via] if x == group and y in present}
+        present.discard(group)
+    assert plan.plan[:2] == ("101", "111") or plan.plan[:2] == ("111", "101")
+
+
+def open_top_bin():
+    """A static bin (floor on the ground, four walls 0.05 thick, inside [0, 1] x [0, 1] x [0.05, 0.55]).
+
+    A (0.4 cube) stands on the floor at x in [0.1, 0.5], B on A, C beside A at x in [0.55, 0.95];
+    a static shelf S spans x in [0.6, 1.0] at z in [0.9, 0.95], over C only.
+    """
+    return Scene(
+        (
+            box("floor", [1.1, 1.1, 0.05], [0.5, 0.5, 0.025], static=True),
+            box("wx0", [0.05, 1.1, 0.55], [-0.025, 0.5, 0.275], static=True),
+            box("wx1", [0.05, 1.1, 0.55], [1.025, 0.5, 0.275], static=True),
+            box("wy0", [1.0, 0.05, 0.55], [0.5, -0.025, 0.275], static=True),
+            box("wy1", [1.0, 0.05, 0.55], [0.5, 1.025, 0.275], static=True),
+            box("A", [0.4, 0.4, 0.4], [0.3, 0.5, 0.25]),
+            box("B", [0.4, 0.4, 0.4], [0.3, 0.5, 0.65]),
+            box("C", [0.4, 0.4, 0.4], [0.75, 0.5, 0.25]),
+            box("S", [0.4, 0.4, 0.05], [0.8, 0.5, 0.925], static=True),
+        ),
+        0.0,
+        0.5,
+        Tolerances(distance=0.002),
+        name="bin",
+    )
+
+
+def test_open_top_bin_corridors_and_a_shelf_that_keeps_a_block():
+    scene = open_top_bin()
+    # lifted: A runs into B above it; C (x 0.55..0.95) into the shelf (x 0.6..1.0), B (x 0.1..0.5) into nothing;
+    # the walls stand beside the blocks, not above them; no open side: no door corridor
+    assert all_obstructs(scene) == {"top": (("B", "A"), ("S", "C"))}
+    plan = plan_unloading(task_of(analyze(scene, jobs=1)))
+    assert plan.status == "no-safe-sequence" and plan.plan == ("B", "A")
+    assert plan.left == {"C": {"why": "corridor", "with": ["S"]}}
+
+
+def test_overlap_counts_only_beyond_the_tolerance():
+    # Y beside X overlaps X's top corridor by d along x: X spans x in [0, 1], Y starts at x = 1 - d, above X
+    def lifted_into(d):
+        s = Scene((box("X", [1, 1, 1], [0.5, 0.5, 0.5]), box("Y", [1, 1, 1], [1.5 - d, 0.5, 1.5])), 0.0, 0.5, Tolerances(distance=0.002))
+        return obstructs(s, "top")
+
+    assert lifted_into(0.001) == () and lifted_into(0.003) == (("Y", "X"),)
+
+
+def test_a_tilted_block_sweeps_its_own_shape():
+    # X turned 45 deg about z: its corners reach 0.707 from its centre along x; Y above, 0.6 away along x,
+    # overlaps that diamond only once it reaches past x = 0.707 - 0.5 from its own centre... checked both ways
+    R = rpy_to_matrix([0.0, 0.0, np.pi / 4])
+    near = Scene((box("X", [1, 1, 1], [0, 0, 0.5], R), box("Y", [0.2, 0.2, 0.2], [0.6, 0, 2.0])), 0.0, 0.5, Tolerances())
+    far = Scene((box("X", [1, 1, 1], [0, 0, 0.5], R), box("Y", [0.2, 0.2, 0.2], [0.85, 0, 2.0])), 0.0, 0.5, Tolerances())
+    # near: Y spans x in [0.5, 0.7] at y in [-0.1, 0.1], inside the diamond |x| + |y| <= 0.707; far: x >= 0.75 is outside
+    assert obstructs(near, "top") == (("Y", "X"),) and obstructs(far, "top") == ()
+
+
+@pytest.mark.parametrize(
+    "access,message",
+    [
+        ("door", "expected a non-empty list of distinct corridors"),
+        ([], "expected a non-empty list of distinct corridors"),
+        (["top", "top"], "expected a non-empty list of distinct corridors"),
+        (["side"], "expected a non-empty list of distinct corridors"),
+        (["door"], "the door corridor needs the scene's open_side"),
+    ],
+)
+def test_access_is_validated(write, capsys, access, message):
+    path = write(json.dumps({"access": access, "blocks": [{"id": "A", "size": [1, 1, 1], "position": [0, 0, 0.5]}]}))
+    assert main(["analyze", path]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith(f"relscene: {path}: access: {message}")
+
+
+def respects_corridors(task, steps):
+    """Every step: its blocks present, and one corridor with no present block outside the step (from task.obstructs)."""
+    present = set(task.blocks)
+    for group, via in steps:
+        inside = set(group)
+        assert inside <= present
+        assert via in task.corridors
+        assert not [(y, x) for c, y, x in task.obstructs if c == via and x in inside and y in present and y not in inside]
+        present -= inside
+    return True
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_walls_from_the_generator_empty_by_free_corridors(seed):
+    a = analyze(wall_scene(40, seed, jitter=0.0004), jobs=1)
+    t = task_of(a)
+    assert t.corridors == ("door", "top") and t.reach
+    plan = plan_unloading(t)
+    assert plan.status == "solved" and plan.pddl_valid and sorted(plan.plan) == sorted(t.movable)
+    assert respects_corridors(t, plan.steps)
+    # a block with both corridors held (in the back, under another): both encodings refuse it first, by either corridor
+    names = pddl_names(t.blocks)
+    held = [b for b in t.movable if all(t.blockers.get((b, c)) for c in t.corridors)]
+    assert held
+    for encoding in ("grounded", "lifted"):
+        problem, _, actions_of = _encode_cell(t.with_goal(held[:1]), names, encoding)
+        for c in t.corridors:
+            assert not validate(problem, actions_of([((held[0],), c)]))
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("seed", [0, 1])
+def test_pile_plans_never_take_a_block_through_a_held_corridor(seed):
+    from relscene.physics.pile import pile_scene
+
+    a = analyze(pile_scene(12, seed), jobs=1)
+    for together in (1, 2):
+        t = task_of(a, together=together)
+        plan = plan_unloading(t)
+        assert plan.pddl_valid and respects_corridors(t, plan.steps)
+
+
+def sequences(t, length):
+    """Every sequence of distinct steps (a block or a group by each allowed corridor, and one block by the door) up to length."""
+    units = [(b,) for b in t.movable] + list(t.groups)
+    options = [(u, c) for u in units for c in t.corridors] + [((t.movable[0],), "door")] * ("door" not in t.corridors)
+    for k in range(min(length, len(options)) + 1):
+        yield from itertools.permutations(options, k)
+
+
+@pytest.mark.parametrize("name,together,sets", [("counterweight", 2, 1), ("two-on-one", 2, 1), ("plank-on-three", 2, 2), ("stack", 1, 1)])
+def test_lifted_and_grounded_cell_encodings_accept_the_same_orders(name, together, sets):
+    a = analyze(load_scene(EXAMPLES / f"{name}.yaml"), jobs=1, support_sets=sets)
+    t = task_of(a, together=together)
+    names = pddl_names(t.blocks)
+    lifted, _, lifted_of = _encode_cell(t, names, "lifted")
+    grounded, _, grounded_of = _encode_cell(t, names, "grounded")
+    accepted = 0
+    for seq in sequences(t, 4 if len(t.movable) + len(t.groups) <= 5 else 3):
+        try:
+            g_ok = validate(grounded, grounded_of(seq))
+        except KeyError:  # no grounded action: a corridor the scene does not allow, or a static block in it
+            g_ok = False
+        l_ok = validate(lifted, lifted_of(seq))
+        assert l_ok == g_ok, seq
+        accepted += l_ok
+    assert accepted >= 1  # some sequences reach the goal: the comparison is not only of refusals
+
+
+@pytest.mark.parametrize("name", ["leaning-pair", "counterweight"])
+def test_fig7c_and_the_counterweight_empty_with_together_2_only(name, capsys):
+    scene = str(EXAMPLES / f"{name}.yaml")
+    assert main(["plan", scene, "--json"]) == 3
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["status"] == "no-safe-sequence" and doc["left"]["A"] == {"why": "support-cycle", "with": ["B"]}
+    assert main(["plan", scene, "--json", "--together", "2"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    # A and B hold each other (SUPP both ways): one step lifts both; the counterweight's D goes after them
+    assert doc["steps"][0] == {"remove": ["A", "B"], "via": "top", "together": True}
+    assert doc["pddl_valid"] is True and doc["validated"] is True and doc["checks"] == []
+    assert doc["plan"] == (["A", "B"] if name == "leaning-pair" else ["A", "B", "D"])
+
+
+def test_exported_group_files_solve_on_their_own_and_parse_back(tmp_path):
+    a = analyze(load_scene(EXAMPLES / "counterweight.yaml"), jobs=1)
+    t = task_of(a, together=2)
+    for file_name, text in export_files(a, t).items():
+        (tmp_path / file_name).write_text(text)
+    domain = (tmp_path / "domain.pddl").read_text()
+    assert "(define (domain safe-unloading-together)" in domain and ":action-costs" in domain
+    parsed = PDDLReader().parse_problem(str(tmp_path / "domain.pddl"), str(tmp_path / "problem.pddl"))
+    assert parsed == build_problem(t)
+    outcome = solve(parsed, "fast-downward")
+    assert outcome.status == "solved"
+    names = [a.action.name for a in outcome.actions]
+    assert names.count("remove-together-top") == 1 and validate(parsed, outcome.actions)
+    # the optimal planner minimises the cost: one group step (cost 4 = 3 blocks + 1), then D (cost 1)
+    optimal = solve(parsed, "fast-downward-opt", optimal=True)
+    assert [a.action.name for a in optimal.actions] == ["remove-together-top", "remove-top"]
+
+
+def test_a_scene_without_obstructions_keeps_the_plain_files(tmp_path):
+    a = analyze(load_scene(EXAMPLES / "side-by-side.yaml"), jobs=1)
+    files = export_files(a, task_of(a))
+    assert "(:domain safe-unloading)" in files["problem.pddl"] and "blocks-" not in files["problem.pddl"]
+    assert json.loads(files["relations.json"])["obstructs"] == {"top": []}
+
+
+def test_greedy_order_takes_groups_only_when_no_single_removal_is_allowed():
+    t = task_of(analyze(load_scene(EXAMPLES / "counterweight.yaml"), jobs=1), together=2)
+    steps, refused = cell_order(t, t.movable)
+    assert steps == ((("A", "B"), "top"), (("D",), "top")) and refused == ()
+    # a check refusing the pair: nothing goes, and A, B are reported as refused
+    steps, refused = cell_order(t, t.movable, lambda present, step: isinstance(step, str))
+    assert steps == () and refused == ("A", "B") and flat(steps) == ()

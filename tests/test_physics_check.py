@@ -163,3 +163,30 @@ def test_transfer_worlds_change_friction_or_masses_and_nothing_else():
 def test_transfer_without_an_agreement_run_says_so(tmp_path, capsys):
     assert _transfer().main([str(tmp_path)]) == 2
     assert f"transfer: {tmp_path}/piles.jsonl: no such file" in capsys.readouterr().err
+
+
+def test_a_group_step_is_one_simultaneous_removal_in_the_replay_and_the_check():
+    """Counterweight (Fig. 3): B overhangs D and A holds it down. A alone off tips B; A and B off at once move nothing.
+
+    B's centroid is 0.35 m out, beyond D's edge at 0.2 m: without A it rotates off D (far more than 5 deg in a second).
+    """
+    sc = load_scene(EXAMPLES / "counterweight.yaml")
+    assert "B" in replay(sc, ["A", "B", "D"]).moved
+    together = replay(sc, [("A", "B"), "D"])
+    assert together.moved == () and together.as_dict()["removals"] == 3 and together.as_dict()["removal_steps"] == 2
+    check = PhysicsCheck(sc)
+    everything = frozenset(b.id for b in sc.all_blocks())
+    assert not check(everything, "A") and check.moved_by == {"A": ("B",)}
+    assert check(everything, ("A", "B")) and check(everything - {"A", "B"}, "D")
+
+
+def test_physics_checked_plan_with_group_steps_empties_the_counterweight(capsys):
+    a = analyze(load_scene(EXAMPLES / "counterweight.yaml"), jobs=1)
+    plan, checks = plan_of(a, physics_check=True, together=2)
+    assert plan.status == "solved" and plan.steps == ((("A", "B"), "top"), (("D",), "top"))
+    assert checks.names == ["physics"] and checks.physics.refusals == 0
+    code = main(["validate", str(EXAMPLES / "counterweight.yaml"), "--plan", "--together", "2", "--physics-check", "--json"])
+    doc = json.loads(capsys.readouterr().out)
+    planned = doc["plans"]["paper-physicscheck-together2"]
+    assert code == 0 and planned["status"] == "solved" and planned["moved"] == [] and planned["removals"] == 3
+    assert planned["steps"] == [{"remove": ["A", "B"], "via": "top"}, {"remove": ["D"], "via": "top"}]

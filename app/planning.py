@@ -113,8 +113,14 @@ class RemovalChecks:
         """The checks applied, as the plan JSON's "checks" lists them."""
         return [n for n, c in (("pile", self.pile), ("physics", self.physics)) if c is not None]
 
-    def __call__(self, present, block: str) -> bool:
+    def __call__(self, present, block) -> bool:
         return all(check(present, block) for check in (self.pile, self.physics) if check is not None)
+
+    def partners(self, group) -> tuple[str, ...]:
+        """What the physics check's last trial of group (a tuple of ids) moved: the blocks to take out with it (pddl.cell)."""
+        if self.physics is None:
+            return ()
+        return self.physics.moved_by.get("+".join(group), ())
 
 
 def plan_of(

@@ -116,20 +116,45 @@ def cell_order(task: UnloadingTask, removals, accept=None) -> tuple[tuple[Step, 
             refused.add(b)
         if picked:
             continue
-        for group in task.groups:
-            if not all(b in present and b in removals for b in group) or task.dropped_by_group(group, present):
-                continue
-            via = task.via(group, present)
-            if via is None:
-                continue
-            if accept is None or accept(frozenset(present), group):
-                take(group, via)
-                picked = True
-                break
-            refused.update(group)
-        if not picked:
-            break
+        if _try_groups(task, accept, present, removals, refused, take):
+            continue
+        break
     return tuple(steps), tuple(sorted(refused, key=id_key))
+
+
+def _try_groups(task: UnloadingTask, accept, present, removals, refused, take) -> bool:
+    """Take the first allowed group step accept passes; whether one was taken.
+
+    Tried in order: what a check suggests, a refused block with the blocks its
+    trial moved (accept.partners, the physics check's moved_by), grown by what
+    the group's own trial moves, up to task.together blocks: the group step
+    physics confirms; then task.groups (cycles, sets with their target, SUPP
+    pairs), smallest first.
+    """
+    partners = getattr(accept, "partners", None) if task.together > 1 else None
+    queue = []
+    if partners is not None:
+        for b in sorted(refused, key=task.preferred):
+            queue.append(tuple(sorted({b, *partners((b,))}, key=id_key)))
+    queue += list(task.groups)
+    tried = set()
+    while queue:
+        group = queue.pop(0)
+        if group in tried or len(group) < 2 or len(group) > task.together:
+            continue
+        tried.add(group)
+        if not all(b in present and b in removals for b in group) or task.dropped_by_group(group, present):
+            continue
+        via = task.via(group, present)
+        if via is None:
+            continue
+        if accept is None or accept(frozenset(present), group):
+            take(group, via)
+            return True
+        refused.update(group)
+        if partners is not None:
+            queue.insert(0, tuple(sorted({*group, *partners(group)}, key=id_key)))
+    return False
 
 
 def flat(steps) -> tuple[str, ...]:

@@ -25,6 +25,7 @@ class UnloadingTask:
         reachability (every block reachable, the paper's task)
     obstructs : (corridor, y, x): y lies in the corridor x sweeps (relations.corridors)
     together : blocks a group step may take at once (1: one at a time)
+    extra_groups : group steps a removal check confirmed, added to the relations' groups
     """
 
     name: str
@@ -38,6 +39,7 @@ class UnloadingTask:
     corridors: tuple[str, ...] = ()
     obstructs: tuple[tuple[str, str, str], ...] = ()
     together: int = 1
+    extra_groups: tuple[tuple[str, ...], ...] = ()  # group steps a removal check confirmed (pddl.cell), besides the relations' own
 
     @property
     def movable(self) -> tuple[str, ...]:
@@ -100,6 +102,7 @@ class UnloadingTask:
         for z, x in self.supp:
             if z in movable and x in movable and z != x:
                 found.add(frozenset((z, x)))
+        found |= {frozenset(gr) for gr in self.extra_groups}
         groups = [tuple(sorted(f, key=id_key)) for f in found]
         return tuple(sorted(groups, key=lambda gr: (len(gr), [id_key(b) for b in gr])))
 

@@ -453,7 +453,12 @@ def _plan_cell(task: UnloadingTask, planner, encoding: str, accept) -> Unloading
         if accept is None and set(taken) != set(chosen):
             raise PlannerError(f"planner '{planner}' returned removals no safe order takes: {', '.join(sorted(set(chosen) - set(taken)))}")
         if steps:
-            if set(taken) != set(reachable):
+            extra = tuple(g for g, _ in steps if len(g) > 1 and g not in task.groups)
+            if extra:  # group steps the check suggested and confirmed: validated with their actions
+                from dataclasses import replace
+
+                task = replace(task, extra_groups=extra)
+            if set(taken) != set(reachable) or extra:
                 problem, steps_of, actions_of = _encode_cell(task.with_goal(taken), names, encoding)
             t1 = time.perf_counter()
             valid = validate(problem, actions_of(steps)) and not step_violations(task, steps)

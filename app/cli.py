@@ -371,12 +371,12 @@ def cmd_show(args) -> int:
     if args.graph:
         draw_graph(a, args.output)
     else:
-        order = None
+        steps = None
         if args.plan:
             from relscene.planning import plan_of
 
-            order = plan_of(a, pile_check=args.pile_check, physics_check=args.physics_check, together=args.together)[0].plan
-        draw_scene(a, args.output, order)
+            steps = plan_of(a, pile_check=args.pile_check, physics_check=args.physics_check, together=args.together)[0].steps
+        draw_scene(a, args.output, steps=steps)
     return 0
 
 

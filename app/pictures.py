@@ -39,8 +39,19 @@ def support_depth(a: Analysis) -> dict[str, int]:
     return depth
 
 
-def draw_scene(a: Analysis, path: str, order=None) -> None:
-    """3-D boxes, coloured by support depth, or numbered by unloading order (first removed = 1)."""
+_ARROWS = {"top": "\u2191", "door": "\u2192"}  # the corridor a step takes: lifted up, out through the door
+
+
+def draw_scene(a: Analysis, path: str, order=None, steps=None) -> None:
+    """3-D boxes, coloured by support depth, or numbered by unloading order (first removed = 1).
+
+    steps: the plan's ((blocks, corridor), ...): numbered by step (a group's blocks share
+    a number), each with its corridor's arrow (up: top, right: door).
+    """
+    via = {}
+    if steps is not None:
+        order = [b for g, _ in steps for b in g]
+        via = {b: (k + 1, _ARROWS.get(c, "")) for k, (g, c) in enumerate(steps) for b in g}
     fig = plt.figure(figsize=FIGSIZE, dpi=DPI)
     ax = fig.add_subplot(projection="3d")
     depth = support_depth(a)
@@ -58,6 +69,8 @@ def draw_scene(a: Analysis, path: str, order=None) -> None:
         ax.add_collection3d(Poly3DCollection([V[f] for f in _FACES], facecolor=color, edgecolor="k", linewidth=0.4, alpha=alpha))
         if not b.static:
             label = str(rank.get(b.id, "x")) if order is not None else b.id
+            if b.id in via:
+                label = f"{via[b.id][0]}{via[b.id][1]}"
             ax.text(*b.p_WB, label, fontsize=7, ha="center", va="center", zorder=10)
     corners = np.vstack([b.vertices_W for b in a.scene.blocks])
     lo, hi = corners.min(axis=0), corners.max(axis=0)
@@ -70,7 +83,10 @@ def draw_scene(a: Analysis, path: str, order=None) -> None:
     ax.set_ylabel("y (m)")
     ax.set_zlabel("z (m)")
     if order is not None:
-        ax.set_title(f"{a.scene.name}: unloading order (1 = first removed; x = cannot be removed safely)")
+        ax.set_title(
+            f"{a.scene.name}: unloading order (1 = first removed; x = cannot be removed safely)"
+            + ("\n\u2191 lifted by the top, \u2192 out through the door" if via else "")
+        )
     else:
         ax.set_title(f"{a.scene.name}: colour = support depth (0 .. {top})")
         sm = plt.cm.ScalarMappable(cmap=cmap, norm=plt.Normalize(0, top))

@@ -244,3 +244,21 @@ def test_greedy_order_takes_groups_only_when_no_single_removal_is_allowed():
     # a check refusing the pair: nothing goes, and A, B are reported as refused
     steps, refused = cell_order(t, t.movable, lambda present, step: isinstance(step, str))
     assert steps == () and refused == ("A", "B") and flat(steps) == ()
+
+
+def test_text_output_names_what_the_plan_was_checked_against(capsys):
+    assert main(["plan", str(EXAMPLES / "counterweight.yaml"), "--together", "2"]) == 0
+    out = capsys.readouterr().out.splitlines()
+    assert out[0] == "status: solved (fast-downward; plan valid against the relations; no removal checks)"
+    assert out[2] == "steps: A + B by top; D by top"
+    assert main(["plan", str(EXAMPLES / "stack.yaml"), "--pile-check", "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["checks"] == ["pile"] and doc["pddl_valid"] is True and doc["validated"] is True
+    assert main(["plan", str(EXAMPLES / "stack.yaml"), "--pile-check"]) == 0
+    assert "plan valid against the relations; removal checks: pile)" in capsys.readouterr().out
+
+
+def test_show_plan_draws_the_steps(tmp_path):
+    out = tmp_path / "cw.png"
+    assert main(["show", str(EXAMPLES / "counterweight.yaml"), "--plan", "--together", "2", "-o", str(out), "--jobs", "1"]) == 0
+    assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

@@ -24,7 +24,19 @@ from relscene.relations.errors import PlannerError, RelsceneError, SceneError
 from relscene.relations.loader import Checker, load_scene, parse_yaml, read_text
 from relscene.solvers.supp import MODELS, default_jobs
 
-BATCH_KEYS = ("scenes", "model", "mu_max", "friction_margin", "support_sets", "pile_check", "physics_check", "planner", "encoding", "goal")
+BATCH_KEYS = (
+    "scenes",
+    "model",
+    "mu_max",
+    "friction_margin",
+    "support_sets",
+    "pile_check",
+    "physics_check",
+    "planner",
+    "encoding",
+    "goal",
+    "together",
+)
 COLUMNS = (
     "scene",
     "blocks",
@@ -54,9 +66,11 @@ class BatchOptions:
     friction_margin: float = 0.0
     pile_check: bool = False
     physics_check: bool = False
+    together: int = 1
 
     def as_dict(self) -> dict:
         return {
+            **({"together": self.together} if self.together > 1 else {}),  # absent at 1: earlier outputs stay complete
             "model": self.model,
             "mu_max": self.mu_max,
             "friction_margin": self.friction_margin,
@@ -126,7 +140,12 @@ def read_batch(path: str) -> Batch:
     goal = data.get("goal", [])
     if not isinstance(goal, list) or not all(isinstance(g, (str, int)) and not isinstance(g, bool) for g in goal):
         c.fail("goal", f"expected a list of block ids, got {goal!r}")
-    options = BatchOptions(model, mu_max, planner, tuple(str(g) for g in goal), encoding, support_sets, margin, pile_check, physics_check)
+    together = data.get("together", 1)
+    if not isinstance(together, int) or isinstance(together, bool) or together < 1:
+        c.fail("together", f"expected a whole number >= 1, got {together!r}")
+    options = BatchOptions(
+        model, mu_max, planner, tuple(str(g) for g in goal), encoding, support_sets, margin, pile_check, physics_check, together
+    )
     return _checked(Batch(tuple(scenes), options), path)
 
 
@@ -209,9 +228,11 @@ def process_scene(scene_path: str, out_root: str, options: BatchOptions) -> dict
             support_sets=options.support_sets,
             friction_margin=options.friction_margin,
         )
-        task = task_of(a, options.goal)
+        task = task_of(a, options.goal, options.together)
         files = export_files(a, task)
-        plan, checks = plan_of(a, options.goal, options.planner, options.encoding, options.pile_check, options.physics_check)
+        plan, checks = plan_of(
+            a, options.goal, options.planner, options.encoding, options.pile_check, options.physics_check, options.together
+        )
         plan_doc = {**plan_document(a, plan, checks), "batch": stamp}
     except (RelsceneError, Exception) as exc:  # a bad scene never stops the batch
         kind = "bad-input" if isinstance(exc, SceneError) else "planner-failed" if isinstance(exc, PlannerError) else "error"

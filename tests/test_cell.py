@@ -262,3 +262,13 @@ def test_show_plan_draws_the_steps(tmp_path):
     out = tmp_path / "cw.png"
     assert main(["show", str(EXAMPLES / "counterweight.yaml"), "--plan", "--together", "2", "-o", str(out), "--jobs", "1"]) == 0
     assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_batch_takes_together(tmp_path):
+    from test_batch import one_scene_batch
+
+    out = one_scene_batch(tmp_path, "leaning-pair.yaml", "pair", "together: 2\n")
+    plan = json.loads((out / "plan.json").read_text())
+    assert plan["status"] == "solved" and plan["steps"] == [{"remove": ["A", "B"], "via": "top", "together": True}]
+    assert "(define (domain safe-unloading-together)" in (out / "domain.pddl").read_text()
+    assert one_scene_batch(tmp_path / "bad", "leaning-pair.yaml", "pair", "together: 0\n") is None

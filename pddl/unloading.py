@@ -464,6 +464,7 @@ def _plan_cell(task: UnloadingTask, planner, encoding: str, accept) -> Unloading
             valid = validate(problem, actions_of(steps)) and not step_violations(task, steps)
             times["validate_s"] = time.perf_counter() - t1
     taken = set(flat(steps))
+    need = must_go_first(task, goal)
     left = left_reasons(task, steps, refused)
     missing = [b for b in goal if b not in taken]
     return UnloadingPlan(
@@ -473,10 +474,10 @@ def _plan_cell(task: UnloadingTask, planner, encoding: str, accept) -> Unloading
         optimal=optimal,
         pddl_valid=valid,
         cycles=cycles,
-        blocked=tuple(b for b in task.movable if b not in can_go and b in must_go_first(task, goal)),
+        blocked=tuple(b for b in task.movable if b not in can_go and b in need),
         goal=goal,
         time_s=times,
         refused=refused,
         steps=steps,
-        left=left if missing else {},
+        left={b: r for b, r in left.items() if b in need} if missing else {},
     )

@@ -2,6 +2,7 @@
 
 import itertools
 import json
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -272,3 +273,20 @@ def test_batch_takes_together(tmp_path):
     assert plan["status"] == "solved" and plan["steps"] == [{"remove": ["A", "B"], "via": "top", "together": True}]
     assert "(define (domain safe-unloading-together)" in (out / "domain.pddl").read_text()
     assert one_scene_batch(tmp_path / "bad", "leaning-pair.yaml", "pair", "together: 0\n") is None
+
+
+def test_a_cycle_larger_than_together_is_left_and_said_so():
+    from relscene.pddl.task import UnloadingTask
+
+    # a supports b, b supports c, c supports a: every pair leaves the third without its supporter
+    t = UnloadingTask("t", ("a", "b", "c", "d"), frozenset(), (("a", "b"), ("b", "c"), ("c", "a")), corridors=("top",), together=2)
+    plan = plan_unloading(t)
+    assert plan.status == "no-safe-sequence" and plan.plan == ("d",)
+    assert plan.left == {
+        "a": {"why": "support-cycle", "with": ["b", "c"]},
+        "b": {"why": "support-cycle", "with": ["a", "c"]},
+        "c": {"why": "support-cycle", "with": ["a", "b"]},
+    }
+    # with three at once the cycle goes as one step
+    whole = plan_unloading(replace(t, together=3))
+    assert whole.status == "solved" and (("a", "b", "c"), "top") in whole.steps and whole.pddl_valid

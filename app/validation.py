@@ -147,7 +147,7 @@ def validate_scene(
         naive = top_down_order(scene)
         doc["top_down"] = {"order": list(naive), **replay(scene, naive, th).as_dict()}
         alone = replay(scene, (), th, steps=len(naive)).as_dict()
-        del alone["removals"], alone["removal_steps"]
+        del alone["removals"]
         doc["left_alone"] = {"seconds": len(naive) * th.replay_step_s, **alone}
         times["replay_s"] = round(time.perf_counter() - t3, 4)
     doc["time_s"] = times

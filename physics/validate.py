@@ -176,10 +176,12 @@ class Replay:
         return tuple(b for b in self.steps[k][1] if b in later)
 
     def as_dict(self) -> dict:
+        steps = sum(1 for r, _ in self.steps if r is not None)
+        removals = sum(1 if isinstance(r, str) else len(r) for r, _ in self.steps if r is not None)
         return {
             "moved": list(self.moved),
-            "removals": sum(1 if isinstance(r, str) else len(r) for r, _ in self.steps if r is not None),
-            "removal_steps": sum(1 for r, _ in self.steps if r is not None),
+            **({"removal_steps": steps} if steps != removals else {}),  # only with group steps: other replays unchanged
+            "removals": removals,
             "disturbing": [
                 {
                     "step": k + 1,

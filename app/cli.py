@@ -130,7 +130,7 @@ def cmd_export(args) -> int:
     from relscene.planning import export_files, task_of
 
     a = _analysis(args)
-    files = export_files(a, task_of(a, args.goal or ()))
+    files = export_files(a, task_of(a, args.goal or (), args.together))
     for name, text in files.items():
         write_atomic(os.path.join(args.output, name), text)
     print(f"wrote {', '.join(os.path.join(args.output, n) for n in files)}")
@@ -438,6 +438,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("-o", "--output", required=True, help="output folder")
     p.add_argument("--goal", nargs="+", metavar="ID", help="blocks to remove (default: every movable block)")
     _add_model_options(p)
+    _add_together(p)
     p.set_defaults(func=cmd_export)
 
     p = sub.add_parser("plan", help="a safe unloading sequence from a planner")

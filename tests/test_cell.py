@@ -290,3 +290,11 @@ def test_a_cycle_larger_than_together_is_left_and_said_so():
     # with three at once the cycle goes as one step
     whole = plan_unloading(replace(t, together=3))
     assert whole.status == "solved" and (("a", "b", "c"), "top") in whole.steps and whole.pddl_valid
+
+
+def test_export_with_together_writes_files_that_solve_on_their_own(tmp_path):
+    assert main(["export", str(EXAMPLES / "leaning-pair.yaml"), "-o", str(tmp_path), "--together", "2", "--jobs", "1"]) == 0
+    parsed = PDDLReader().parse_problem(str(tmp_path / "domain.pddl"), str(tmp_path / "problem.pddl"))
+    outcome = solve(parsed, "fast-downward")
+    # the pair leans on each other: the only plan is the one group step, lifted by the top
+    assert outcome.status == "solved" and [str(a) for a in outcome.actions] == ["remove-together-top(u-1)"]

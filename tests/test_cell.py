@@ -298,3 +298,18 @@ def test_export_with_together_writes_files_that_solve_on_their_own(tmp_path):
     outcome = solve(parsed, "fast-downward")
     # the pair leans on each other: the only plan is the one group step, lifted by the top
     assert outcome.status == "solved" and [str(a) for a in outcome.actions] == ["remove-together-top(u-1)"]
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_obstructs_does_not_depend_on_where_the_wall_stands_or_the_order_of_its_blocks(seed):
+    """A jittered wall turned 90 deg about z (door +x becomes +y), moved, its blocks shuffled: the same OBSTRUCTS pairs."""
+    wall = wall_scene(30, seed, jitter=0.0004)
+    rng = np.random.default_rng(seed)
+    R = rpy_to_matrix([0.0, 0.0, np.pi / 2])
+    shift = np.array([*rng.uniform(-5, 5, 2), 0.0])
+    from relscene.relations.scene import Block
+
+    moved = [Block(b.id, b.size, R @ b.R_WB, R @ b.p_WB + shift, b.static) for b in wall.blocks]
+    order = rng.permutation(len(moved))
+    turned = replace(wall, blocks=tuple(moved[i] for i in order), open_side="+y")
+    assert all_obstructs(turned) == all_obstructs(wall)

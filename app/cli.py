@@ -65,9 +65,15 @@ def _plan_variant(text: str) -> str:
         variant = PlanVariant.parse(text)
     except ValueError:
         variant = None
-    if variant is None or variant.model not in MODELS or variant.support_sets < 1 or not friction_margin_ok(variant.friction_margin):
+    if (
+        variant is None
+        or variant.model not in MODELS
+        or variant.support_sets < 1
+        or variant.together < 1
+        or not friction_margin_ok(variant.friction_margin)
+    ):
         raise argparse.ArgumentTypeError(
-            f"expected model[-setsK][-marginM][-pilecheck][-physicscheck] with model one of {', '.join(MODELS)}, got {text!r}"
+            f"expected model[-setsK][-marginM][-pilecheck][-physicscheck][-togetherK] with model one of {', '.join(MODELS)}, got {text!r}"
         )
     return variant.label
 
@@ -158,7 +164,7 @@ def cmd_export(args) -> int:
 
     check_output_folder(args.output)
     a = _analysis(args)
-    files = export_files(a, task_of(a, args.goal or ()))
+    files = export_files(a, task_of(a, args.goal or (), args.together))
     make_folder(args.output)
     for name, text in files.items():
         write_atomic(os.path.join(args.output, name), text)
@@ -193,6 +199,43 @@ def _add_checks(p: argparse.ArgumentParser) -> None:
     )
 
 
+def _add_together(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--together",
+        type=_positive_int,
+        default=1,
+        metavar="K",
+        help="allow a step that takes up to K blocks at once (a support cycle, a support set with its target, "
+        "a block with one it supports), reachable and with nothing outside it depending on them "
+        "(default 1: one at a time, as the paper)",
+    )
+
+
+def _plan_text(plan, checks) -> list[str]:
+    """The plan's first lines: status, what it was checked against, its steps with their corridors."""
+    named = checks.names
+    valid = "plan valid against the relations" if plan.pddl_valid else "plan NOT valid against the relations"
+    lines = [
+        f"status: {plan.status} ({plan.planner or 'no planner needed'}; {valid}"
+        + (f"; removal checks: {', '.join(named)})" if named else "; no removal checks)")
+    ]
+    lines.append("safe unloading order (first removed first): " + (", ".join(plan.plan) or "nothing to remove"))
+    if any(len(g) > 1 or via == "door" for g, via in plan.steps):  # by the top, one at a time: the order says it all
+        lines.append("steps: " + "; ".join(f"{' + '.join(g)} by {via}" for g, via in plan.steps))
+    return lines
+
+
+def _left_text(left: dict) -> str:
+    why = {
+        "refused": "refused by the removal checks",
+        "support-cycle": "support cycle with {}, larger than --together",
+        "supports": "holds {}, left behind",
+        "support-set": "last of a support set of {}",
+        "corridor": "every corridor blocked by {}",
+    }
+    return "left: " + "; ".join(f"{b}: {why[r['why']].format(', '.join(r.get('with', ())))}" for b, r in left.items())
+
+
 def cmd_plan(args) -> int:
     from relscene.planning import plan_document, plan_of
     from relscene.report import dumps
@@ -200,16 +243,12 @@ def cmd_plan(args) -> int:
     if args.output:
         check_output_file(args.output)
     a = _analysis(args)
-    plan, checks = plan_of(a, args.goal or (), args.planner, args.encoding, progress=sys.stderr.isatty())
+    plan, checks = plan_of(a, args.goal or (), args.planner, args.encoding, together=args.together, progress=sys.stderr.isatty())
     doc = plan_document(a, plan, checks)
     if args.json:
         text = dumps(doc)
     else:
-        lines = [
-            f"profile {a.profile}: {a.settings.describe()}",
-            f"status: {plan.status} ({plan.planner or 'no planner needed'}, validated: {str(plan.validated).lower()})",
-        ]
-        lines.append("safe unloading order (first removed first): " + (", ".join(plan.plan) or "nothing to remove"))
+        lines = [f"profile {a.profile}: {a.settings.describe()}", *_plan_text(plan, checks)]
         if plan.status != "solved":
             if plan.cycles:  # with support sets, blocks can also hold each other without a cycle
                 lines.append("support cycles: " + "; ".join(" <-> ".join(c) for c in plan.cycles))
@@ -217,6 +256,8 @@ def cmd_plan(args) -> int:
                 lines.append("cannot be removed safely: " + ", ".join(plan.blocked))
             if plan.refused:
                 lines.append("refused by the removal checks: " + ", ".join(plan.refused))
+            if plan.left:
+                lines.append(_left_text(plan.left))
         if checks.pile is not None:
             pile = checks.pile
             lines.append(
@@ -383,7 +424,9 @@ def cmd_validate(args) -> int:
         pile_check=args.pile_check,
         physics_check=args.physics_check,
     )
-    variant = PlanVariant(settings.model, settings.support_sets, settings.friction_margin, settings.pile_check, settings.physics_check)
+    variant = PlanVariant(
+        settings.model, settings.support_sets, settings.friction_margin, settings.pile_check, settings.physics_check, args.together
+    )
     doc = validate_scene(
         scene,
         plan=args.plan,
@@ -460,12 +503,12 @@ def cmd_show(args) -> int:
     if args.graph:
         draw_graph(a, args.output)
     else:
-        order = None
+        steps = None
         if args.plan:
             from relscene.planning import plan_of
 
-            order = plan_of(a)[0].plan
-        draw_scene(a, args.output, order)
+            steps = plan_of(a, together=args.together)[0].steps
+        draw_scene(a, args.output, steps=steps)
     print(f"wrote {args.output}")
     return 0
 
@@ -479,7 +522,7 @@ def _show_html(args) -> int:
     if args.plan:
         from relscene.planning import plan_document, plan_of
 
-        plan, checks = plan_of(a)  # the checks of the profile, or of --pile-check / --physics-check
+        plan, checks = plan_of(a, together=args.together)  # the checks of the profile, or of --pile-check / --physics-check
         plan_doc = plan_document(a, plan, checks)
     _emit(page(a, plan_doc, profile=a.profile), args.html)
     print(f"wrote {args.html}")
@@ -550,6 +593,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("-o", "--output", required=True, help="output folder")
     p.add_argument("--goal", nargs="+", metavar="ID", help="blocks to remove (default: every movable block)")
     _add_model_options(p)
+    _add_together(p)
     p.set_defaults(func=cmd_export)
 
     p = sub.add_parser("plan", help="a safe unloading sequence from a planner")
@@ -571,6 +615,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("-o", "--output", help="write to this file instead of standard output (default: standard output)")
     _add_model_options(p)
     _add_checks(p)
+    _add_together(p)
     p.set_defaults(func=cmd_plan)
 
     from relscene.batch import BATCH_KEYS
@@ -648,6 +693,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_support_sets(p)
     _add_friction_margin(p)
     _add_checks(p)
+    _add_together(p)
     p.add_argument("--json", action="store_true", help="print the validation JSON document (default: text)")
     p.add_argument("--mu-max", type=_positive_float, help="friction in the analysis and the simulation (default: the scene's mu_max)")
     p.add_argument("--jobs", type=_positive_int, default=1, help="worker processes for the simulations (default: 1)")
@@ -656,7 +702,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("show", help="a picture of the scene (3-D) or of its relation graph")
     p.add_argument("scene", help="scene file (YAML)")
-    p.add_argument("-o", "--output", help="picture file (.png, .svg or .pdf)")
+    p.add_argument("-o", "--output", help="picture file (.png, .svg or .pdf) (default: none; give -o or --html)")
     p.add_argument(
         "--html",
         metavar="PAGE",
@@ -667,6 +713,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--graph", action="store_true", help="draw the ACT/SUPP relation graph instead")
     _add_model_options(p)
     _add_checks(p)
+    _add_together(p)
     p.set_defaults(func=cmd_show)
 
     p = sub.add_parser("bench", help="benchmarks: contacts, supp, plan; fig6 and agreement (MuJoCo piles)")
@@ -694,7 +741,7 @@ def build_parser() -> argparse.ArgumentParser:
         type=_plan_variant,
         nargs="+",
         metavar="LABEL",
-        help="agreement: the plans to replay, as model[-setsK][-marginM][-pilecheck][-physicscheck] "
+        help="agreement: the plans to replay, as model[-setsK][-marginM][-pilecheck][-physicscheck][-togetherK] "
         "(default: paper, elastic, elastic-sets3, elastic-sets3-margin0.3, elastic-sets3-margin0.3-pilecheck)",
     )
     p.add_argument("-o", "--output", help="output file; fig6 and agreement: output folder (default: standard output; fig6, agreement)")

@@ -75,12 +75,20 @@ def view_W(elev: float, azim: float) -> np.ndarray:
     return np.array([np.cos(e) * np.cos(z), np.cos(e) * np.sin(z), np.sin(e)])
 
 
-def draw_scene(a: Analysis, path: str, order=None) -> None:
+_ARROWS = {"top": "\u2191", "door": "\u2192"}  # the corridor a step takes: lifted up, out through the door
+
+
+def draw_scene(a: Analysis, path: str, order=None, steps=None) -> None:
     """3-D boxes coloured by support depth (an integer legend), labelled by id, or by unloading step ("#1" first removed).
 
-    Labels sit on a face the viewer sees; a block hidden behind others is labelled
-    in a column beside the scene with a leader line to it. 800 x 600 pixels.
+    steps: the plan's ((blocks, corridor), ...): labelled by step (a group's blocks share a number), each with its
+    corridor's arrow (up: top, right: door). Labels sit on a face the viewer sees; a block hidden behind others is
+    labelled in a column beside the scene with a leader line to it. 800 x 600 pixels.
     """
+    via = {}
+    if steps is not None:
+        order = [b for g, _ in steps for b in g]
+        via = {b: (k + 1, _ARROWS.get(c, "")) for k, (g, c) in enumerate(steps) for b in g}
     fig = plt.figure(figsize=FIGSIZE, dpi=DPI)
     ax = fig.add_axes((0.08, 0.0, 0.74, 0.88), projection="3d", computed_zorder=True)
     ax.set_proj_type("ortho")
@@ -115,6 +123,7 @@ def draw_scene(a: Analysis, path: str, order=None) -> None:
     ax.tick_params(labelsize=8)
 
     labels = {b: (f"#{rank[b]}" if b in rank else "left") if order is not None else b for b in a.scene.movable_ids}
+    labels.update({b: f"#{k}{arrow}" for b, (k, arrow) in via.items()})
     many = len(labels) > 30
     size = 8 if many else 10
     anchors = label_anchors(a.scene, view_W(ELEV, AZIM))
@@ -154,7 +163,7 @@ def draw_scene(a: Analysis, path: str, order=None) -> None:
     fig.legend(handles=handles, loc="upper right", bbox_to_anchor=(0.995, 0.935), fontsize=9, frameon=False,
                ncol=1 if len(handles) <= 6 else 2)  # fmt: skip
     if order is not None:
-        title = f"{a.scene.name}: unloading order (#1 = first removed)"
+        title = f"{a.scene.name}: unloading order (#1 = first removed" + ("; \u2191 by the top, \u2192 through the door)" if via else ")")
     else:
         title = f"{a.scene.name}: colour = support depth, label = block id"
     fig.suptitle(title, x=0.01, y=0.985, ha="left", va="top", fontsize=12)

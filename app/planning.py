@@ -39,8 +39,14 @@ def removal_preference(a: Analysis) -> dict:
     return prefs
 
 
-def task_of(a: Analysis, goal=()) -> UnloadingTask:
-    """The unloading task of an analysis; goal ids are checked against the scene (SceneError)."""
+def task_of(a: Analysis, goal=(), together: int = 1, reach: bool = True) -> UnloadingTask:
+    """The unloading task of an analysis, with its corridors (relations.corridors); goal ids are checked against the scene (SceneError).
+
+    together: blocks a group step may take at once (1: one at a time);
+    reach: False leaves corridors out (the paper's task: every block reachable).
+    """
+    from relscene.relations.corridors import all_obstructs, corridors_of
+
     ids = [b.id for b in a.scene.all_blocks()]
     static = a.scene.static_ids
     for g in goal:
@@ -51,8 +57,19 @@ def task_of(a: Analysis, goal=()) -> UnloadingTask:
     # a marginal stay (solvers.tolerances: the target stays only by the tolerance) counts as a support: the doubt is against removal
     supp = tuple(sorted(set(a.supp.supp) | set(a.supp.marginal), key=lambda p: (id_key(p[0]), id_key(p[1])))) if a.supp else ()
     sets = a.supp.sets if a.supp else ()
+    obstructs = tuple((c, y, x) for c, pairs in all_obstructs(a.scene).items() for y, x in pairs) if reach else ()
     return UnloadingTask(
-        a.scene.name, tuple(ids), static, tuple(supp), tuple(a.act), tuple(dict.fromkeys(goal)), removal_preference(a), tuple(sets)
+        a.scene.name,
+        tuple(ids),
+        static,
+        tuple(supp),
+        tuple(a.act),
+        tuple(dict.fromkeys(goal)),
+        removal_preference(a),
+        tuple(sets),
+        corridors=corridors_of(a.scene) if reach else (),
+        obstructs=obstructs,
+        together=together,
     )
 
 
@@ -96,8 +113,19 @@ class RemovalChecks:
     def __bool__(self) -> bool:
         return self.pile is not None or self.physics is not None
 
-    def __call__(self, present, block: str) -> bool:
+    @property
+    def names(self) -> list[str]:
+        """The checks applied, as the plan JSON's "checks" lists them."""
+        return [n for n, c in (("pile", self.pile), ("physics", self.physics)) if c is not None]
+
+    def __call__(self, present, block) -> bool:
         return all(check(present, block) for check in (self.pile, self.physics) if check is not None)
+
+    def partners(self, group) -> tuple[str, ...]:
+        """What the physics check's last trial of group (a tuple of ids) moved: the blocks to take out with it (pddl.cell)."""
+        if self.physics is None:
+            return ()
+        return self.physics.moved_by.get("+".join(group), ())
 
 
 def plan_of(
@@ -107,13 +135,14 @@ def plan_of(
     encoding: str = "grounded",
     pile_check: bool | None = None,
     physics_check: bool | None = None,
+    together: int = 1,
     reuse=None,
     progress: bool = False,
 ) -> tuple:
     """(the unloading plan of an analysis, its RemovalChecks); a check left None is the analysis's setting (its profile's).
 
-    reuse: see pddl.unloading.plan_unloading. progress: with removal checks, a bar on stderr over the removals they let
-    through (relscene.progress).
+    together: blocks a group step may take at once. reuse: see pddl.unloading.plan_unloading. progress: with removal
+    checks, a bar on stderr over the removals they let through (relscene.progress).
     """
     from dataclasses import replace
 
@@ -122,7 +151,7 @@ def plan_of(
     pile_check = a.settings.pile_check if pile_check is None else pile_check
     physics_check = a.settings.physics_check if physics_check is None else physics_check
 
-    task = task_of(a, goal)
+    task = task_of(a, goal, together)
     checks, times = RemovalChecks(), {}
     if pile_check:
         t0 = time.perf_counter()
@@ -169,11 +198,16 @@ def plan_document(a: Analysis, plan, checks: RemovalChecks | None = None) -> dic
         "goal": list(plan.goal),
         "planner": plan.planner,
         "optimal": plan.optimal,
-        "validated": plan.validated,
+        "pddl_valid": plan.pddl_valid,
+        "validated": plan.pddl_valid,  # deprecated alias of pddl_valid, kept one release
+        "checks": checks.names,
+        "steps": [{"remove": list(g), "via": via, **({"together": True} if len(g) > 1 else {})} for g, via in plan.steps],
     }
     if plan.status != "solved":
         doc["blocked"] = list(plan.blocked)
         doc["cycles"] = [list(c) for c in plan.cycles]
+        if plan.left:
+            doc["left"] = {b: plan.left[b] for b in sorted(plan.left, key=id_key)}
     if checks:
         doc["refused"] = list(plan.refused)
     if checks.pile is not None:
@@ -201,7 +235,7 @@ def export_files(a: Analysis, task: UnloadingTask) -> dict[str, str]:
     from relscene.report import dumps
 
     return {
-        "domain.pddl": print_domain(bool(task.sets)),
+        "domain.pddl": print_domain(task=task),
         "problem.pddl": print_problem(task, names_of(task)),
         "relations.json": dumps(relations_document(a, task)),
     }

@@ -112,6 +112,8 @@ BAD = [
     (blocks(BLOCK, "{id: F, size: [0.4, 0.4, 0.4], position: [0, 0, 2]}"), r": blocks\[1\]: block 'F' touches nothing"),
     ("name: [a, b]\n" + blocks(BLOCK), r": name: expected a string, got \['a', 'b'\]"),
     ("open_side: front\n" + blocks(BLOCK), r": open_side: expected one of \+x, -x, \+y, -y, got 'front'"),
+    ("access: [side]\n" + blocks(BLOCK), r": access: expected a non-empty list of distinct corridors from door, top, got \['side'\]"),
+    ("access: [door]\n" + blocks(BLOCK), r": access: the door corridor needs the scene's open_side"),
     # units (relations/units.py): millimetres and degrees by mistake
     (
         blocks("{id: A, size: [400, 400, 400], position: [0, 0, 0.2]}"),

@@ -44,7 +44,7 @@ SEARCH_UNSOLVABLE, TRANSLATE_UNSOLVABLE = 12, 11  # Fast Downward driver exit co
 
 
 def grounded_text(task: UnloadingTask, names: dict[str, str]) -> tuple[str, str]:
-    """(domain, problem) PDDL text of the grounded task, with goal task.goal_blocks.
+    """(domain, problem) PDDL text of the grounded task, with goal task.goal_blocks (no group steps: task.groups empty).
 
     Atoms are nullary: ``(present-N)``, ``(removed-N)`` for PDDL name N of
     each movable block; action ``remove_N`` needs ``present-N`` and, per block
@@ -62,10 +62,16 @@ def grounded_text(task: UnloadingTask, names: dict[str, str]) -> tuple[str, str]
                 pre.append("(or " + " ".join([f"(removed-{names[x]})", *(f"(present-{names[w]})" for w in others)]) + ")")
             else:
                 pre.append(f"(removed-{names[x]})")
-        actions.append(
-            f" (:action remove_{n}\n  :parameters ()\n  :precondition (and {' '.join(pre)})\n"
-            f"  :effect (and (not (present-{n})) (removed-{n})))\n"
-        )
+        # with corridors (task.reach), one action per corridor: every block in it removed first; a static one closes it
+        ways = [(f"remove_{n}", ())]
+        if task.reach:
+            ways = [(f"remove_{n}_{c}", task.blockers.get((b, c), ())) for c in task.corridors]
+            ways = [(a, ys) for a, ys in ways if not any(y in task.static for y in ys)]
+        for action, ys in ways:
+            cond = " ".join([*pre, *(f"(removed-{names[y]})" for y in ys)])
+            actions.append(
+                f" (:action {action}\n  :parameters ()\n  :precondition (and {cond})\n  :effect (and (not (present-{n})) (removed-{n})))\n"
+            )
     requirements = ":strips :disjunctive-preconditions" if task.sets else ":strips"
     domain = (
         f"(define (domain safe-unloading-grounded)\n (:requirements {requirements})\n (:predicates {' '.join(preds)})\n"
@@ -84,6 +90,7 @@ def solve_grounded(task: UnloadingTask, names: dict[str, str], planner: str) -> 
         raise ValueError(f"no direct Fast Downward configuration for {planner!r}")
     driver = importlib.resources.files("up_fast_downward").joinpath("downward/fast-downward.py")
     by_action = {f"remove_{names[b]}": b for b in task.movable}
+    by_action.update({f"remove_{names[b]}_{c}": b for b in task.movable for c in task.corridors})
     t0 = time.perf_counter()
     with tempfile.TemporaryDirectory(prefix="relscene-planner-") as tmp, importlib.resources.as_file(driver) as path:
         domain, problem = grounded_text(task, names)

@@ -372,7 +372,7 @@ def plan_unloading(task: UnloadingTask, planner: str | None = None, encoding: st
     if encoding not in ENCODINGS:
         raise ValueError(f"unknown encoding {encoding!r}")
     if task.reach or task.groups:
-        return _plan_cell(task, planner, encoding, accept)
+        return _plan_cell(task, planner, encoding, accept, reuse)
     explicit = bool(task.goal)
     planner = planner or (DEFAULT_OPTIMAL_PLANNER if explicit else DEFAULT_PLANNER)
     times = {}
@@ -488,7 +488,7 @@ def _encode_cell(task: UnloadingTask, names: dict[str, str], encoding: str):
     return problem, steps_of, actions_of
 
 
-def _plan_cell(task: UnloadingTask, planner, encoding: str, accept) -> UnloadingPlan:
+def _plan_cell(task: UnloadingTask, planner, encoding: str, accept, reuse=None) -> UnloadingPlan:
     """plan_unloading with corridors or group steps (pddl.cell): steps through a free corridor, groups where allowed.
 
     What can go at all is what cell_order takes without a check (all any order
@@ -509,14 +509,28 @@ def _plan_cell(task: UnloadingTask, planner, encoding: str, accept) -> Unloading
     names = pddl_names(task.blocks)
     steps: tuple = ()
     optimal, valid, refused = False, True, ()
+    chosen: tuple[str, ...] = ()
+    called = False
     if reachable:
-        problem, steps_of, actions_of = _encode_cell(task.with_goal(reachable), names, encoding)
-        outcome = solve(problem, planner, optimal=explicit)
-        times["planner_s"] = outcome.time_s
-        if outcome.status != "solved":
-            raise PlannerError(f"planner '{planner}' found no plan for blocks that an order can take (a bug)")
-        optimal = outcome.optimal
-        chosen = flat(steps_of(outcome.actions))
+        problem = None
+        direct = planner in DIRECT_ENGINES and encoding == "grounded" and not task.groups
+        if reuse is not None and not explicit and not task.sets and not task.groups and set(reuse) & set(task.blocks) == set(reachable):
+            chosen = reachable  # as in plan_unloading: without sets or groups every full plan removes exactly these
+        elif direct:  # relscene's own grounded text, one action per block and corridor (pddl.fastdownward)
+            from relscene.pddl.fastdownward import solve_grounded
+
+            status, chosen, times["planner_s"] = solve_grounded(task.with_goal(reachable), names, planner)
+            called, optimal = True, planner == "fast-downward-opt"
+            if status != "solved":
+                raise PlannerError(f"planner '{planner}' found no plan for blocks that an order can take (a bug)")
+        else:
+            problem, steps_of, actions_of = _encode_cell(task.with_goal(reachable), names, encoding)
+            outcome = solve(problem, planner, optimal=explicit)
+            times["planner_s"] = outcome.time_s
+            if outcome.status != "solved":
+                raise PlannerError(f"planner '{planner}' found no plan for blocks that an order can take (a bug)")
+            optimal, called = outcome.optimal, True
+            chosen = flat(steps_of(outcome.actions))
         t1 = time.perf_counter()
         steps, refused = cell_order(task, chosen, accept)
         if accept is not None:
@@ -530,10 +544,12 @@ def _plan_cell(task: UnloadingTask, planner, encoding: str, accept) -> Unloading
                 from dataclasses import replace
 
                 task = replace(task, extra_groups=extra)
-            if set(taken) != set(reachable) or extra:
-                problem, steps_of, actions_of = _encode_cell(task.with_goal(taken), names, encoding)
             t1 = time.perf_counter()
-            valid = validate(problem, actions_of(steps)) and not step_violations(task, steps)
+            valid = not step_violations(task, steps)  # linear; unified-planning's validator too, up to UP_VALIDATION_MAX steps
+            if valid and len(steps) <= UP_VALIDATION_MAX:
+                if problem is None or set(taken) != set(reachable) or extra:
+                    problem, steps_of, actions_of = _encode_cell(task.with_goal(taken), names, encoding)
+                valid = validate(problem, actions_of(steps))
             times["validate_s"] = time.perf_counter() - t1
     taken = set(flat(steps))
     need = must_go_first(task, goal)
@@ -552,4 +568,6 @@ def _plan_cell(task: UnloadingTask, planner, encoding: str, accept) -> Unloading
         refused=refused,
         steps=steps,
         left={b: r for b, r in left.items() if b in need} if missing else {},
+        chosen=tuple(sorted(chosen, key=id_key)),
+        planner_called=called,
     )

@@ -314,3 +314,21 @@ def test_obstructs_does_not_depend_on_where_the_wall_stands_or_the_order_of_its_
     order = rng.permutation(len(moved))
     turned = replace(wall, blocks=tuple(moved[i] for i in order), open_side="+y")
     assert all_obstructs(turned) == all_obstructs(wall)
+
+
+def test_the_direct_planner_path_takes_the_corridors_as_unified_planning_does():
+    """Fast Downward on relscene's own grounded text (one action per block and corridor) gives an order that
+    unified-planning's validator accepts on the corridor encoding, and the same blocks as the planner through it."""
+    from relscene.pddl.names import pddl_names
+    from relscene.pddl.unloading import _encode_cell, plan_unloading, validate
+    from relscene.planning import task_of
+    from relscene.wall import wall_scene
+
+    a = analyze(wall_scene(30, 2), jobs=1)
+    t = task_of(a)
+    assert t.reach  # generated walls have their door at +x: the back row is behind the front one
+    direct = plan_unloading(t, "fast-downward")
+    through_up = plan_unloading(t, "pyperplan")
+    assert direct.planner_called and set(direct.plan) == set(through_up.plan) == set(t.movable)
+    problem, _, actions_of = _encode_cell(t, pddl_names(t.blocks), "grounded")
+    assert validate(problem, actions_of(direct.steps))

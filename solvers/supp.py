@@ -41,6 +41,7 @@ from dataclasses import dataclass
 
 from relscene.relations.scene import id_key
 from relscene.solvers.conic import RESIDUAL_TOL, ConicProgram, Status, coherent_friction, residual
+from relscene.solvers.geometry import GeometryTarget
 from relscene.solvers.problem import TargetProblem
 
 MODELS = ("paper", "cone", "elastic")
@@ -54,7 +55,7 @@ class Decision:
     target: str
     supp: bool | None
     model: str
-    decided_by: str  # "certificate" | "ipopt" | "elastic" | "unknown"
+    decided_by: str  # "geometry" | "certificate" | "ipopt" | "elastic" | "unknown"
     detail: str
 
 
@@ -65,6 +66,8 @@ class TargetOutcome:
     decisions: tuple[Decision, ...]
     ipopt_solves: int
     sets: tuple[tuple[str, ...], ...] = ()  # minimal support sets of two or more neighbours
+    solves: int = 0  # convex (or elastic) programs solved
+    geometry: int = 0  # questions answered by solvers.geometry's rules, without a program
 
 
 @dataclass(frozen=True)
@@ -74,18 +77,32 @@ class SuppResult:
     decisions: tuple[Decision, ...]
     ipopt_solves: int
     sets: tuple[tuple[tuple[str, ...], str], ...] = ()  # (supporters, target): removing all of them drops the target
+    solves: int = 0  # convex (or elastic) programs solved, over all targets
+    geometry: int = 0  # questions answered by geometry alone (solvers.geometry)
 
 
 class _PaperTarget:
-    """The paper model for one target: relaxation first, Ipopt (built lazily) where needed."""
+    """The paper model for one target: geometry first, then the relaxation, Ipopt (built lazily) where needed."""
 
     def __init__(self, problem: TargetProblem, mu_max: float):
         self.problem, self.mu_max = problem, mu_max
-        self.relaxation = ConicProgram(problem, "relaxation", mu_max)
+        self.geometry = GeometryTarget(problem, mu_max, "relaxation")
+        self._relaxation = None
         self.program = None
-        self.ipopt_solves = 0
+        self.ipopt_solves = self.solves = self.geometry_decisions = 0
+
+    @property
+    def relaxation(self) -> ConicProgram:
+        if self._relaxation is None:
+            self._relaxation = ConicProgram(self.problem, "relaxation", self.mu_max)
+        return self._relaxation
 
     def feasible(self, removed: frozenset[str]) -> tuple[bool | None, str, str]:
+        ok, why = self.geometry.decide(removed)
+        if ok is not None:
+            self.geometry_decisions += 1
+            return ok, "geometry", why
+        self.solves += 1
         rel = self.relaxation.solve(removed)
         if rel.status == Status.INFEASIBLE:
             return False, "certificate", f"convex relaxation infeasible ({rel.solver_status})"
@@ -109,10 +126,25 @@ class _PaperTarget:
 class _ProgramTarget:
     """A model answered by one program per removal: the cone SOCP (exact) or the elastic solve (local)."""
 
-    def __init__(self, program, label: str, decided_by: str):
-        self.program, self.label, self.decided_by = program, label, decided_by
+    def __init__(self, make_program, label: str, decided_by: str, geometry: GeometryTarget | None = None):
+        self.make_program, self.label, self.decided_by, self.geometry = make_program, label, decided_by, geometry
+        self._program = None
+        self.solves = self.geometry_decisions = 0
+
+    @property
+    def program(self):
+        """The program, built at its first solve (geometry answers most targets without it)."""
+        if self._program is None:
+            self._program = self.make_program()
+        return self._program
 
     def feasible(self, removed: frozenset[str]) -> tuple[bool | None, str, str]:
+        if self.geometry is not None:
+            ok, why = self.geometry.decide(removed)
+            if ok is not None:
+                self.geometry_decisions += 1
+                return ok, "geometry", why
+        self.solves += 1
         res = self.program.solve(removed)
         if res.status == Status.UNKNOWN:
             return None, "unknown", f"{self.label}: {res.solver_status}"
@@ -124,11 +156,13 @@ def _model_target(model: str, problem: TargetProblem, mu_max: float):
     if model == "paper":
         return _PaperTarget(problem, mu_max)
     if model == "cone":
-        return _ProgramTarget(ConicProgram(problem, "cone", mu_max), "cone SOCP", "certificate")
+        return _ProgramTarget(
+            lambda: ConicProgram(problem, "cone", mu_max), "cone SOCP", "certificate", GeometryTarget(problem, mu_max, "cone")
+        )
     if model == "elastic":
         from relscene.solvers.elastic import ElasticProgram
 
-        return _ProgramTarget(ElasticProgram(problem, mu_max), "elastic", "elastic")
+        return _ProgramTarget(lambda: ElasticProgram(problem, mu_max), "elastic", "elastic")
     raise ValueError(f"unknown model {model!r}")
 
 
@@ -176,7 +210,16 @@ def decide_target(problem: TargetProblem, model: str, mu_max: float, max_set: in
             decisions.append(Decision(z, problem.target, None if ok is None else not ok, used, how, detail))
         if max_set > 1:
             sets = support_sets(target, problem.removable, {d.supporter for d in decisions if d.supp}, max_set)
-    return TargetOutcome(problem.target, inconsistent, tuple(decisions), getattr(primary, "ipopt_solves", 0), sets)
+    answered = {id(primary): primary, id(target): target}.values()
+    return TargetOutcome(
+        problem.target,
+        inconsistent,
+        tuple(decisions),
+        getattr(primary, "ipopt_solves", 0),
+        sets,
+        sum(t.solves for t in answered),
+        sum(t.geometry_decisions for t in answered),
+    )
 
 
 def _decide_chunk(args):
@@ -214,4 +257,12 @@ def decide_supp(problems, model: str = "paper", mu_max: float = 0.5, jobs: int |
             key=lambda t: ([id_key(z) for z in t[0]], id_key(t[1])),
         )
     )
-    return SuppResult(supp, inconsistent, tuple(decisions), sum(o.ipopt_solves for o in outcomes), sets)
+    return SuppResult(
+        supp,
+        inconsistent,
+        tuple(decisions),
+        sum(o.ipopt_solves for o in outcomes),
+        sets,
+        sum(o.solves for o in outcomes),
+        sum(o.geometry for o in outcomes),
+    )

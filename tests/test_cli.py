@@ -43,7 +43,7 @@ def test_analyze_json_document(capsys):
     assert sorted(map(tuple, ab["points"])) == [(-0.15, -0.2, 0.5), (-0.15, 0.2, 0.5), (0.15, -0.2, 0.5), (0.15, 0.2, 0.5)]
     assert ab["overlap"] == [0.0] * 4 and doc["compliance"] is None
     assert set(doc["timing"]) == {"contacts_s", "act_s", "supp_s"}
-    assert all(d["decided_by"] in ("certificate", "ipopt", "unknown") for d in doc["supp_detail"])
+    assert all(d["decided_by"] in ("geometry", "certificate", "ipopt", "unknown") for d in doc["supp_detail"])
 
 
 def test_friction_margin_option(capsys):

@@ -40,7 +40,7 @@ def test_example_supp_sets(name, model):
     a = analyze(load_scene(EXAMPLES / f"{name}.yaml"), model=model, jobs=1)
     assert set(a.supp.supp) == EXPECTED[name]
     assert all(d.supp is not None for d in a.supp.decisions)
-    assert {d.decided_by for d in a.supp.decisions} <= {"certificate", "ipopt", "elastic", "unknown"}
+    assert {d.decided_by for d in a.supp.decisions} <= {"geometry", "certificate", "ipopt", "elastic", "unknown"}
 
 
 def test_stack_every_act_has_its_supp():

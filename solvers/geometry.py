@@ -1,0 +1,141 @@
+"""Exact geometric decisions of a target's equilibrium, before any solver (paper III-C).
+
+Two rules decide most SUPP questions of a wall or container without an
+equilibrium program; each carries its certificate, and where neither applies
+the solvers decide as before. Both hold for the paper's program, its convex
+relaxation and the cone model (solvers.conic), whose force sets per point are:
+
+* Coulomb point (case (a) in the paper model and relaxation, every point in the
+  cone model): n fn + t, fn >= 0, |t| <= mu fn; one friction direction per
+  group in the paper's program.
+* case (b), the paper model and relaxation: a vertical push (0, 0, -w), w >= 0.
+* case (c), the paper model and relaxation: a normal push n fn, fn >= 0.
+
+Every force is a free variable bounded below by zero: a neighbour above may
+push, never has to.
+
+Rule 1, no upward push (SUPP). The largest upward component a unit of a
+group's force can have is n_z + mu sqrt(1 - n_z^2) for a Coulomb group, n_z
+for a normal ray and -1 for the vertical ray of case (b). If no group left
+after the removal has a positive one, the vertical equation sum f_z = weight
+has no solution: the row (0, 0, 1, 0, 0, 0) is a Farkas certificate
+(y . f <= 0 for every admissible force, y . b = 1 > 0). No equilibrium.
+
+Rule 2, centroid over the support (no SUPP). Let B be the groups left that are
+Coulomb groups whose plane normal points up within the friction angle
+(sqrt(1 - n_z^2) <= mu n_z). If the target's centroid projects vertically
+strictly inside the convex hull of B's contact points, there are weights
+l_i >= 0, sum l_i = 1, sum l_i p_i = c in the horizontal plane (barycentric
+coordinates of c in a triangle of hull vertices). The vertical forces l_i e_z
+at those points, and zero everywhere else, balance the weight (sum = e_z) and
+its moment (sum l_i (p_i - c) x e_z = 0); each lies in its Coulomb cone (its
+tangential part is l_i sin(theta) <= mu l_i cos(theta)) and the tangential
+parts of one group share one direction (the group has one normal), so they
+solve the paper's program, the relaxation and the cone model. The certificate
+is that solution: its residual is checked like every solver's.
+
+Rule 2 needs no friction from side neighbours and no push from above; rule 1
+needs only the signs of the forces. Neither assumes anything of the
+neighbours, which the programs hold fixed.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from relscene.solvers.conic import RESIDUAL_TOL, residual
+from relscene.solvers.problem import GroupKind, TargetProblem
+
+HULL_MARGIN = 1e-7  # m: the centroid must lie this far inside every hull edge (a centroid on an edge is left to the solvers)
+_E_Z = np.array([0.0, 0.0, 1.0])
+
+
+def _cross2(o, a, b) -> float:
+    return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
+
+
+def convex_hull(Q: np.ndarray) -> np.ndarray:
+    """Indices (h,) of the convex hull of points Q (m, 2), counter-clockwise (Andrew's monotone chain)."""
+    order = np.lexsort((Q[:, 1], Q[:, 0]))
+    pts = Q.tolist()
+    lower: list[int] = []
+    for i in order.tolist():
+        while len(lower) >= 2 and _cross2(pts[lower[-2]], pts[lower[-1]], pts[i]) <= 0:
+            lower.pop()
+        lower.append(i)
+    upper: list[int] = []
+    for i in order[::-1].tolist():
+        while len(upper) >= 2 and _cross2(pts[upper[-2]], pts[upper[-1]], pts[i]) <= 0:
+            upper.pop()
+        upper.append(i)
+    return np.array(lower[:-1] + upper[:-1], dtype=int)
+
+
+def barycentric_weights(Q: np.ndarray, margin: float = HULL_MARGIN) -> np.ndarray | None:
+    """Weights l (m,) >= 0, sum 1, with l @ Q = 0, when the origin lies margin inside the hull of Q (m, 2); else None."""
+    if len(Q) < 3:
+        return None
+    H = convex_hull(Q)
+    if len(H) < 3:
+        return None
+    P = Q[H]
+    E = np.roll(P, -1, axis=0) - P
+    length = np.linalg.norm(E, axis=1)
+    inside = (E[:, 0] * -P[:, 1] - E[:, 1] * -P[:, 0]) / np.where(length > 0, length, 1.0)  # distance of the origin left of each edge
+    if np.any(inside[length > 0] < margin):
+        return None
+    # fan from hull vertex 0: the triangle (P0, Pi, Pi+1) that holds the origin
+    a, b, c = P[0], P[1:-1], P[2:]
+    v0, v1, v2 = b - a, c - a, -a
+    den = v0[:, 0] * v1[:, 1] - v0[:, 1] * v1[:, 0]
+    u = (v2[0] * v1[:, 1] - v2[1] * v1[:, 0]) / den
+    v = (v0[:, 0] * v2[1] - v0[:, 1] * v2[0]) / den
+    ok = np.flatnonzero((u >= 0) & (v >= 0) & (u + v <= 1))
+    if not len(ok):
+        return None
+    k = int(ok[0])
+    lam = np.zeros(len(Q))
+    lam[H[0]] += 1.0 - u[k] - v[k]
+    lam[H[k + 1]] += u[k]
+    lam[H[k + 2]] += v[k]
+    return lam
+
+
+class GeometryTarget:
+    """The two rules for one target, in a model: "relaxation" (the paper's program and its relaxation) or "cone"."""
+
+    def __init__(self, problem: TargetProblem, mu_max: float, model: str):
+        self.problem = problem
+        groups = problem.groups
+        coulomb = np.array([model == "cone" or g.kind == GroupKind.X_ACTS for g in groups], dtype=bool)
+        nz = np.array([g.n[2] for g in groups], dtype=float)
+        horizontal = np.sqrt(np.maximum(0.0, 1.0 - nz * nz))
+        no_act = np.array([g.kind == GroupKind.NO_ACT for g in groups], dtype=bool)
+        self.up = np.where(coulomb, nz + mu_max * horizontal > 0, no_act & (nz > 0))
+        self.bearing = coulomb & (nz > 0) & (horizontal <= mu_max * nz)
+        self.others = [g.other for g in groups]
+        self._memo: dict = {}
+
+    def decide(self, removed: frozenset[str]) -> tuple[bool | None, str]:
+        """(False, why) by rule 1, (True, why) by rule 2, or (None, "") when neither applies."""
+        left = np.array([o not in removed for o in self.others], dtype=bool)
+        if not np.any(self.up & left):
+            return False, "geometry: no contact left can push the target up"
+        key = tuple(np.flatnonzero(self.bearing & left).tolist())
+        if key not in self._memo:
+            self._memo[key] = self._stands_on(key)
+        if self._memo[key]:
+            return True, "geometry: centroid over the support polygon below; vertical forces there solve the program"
+        return None, ""
+
+    def _stands_on(self, groups: tuple[int, ...]) -> bool:
+        if not groups:
+            return False
+        G = [self.problem.groups[i] for i in groups]
+        Q = np.concatenate([g.r[:, :2] for g in G])
+        lam = barycentric_weights(Q)
+        if lam is None:
+            return False
+        ends = np.cumsum([0] + [len(g.r) for g in G])
+        forces = {g.other: np.outer(lam[s:e], _E_Z) for g, s, e in zip(G, ends[:-1], ends[1:], strict=True)}
+        return residual(self.problem, forces) <= RESIDUAL_TOL

@@ -25,15 +25,21 @@ def overlapping_pairs(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
     lo_s, hi_s = lo[order], hi[order]
     starts = lo_s[:, axis]
     ends = np.searchsorted(starts, hi_s[:, axis], side="right")
-    pairs = []
-    for i in range(n - 1):
-        if ends[i] <= i + 1:
-            continue
-        js = np.arange(i + 1, ends[i])
-        ok = np.all(lo_s[js] <= hi_s[i], axis=1) & np.all(hi_s[js] >= lo_s[i], axis=1)
-        for j in js[ok]:
-            pairs.append((order[i], order[j]))
-    if not pairs:
+    counts = np.maximum(ends - np.arange(1, n + 1), 0)  # boxes after i that start before i ends
+    chunks = []
+    start, total = 0, np.cumsum(counts)
+    while start < n:  # bounded batches: at most ~1M candidate pairs in memory at once
+        stop = int(np.searchsorted(total, (total[start - 1] if start else 0) + 1_000_000, side="right"))
+        stop = min(max(stop, start + 1), n)
+        c = counts[start:stop]
+        i = np.repeat(np.arange(start, stop), c)
+        first = np.cumsum(c) - c
+        j = i + 1 + np.arange(len(i)) - np.repeat(first, c)
+        ok = np.all(lo_s[j] <= hi_s[i], axis=1) & np.all(hi_s[j] >= lo_s[i], axis=1)
+        chunks.append(np.stack([order[i[ok]], order[j[ok]]], axis=1))
+        start = stop
+    out = np.concatenate(chunks) if chunks else np.zeros((0, 2), dtype=int)
+    if not len(out):
         return np.zeros((0, 2), dtype=int)
-    out = np.sort(np.array(pairs, dtype=int), axis=1)
+    out = np.sort(out, axis=1)
     return out[np.lexsort((out[:, 1], out[:, 0]))]

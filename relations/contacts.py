@@ -213,7 +213,7 @@ def contacts_between(A: list[Box], B: list[Box], tol: Tolerances = Tolerances())
     face_best = np.argmax(sep[:, :6], axis=1)
     prefer = sep[rows, face_best] >= best_sep - max(tol.distance, 1e-9)
     chosen = np.where(prefer, face_best, best)
-    out = _along(A, B, VA, RA, pA, VB, RB, pB, axes[rows, chosen] * signs[rows, chosen][:, None], best_sep <= tol.distance, tol)
+    out = _along(A, B, VA, RA, pA, hA, VB, RB, pB, hB, axes[rows, chosen] * signs[rows, chosen][:, None], best_sep <= tol.distance, tol)
     # A face axis within tolerance of the best can still miss a real edge-cross-edge
     # touch (its features do not meet): those pairs get the best axis itself.
     retry = np.flatnonzero((chosen != best) & (best_sep <= tol.distance) & np.array([c is None for c in out]))
@@ -224,9 +224,11 @@ def contacts_between(A: list[Box], B: list[Box], tol: Tolerances = Tolerances())
             VA[retry],
             RA[retry],
             pA[retry],
+            hA[retry],
             VB[retry],
             RB[retry],
             pB[retry],
+            hB[retry],
             axes[retry, best[retry]] * signs[retry, best[retry]][:, None],
             np.ones(len(retry), bool),
             tol,
@@ -236,7 +238,7 @@ def contacts_between(A: list[Box], B: list[Box], tol: Tolerances = Tolerances())
     return out
 
 
-def _along(A, B, VA, RA, pA, VB, RB, pB, n, close, tol: Tolerances) -> list[Contact | None]:
+def _along(A, B, VA, RA, pA, hA, VB, RB, pB, hB, n, close, tol: Tolerances) -> list[Contact | None]:
     """Contacts of box pairs given their separating axes n (m, 3), from A towards B."""
     m = len(A)
     rows = np.arange(m)
@@ -279,26 +281,38 @@ def _along(A, B, VA, RA, pA, VB, RB, pB, n, close, tol: Tolerances) -> list[Cont
             sets[int(i)] = found
 
     out: list[Contact | None] = [None] * m
-    for i, (kind, pts) in sets.items():
-        p_WC = pts @ E[i].T + offset[i] * n[i]
-        gap = float(lo_b[i] - hi_a[i])
-        out[i] = Contact(A[i].id, B[i].id, kind, p_WC, n[i], gap, _overlap(A[i], B[i], p_WC, n[i], gap))
+    if not sets:
+        return out
+    idx = np.array(sorted(sets))
+    sizes = np.array([len(sets[i][1]) for i in idx])
+    owner = np.repeat(idx, sizes)  # the pair of each contact point
+    pts = np.concatenate([sets[i][1] for i in idx])
+    p_WC = np.matmul(pts[:, None, :], np.ascontiguousarray(np.swapaxes(E, 1, 2))[owner])[:, 0, :] + offset[owner, None] * n[owner]
+    gap = lo_b - hi_a
+    _, hi_a_pt, hit_a = _slab(pA[owner], RA[owner], hA[owner], p_WC, n[owner])
+    lo_b_pt, _, hit_b = _slab(pB[owner], RB[owner], hB[owner], p_WC, n[owner])
+    overlap = np.where(hit_a & hit_b, hi_a_pt - lo_b_pt, -gap[owner])
+    ends = np.cumsum(sizes)
+    for i, e, k in zip(idx.tolist(), ends.tolist(), sizes.tolist(), strict=True):
+        out[i] = Contact(A[i].id, B[i].id, sets[i][0], p_WC[e - k : e], n[i], float(gap[i]), overlap[e - k : e])
     return out
 
 
 _SLAB_SLACK = 1e-9  # m: contact points sit on box boundaries; poses are written to a nanometre
 
 
-def _slab(box: Box, P: np.ndarray, d: np.ndarray):
-    """Where the lines P + t d (P (k, 3), unit d (3,)) cross the box: (lo, hi, hit), each (k,).
+def _slab(p, R, h, P, d):
+    """Where the lines P + t d cross boxes (centres p, axes R, half sizes h), one box and line per row.
 
-    [lo, hi] is the parameter interval inside the box; hit says whether the line
-    meets it with the box grown by _SLAB_SLACK (contact points lie on its boundary).
+    p (k, 3), R (k, 3, 3), h (k, 3), points P (k, 3), unit directions d (k, 3).
+    Returns (lo, hi, hit), each (k,): [lo, hi] is the parameter interval inside
+    the box; hit says whether the line meets it with the box grown by
+    _SLAB_SLACK (contact points lie on its boundary).
     """
-    o = (P - box.p) @ box.R
-    v = box.R.T @ d
+    o = np.matmul((P - p)[:, None, :], R)[:, 0, :]  # batched matmul: the same sums, bit for bit, as one box at a time
+    v = np.matmul(np.swapaxes(R, 1, 2), d[:, :, None])[:, :, 0]
     parallel = np.abs(v) < 1e-12
-    inside = np.abs(o) <= box.h + _SLAB_SLACK
+    inside = np.abs(o) <= h + _SLAB_SLACK
     safe = np.where(parallel, 1.0, v)
 
     def interval(h):
@@ -307,16 +321,9 @@ def _slab(box: Box, P: np.ndarray, d: np.ndarray):
         hi = np.where(parallel, np.where(inside, np.inf, -np.inf), np.maximum(t1, t2)).min(axis=1)
         return lo, hi
 
-    lo, hi = interval(box.h)
-    lo_grown, hi_grown = interval(box.h + _SLAB_SLACK)
+    lo, hi = interval(h)
+    lo_grown, hi_grown = interval(h + _SLAB_SLACK)
     return lo, hi, lo_grown <= hi_grown
-
-
-def _overlap(a: Box, b: Box, P: np.ndarray, n: np.ndarray, gap: float) -> np.ndarray:
-    """Overlap along n at each contact point: a's far end minus b's near end (the gap where a line misses)."""
-    _, hi_a, hit_a = _slab(a, P, n)
-    lo_b, _, hit_b = _slab(b, P, n)
-    return np.where(hit_a & hit_b, hi_a - lo_b, -gap)
 
 
 def contact(a: Block | Box, b: Block | Box, tol: Tolerances = Tolerances()) -> Contact | None:

@@ -58,6 +58,13 @@ class ConicResult:
     forces: dict
 
 
+def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a x b over the last axis, broadcast: numpy.cross's arithmetic, bit for bit, without its per-call overhead."""
+    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-1)
+
+
 def _basis(n: np.ndarray):
     """Unit tangents e1, e2 of the plane with normal n (3,), as the contact code frames it."""
     e1, e2 = plane_basis(n[None])
@@ -104,7 +111,7 @@ class ConicProgram:
             else:
                 M = (GRAVITY_W if g.kind == GroupKind.Y_ACTS else g.n)[:, None]
             k, m = len(g.r), M.shape[1]
-            torque = np.cross(g.r[:, None, :], M.T[None, :, :])  # (k, m, 3)
+            torque = cross(g.r[:, None, :], M.T[None, :, :])  # (k, m, 3)
             cols = np.vstack([np.tile(M, (1, k)), torque.reshape(k * m, 3).T / problem.scale])
             self.parts.append((g.other, coulomb, k, M, cols))
 
@@ -162,7 +169,8 @@ class ConicProgram:
         A = sparse.csc_matrix((np.concatenate(vals), (np.concatenate(rows_i), np.concatenate(cols_i))), shape=(row, ntot))
         b = np.zeros(row)
         b[:rank] = coeff
-        P = sparse.diags(np.concatenate([np.full(nvar, 1e-6), np.zeros(n_soc)]), format="csc")
+        diagonal = np.arange(nvar)  # the regulariser 1e-6 * ||x||^2 on the force variables, none on the epigraphs
+        P = sparse.csc_matrix((np.full(nvar, 1e-6), diagonal, np.concatenate([diagonal, np.full(n_soc + 1, nvar)])), shape=(ntot, ntot))
         q_obj = np.concatenate([np.zeros(nvar), np.ones(n_soc)])
         sol = clarabel.DefaultSolver(P, q_obj, A, b, cones, _settings()).solve()
         status_text = str(sol.status)
@@ -193,7 +201,7 @@ def residual(problem: TargetProblem, forces: dict) -> float:
         f = forces.get(g.other)
         if f is not None:
             F += f.sum(axis=0)
-            tau += np.cross(g.r, f).sum(axis=0)
+            tau += cross(g.r, f).sum(axis=0)
     return float(np.abs(np.concatenate([F, tau / problem.scale])).max())
 
 

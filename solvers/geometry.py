@@ -43,11 +43,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from relscene.solvers.conic import RESIDUAL_TOL, residual
+from relscene.solvers.conic import RESIDUAL_TOL
 from relscene.solvers.problem import GroupKind, TargetProblem
 
 HULL_MARGIN = 1e-7  # m: the centroid must lie this far inside every hull edge (a centroid on an edge is left to the solvers)
-_E_Z = np.array([0.0, 0.0, 1.0])
 
 
 def _cross2(o, a, b) -> float:
@@ -111,17 +110,17 @@ class GeometryTarget:
         nz = np.array([g.n[2] for g in groups], dtype=float)
         horizontal = np.sqrt(np.maximum(0.0, 1.0 - nz * nz))
         no_act = np.array([g.kind == GroupKind.NO_ACT for g in groups], dtype=bool)
-        self.up = np.where(coulomb, nz + mu_max * horizontal > 0, no_act & (nz > 0))
-        self.bearing = coulomb & (nz > 0) & (horizontal <= mu_max * nz)
-        self.others = [g.other for g in groups]
+        up = np.where(coulomb, nz + mu_max * horizontal > 0, no_act & (nz > 0))
+        bearing = coulomb & (nz > 0) & (horizontal <= mu_max * nz)
+        self.up = frozenset(g.other for g, u in zip(groups, up, strict=True) if u)
+        self.bearing = tuple((i, g.other) for i, (g, b) in enumerate(zip(groups, bearing, strict=True)) if b)
         self._memo: dict = {}
 
     def decide(self, removed: frozenset[str]) -> tuple[bool | None, str]:
         """(False, why) by rule 1, (True, why) by rule 2, or (None, "") when neither applies."""
-        left = np.array([o not in removed for o in self.others], dtype=bool)
-        if not np.any(self.up & left):
+        if self.up <= removed:
             return False, "geometry: no contact left can push the target up"
-        key = tuple(np.flatnonzero(self.bearing & left).tolist())
+        key = tuple(i for i, other in self.bearing if other not in removed)
         if key not in self._memo:
             self._memo[key] = self._stands_on(key)
         if self._memo[key]:
@@ -129,13 +128,14 @@ class GeometryTarget:
         return None, ""
 
     def _stands_on(self, groups: tuple[int, ...]) -> bool:
+        """Rule 2 on these groups, with its certificate: the residual of the vertical forces it finds."""
         if not groups:
             return False
-        G = [self.problem.groups[i] for i in groups]
-        Q = np.concatenate([g.r[:, :2] for g in G])
-        lam = barycentric_weights(Q)
+        r = np.concatenate([self.problem.groups[i].r for i in groups])
+        lam = barycentric_weights(r[:, :2])
         if lam is None:
             return False
-        ends = np.cumsum([0] + [len(g.r) for g in G])
-        forces = {g.other: np.outer(lam[s:e], _E_Z) for g, s, e in zip(G, ends[:-1], ends[1:], strict=True)}
-        return residual(self.problem, forces) <= RESIDUAL_TOL
+        # forces lam_i e_z at r_i, zero elsewhere: force sum - weight, and sum r_i x lam_i e_z = (r_y, -r_x, 0) lam_i
+        wrench = np.array([0.0, 0.0, lam.sum() - 1.0, lam @ r[:, 1], -(lam @ r[:, 0]), 0.0])
+        wrench[3:] /= self.problem.scale
+        return float(np.abs(wrench).max()) <= RESIDUAL_TOL

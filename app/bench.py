@@ -93,6 +93,63 @@ def bench_plan(sizes=(100, 500, 2000), planner=None, seed: int = 0, jitter: floa
     return rows
 
 
+def _peak_rss_mb() -> float:
+    """The process's peak resident memory so far (MB; ru_maxrss is in KiB on Linux)."""
+    import resource
+
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+
+
+def bench_container(sizes=(100, 500, 2000), seed: int = 0, shift: float = 0.0, carton_size=None, jobs=1, plan: bool = False):
+    """Rows per container size: contacts, SUPP, programs solved, geometry decisions, stage times (wall and CPU), peak memory.
+
+    Sizes run in increasing order in this process, so peak_rss_mb is the peak
+    over this size and the smaller ones before it. carton_size (min, max)
+    gives every carton edge that range (relscene.container.CartonSizes.uniform).
+    The last row gives time(largest) / time(smallest) of the whole analysis.
+    """
+    from relscene.analysis import analyze
+    from relscene.container import CartonSizes, container_scene
+
+    sizes_of = CartonSizes() if carton_size is None else CartonSizes.uniform(*carton_size)
+    rows = []
+    for n in sorted(sizes):
+        scene = container_scene(n, seed, shift=shift, sizes=sizes_of)
+        w0, c0 = time.perf_counter(), time.process_time()
+        a = analyze(scene, jobs=jobs)
+        w1, c1 = time.perf_counter(), time.process_time()
+        row = {
+            "blocks": n,
+            "contacts": len(a.contacts),
+            "supp": len(a.supp.supp),
+            "inconsistent": len(a.supp.inconsistent),
+            "programs": a.supp.solves,
+            "geometry": a.supp.geometry,
+            "contacts_s": a.timing["contacts_s"],
+            "act_s": a.timing["act_s"],
+            "supp_s": a.timing["supp_s"],
+            "analyze_s": w1 - w0,
+            "analyze_cpu_s": c1 - c0,
+        }
+        if plan:
+            from relscene.planning import plan_of
+
+            w2 = time.perf_counter()
+            plan_of(a)
+            row["plan_s"] = time.perf_counter() - w2
+        row["peak_rss_mb"] = _peak_rss_mb()
+        rows.append(row)
+    return rows
+
+
+def ratio_text(rows, key: str = "analyze_s") -> str:
+    """time(largest) / time(smallest) of a bench's rows, as one line."""
+    if len(rows) < 2:
+        return ""
+    lo, hi = rows[0], rows[-1]
+    return f"{key}({hi['blocks']}) / {key}({lo['blocks']}) = {hi[key] / lo[key]:.1f}\n"
+
+
 def table(rows) -> str:
     """Rows of dicts as an aligned text table."""
     if not rows:

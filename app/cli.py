@@ -392,6 +392,16 @@ def cmd_bench(args) -> int:
         write_atomic(os.path.join(out, "agreement.txt"), text)
         sys.stdout.write(text)
         return 0
+    elif args.what == "container":
+        try:
+            rows = bench.bench_container(
+                args.sizes or [100, 500, 2000], args.seed, args.shift, args.size, args.jobs or 1, plan=args.with_plan
+            )
+        except ValueError as exc:  # cartons that do not fit, a shift out of range
+            print(f"relscene: bench container: {exc}", file=sys.stderr)
+            return 2
+        _emit(bench.table(rows) + "\n" + bench.ratio_text(rows) + bench.ratio_text(rows, "analyze_cpu_s"), args.output)
+        return 0
     else:
         sizes = args.sizes or [20, 50, 100, 200]
         rows = bench.bench_supp(sizes, jobs=args.jobs, support_sets=args.support_sets)
@@ -482,7 +492,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_show)
 
     p = sub.add_parser("bench", help="benchmarks: contacts, supp, plan; fig6 and agreement (MuJoCo piles)")
-    p.add_argument("what", choices=("contacts", "supp", "plan", "fig6", "agreement"))
+    p.add_argument("what", choices=("contacts", "supp", "plan", "fig6", "agreement", "container"))
     p.add_argument("--quick", action="store_true", help="fig6: a minute-long preset (N = 5..20, 2 configurations)")
     p.add_argument("--configs", type=_positive_int, help="fig6: configurations per N (default 20); agreement: piles (default 100)")
     p.add_argument("--sizes", type=_positive_int, nargs="+", help="scene sizes in blocks")
@@ -501,6 +511,10 @@ def build_parser() -> argparse.ArgumentParser:
         "(default: paper, elastic, elastic-sets3, elastic-sets3-margin0.3, elastic-sets3-margin0.3-pilecheck)",
     )
     p.add_argument("-o", "--output", help="output file; fig6 and agreement: output folder")
+    # bench container (issue 20): whole containers analysed, stage by stage
+    p.add_argument("--shift", type=float, default=0.0, metavar="M", help="container: transit shift of the cartons (m)")
+    p.add_argument("--size", type=_positive_float, nargs=2, metavar=("MIN", "MAX"), help="container: carton edge lengths (m)")
+    p.add_argument("--with-plan", action="store_true", help="container: also time plan_of (planner and validation)")
     p.set_defaults(func=cmd_bench)
     return parser
 

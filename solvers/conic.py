@@ -103,16 +103,21 @@ class ConicProgram:
         self.problem, self.mu_max = problem, mu_max
         self.min_friction = model == "relaxation"
         self.parts = []  # per group: (other, coulomb, maps (k, 3, m), columns (6, k * m))
-        for g in problem.groups:
+        groups = problem.groups
+        if not groups:
+            return
+        E1, E2 = plane_basis(np.array([g.n for g in groups]))  # every group's tangents at once (the same numbers as _basis)
+        for g, e1, e2 in zip(groups, E1, E2, strict=True):
             coulomb = model == "cone" or g.kind == GroupKind.X_ACTS
             if coulomb:
-                e1, e2 = _basis(g.n)
                 M = np.column_stack([g.n, e1, e2])
             else:
                 M = (GRAVITY_W if g.kind == GroupKind.Y_ACTS else g.n)[:, None]
             k, m = len(g.r), M.shape[1]
             torque = cross(g.r[:, None, :], M.T[None, :, :])  # (k, m, 3)
-            cols = np.vstack([np.tile(M, (1, k)), torque.reshape(k * m, 3).T / problem.scale])
+            cols = np.empty((6, k * m))
+            cols[:3] = np.tile(M, (1, k))
+            cols[3:] = torque.reshape(k * m, 3).T / problem.scale
             self.parts.append((g.other, coulomb, k, M, cols))
 
     def solve(self, removed: frozenset[str] = frozenset()) -> ConicResult:
@@ -166,7 +171,7 @@ class ConicProgram:
             vals += [np.full(q, -head_scale), -np.ones(q), -np.ones(q)]
             row += 3 * q
             cones += [clarabel.SecondOrderConeT(3)] * q
-        A = sparse.csc_matrix((np.concatenate(vals), (np.concatenate(rows_i), np.concatenate(cols_i))), shape=(row, ntot))
+        A = _csc(np.concatenate(vals), np.concatenate(rows_i), np.concatenate(cols_i), (row, ntot))
         b = np.zeros(row)
         b[:rank] = coeff
         diagonal = np.arange(nvar)  # the regulariser 1e-6 * ||x||^2 on the force variables, none on the epigraphs
@@ -186,6 +191,14 @@ class ConicProgram:
             m = M.shape[1]
             forces[other] = x[s0 : s0 + k * m].reshape(k, m) @ M.T
         return ConicResult(Status.FEASIBLE, status_text, forces)
+
+
+def _csc(vals: np.ndarray, rows: np.ndarray, cols: np.ndarray, shape) -> sparse.csc_matrix:
+    """A CSC matrix from (row, column, value) triples without duplicates, assembled directly (no COO round trip)."""
+    order = np.lexsort((rows, cols))
+    indptr = np.zeros(shape[1] + 1, dtype=np.int64)
+    np.cumsum(np.bincount(cols, minlength=shape[1]), out=indptr[1:])
+    return sparse.csc_matrix((vals[order], rows[order].astype(np.int64), indptr), shape=shape)
 
 
 def solve_conic(problem: TargetProblem, model: str, mu_max: float, removed: frozenset[str] = frozenset()) -> ConicResult:

@@ -84,9 +84,9 @@ class SuppResult:
 class _PaperTarget:
     """The paper model for one target: geometry first, then the relaxation, Ipopt (built lazily) where needed."""
 
-    def __init__(self, problem: TargetProblem, mu_max: float):
+    def __init__(self, problem: TargetProblem, mu_max: float, geometry: bool = True):
         self.problem, self.mu_max = problem, mu_max
-        self.geometry = GeometryTarget(problem, mu_max, "relaxation")
+        self.geometry = GeometryTarget(problem, mu_max, "relaxation") if geometry else None
         self._relaxation = None
         self.program = None
         self.ipopt_solves = self.solves = self.geometry_decisions = 0
@@ -98,10 +98,11 @@ class _PaperTarget:
         return self._relaxation
 
     def feasible(self, removed: frozenset[str]) -> tuple[bool | None, str, str]:
-        ok, why = self.geometry.decide(removed)
-        if ok is not None:
-            self.geometry_decisions += 1
-            return ok, "geometry", why
+        if self.geometry is not None:
+            ok, why = self.geometry.decide(removed)
+            if ok is not None:
+                self.geometry_decisions += 1
+                return ok, "geometry", why
         self.solves += 1
         rel = self.relaxation.solve(removed)
         if rel.status == Status.INFEASIBLE:
@@ -151,14 +152,16 @@ class _ProgramTarget:
         return res.status == Status.FEASIBLE, self.decided_by, f"{self.label}: {res.solver_status}"
 
 
-def _model_target(model: str, problem: TargetProblem, mu_max: float):
-    """The object that answers "can the target stay without these neighbours?" in a model."""
+def _model_target(model: str, problem: TargetProblem, mu_max: float, geometry: bool = True):
+    """The object that answers "can the target stay without these neighbours?" in a model.
+
+    geometry=False leaves out solvers.geometry's rules (the tests compare them with the programs).
+    """
     if model == "paper":
-        return _PaperTarget(problem, mu_max)
+        return _PaperTarget(problem, mu_max, geometry)
     if model == "cone":
-        return _ProgramTarget(
-            lambda: ConicProgram(problem, "cone", mu_max), "cone SOCP", "certificate", GeometryTarget(problem, mu_max, "cone")
-        )
+        rules = GeometryTarget(problem, mu_max, "cone") if geometry else None
+        return _ProgramTarget(lambda: ConicProgram(problem, "cone", mu_max), "cone SOCP", "certificate", rules)
     if model == "elastic":
         from relscene.solvers.elastic import ElasticProgram
 

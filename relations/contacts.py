@@ -197,11 +197,25 @@ def contacts_between(A: list[Box], B: list[Box], tol: Tolerances = Tolerances())
     apart (gap > tol.distance) or touches only unstably. Raises Interpenetration
     for the first pair that overlaps deeper than tol.distance.
     """
-    m = len(A)
-    if m == 0:
+    if len(A) == 0:
         return []
     pA, RA, hA, VA = (np.stack([getattr(b, f) for b in A]) for f in "pRhV")
     pB, RB, hB, VB = (np.stack([getattr(b, f) for b in B]) for f in "pRhV")
+    return _contacts(A, B, pA, RA, hA, VA, pB, RB, hB, VB, tol)
+
+
+def contacts_of_pairs(boxes: list[Box], pairs: np.ndarray, tol: Tolerances = Tolerances()) -> list[Contact | None]:
+    """contacts_between for the pairs (boxes[i], boxes[j]), rows (i, j) of pairs (m, 2); each box's arrays stacked once."""
+    if len(pairs) == 0:
+        return []
+    ia, ib = pairs[:, 0], pairs[:, 1]
+    p, R, h, V = (np.stack([getattr(b, f) for b in boxes]) for f in "pRhV")
+    A, B = [boxes[i] for i in ia.tolist()], [boxes[j] for j in ib.tolist()]
+    return _contacts(A, B, p[ia], R[ia], h[ia], V[ia], p[ib], R[ib], h[ib], V[ib], tol)
+
+
+def _contacts(A, B, pA, RA, hA, VA, pB, RB, hB, VB, tol: Tolerances) -> list[Contact | None]:
+    m = len(A)
     rows = np.arange(m)
     sep, axes, signs = _sat(pA, RA, hA, pB, RB, hB)
     best = np.argmax(sep, axis=1)

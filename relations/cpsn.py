@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from relscene.relations.broadphase import aabbs, overlapping_pairs
-from relscene.relations.contacts import Box, Contact, Interpenetration, contacts_between
+from relscene.relations.contacts import Box, Contact, Interpenetration, contacts_of_pairs
 from relscene.relations.errors import SceneError
 from relscene.relations.scene import Scene, id_key
 
@@ -33,10 +33,15 @@ def contact_network(scene: Scene, *, require_support: bool = True) -> tuple[Cont
     else:
         lo, hi = aabbs(np.stack([b.V for b in boxes]), tol.distance / 2 + 1e-9)
         pairs = overlapping_pairs(lo, hi)
-    pairs = [(i, j) for i, j in pairs if not (blocks[i].static and blocks[j].static)]  # walls vs floor: no relation
-    pairs = [(i, j) if id_key(blocks[i].id) < id_key(blocks[j].id) else (j, i) for i, j in pairs]
+    static = np.array([b.static for b in blocks], dtype=bool)
+    pairs = pairs[~(static[pairs[:, 0]] & static[pairs[:, 1]])]  # walls vs floor: no relation
+    # each pair as (a, b) with a before b in natural id order, the pairs in (a, b) order: the contacts come out sorted
+    rank = np.empty(len(blocks), dtype=int)
+    rank[sorted(range(len(blocks)), key=lambda i: id_key(blocks[i].id))] = np.arange(len(blocks))
+    swap = rank[pairs[:, 0]] > rank[pairs[:, 1]]
+    pairs = np.where(swap[:, None], pairs[:, ::-1], pairs)
     try:
-        found = contacts_between([boxes[i] for i, _ in pairs], [boxes[j] for _, j in pairs], tol)
+        found = contacts_of_pairs(boxes, pairs, tol)
     except Interpenetration as exc:
         raise SceneError(
             scene.source,
@@ -44,8 +49,8 @@ def contact_network(scene: Scene, *, require_support: bool = True) -> tuple[Cont
             f"blocks '{exc.a}' and '{exc.b}' interpenetrate by {exc.depth * 1000:.1f} mm "
             f"(tolerance {tol.distance * 1000:.1f} mm): not a static configuration",
         ) from None
-    contacts = [c for c in found if c is not None]
-    contacts.sort(key=lambda c: (id_key(c.a), id_key(c.b)))
+    in_id_order = np.lexsort((rank[pairs[:, 1]], rank[pairs[:, 0]])).tolist()
+    contacts = [found[k] for k in in_id_order if found[k] is not None]
     if require_support:
         touched = {c.a for c in contacts} | {c.b for c in contacts}
         for i, b in enumerate(scene.blocks):

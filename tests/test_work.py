@@ -1,0 +1,54 @@
+"""Work counted, not seconds (issue 20): a Python call per contact, or a program per decision, fails here.
+
+Speed itself is shown by `relscene bench container` (docs/speed.md); these tests
+count what the code does, so they hold on any machine.
+"""
+
+import sys
+from collections import Counter
+
+from relscene.analysis import analyze
+from relscene.relations.cpsn import contact_network
+from relscene.wall import wall_scene
+
+WALL = wall_scene(500, 0, jitter=0.0004)  # 500 cartons, about 2800 contacts (5-6 per carton)
+
+
+def _calls(fn):
+    """fn's result and the number of calls of each relscene function it made (sys.setprofile)."""
+    counts = Counter()
+
+    def profile(frame, event, arg):
+        if event == "call" and frame.f_globals.get("__name__", "").startswith("relscene"):
+            counts[frame.f_globals["__name__"] + "." + frame.f_code.co_qualname] += 1
+
+    sys.setprofile(profile)
+    try:
+        result = fn()
+    finally:
+        sys.setprofile(None)
+    return result, counts
+
+
+def test_contact_network_calls_nothing_per_contact():
+    contacts, counts = _calls(lambda: contact_network(WALL))
+    blocks = len(WALL.all_blocks())
+    assert len(contacts) > 4 * blocks  # the wall has several contacts per carton, so per-contact work would show
+    # the one call per contact allowed: constructing it (the counter sees every such call); dataclass __init__s
+    # are generated code, shared by Contact and Box (one per block)
+    assert counts.pop("relscene.relations.contacts.Contact.__post_init__") == len(contacts)
+    assert counts.pop("relscene.relations.contacts.__create_fn__.<locals>.__init__") == len(contacts) + blocks
+    # everything else at most twice per block (its half sizes, corners, id key), under ten calls per block in all
+    assert max(counts.values()) <= 2 * blocks, counts.most_common(3)
+    assert sum(counts.values()) <= 10 * blocks + 200, counts.most_common(5)
+
+
+def test_supp_solves_a_program_for_few_decisions():
+    a = analyze(WALL, jobs=1)
+    decisions = len(a.supp.decisions)
+    questions = decisions + len(a.supp.decisions and {d.target for d in a.supp.decisions})  # one observed-scene check per target
+    assert a.supp.solves + a.supp.geometry >= questions  # every question answered by one or the other
+    # the wall's cartons stand centred over the ones below: geometry answers almost all; a program per decision (about
+    # 6000) or per target (500) fails this bound
+    assert a.supp.solves <= decisions // 15, (a.supp.solves, decisions)
+    assert a.supp.ipopt_solves == 0

@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import io
+from typing import TYPE_CHECKING
 
-import networkx as nx
+if TYPE_CHECKING:
+    import networkx as nx
 
 from relscene.relations.scene import id_key
 
@@ -15,6 +17,8 @@ def relation_graph(blocks, act, supp=()) -> nx.MultiDiGraph:
     blocks : iterable of (id, static) pairs; act, supp : iterables of (src, dst).
     Nodes and edges are inserted in sorted order, so every export is deterministic.
     """
+    import networkx as nx  # here: the CLI starts without networkx unless a graph is asked for
+
     g = nx.MultiDiGraph()
     for bid, static in sorted(blocks, key=lambda b: id_key(b[0])):
         g.add_node(bid, static=bool(static))
@@ -26,11 +30,15 @@ def relation_graph(blocks, act, supp=()) -> nx.MultiDiGraph:
 
 def graph_to_json(g: nx.MultiDiGraph) -> dict:
     """Node-link JSON of the graph (networkx's format, edges under "links")."""
+    import networkx as nx
+
     return nx.node_link_data(g, edges="links")
 
 
 def graph_to_graphml(g: nx.MultiDiGraph) -> str:
     buf = io.BytesIO()
+    import networkx as nx
+
     nx.write_graphml(g, buf, encoding="utf-8")
     return buf.getvalue().decode("utf-8")
 

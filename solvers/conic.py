@@ -27,12 +27,14 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from enum import StrEnum
+from typing import TYPE_CHECKING
 
-import clarabel
 import numpy as np
-from scipy import sparse
 
 from relscene.relations.contacts import plane_basis
+
+if TYPE_CHECKING:
+    from scipy import sparse
 from relscene.solvers.problem import GroupKind, TargetProblem
 
 RESIDUAL_TOL = 1e-6  # equilibrium residual (in units of the target's weight) that counts as zero
@@ -77,6 +79,8 @@ _SETTINGS = None
 def _settings():
     global _SETTINGS
     if _SETTINGS is None:
+        import clarabel  # here and in solve: the CLI starts without it (--help, generate, plan's start-up)
+
         s = clarabel.DefaultSettings()
         s.verbose = False
         _SETTINGS = s
@@ -122,6 +126,9 @@ class ConicProgram:
 
     def solve(self, removed: frozenset[str] = frozenset()) -> ConicResult:
         """Whether the target can be in equilibrium with ``removed`` neighbours gone."""
+        import clarabel
+        from scipy import sparse
+
         parts = [p for p in self.parts if p[0] not in removed]
         if not parts:
             return ConicResult(Status.INFEASIBLE, "no contacts left", {})
@@ -195,6 +202,8 @@ class ConicProgram:
 
 def _csc(vals: np.ndarray, rows: np.ndarray, cols: np.ndarray, shape) -> sparse.csc_matrix:
     """A CSC matrix from (row, column, value) triples without duplicates, assembled directly (no COO round trip)."""
+    from scipy import sparse
+
     order = np.lexsort((rows, cols))
     indptr = np.zeros(shape[1] + 1, dtype=np.int64)
     np.cumsum(np.bincount(cols, minlength=shape[1]), out=indptr[1:])

@@ -73,8 +73,10 @@ class Contact:
 
     def __post_init__(self):
         for name in ("p_WC", "n_W", "overlap"):
-            arr = np.array(getattr(self, name), dtype=float)
-            arr.setflags(write=False)
+            arr = np.asarray(getattr(self, name), dtype=float)
+            if arr.flags.writeable:  # a read-only array (the contact code's own, made read-only) is kept as it is
+                arr = arr.copy()
+                arr.setflags(write=False)
             object.__setattr__(self, name, arr)
 
     def flipped(self) -> Contact:
@@ -306,6 +308,8 @@ def _along(A, B, VA, RA, pA, hA, VB, RB, pB, hB, n, close, tol: Tolerances) -> l
     _, hi_a_pt, hit_a = _slab(pA[owner], RA[owner], hA[owner], p_WC, n[owner])
     lo_b_pt, _, hit_b = _slab(pB[owner], RB[owner], hB[owner], p_WC, n[owner])
     overlap = np.where(hit_a & hit_b, hi_a_pt - lo_b_pt, -gap[owner])
+    for arr in (p_WC, n, overlap):  # the contacts hold read-only views of these (no copy per contact)
+        arr.setflags(write=False)
     ends = np.cumsum(sizes)
     for i, e, k in zip(idx.tolist(), ends.tolist(), sizes.tolist(), strict=True):
         out[i] = Contact(A[i].id, B[i].id, sets[i][0], p_WC[e - k : e], n[i], float(gap[i]), overlap[e - k : e])

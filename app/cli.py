@@ -61,7 +61,11 @@ def _plan_variant(text: str) -> str:
 def _add_model_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--model", choices=MODELS, default="paper", help="equilibrium model for SUPP (default: paper)")
     p.add_argument("--mu-max", type=_positive_float, help="maximal friction factor (default: the scene's mu_max)")
-    p.add_argument("--jobs", type=_positive_int, help="worker processes for SUPP (default: all cores)")
+    p.add_argument(
+        "--jobs",
+        type=_positive_int,
+        help="worker processes for SUPP (default: 1 for the paper and cone models with pairwise SUPP, else all cores)",
+    )
     _add_support_sets(p)
     _add_friction_margin(p)
 

@@ -234,6 +234,18 @@ def default_jobs() -> int:
     return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
 
 
+def default_supp_jobs(model: str, max_set: int) -> int:
+    """Worker processes for SUPP when none are asked for: one where the geometry rules leave little to solve.
+
+    Measured (docs/speed.md): with the paper or cone model and pairwise SUPP a
+    target costs about a millisecond, and two workers took longer than one on a
+    2000-carton container (pickling 2000 targets and 25 000 decisions cost the
+    main process 0.9 s of CPU); the elastic model and support sets cost ten
+    times more per target, and there every core pays.
+    """
+    return 1 if model in ("paper", "cone") and max_set <= 1 else default_jobs()
+
+
 def decide_supp(problems, model: str = "paper", mu_max: float = 0.5, jobs: int | None = None, max_set: int = 1) -> SuppResult:
     """SUPP relations of all targets, in worker processes when jobs > 1.
 
@@ -242,7 +254,7 @@ def decide_supp(problems, model: str = "paper", mu_max: float = 0.5, jobs: int |
     target is decided on its own and the outputs are sorted.
     """
     problems = list(problems)
-    jobs = default_jobs() if jobs is None else max(1, int(jobs))
+    jobs = default_supp_jobs(model, max_set) if jobs is None else max(1, int(jobs))
     if jobs == 1 or len(problems) < 4:
         outcomes = _decide_chunk((problems, model, mu_max, max_set))
     else:

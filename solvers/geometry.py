@@ -41,6 +41,8 @@ neighbours, which the programs hold fixed.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from relscene.solvers.conic import RESIDUAL_TOL
@@ -53,51 +55,59 @@ def _cross2(o, a, b) -> float:
     return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
 
 
+def _hull(pts: list) -> list[int]:
+    """Indices of the convex hull of points pts (list of (x, y)), counter-clockwise (Andrew's monotone chain)."""
+    order = sorted(range(len(pts)), key=lambda i: (pts[i][0], pts[i][1]))
+    chains = []
+    for seq in (order, order[::-1]):
+        chain: list[int] = []
+        for i in seq:
+            while len(chain) >= 2 and _cross2(pts[chain[-2]], pts[chain[-1]], pts[i]) <= 0:
+                chain.pop()
+            chain.append(i)
+        chains.append(chain[:-1])
+    return chains[0] + chains[1]
+
+
 def convex_hull(Q: np.ndarray) -> np.ndarray:
     """Indices (h,) of the convex hull of points Q (m, 2), counter-clockwise (Andrew's monotone chain)."""
-    order = np.lexsort((Q[:, 1], Q[:, 0]))
-    pts = Q.tolist()
-    lower: list[int] = []
-    for i in order.tolist():
-        while len(lower) >= 2 and _cross2(pts[lower[-2]], pts[lower[-1]], pts[i]) <= 0:
-            lower.pop()
-        lower.append(i)
-    upper: list[int] = []
-    for i in order[::-1].tolist():
-        while len(upper) >= 2 and _cross2(pts[upper[-2]], pts[upper[-1]], pts[i]) <= 0:
-            upper.pop()
-        upper.append(i)
-    return np.array(lower[:-1] + upper[:-1], dtype=int)
+    return np.array(_hull(Q.tolist()), dtype=int)
 
 
 def barycentric_weights(Q: np.ndarray, margin: float = HULL_MARGIN) -> np.ndarray | None:
-    """Weights l (m,) >= 0, sum 1, with l @ Q = 0, when the origin lies margin inside the hull of Q (m, 2); else None."""
-    if len(Q) < 3:
+    """Weights l (m,) >= 0, sum 1, with l @ Q = 0, when the origin lies margin inside the hull of Q (m, 2); else None.
+
+    Plain floats: the point sets are a few dozen points, where numpy's per-call cost is most of the work.
+    """
+    pts = Q.tolist()
+    if len(pts) < 3:
         return None
-    H = convex_hull(Q)
+    H = _hull(pts)
     if len(H) < 3:
         return None
-    P = Q[H]
-    E = np.roll(P, -1, axis=0) - P
-    length = np.linalg.norm(E, axis=1)
-    inside = (E[:, 0] * -P[:, 1] - E[:, 1] * -P[:, 0]) / np.where(length > 0, length, 1.0)  # distance of the origin left of each edge
-    if np.any(inside[length > 0] < margin):
-        return None
-    # fan from hull vertex 0: the triangle (P0, Pi, Pi+1) that holds the origin
-    a, b, c = P[0], P[1:-1], P[2:]
-    v0, v1, v2 = b - a, c - a, -a
-    den = v0[:, 0] * v1[:, 1] - v0[:, 1] * v1[:, 0]
-    u = (v2[0] * v1[:, 1] - v2[1] * v1[:, 0]) / den
-    v = (v0[:, 0] * v2[1] - v0[:, 1] * v2[0]) / den
-    ok = np.flatnonzero((u >= 0) & (v >= 0) & (u + v <= 1))
-    if not len(ok):
-        return None
-    k = int(ok[0])
-    lam = np.zeros(len(Q))
-    lam[H[0]] += 1.0 - u[k] - v[k]
-    lam[H[k + 1]] += u[k]
-    lam[H[k + 2]] += v[k]
-    return lam
+    for k, i in enumerate(H):  # the origin at least margin left of every hull edge
+        (x0, y0), (x1, y1) = pts[i], pts[H[(k + 1) % len(H)]]
+        ex, ey = x1 - x0, y1 - y0
+        length = math.hypot(ex, ey)
+        if length > 0 and (ex * -y0 - ey * -x0) / length < margin:
+            return None
+    # fan from hull vertex 0: the triangle (P0, Pi, Pi+1) that holds the origin, and its barycentric coordinates
+    ax, ay = pts[H[0]]
+    for k in range(1, len(H) - 1):
+        (bx, by), (cx, cy) = pts[H[k]], pts[H[k + 1]]
+        v0x, v0y, v1x, v1y = bx - ax, by - ay, cx - ax, cy - ay
+        den = v0x * v1y - v0y * v1x
+        if den <= 0:
+            continue
+        u = (-ax * v1y + ay * v1x) / den
+        v = (v0x * -ay - v0y * -ax) / den
+        if u >= 0 and v >= 0 and u + v <= 1:
+            lam = np.zeros(len(pts))
+            lam[H[0]] += 1.0 - u - v
+            lam[H[k]] += u
+            lam[H[k + 1]] += v
+            return lam
+    return None
 
 
 class GeometryTarget:

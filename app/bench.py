@@ -12,18 +12,29 @@ from relscene.solvers.supp import decide_supp
 from relscene.wall import wall_scene
 
 
+def _cpu() -> float:
+    """CPU seconds of this process and of its finished worker processes."""
+    import resource
+
+    own, workers = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
+    return own.ru_utime + own.ru_stime + workers.ru_utime + workers.ru_stime
+
+
 def bench_contacts(sizes=(100, 500, 2000), repeats: int = 5, seed: int = 0, jitter: float = 0.0004):
     """Rows of (blocks, contacts, act, median seconds of CPSN + ACT)."""
     rows = []
     for n in sizes:
         scene = wall_scene(n, seed, jitter=jitter)
-        times = []
+        times, cpu = [], []
         for _ in range(repeats):
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             contacts = contact_network(scene)
             act = act_relations(contacts, scene.tolerances)
             times.append(time.perf_counter() - t0)
-        rows.append({"blocks": n, "contacts": len(contacts), "act": len(act), "seconds": statistics.median(times)})
+            cpu.append(time.process_time() - c0)
+        row = {"blocks": n, "contacts": len(contacts), "act": len(act), "seconds": statistics.median(times)}
+        row["cpu_s"] = statistics.median(cpu)  # this process's CPU time: what a loaded machine does not inflate as much
+        rows.append(row)
     return rows
 
 
@@ -38,7 +49,7 @@ def bench_supp(
         act = act_relations(contacts, scene.tolerances)
         problems = target_problems(scene, contacts, act)
         for model in models:
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), _cpu()
             result = decide_supp(problems, model, scene.mu_max, jobs, support_sets)
             rows.append(
                 {
@@ -50,6 +61,9 @@ def bench_supp(
                     "inconsistent": len(result.inconsistent),
                     "ipopt_solves": result.ipopt_solves,
                     "seconds": time.perf_counter() - t0,
+                    "programs": result.solves,
+                    "geometry": result.geometry,
+                    "cpu_s": _cpu() - c0,
                 }
             )
     return rows

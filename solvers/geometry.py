@@ -1,6 +1,6 @@
 """Exact geometric decisions of a target's equilibrium, before any solver (paper III-C).
 
-Two rules decide most SUPP questions of a wall or container without an
+Three rules decide most SUPP questions of a wall or container without an
 equilibrium program; each carries its certificate, and where neither applies
 the solvers decide as before. Both hold for the paper's program, its convex
 relaxation and the cone model (solvers.conic), whose force sets per point are:
@@ -34,13 +34,27 @@ parts of one group share one direction (the group has one normal), so they
 solve the paper's program, the relaxation and the cone model. The certificate
 is that solution: its residual is checked like every solver's.
 
+Rule 3, a lever (no SUPP). Where the centroid is not over the bearing
+contacts left (a carton that straddled two, one of them removed), a push from
+above can hold it, since the programs let a block above push down at will
+(case (b)), and in the cone model a plane facing down within the friction
+angle. With vertical forces only, equilibrium is three equations: (1, 0, 0)
+in the cone of (1, b) over the bearing points b and (-1, -t) over the pressing
+points t, horizontal coordinates about the centroid. By Caratheodory three
+generators suffice, and the hull vertices of each set generate the same cone;
+every triple is solved and the first with weights in [0, MAX_PUSH] is a
+solution of all three programs (vertical forces in the cones, as in rule 2),
+its residual checked.
+
 Rule 2 needs no friction from side neighbours and no push from above; rule 1
-needs only the signs of the forces. Neither assumes anything of the
-neighbours, which the programs hold fixed.
+needs only the signs of the forces. None assumes anything of the neighbours,
+which the programs hold fixed; where the rules do not decide, the programs do.
 """
 
 from __future__ import annotations
 
+import functools
+import itertools
 import math
 
 import numpy as np
@@ -111,7 +125,7 @@ def barycentric_weights(Q: np.ndarray, margin: float = HULL_MARGIN) -> np.ndarra
 
 
 class GeometryTarget:
-    """The two rules for one target, in a model: "relaxation" (the paper's program and its relaxation) or "cone"."""
+    """The three rules for one target, in a model: "relaxation" (the paper's program and its relaxation) or "cone"."""
 
     def __init__(self, problem: TargetProblem, mu_max: float, model: str):
         self.problem = problem
@@ -124,10 +138,18 @@ class GeometryTarget:
         bearing = coulomb & (nz > 0) & (horizontal <= mu_max * nz)
         self.up = frozenset(g.other for g, u in zip(groups, up, strict=True) if u)
         self.bearing = tuple((i, g.other) for i, (g, b) in enumerate(zip(groups, bearing, strict=True)) if b)
+        # groups that may push straight down: case (b) in the paper's model; in the cone model a plane facing down
+        # within the friction angle
+        if model == "cone":
+            pressing = (nz < 0) & (horizontal <= mu_max * -nz)
+        else:
+            pressing = np.array([g.kind == GroupKind.Y_ACTS for g in groups], dtype=bool)
+        self.pressing = tuple((i, g.other) for i, (g, q) in enumerate(zip(groups, pressing, strict=True)) if q)
         self._memo: dict = {}
+        self._lever_memo: dict = {}
 
     def decide(self, removed: frozenset[str]) -> tuple[bool | None, str]:
-        """(False, why) by rule 1, (True, why) by rule 2, or (None, "") when neither applies."""
+        """(False, why) by rule 1, (True, why) by rule 2 or 3, or (None, "") when none applies."""
         if self.up <= removed:
             return False, "geometry: no contact left can push the target up"
         key = tuple(i for i, other in self.bearing if other not in removed)
@@ -135,6 +157,12 @@ class GeometryTarget:
             self._memo[key] = self._stands_on(key)
         if self._memo[key]:
             return True, "geometry: centroid over the support polygon below; vertical forces there solve the program"
+        if key and self.pressing:
+            down = tuple(i for i, other in self.pressing if other not in removed)
+            if down and (key, down) not in self._lever_memo:
+                self._lever_memo[key, down] = self._lever(key, down)
+            if down and self._lever_memo[key, down]:
+                return True, "geometry: vertical forces below and pushes from above balance the target (a lever)"
         return None, ""
 
     def _stands_on(self, groups: tuple[int, ...]) -> bool:
@@ -149,3 +177,48 @@ class GeometryTarget:
         wrench = np.array([0.0, 0.0, lam.sum() - 1.0, lam @ r[:, 1], -(lam @ r[:, 0]), 0.0])
         wrench[3:] /= self.problem.scale
         return float(np.abs(wrench).max()) <= RESIDUAL_TOL
+
+    def _lever(self, up: tuple[int, ...], down: tuple[int, ...]) -> bool:
+        """Rule 3 with its certificate: vertical forces up at bearing points and down at pressing ones that balance the target.
+
+        With vertical forces only, equilibrium is three equations (F_z, tau_x, tau_y):
+        the vector (1, 0, 0) in the cone of (1, b) over bearing points b and
+        (-1, -t) over pressing points t (horizontal coordinates about the
+        centroid). By Caratheodory three generators suffice, and hull vertices
+        generate the same cone: every triple is solved, and the first with
+        non-negative weights (and none above MAX_PUSH target weights) is the
+        solution, its residual checked like every solver's.
+        """
+        G = self.problem.groups
+        B = np.concatenate([G[i].r[:, :2] for i in up])
+        T = np.concatenate([G[i].r[:, :2] for i in down])
+        B = B[_hull(B.tolist())] if len(B) >= 3 else B
+        T = T[_hull(T.tolist())] if len(T) >= 3 else T
+        gens = np.vstack([np.column_stack([np.ones(len(B)), B]), np.column_stack([-np.ones(len(T)), -T])])  # (k, 3)
+        k = len(gens)
+        if k < 3:
+            return False
+        triples = _triples(k)
+        M = np.transpose(gens[triples], (0, 2, 1))  # (t, 3, 3), generators as columns
+        det = np.linalg.det(M)
+        ok = np.abs(det) > 1e-12
+        if not np.any(ok):
+            return False
+        x = np.linalg.solve(M[ok], np.broadcast_to(np.array([1.0, 0.0, 0.0]), (int(ok.sum()), 3))[..., None])[..., 0]
+        good = np.flatnonzero(np.all(x >= 0, axis=1) & np.all(x <= MAX_PUSH, axis=1))
+        if not len(good):
+            return False
+        w, cols = x[good[0]], triples[ok][good[0]]
+        F = gens[cols].T @ w  # (F_z, sum of moment arms): must be (1, 0, 0)
+        wrench = np.array([F[0] - 1.0, F[2], -F[1]])  # tau_x = sum f r_y, tau_y = -sum f r_x (vertical forces)
+        wrench[1:] /= self.problem.scale
+        return float(np.abs(wrench).max()) <= RESIDUAL_TOL
+
+
+MAX_PUSH = 1000.0  # target weights: a lever that needs larger pushes is left to the solvers (ill-conditioned)
+
+
+@functools.lru_cache(maxsize=64)
+def _triples(k: int) -> np.ndarray:
+    """All index triples i < j < l of range(k), (C(k, 3), 3)."""
+    return np.array(list(itertools.combinations(range(k), 3)), dtype=int).reshape(-1, 3)

@@ -1,8 +1,8 @@
 """Exact geometric decisions of a target's equilibrium, before any solver (paper III-C).
 
 Three rules decide most SUPP questions of a wall or container without an
-equilibrium program; each carries its certificate, and where neither applies
-the solvers decide as before. Both hold for the paper's program, its convex
+equilibrium program; each carries its certificate, and where none applies
+the solvers decide as before. All hold for the paper's program, its convex
 relaxation and the cone model (solvers.conic), whose force sets per point are:
 
 * Coulomb point (case (a) in the paper model and relaxation, every point in the

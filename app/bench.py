@@ -120,12 +120,14 @@ def bench_container(sizes=(100, 500, 2000), seed: int = 0, shift: float = 0.0, c
     Sizes run in increasing order in this process, so peak_rss_mb is the peak
     over this size and the smaller ones before it. carton_size (min, max)
     gives every carton edge that range (relscene.container.CartonSizes.uniform).
-    The last row gives time(largest) / time(smallest) of the whole analysis.
+    A 20-carton container is analysed first, unreported, so that no row pays
+    for the imports and the solvers' first calls. The last row gives time(largest) / time(smallest) of the whole analysis.
     """
     from relscene.analysis import analyze
     from relscene.container import CartonSizes, container_scene
 
     sizes_of = CartonSizes() if carton_size is None else CartonSizes.uniform(*carton_size)
+    analyze(container_scene(20, seed, shift=shift, sizes=sizes_of), jobs=jobs)  # warm-up: imports and first solves not in the rows
     rows = []
     for n in sorted(sizes):
         scene = container_scene(n, seed, shift=shift, sizes=sizes_of)

@@ -114,7 +114,20 @@ def test_generate_is_deterministic(tmp_path, capsys):
 
 def test_bench_runs_small(capsys):
     code, out, _ = run(capsys, "bench", "contacts", "--sizes", "10", "--repeats", "1")
-    assert code == 0 and out.splitlines()[0].split() == ["blocks", "contacts", "act", "seconds"]
+    assert code == 0 and out.splitlines()[0].split() == ["blocks", "contacts", "act", "seconds", "cpu_s"]
+
+
+def test_bench_container_runs_small(capsys):
+    code, out, _ = run(capsys, "bench", "container", "--sizes", "40", "20")
+    lines = out.splitlines()
+    assert code == 0 and lines[0].split()[:6] == ["blocks", "contacts", "supp", "inconsistent", "programs", "geometry"]
+    assert [line.split()[0] for line in lines[1:3]] == ["20", "40"]  # increasing sizes
+    assert lines[-2].startswith("analyze_s(40) / analyze_s(20) = ")
+
+
+def test_bench_container_that_does_not_fit_exits_2(capsys):
+    code, out, err = run(capsys, "bench", "container", "--sizes", "5000")
+    assert code == 2 and out == "" and len(err.strip().splitlines()) == 1 and "do not fit" in err
 
 
 BAD_FILES = {

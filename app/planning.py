@@ -7,10 +7,14 @@ import time
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
+import numpy as np
+
 from relscene.analysis import Analysis
 from relscene.pddl.names import pddl_names
 from relscene.pddl.task import UnloadingTask
 from relscene.relations.errors import SceneError
+from relscene.relations.scene import id_key
+from relscene.report import settings_document
 
 if TYPE_CHECKING:  # physics (MuJoCo) is imported only when a plan asks for its check
     from relscene.physics.check import PhysicsCheck
@@ -22,15 +26,16 @@ def removal_preference(a: Analysis) -> dict:
     """id -> sort key: highest top first (in steps of 5 tolerances), then nearest the open side."""
     scene = a.scene
     step = max(5 * scene.tolerances.distance, 0.005)
-    prefs = {}
-    for b in scene.blocks:
-        V = b.vertices_W
-        key = [-math.floor(V[:, 2].max() / step + 1e-9)]
-        if scene.open_side:
-            axis, sign = _SIDE_AXIS[scene.open_side]
-            reach = V[:, axis].max() if sign > 0 else -V[:, axis].min()  # how far out towards the door
-            key.append(-round(float(reach), 6))
-        prefs[b.id] = tuple(key)
+    if not scene.blocks:
+        return {}
+    V = np.stack([b.vertices_W for b in scene.blocks])  # (n, 8, 3), one pass over the blocks
+    tops = [-math.floor(z / step + 1e-9) for z in V[:, :, 2].max(axis=1).tolist()]
+    if scene.open_side:
+        axis, sign = _SIDE_AXIS[scene.open_side]
+        reach = V[:, :, axis].max(axis=1) if sign > 0 else -V[:, :, axis].min(axis=1)  # how far out towards the door
+        prefs = {b.id: (t, -round(r, 6)) for b, t, r in zip(scene.blocks, tops, reach.tolist(), strict=True)}
+    else:
+        prefs = {b.id: (t,) for b, t in zip(scene.blocks, tops, strict=True)}
     return prefs
 
 
@@ -43,7 +48,8 @@ def task_of(a: Analysis, goal=()) -> UnloadingTask:
             raise SceneError(a.scene.source, "--goal", f"no block '{g}' in the scene")
         if g in static:
             raise SceneError(a.scene.source, "--goal", f"block '{g}' is static and is never removed")
-    supp = a.supp.supp if a.supp else ()
+    # a marginal stay (solvers.tolerances: the target stays only by the tolerance) counts as a support: the doubt is against removal
+    supp = tuple(sorted(set(a.supp.supp) | set(a.supp.marginal), key=lambda p: (id_key(p[0]), id_key(p[1])))) if a.supp else ()
     sets = a.supp.sets if a.supp else ()
     return UnloadingTask(
         a.scene.name, tuple(ids), static, tuple(supp), tuple(a.act), tuple(dict.fromkeys(goal)), removal_preference(a), tuple(sets)
@@ -95,12 +101,26 @@ class RemovalChecks:
 
 
 def plan_of(
-    a: Analysis, goal=(), planner: str | None = None, encoding: str = "grounded", pile_check: bool = False, physics_check: bool = False
+    a: Analysis,
+    goal=(),
+    planner: str | None = None,
+    encoding: str = "grounded",
+    pile_check: bool | None = None,
+    physics_check: bool | None = None,
+    reuse=None,
+    progress: bool = False,
 ) -> tuple:
-    """(the unloading plan of an analysis, its RemovalChecks)."""
+    """(the unloading plan of an analysis, its RemovalChecks); a check left None is the analysis's setting (its profile's).
+
+    reuse: see pddl.unloading.plan_unloading. progress: with removal checks, a bar on stderr over the removals they let
+    through (relscene.progress).
+    """
     from dataclasses import replace
 
     from relscene.pddl.unloading import plan_unloading
+
+    pile_check = a.settings.pile_check if pile_check is None else pile_check
+    physics_check = a.settings.physics_check if physics_check is None else physics_check
 
     task = task_of(a, goal)
     checks, times = RemovalChecks(), {}
@@ -112,7 +132,22 @@ def plan_of(
         from relscene.physics.check import PhysicsCheck
 
         checks.physics = PhysicsCheck(a.scene)
-    plan = plan_unloading(task, planner, encoding, accept=checks if checks else None)
+    accept = checks if checks else None
+    if accept is not None and progress:
+        from relscene.progress import bar
+
+        counter = bar(len(task.goal_blocks), "removals checked", "removal", enabled=True)
+
+        def accept(present, block, check=checks):
+            ok = check(present, block)
+            counter.update(ok)
+            return ok
+
+    try:
+        plan = plan_unloading(task, planner, encoding, accept=accept, reuse=reuse)
+    finally:
+        if accept is not None and progress:
+            counter.close()
     if physics_check:
         times["physics_check_s"] = checks.physics.wall_s
     return replace(plan, time_s={**plan.time_s, **times}), checks
@@ -127,6 +162,8 @@ def plan_document(a: Analysis, plan, checks: RemovalChecks | None = None) -> dic
     checks = checks or RemovalChecks()
     doc = {
         "scene": a.scene.name,
+        "profile": a.profile,
+        "settings": settings_document(a, checks),  # with the checks the plan was made with
         "status": plan.status,
         "plan": list(plan.plan),
         "goal": list(plan.goal),

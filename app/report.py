@@ -21,6 +21,8 @@ def document(a: Analysis, *, timing: bool = True) -> dict:
     blocks = sorted(a.scene.all_blocks(), key=lambda b: id_key(b.id))
     doc = {
         "scene": a.scene.name,
+        "profile": a.profile,
+        "settings": settings_document(a),
         "model": a.model,
         "mu_max": stable_number(a.mu_max),
         "tolerance": stable_number(a.scene.tolerances.distance),
@@ -40,6 +42,7 @@ def document(a: Analysis, *, timing: bool = True) -> dict:
         "act": _pairs(a.act),
         "supp": _pairs(a.supp.supp) if a.supp else [],
         "inconsistent": [{"block": t, "reason": r} for t, r in a.supp.inconsistent] if a.supp else [],
+        "marginal": _pairs(a.supp.marginal) if a.supp else [],  # stays only by the tolerance: planned as a support
         "supp_detail": [
             {
                 "supporter": d.supporter,
@@ -48,6 +51,7 @@ def document(a: Analysis, *, timing: bool = True) -> dict:
                 "model": d.model,
                 "decided_by": d.decided_by,
                 "detail": d.detail,
+                "marginal": d.marginal,
             }
             for d in a.supp.decisions
         ]
@@ -65,6 +69,19 @@ def document(a: Analysis, *, timing: bool = True) -> dict:
     return doc
 
 
+def settings_document(a: Analysis, checks=None) -> dict:
+    """Every setting the relations were made with; given a plan's RemovalChecks, which of them it applied."""
+    doc = {
+        "model": a.model,
+        "mu_max": stable_number(a.mu_max),
+        "support_sets": a.support_sets,
+        "friction_margin": stable_number(a.friction_margin),
+    }
+    if checks is not None:
+        doc.update(pile_check=checks.pile is not None, physics_check=checks.physics is not None)
+    return doc
+
+
 def dumps(doc: dict) -> str:
     return json.dumps(doc, indent=1, ensure_ascii=False) + "\n"
 
@@ -79,7 +96,9 @@ def summary(a: Analysis) -> str:
     """A readable multi-line summary: contacts by type, relations, timings."""
     counts = Counter(c.type for c in a.contacts)
     lines = [
-        f"scene {a.scene.name}: {len(a.scene.blocks)} blocks" + (", ground" if a.scene.ground_z is not None else ", no ground"),
+        f"scene {a.scene.name}: {len(a.scene.movable_ids)} movable blocks, {sum(b.static for b in a.scene.blocks)} static"
+        + (", ground" if a.scene.ground_z is not None else ", no ground"),
+        f"profile {a.profile}: {a.settings.describe()}",
         f"contacts: {len(a.contacts)} (" + ", ".join(f"{counts.get(t, 0)} {t.value}" for t in ContactType) + ")",
         "ACT (acting -> reacting): " + (", ".join(f"{x}->{y}" for x, y in _pairs(a.act)) or "none"),
     ]
@@ -92,6 +111,11 @@ def summary(a: Analysis) -> str:
             lines.append(
                 f"support sets (all of them -> supported, up to {a.support_sets}): "
                 + (", ".join(f"{'+'.join(m)}->{x}" for m, x in a.supp.sets) or "none")
+            )
+        if a.supp.marginal:
+            lines.append(
+                "marginal (stays only by the tolerance; planned as a support): "
+                + ", ".join(f"{z}->{x}" for z, x in _pairs(a.supp.marginal))
             )
         undecided = [d for d in a.supp.decisions if d.supp is None]
         if undecided:

@@ -32,7 +32,8 @@ its moment (sum l_i (p_i - c) x e_z = 0); each lies in its Coulomb cone (its
 tangential part is l_i sin(theta) <= mu l_i cos(theta)) and the tangential
 parts of one group share one direction (the group has one normal), so they
 solve the paper's program, the relaxation and the cone model. The certificate
-is that solution: its residual is checked like every solver's.
+is that solution: its residual is checked, to MARGINAL_TOL (solvers.tolerances): a
+stay by geometry is exact, never one only by the tolerance.
 
 Rule 3, a lever (no SUPP). Where the centroid is not over the bearing
 contacts left (a carton that straddled two, one of them removed), a push from
@@ -44,7 +45,7 @@ points t, horizontal coordinates about the centroid. By Caratheodory three
 generators suffice, and the hull vertices of each set generate the same cone;
 every triple is solved and the first with weights in [0, MAX_PUSH] is a
 solution of all three programs (vertical forces in the cones, as in rule 2),
-its residual checked.
+its residual checked the same way.
 
 Rule 2 needs no friction from side neighbours and no push from above; rule 1
 needs only the signs of the forces. None assumes anything of the neighbours,
@@ -59,8 +60,8 @@ import math
 
 import numpy as np
 
-from relscene.solvers.conic import RESIDUAL_TOL
 from relscene.solvers.problem import GroupKind, TargetProblem
+from relscene.solvers.tolerances import MARGINAL_TOL
 
 HULL_MARGIN = 1e-7  # m: the centroid must lie this far inside every hull edge (a centroid on an edge is left to the solvers)
 
@@ -176,7 +177,7 @@ class GeometryTarget:
         # forces lam_i e_z at r_i, zero elsewhere: force sum - weight, and sum r_i x lam_i e_z = (r_y, -r_x, 0) lam_i
         wrench = np.array([0.0, 0.0, lam.sum() - 1.0, lam @ r[:, 1], -(lam @ r[:, 0]), 0.0])
         wrench[3:] /= self.problem.scale
-        return float(np.abs(wrench).max()) <= RESIDUAL_TOL
+        return float(np.abs(wrench).max()) <= MARGINAL_TOL  # an exact solution: not a stay by the tolerance
 
     def _lever(self, up: tuple[int, ...], down: tuple[int, ...]) -> bool:
         """Rule 3 with its certificate: vertical forces up at bearing points and down at pressing ones that balance the target.
@@ -212,7 +213,7 @@ class GeometryTarget:
         F = gens[cols].T @ w  # (F_z, sum of moment arms): must be (1, 0, 0)
         wrench = np.array([F[0] - 1.0, F[2], -F[1]])  # tau_x = sum f r_y, tau_y = -sum f r_x (vertical forces)
         wrench[1:] /= self.problem.scale
-        return float(np.abs(wrench).max()) <= RESIDUAL_TOL
+        return float(np.abs(wrench).max()) <= MARGINAL_TOL  # an exact solution: not a stay by the tolerance
 
 
 MAX_PUSH = 1000.0  # target weights: a lever that needs larger pushes is left to the solvers (ill-conditioned)

@@ -680,8 +680,14 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("-o", "--output", help="output file; fig6 and agreement: output folder (default: standard output; fig6, agreement)")
     # bench container (issue 20): whole containers analysed, stage by stage
-    p.add_argument("--shift", type=float, default=0.0, metavar="M", help="container: transit shift of the cartons (m)")
-    p.add_argument("--size", type=_positive_float, nargs=2, metavar=("MIN", "MAX"), help="container: carton edge lengths (m)")
+    p.add_argument("--shift", type=float, default=0.0, metavar="M", help="container: transit shift of the cartons (m; default 0)")
+    p.add_argument(
+        "--size",
+        type=_positive_float,
+        nargs=2,
+        metavar=("MIN", "MAX"),
+        help="container: carton edge lengths (m; default: the generator's mixed sizes)",
+    )
     p.add_argument("--with-plan", action="store_true", help="container: also time plan_of (planner and validation)")
     p.set_defaults(func=cmd_bench)
     return parser

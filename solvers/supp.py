@@ -3,6 +3,12 @@
 For every movable target X and movable neighbour Z, one equilibrium program is
 solved with Z's forces removed; no solution means SUPP(Z, X).
 
+Geometry first (paper and cone models): solvers.geometry's exact rules answer
+most questions of walls and containers without a program (no contact left can
+push the target up: SUPP; its centroid over the bearing contacts left, or
+balanced by them and pushes from above: no SUPP), ``decided_by: "geometry"``;
+a target's programs are built at its first question the rules leave open.
+
 ``paper`` model: the convex relaxation (solvers.conic) decides first. Its
 infeasibility proves the paper's program infeasible (SUPP, decided by
 ``certificate``); a relaxation solution whose friction forces already share

@@ -12,18 +12,29 @@ from relscene.solvers.supp import decide_supp
 from relscene.wall import wall_scene
 
 
+def _cpu() -> float:
+    """CPU seconds of this process and of its finished worker processes."""
+    import resource
+
+    own, workers = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
+    return own.ru_utime + own.ru_stime + workers.ru_utime + workers.ru_stime
+
+
 def bench_contacts(sizes=(100, 500, 2000), repeats: int = 5, seed: int = 0, jitter: float = 0.0004):
     """Rows of (blocks, contacts, act, median seconds of CPSN + ACT)."""
     rows = []
     for n in sizes:
         scene = wall_scene(n, seed, jitter=jitter)
-        times = []
+        times, cpu = [], []
         for _ in range(repeats):
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             contacts = contact_network(scene)
             act = act_relations(contacts, scene.tolerances)
             times.append(time.perf_counter() - t0)
-        rows.append({"blocks": n, "contacts": len(contacts), "act": len(act), "seconds": statistics.median(times)})
+            cpu.append(time.process_time() - c0)
+        row = {"blocks": n, "contacts": len(contacts), "act": len(act), "seconds": statistics.median(times)}
+        row["cpu_s"] = statistics.median(cpu)  # this process's CPU time: what a loaded machine does not inflate as much
+        rows.append(row)
     return rows
 
 
@@ -38,7 +49,7 @@ def bench_supp(
         act = act_relations(contacts, scene.tolerances)
         problems = target_problems(scene, contacts, act)
         for model in models:
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), _cpu()
             result = decide_supp(problems, model, scene.mu_max, jobs, support_sets)
             rows.append(
                 {
@@ -50,6 +61,9 @@ def bench_supp(
                     "inconsistent": len(result.inconsistent),
                     "ipopt_solves": result.ipopt_solves,
                     "seconds": time.perf_counter() - t0,
+                    "programs": result.solves,
+                    "geometry": result.geometry,
+                    "cpu_s": _cpu() - c0,
                 }
             )
     return rows
@@ -91,6 +105,65 @@ def bench_plan(sizes=(100, 500, 2000), planner=None, seed: int = 0, jitter: floa
             }
         )
     return rows
+
+
+def _peak_rss_mb() -> float:
+    """The process's peak resident memory so far (MB; ru_maxrss is in KiB on Linux)."""
+    import resource
+
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+
+
+def bench_container(sizes=(100, 500, 2000), seed: int = 0, shift: float = 0.0, carton_size=None, jobs=1, plan: bool = False):
+    """Rows per container size: contacts, SUPP, programs solved, geometry decisions, stage times (wall and CPU), peak memory.
+
+    Sizes run in increasing order in this process, so peak_rss_mb is the peak
+    over this size and the smaller ones before it. carton_size (min, max)
+    gives every carton edge that range (relscene.container.CartonSizes.uniform).
+    A 20-carton container is analysed first, unreported, so that no row pays
+    for the imports and the solvers' first calls. The last row gives time(largest) / time(smallest) of the whole analysis.
+    """
+    from relscene.analysis import analyze
+    from relscene.container import CartonSizes, container_scene
+
+    sizes_of = CartonSizes() if carton_size is None else CartonSizes.uniform(*carton_size)
+    analyze(container_scene(20, seed, shift=shift, sizes=sizes_of), jobs=jobs)  # warm-up: imports and first solves not in the rows
+    rows = []
+    for n in sorted(sizes):
+        scene = container_scene(n, seed, shift=shift, sizes=sizes_of)
+        w0, c0 = time.perf_counter(), time.process_time()
+        a = analyze(scene, jobs=jobs)
+        w1, c1 = time.perf_counter(), time.process_time()
+        row = {
+            "blocks": n,
+            "contacts": len(a.contacts),
+            "supp": len(a.supp.supp),
+            "inconsistent": len(a.supp.inconsistent),
+            "programs": a.supp.solves,
+            "geometry": a.supp.geometry,
+            "contacts_s": a.timing["contacts_s"],
+            "act_s": a.timing["act_s"],
+            "supp_s": a.timing["supp_s"],
+            "analyze_s": w1 - w0,
+            "analyze_cpu_s": c1 - c0,
+        }
+        if plan:
+            from relscene.planning import plan_of
+
+            w2 = time.perf_counter()
+            plan_of(a)
+            row["plan_s"] = time.perf_counter() - w2
+        row["peak_rss_mb"] = _peak_rss_mb()
+        rows.append(row)
+    return rows
+
+
+def ratio_text(rows, key: str = "analyze_s") -> str:
+    """time(largest) / time(smallest) of a bench's rows, as one line."""
+    if len(rows) < 2:
+        return ""
+    lo, hi = rows[0], rows[-1]
+    return f"{key}({hi['blocks']}) / {key}({lo['blocks']}) = {hi[key] / lo[key]:.1f}\n"
 
 
 def table(rows) -> str:

@@ -94,7 +94,11 @@ def _add_model_options(p: argparse.ArgumentParser) -> None:
     _add_profile(p)
     p.add_argument("--model", choices=MODELS, help="equilibrium model for SUPP (default: the profile's; paper)")
     p.add_argument("--mu-max", type=_positive_float, help="maximal friction factor (default: the scene's mu_max)")
-    p.add_argument("--jobs", type=_positive_int, help="worker processes for SUPP (default: all cores)")
+    p.add_argument(
+        "--jobs",
+        type=_positive_int,
+        help="worker processes for SUPP (default: 1 for the paper and cone models with pairwise SUPP, else all cores)",
+    )
     _add_support_sets(p)
     _add_friction_margin(p)
 
@@ -563,6 +567,16 @@ def cmd_bench(args) -> int:
         write_atomic(os.path.join(out, "agreement.txt"), text)
         sys.stdout.write(text)
         return 0
+    elif args.what == "container":
+        try:
+            rows = bench.bench_container(
+                args.sizes or [100, 500, 2000], args.seed, args.shift, args.size, args.jobs or 1, plan=args.with_plan
+            )
+        except ValueError as exc:  # cartons that do not fit, a shift out of range
+            print(f"relscene: bench container: {exc}", file=sys.stderr)
+            return 2
+        _emit(bench.table(rows) + "\n" + bench.ratio_text(rows) + bench.ratio_text(rows, "analyze_cpu_s"), args.output)
+        return 0
     else:
         sizes = args.sizes or [20, 50, 100, 200]
         rows = bench.bench_supp(sizes, jobs=args.jobs, support_sets=args.support_sets)
@@ -717,7 +731,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_show)
 
     p = sub.add_parser("bench", help="benchmarks: contacts, supp, plan; fig6 and agreement (MuJoCo piles)")
-    p.add_argument("what", choices=("contacts", "supp", "plan", "fig6", "agreement"), help="what to measure")
+    p.add_argument("what", choices=("contacts", "supp", "plan", "fig6", "agreement", "container"), help="what to measure")
     p.add_argument("--quick", action="store_true", help=f"fig6: a short preset (N = 5..20, 2 configurations; {FIG6_QUICK_TAKES})")
     p.add_argument("--configs", type=_positive_int, help="fig6: configurations per N (default 20); agreement: piles (default 100)")
     p.add_argument(
@@ -745,6 +759,16 @@ def build_parser() -> argparse.ArgumentParser:
         "(default: paper, elastic, elastic-sets3, elastic-sets3-margin0.3, elastic-sets3-margin0.3-pilecheck)",
     )
     p.add_argument("-o", "--output", help="output file; fig6 and agreement: output folder (default: standard output; fig6, agreement)")
+    # bench container (issue 20): whole containers analysed, stage by stage
+    p.add_argument("--shift", type=float, default=0.0, metavar="M", help="container: transit shift of the cartons (m; default 0)")
+    p.add_argument(
+        "--size",
+        type=_positive_float,
+        nargs=2,
+        metavar=("MIN", "MAX"),
+        help="container: carton edge lengths (m; default: the generator's mixed sizes)",
+    )
+    p.add_argument("--with-plan", action="store_true", help="container: also time plan_of (planner and validation)")
     p.set_defaults(func=cmd_bench)
     return parser
 

@@ -35,14 +35,16 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from enum import StrEnum
+from typing import TYPE_CHECKING
 
-import clarabel
 import numpy as np
-from scipy import sparse
 
 from relscene.relations.contacts import plane_basis
 from relscene.solvers.problem import GroupKind, TargetProblem
 from relscene.solvers.tolerances import CONSISTENCY_CUT, FIRM_MARGIN, MARGINAL_TOL, RESIDUAL_TOL
+
+if TYPE_CHECKING:
+    from scipy import sparse
 
 TOLERANT_WEIGHT = 1e3  # tolerant form: cost of a unit of residual against a unit of friction (residual first)
 GRAVITY_W = np.array([0.0, 0.0, -1.0])  # the unit weight of the target, at its centroid
@@ -74,6 +76,17 @@ class ConicResult:
     marginal: bool = False
 
 
+def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a x b over the last axis, broadcast: numpy.cross's arithmetic, bit for bit, without its per-call overhead."""
+    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
+    out[..., 0] = a1 * b2 - a2 * b1
+    out[..., 1] = a2 * b0 - a0 * b2
+    out[..., 2] = a0 * b1 - a1 * b0
+    return out
+
+
 def _basis(n: np.ndarray):
     """Unit tangents e1, e2 of the plane with normal n (3,), as the contact code frames it."""
     e1, e2 = plane_basis(n[None])
@@ -86,6 +99,8 @@ _SETTINGS = None
 def _settings():
     global _SETTINGS
     if _SETTINGS is None:
+        import clarabel  # here and in solve: the CLI starts without it (--help, generate, plan's start-up)
+
         s = clarabel.DefaultSettings()
         s.verbose = False
         _SETTINGS = s
@@ -112,16 +127,21 @@ class ConicProgram:
         self.problem, self.mu_max = problem, mu_max
         self.min_friction = model == "relaxation"
         self.parts = []  # per group: (other, coulomb, maps (k, 3, m), columns (6, k * m))
-        for g in problem.groups:
+        groups = problem.groups
+        if not groups:
+            return
+        E1, E2 = plane_basis(np.array([g.n for g in groups]))  # every group's tangents at once (the same numbers as _basis)
+        for g, e1, e2 in zip(groups, E1, E2, strict=True):
             coulomb = model == "cone" or g.kind == GroupKind.X_ACTS
             if coulomb:
-                e1, e2 = _basis(g.n)
                 M = np.column_stack([g.n, e1, e2])
             else:
                 M = (GRAVITY_W if g.kind == GroupKind.Y_ACTS else g.n)[:, None]
             k, m = len(g.r), M.shape[1]
-            torque = np.cross(g.r[:, None, :], M.T[None, :, :])  # (k, m, 3)
-            cols = np.vstack([np.tile(M, (1, k)), torque.reshape(k * m, 3).T / problem.scale])
+            torque = cross(g.r[:, None, :], M.T[None, :, :])  # (k, m, 3)
+            cols = np.empty((6, k * m))
+            cols[:3] = np.tile(M, (1, k))
+            cols[3:] = torque.reshape(k * m, 3).T / problem.scale
             self.parts.append((g.other, coulomb, k, M, cols))
 
     def decide(self, removed: frozenset[str] = frozenset()) -> ConicResult:
@@ -141,6 +161,9 @@ class ConicProgram:
 
     def solve(self, removed: frozenset[str] = frozenset()) -> ConicResult:
         """Whether the target can be in equilibrium with ``removed`` neighbours gone (equations met exactly)."""
+        import clarabel
+        from scipy import sparse
+
         parts = [p for p in self.parts if p[0] not in removed]
         if not parts:
             return ConicResult(Status.INFEASIBLE, "no contacts left", {}, margin=math.inf)
@@ -197,10 +220,11 @@ class ConicProgram:
             vals += [np.full(q, -head_scale), -np.ones(q), -np.ones(q)]
             row += 3 * q
             cones += [clarabel.SecondOrderConeT(3)] * q
-        A = sparse.csc_matrix((np.concatenate(vals), (np.concatenate(rows_i), np.concatenate(cols_i))), shape=(row, ntot))
+        A = _csc(np.concatenate(vals), np.concatenate(rows_i), np.concatenate(cols_i), (row, ntot))
         b = np.zeros(row)
         b[:rank] = coeff
-        P = sparse.diags(np.concatenate([np.full(nvar, 1e-6), np.zeros(n_soc)]), format="csc")
+        diagonal = np.arange(nvar)  # the regulariser 1e-6 * ||x||^2 on the force variables, none on the epigraphs
+        P = sparse.csc_matrix((np.full(nvar, 1e-6), diagonal, np.concatenate([diagonal, np.full(n_soc + 1, nvar)])), shape=(ntot, ntot))
         q_obj = np.concatenate([np.zeros(nvar), np.ones(n_soc)])
         sol = clarabel.DefaultSolver(P, q_obj, A, b, cones, _settings()).solve()
         status_text = str(sol.status)
@@ -234,6 +258,9 @@ class ConicProgram:
         -t <= A_eq x - b_eq <= t and the cones. FEASIBLE (marginal) when t <= RESIDUAL_TOL,
         INFEASIBLE with margin t otherwise.
         """
+        import clarabel
+        from scipy import sparse
+
         parts = [p for p in self.parts if p[0] not in removed]
         if not parts:
             return ConicResult(Status.INFEASIBLE, "no contacts left", {}, margin=math.inf)
@@ -288,6 +315,16 @@ class ConicProgram:
         return ConicResult(Status.FEASIBLE, text, self._forces(parts, starts, x[:nvar]), residual=r, marginal=marginal)
 
 
+def _csc(vals: np.ndarray, rows: np.ndarray, cols: np.ndarray, shape) -> sparse.csc_matrix:
+    """A CSC matrix from (row, column, value) triples without duplicates, assembled directly (no COO round trip)."""
+    from scipy import sparse
+
+    order = np.lexsort((rows, cols))
+    indptr = np.zeros(shape[1] + 1, dtype=np.int64)
+    np.cumsum(np.bincount(cols, minlength=shape[1]), out=indptr[1:])
+    return sparse.csc_matrix((vals[order], rows[order].astype(np.int64), indptr), shape=shape)
+
+
 def solve_conic(problem: TargetProblem, model: str, mu_max: float, removed: frozenset[str] = frozenset()) -> ConicResult:
     """One-off solve of a target's convex program (see ConicProgram)."""
     return ConicProgram(problem, model, mu_max).solve(removed)
@@ -301,7 +338,7 @@ def residual(problem: TargetProblem, forces: dict) -> float:
         f = forces.get(g.other)
         if f is not None:
             F += f.sum(axis=0)
-            tau += np.cross(g.r, f).sum(axis=0)
+            tau += cross(g.r, f).sum(axis=0)
     return float(np.abs(np.concatenate([F, tau / problem.scale])).max())
 
 

@@ -44,7 +44,7 @@ def test_example_supp_sets(name, model):
     # a target the model cannot balance as observed is decided by the cone model ("cone-fallback");
     # the others by the model itself: the cone SOCP and the paper model's certificates, the elastic solve
     fell_back = {t for t, _ in a.supp.inconsistent} if model != "cone" else set()
-    own = {"paper": {"certificate", "ipopt"}, "cone": {"certificate"}, "elastic": {"elastic"}}[model]
+    own = {"paper": {"geometry", "certificate", "ipopt"}, "cone": {"geometry", "certificate"}, "elastic": {"elastic"}}[model]
     for d in a.supp.decisions:
         if d.target in fell_back:
             assert (d.model, d.decided_by) == ("cone", "cone-fallback"), d

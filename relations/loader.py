@@ -17,14 +17,18 @@ import yaml
 
 from relscene.relations.errors import SceneError
 from relscene.relations.rotation import quat_wxyz_to_matrix, quat_xyzw_to_matrix, rpy_to_matrix
-from relscene.relations.scene import GROUND_ID, Block, Scene
+from relscene.relations.scene import GROUND_ID, Block, Scene, Uncertainty
 from relscene.relations.tolerances import Tolerances
 
 MAX_FILE_BYTES = 64 * 2**20
 
-SCENE_KEYS = ("name", "mu_max", "tolerance", "compliance", "ground", "open_side", "blocks")
+SCENE_KEYS = ("name", "mu_max", "tolerance", "compliance", "uncertainty", "ground", "open_side", "blocks")
 OPEN_SIDES = ("+x", "-x", "+y", "-y")
-BLOCK_KEYS = ("id", "size", "position", "quat_wxyz", "quat_xyzw", "rpy", "static", "mass")
+BLOCK_KEYS = ("id", "size", "position", "quat_wxyz", "quat_xyzw", "rpy", "static", "mass", "uncertainty")
+UNCERTAINTY_KEYS = ("position", "angle_deg")
+# Standard deviations beyond these are units gone wrong (millimetres given as metres), not a camera.
+MAX_POSITION_SD = 0.05  # m
+MAX_ANGLE_SD = 10.0  # deg
 GROUND_KEYS = ("z",)
 ORIENTATION_KEYS = ("quat_wxyz", "quat_xyzw", "rpy")
 
@@ -107,6 +111,20 @@ def _orientation(c: Checker, raw: dict, key: str) -> np.ndarray:
     return quat_wxyz_to_matrix(q) if k == "quat_wxyz" else quat_xyzw_to_matrix(q)
 
 
+def _uncertainty(c: Checker, raw, key: str) -> Uncertainty:
+    """{position: metres, angle_deg: degrees}, standard deviations >= 0; a missing one is 0."""
+    c.mapping(raw, key, UNCERTAINTY_KEYS)
+    if not raw:
+        c.fail(key, "expected position (m) and/or angle_deg (deg)")
+    pos = c.number(raw.get("position", 0.0), f"{key}.position", nonnegative=True)
+    ang = c.number(raw.get("angle_deg", 0.0), f"{key}.angle_deg", nonnegative=True)
+    if pos > MAX_POSITION_SD:
+        c.fail(f"{key}.position", f"expected a standard deviation in metres up to {MAX_POSITION_SD:g}, got {_fmt(raw['position'])}")
+    if ang > MAX_ANGLE_SD:
+        c.fail(f"{key}.angle_deg", f"expected a standard deviation in degrees up to {MAX_ANGLE_SD:g}, got {_fmt(raw['angle_deg'])}")
+    return Uncertainty(pos, ang)
+
+
 def _block(c: Checker, raw, index: int) -> Block:
     key = f"blocks[{index}]"
     c.mapping(raw, key, BLOCK_KEYS)
@@ -124,7 +142,8 @@ def _block(c: Checker, raw, index: int) -> Block:
     R = _orientation(c, raw, key)
     static = c.boolean(raw.get("static", False), f"{key}.static")
     mass = c.number(raw["mass"], f"{key}.mass", positive=True) if raw.get("mass") is not None else None
-    return Block(bid, size, R, position, static, mass)
+    unc = _uncertainty(c, raw["uncertainty"], f"{key}.uncertainty") if "uncertainty" in raw else None
+    return Block(bid, size, R, position, static, mass, unc)
 
 
 def scene_from_data(data, path: str = "<scene>") -> Scene:
@@ -153,6 +172,7 @@ def scene_from_data(data, path: str = "<scene>") -> Scene:
     compliance = data.get("compliance")
     if compliance is not None:
         compliance = c.number(compliance, "compliance", positive=True)
+    uncertainty = _uncertainty(c, data["uncertainty"], "uncertainty") if "uncertainty" in data else None
     ground_z: float | None = 0.0
     if "ground" in data:
         g = data["ground"]
@@ -168,6 +188,7 @@ def scene_from_data(data, path: str = "<scene>") -> Scene:
         blocks=tuple(blocks),
         open_side=open_side,
         compliance=compliance,
+        uncertainty=uncertainty,
         ground_z=ground_z,
         mu_max=mu_max,
         tolerances=Tolerances(distance=tolerance),
@@ -228,16 +249,23 @@ def scene_to_data(scene: Scene) -> dict:
             raw["static"] = True
         if b.mass is not None:
             raw["mass"] = stable_number(b.mass)
+        if b.uncertainty is not None:
+            raw["uncertainty"] = _uncertainty_data(b.uncertainty)
         blocks.append(raw)
     return {
         "name": scene.name,
         "mu_max": stable_number(scene.mu_max),
         "tolerance": stable_number(scene.tolerances.distance),
         **({"compliance": float(scene.compliance)} if scene.compliance else {}),
+        **({"uncertainty": _uncertainty_data(scene.uncertainty)} if scene.uncertainty is not None else {}),
         "ground": "none" if scene.ground_z is None else {"z": stable_number(scene.ground_z)},
         **({"open_side": scene.open_side} if scene.open_side else {}),
         "blocks": blocks,
     }
+
+
+def _uncertainty_data(u: Uncertainty) -> dict:
+    return {"position": stable_number(u.position), "angle_deg": stable_number(u.angle_deg)}
 
 
 def dump_scene(scene: Scene) -> str:

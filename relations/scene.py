@@ -35,6 +35,24 @@ def id_key(block_id: str) -> tuple:
     return tuple((0, int(t), "") if t.isdigit() else (1, 0, t) for t in re.split(r"(\d+)", block_id) if t)
 
 
+@dataclass(frozen=True)
+class Uncertainty:
+    """How well a pose is known: standard deviations of a perceived pose.
+
+    position : float, metres, per axis of the centroid
+    angle_deg : float, degrees, of the rotation about a random axis that the
+        perceived orientation is off by
+    Both zero means a pose known exactly.
+    """
+
+    position: float = 0.0
+    angle_deg: float = 0.0
+
+    @property
+    def exact(self) -> bool:
+        return self.position == 0.0 and self.angle_deg == 0.0
+
+
 @dataclass(frozen=True, eq=False)
 class Block:
     """A rigid cuboid.
@@ -46,6 +64,8 @@ class Block:
     static : bool, never moved and never removed (container walls, the ground)
     mass : float or None, kg; only physics uses it (the relations take each
         target's own weight as the unit, so they do not depend on masses)
+    uncertainty : Uncertainty or None, this block's own pose uncertainty (None:
+        the scene's)
     """
 
     id: str
@@ -54,6 +74,7 @@ class Block:
     p_WB: np.ndarray
     static: bool = False
     mass: float | None = None
+    uncertainty: Uncertainty | None = None
 
     def __post_init__(self):
         object.__setattr__(self, "size", _frozen(self.size))
@@ -88,6 +109,8 @@ class Scene:
     open_side : the open side of a container ("+x", "-x", "+y", "-y") or None
     compliance : metres a contact point yields per weight of the target it carries,
         or None (unknown: contacts carry no pre-load); see solvers.elastic
+    uncertainty : Uncertainty or None, the pose uncertainty of movable blocks that
+        carry none of their own; None: poses as exact as the file writes them
     """
 
     blocks: tuple[Block, ...]
@@ -98,6 +121,7 @@ class Scene:
     source: str = "<scene>"
     open_side: str | None = None  # "+x", "-x", "+y" or "-y": the container's door, where a robot reaches in
     compliance: float | None = None
+    uncertainty: Uncertainty | None = None
 
     def block(self, block_id: str) -> Block:
         """The block (or the ground) with this id; KeyError if none."""
@@ -133,6 +157,20 @@ class Scene:
     def _all(self) -> tuple[Block, ...]:
         g = self.ground_block()
         return self.blocks + ((g,) if g is not None else ())
+
+    def uncertainty_of(self, block_id: str) -> Uncertainty:
+        """A block's pose uncertainty: its own, else the scene's for a movable block, else exact."""
+        b = self.block(block_id)
+        if b.uncertainty is not None:
+            return b.uncertainty
+        if not b.static and self.uncertainty is not None:
+            return self.uncertainty
+        return Uncertainty()
+
+    @property
+    def uncertain(self) -> bool:
+        """Whether some block's pose is uncertain (the scene gives an uncertainty above zero)."""
+        return any(not self.uncertainty_of(b.id).exact for b in self.blocks)
 
     @property
     def static_ids(self) -> frozenset[str]:

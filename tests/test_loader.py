@@ -55,6 +55,34 @@ def test_dump_round_trip(write):
         assert np.allclose(a.p_WB, b.p_WB) and np.allclose(a.size, b.size) and np.allclose(a.R_WB, b.R_WB, atol=1e-8)
 
 
+UNCERTAIN = """\
+uncertainty: {position: 0.002, angle_deg: 0.5}
+blocks:
+  - {id: A, size: [0.4, 0.4, 0.4], position: [0, 0, 0.2]}
+  - {id: B, size: [0.4, 0.4, 0.4], position: [0, 0, 0.6], uncertainty: {position: 0.001}}
+  - {id: W, size: [0.1, 2, 1], position: [1, 0, 0.5], static: true}
+  - {id: V, size: [0.1, 2, 1], position: [-1, 0, 0.5], static: true, uncertainty: {angle_deg: 0.2}}
+"""
+
+
+def test_uncertainty_scene_level_and_per_block(write):
+    sc = load_scene(write(UNCERTAIN))
+    assert (sc.uncertainty.position, sc.uncertainty.angle_deg) == (0.002, 0.5)
+    # A inherits the scene's; B's own overrides it (a missing angle_deg is 0); a static block is exact unless it says otherwise
+    got = {b: (sc.uncertainty_of(b).position, sc.uncertainty_of(b).angle_deg) for b in ("A", "B", "W", "V")}
+    assert got == {"A": (0.002, 0.5), "B": (0.001, 0.0), "W": (0.0, 0.0), "V": (0.0, 0.2)}
+    assert sc.uncertain and not load_scene(write(GOOD, "exact.yaml")).uncertain
+
+
+def test_uncertainty_round_trip(write):
+    sc = load_scene(write(UNCERTAIN))
+    text = dump_scene(sc)
+    again = load_scene(write(text, "again.yaml"))
+    assert again.uncertainty == sc.uncertainty
+    assert [b.uncertainty for b in again.blocks] == [b.uncertainty for b in sc.blocks]
+    assert "uncertainty" not in dump_scene(load_scene(write(GOOD, "exact.yaml")))
+
+
 def blocks(*lines):
     return "blocks:\n" + "".join(f"  - {x}\n" for x in lines)
 
@@ -101,6 +129,22 @@ BAD = [
     ("compliance: 0\n" + blocks(BLOCK), r": compliance: expected a positive number, got 0"),
     (blocks("{id: A, size: [0.4, 0.4, 0.4], position: [0, 0, 0.2], mass: -2}"), r": blocks\[0\]\.mass: expected a positive number, got -2"),
     ("ground: {z: low}\n" + blocks(BLOCK), r": ground\.z: expected a number, got 'low'"),
+    ("uncertainty: 0.002\n" + blocks(BLOCK), r": uncertainty: expected a mapping, got 0\.002"),
+    ("uncertainty: {}\n" + blocks(BLOCK), r": uncertainty: expected position \(m\) and/or angle_deg"),
+    ("uncertainty: {positon: 0.002}\n" + blocks(BLOCK), r": uncertainty\.positon: unknown key \(did you mean 'position'\?\)"),
+    ("uncertainty: {angle: 0.5}\n" + blocks(BLOCK), r": uncertainty\.angle: unknown key \(did you mean 'angle_deg'\?\)"),
+    ("uncertainty: {position: -0.001}\n" + blocks(BLOCK), r": uncertainty\.position: expected a number >= 0, got -0\.001"),
+    ("uncertainty: {position: .nan}\n" + blocks(BLOCK), r": uncertainty\.position: expected a finite number"),
+    ("uncertainty: {angle_deg: half}\n" + blocks(BLOCK), r": uncertainty\.angle_deg: expected a number, got 'half'"),
+    (
+        "uncertainty: {position: 2}\n" + blocks(BLOCK),
+        r": uncertainty\.position: expected a standard deviation in metres up to 0\.05, got 2",
+    ),
+    ("uncertainty: {angle_deg: 30}\n" + blocks(BLOCK), r": uncertainty\.angle_deg: expected a standard deviation in degrees up to 10"),
+    (
+        blocks("{id: A, size: [0.4, 0.4, 0.4], position: [0, 0, 0.2], uncertainty: {position: true}}"),
+        r": blocks\[0\]\.uncertainty\.position: expected a number, got True",
+    ),
     ("ground: {height: 0}\n" + blocks(BLOCK), r": ground\.height: unknown key"),
     ("!!python/object/apply:os.system ['echo hacked']\n", r": line \d+, column \d+: invalid YAML"),
     ("blocks: !!python/name:os.system\n", r"invalid YAML"),

@@ -40,6 +40,7 @@ def _number_arg(kind, ok, expected: str):
 
 _positive_int = _number_arg(int, lambda v: v >= 1, "a positive integer")
 _positive_float = _number_arg(float, lambda v: 0 < v < float("inf"), "a positive number")
+_nonnegative_float = _number_arg(float, lambda v: 0 <= v < float("inf"), "a number >= 0")
 _margin = _number_arg(float, friction_margin_ok, "a number in [0, 1)")
 
 
@@ -244,6 +245,9 @@ def _pile_config(args):
 
 
 def cmd_generate(args) -> int:
+    if args.noise and (args.kind != "pile" or not args.output):
+        print("relscene: --noise: needs --kind pile and -o (the clean pile is written beside the output)", file=sys.stderr)
+        return 2
     if args.kind == "wall":
         from relscene.wall import wall_scene
 
@@ -257,21 +261,44 @@ def cmd_generate(args) -> int:
             print(f"relscene: {exc}", file=sys.stderr)
             return 2
         scene = pile_scene(args.blocks, args.seed, cfg)
+        if args.noise:  # the perceived pile; the clean one is kept beside it
+            from dataclasses import replace
+
+            from relscene.relations.noise import perceived
+
+            clean = _clean_path(args.output)
+            write_atomic(clean, dump_scene(scene))
+            scene = perceived(replace(scene, source=clean), *args.noise, args.seed)
     _emit(dump_scene(scene), args.output)
     return 0
 
 
+def _clean_path(output: str) -> str:
+    """noisy.yaml -> noisy.clean.yaml: where generate --noise keeps the clean scene."""
+    root, ext = os.path.splitext(output)
+    return root + ".clean" + (ext or ".yaml")
+
+
 def cmd_validate(args) -> int:
+    from dataclasses import replace
+
     from relscene.report import dumps
     from relscene.validation import PlanVariant, validate_scene
 
     scene = load_scene(args.scene)
     if args.mu_max:
-        from dataclasses import replace
-
         scene = replace(scene, mu_max=args.mu_max)
+    truth = None
+    if args.truth:  # the clean scene judges the (noisy) scene's relations and plans
+        from relscene.validation import same_blocks
+
+        truth = load_scene(args.truth)
+        truth = replace(truth, mu_max=args.mu_max) if args.mu_max else truth
+        same_blocks(scene, truth)
     variant = PlanVariant(args.model, args.support_sets, args.friction_margin, args.pile_check, args.physics_check)
-    doc = validate_scene(scene, plan=args.plan, plan_models=(variant.label,), jobs=args.jobs, friction_margin=args.friction_margin)
+    doc = validate_scene(
+        scene, plan=args.plan, plan_models=(variant.label,), jobs=args.jobs, friction_margin=args.friction_margin, truth=truth
+    )
     if args.json:
         text = dumps(doc)
     else:
@@ -279,6 +306,8 @@ def cmd_validate(args) -> int:
             f"scene {doc['scene']}: {doc['pairs']} movable pairs in contact, physics SUPP: "
             + (", ".join(f"{z}->{x}" for z, x in doc["physics_supp"]) or "none")
         ]
+        if "truth" in doc:
+            lines.append(f"judged in the physics of {doc['truth']} ({args.truth})")
         if doc["unstable"]:
             lines.append("moving in physics even with every neighbour present (left out): " + ", ".join(doc["unstable"]))
         if "friction_margin" in doc:
@@ -427,12 +456,21 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--mass", type=_positive_float, nargs=2, metavar=("MIN", "MAX"), help="pile: box masses (kg)")
     p.add_argument("--friction", type=_positive_float, nargs=2, metavar=("MIN", "MAX"), help="pile: friction factor")
     p.add_argument("--config", help="pile: YAML file with size, mass, friction, tilt_deg, per_round, tolerance")
+    p.add_argument(
+        "--noise",
+        type=_nonnegative_float,
+        nargs=2,
+        metavar=("POS_M", "ANGLE_DEG"),
+        help="pile: write the pile as perceived, each movable block moved by up to +-POS_M per axis and turned by up to "
+        "+-ANGLE_DEG (with its uncertainty and a raised tolerance); the clean pile goes beside it (OUT.clean.yaml); needs -o",
+    )
     p.add_argument("-o", "--output", help="scene file to write (default: standard output)")
     p.set_defaults(func=cmd_generate)
 
     p = sub.add_parser("validate", help="SUPP and plans against MuJoCo physics")
     p.add_argument("scene", help="scene file (YAML)")
     p.add_argument("--plan", action="store_true", help="also replay the planned unloading order (and a top-down one)")
+    p.add_argument("--truth", metavar="CLEAN.yaml", help="judge in this scene's physics (blocks matched by id), e.g. the clean pile")
     p.add_argument("--model", choices=MODELS, default="paper", help="relations the replayed plan comes from")
     _add_support_sets(p)
     _add_friction_margin(p)

@@ -64,6 +64,16 @@ class PlanVariant:
         return ", ".join(parts)
 
 
+def same_blocks(scene: Scene, truth: Scene) -> None:
+    """Raise SceneError unless truth has the blocks of scene (by id, movable or static alike)."""
+    from relscene.relations.errors import SceneError
+
+    mine, theirs = {b.id: b.static for b in scene.blocks}, {b.id: b.static for b in truth.blocks}
+    if mine != theirs:
+        odd = sorted(set(mine) ^ set(theirs), key=id_key) or sorted((b for b in mine if mine[b] != theirs[b]), key=id_key)
+        raise SceneError(truth.source, "blocks", f"the truth's blocks are not the scene's (by id and static): {', '.join(odd[:5])}")
+
+
 def _up_to(a, k: int):
     """The analysis with support sets of at most k blocks: minimal sets do not depend on how large a set was looked for."""
     if a.support_sets <= k:
@@ -81,8 +91,15 @@ def validate_scene(
     th: Thresholds = Thresholds(),
     jobs=1,
     friction_margin: float = 0.0,
+    truth: Scene | None = None,
+    analysis_options: dict | None = None,
 ) -> dict:
     """The validate document: physics truth, confusion per model, optional plan replays.
+
+    truth: the scene whose physics judges (default: scene itself), e.g. the
+    clean pile that a noisy one was perceived from; blocks match by id, and
+    plans made from scene's relations are replayed in truth's physics.
+    analysis_options: further keyword arguments of analyze (preload, samples ...).
 
     models are judged with friction_margin; plan: replay the unloading order
     planned from each of plan_models' relations (PlanVariant labels), and the
@@ -99,23 +116,27 @@ def validate_scene(
     for v in (*judged.values(), *planned.values()):
         key = (v.model, v.friction_margin)
         largest[key] = max(v.support_sets, largest.get(key, 1))
-    full = {(m, f): analyze(scene, model=m, jobs=jobs, support_sets=k, friction_margin=f) for (m, f), k in largest.items()}
+    options = analysis_options or {}
+    full = {(m, f): analyze(scene, model=m, jobs=jobs, support_sets=k, friction_margin=f, **options) for (m, f), k in largest.items()}
+    world = scene if truth is None else truth
 
     def relations(v: PlanVariant):
         return _up_to(full[(v.model, v.friction_margin)], v.support_sets)
 
     t1 = time.perf_counter()
-    contacts = contact_network(scene)
-    truth = physics_supp(scene, contacts, th)
+    contacts = contact_network(world)
+    physics = physics_supp(world, contacts, th)
     t2 = time.perf_counter()
     doc = {
         "scene": scene.name,
         "thresholds": {"duration_s": th.duration_s, "move_m": th.move_m, "turn_deg": th.turn_deg, "replay_step_s": th.replay_step_s},
-        "pairs": len(truth.pairs),
-        "physics_supp": [list(p) for p in sorted(truth.supp, key=lambda p: (id_key(p[0]), id_key(p[1])))],
-        "unstable": list(truth.unstable),
-        "models": {m: confusion(relations(v).supp.supp, truth).as_dict() for m, v in judged.items()},
+        "pairs": len(physics.pairs),
+        "physics_supp": [list(p) for p in sorted(physics.supp, key=lambda p: (id_key(p[0]), id_key(p[1])))],
+        "unstable": list(physics.unstable),
+        "models": {m: confusion(relations(v).supp.supp, physics).as_dict() for m, v in judged.items()},
     }
+    if truth is not None:
+        doc["truth"] = truth.name
     if friction_margin:
         doc["friction_margin"] = friction_margin
     times = {"analysis_s": round(t1 - t0, 4), "physics_s": round(t2 - t1, 4)}
@@ -128,14 +149,14 @@ def validate_scene(
             t4 = time.perf_counter()
             p, checks = plan_of(relations(v), pile_check=v.pile_check, physics_check=v.physics_check)
             times[f"plan_{label}_s"] = round(time.perf_counter() - t4, 4)  # planning with its checks, not the replay
-            doc["plans"][label] = {"status": p.status, "order": list(p.plan), **replay(scene, p.plan, th).as_dict()}
+            doc["plans"][label] = {"status": p.status, "order": list(p.plan), **replay(world, p.plan, th).as_dict()}
             if checks:
                 doc["plans"][label]["refused"] = list(p.refused)
             if checks.physics is not None:
                 doc["plans"][label]["physics_check"] = checks.physics.as_dict()
         naive = top_down_order(scene)
-        doc["top_down"] = {"order": list(naive), **replay(scene, naive, th).as_dict()}
-        alone = replay(scene, (), th, steps=len(naive)).as_dict()
+        doc["top_down"] = {"order": list(naive), **replay(world, naive, th).as_dict()}
+        alone = replay(world, (), th, steps=len(naive)).as_dict()
         del alone["removals"]
         doc["left_alone"] = {"seconds": len(naive) * th.replay_step_s, **alone}
         times["replay_s"] = round(time.perf_counter() - t3, 4)

@@ -38,21 +38,23 @@ def contact_network(scene: Scene, *, require_support: bool = True) -> tuple[Cont
     try:
         found = contacts_between([boxes[i] for i, _ in pairs], [boxes[j] for _, j in pairs], tol)
     except Interpenetration as exc:
-        raise SceneError(
+        err = SceneError(
             scene.source,
             f"{_block_key(scene, exc.a)}, {_block_key(scene, exc.b)}",
             f"blocks '{exc.a}' and '{exc.b}' interpenetrate by {exc.depth * 1000:.1f} mm "
             f"(tolerance {tol.distance * 1000:.1f} mm): not a static configuration",
-        ) from None
+        )
+        err.blocks = (exc.a, exc.b)  # for callers that redraw the blocks (relations.noise)
+        raise err from None
     contacts = [c for c in found if c is not None]
     contacts.sort(key=lambda c: (id_key(c.a), id_key(c.b)))
     if require_support:
         touched = {c.a for c in contacts} | {c.b for c in contacts}
         for i, b in enumerate(scene.blocks):
             if not b.static and b.id not in touched:
-                raise SceneError(
-                    scene.source,
-                    f"blocks[{i}]",
-                    f"block '{b.id}' touches nothing: a movable block in the air cannot be static",
+                err = SceneError(
+                    scene.source, f"blocks[{i}]", f"block '{b.id}' touches nothing: a movable block in the air cannot be static"
                 )
+                err.blocks = (b.id,)
+                raise err
     return tuple(contacts)

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 from relscene.relations.act import act_relations
 from relscene.relations.contacts import Contact
@@ -24,11 +24,33 @@ class Analysis:
     timing: dict = field(default_factory=dict)
     support_sets: int = 1  # largest support set looked for (1: pairwise SUPP only)
     friction_margin: float = 0.0  # share of mu_max held in reserve: SUPP is decided with mu_supp
+    preload: str = "none"  # the elastic model's pre-load as used: "overlap", "equilibrium" or "none" (preload_mode)
+    supp_probability: tuple = ()  # (supporter, target, p) from pose samples (relscene.sampling); () when not sampled
+    supp_threshold: float | None = None  # supp holds the pairs with p >= this, when sampled
+    sampling: dict = field(default_factory=dict)  # samples drawn, blocks drawn again
 
     @property
     def mu_supp(self) -> float:
         """The friction factor the equilibrium programs were given: (1 - friction_margin) * mu_max."""
         return self.mu_max * (1.0 - self.friction_margin)
+
+
+PRELOADS = ("auto", "overlap", "equilibrium", "none")
+
+
+def preload_mode(scene: Scene, preload: str = "auto") -> str:
+    """The elastic model's pre-load for a scene: "auto" reads it from the scene (solvers.elastic, "Pre-load").
+
+    A scene whose poses are exact (``compliance``, no ``uncertainty``:
+    simulator output) keeps the overlap pre-load; a scene with ``uncertainty``
+    (poses from a camera) gets the pile's equilibrium; a scene with neither
+    (hand-written) none.
+    """
+    if preload != "auto":
+        return preload
+    if scene.uncertain:
+        return "equilibrium"
+    return "overlap" if scene.compliance else "none"
 
 
 def friction_margin_ok(margin: float) -> bool:
@@ -45,6 +67,10 @@ def analyze(
     supp: bool = True,
     support_sets: int = 1,
     friction_margin: float = 0.0,
+    preload: str = "auto",
+    samples: int = 0,
+    sample_seed: int = 0,
+    supp_threshold: float = 0.5,
 ) -> Analysis:
     """Contacts, ACT and (supp=True) SUPP relations of a scene.
 
@@ -53,6 +79,10 @@ def analyze(
     friction_margin in [0, 1) decides SUPP with only (1 - friction_margin) *
     mu_max: a block then counts as staying only if it would stay with that
     share of its friction gone (a design margin; see the README).
+    preload: the elastic model's pre-load, one of PRELOADS (preload_mode).
+    samples > 0 on a scene with ``uncertainty``: P(SUPP) from that many pose
+    samples (relscene.sampling, seeded with sample_seed), and SUPP is the
+    pairs with p >= supp_threshold (support sets stay the observed scene's).
     """
     if not friction_margin_ok(friction_margin):
         raise ValueError(f"friction_margin must be in [0, 1), got {friction_margin!r}")
@@ -66,7 +96,33 @@ def analyze(
     timing["contacts_s"] = t1 - t0
     timing["act_s"] = t2 - t1
     result = None
+    mode = preload_mode(scene, preload) if model == "elastic" else "none"
+    mu_supp = mu * (1.0 - friction_margin)
+    extra = {}
     if supp:
-        result = decide_supp(target_problems(scene, contacts, act), model, mu * (1.0 - friction_margin), jobs, support_sets)
+        result = _supp(scene, contacts, act, model, mode, mu_supp, jobs, support_sets)
         timing["supp_s"] = time.perf_counter() - t2
-    return Analysis(scene, contacts, act, result, model, mu, timing, support_sets, float(friction_margin))
+        if samples and scene.uncertain:
+            from relscene.sampling import supp_probability, thresholded
+
+            def analyse(s):
+                cs = contact_network(s)
+                return _supp(s, cs, act_relations(cs, s.tolerances), model, mode, mu_supp, jobs, 1)
+
+            t3 = time.perf_counter()
+            prob, cost = supp_probability(result, scene, analyse, samples, sample_seed)
+            timing["sampling_s"] = time.perf_counter() - t3
+            chosen = set(thresholded(prob, supp_threshold))
+            result = replace(result, supp=tuple(p for p in ((z, x) for z, x, _ in prob) if p in chosen))
+            extra = {"supp_probability": prob, "supp_threshold": float(supp_threshold), "sampling": cost}
+    return Analysis(scene, contacts, act, result, model, mu, timing, support_sets, float(friction_margin), mode, **extra)
+
+
+def _supp(scene, contacts, act, model, mode, mu_supp, jobs, support_sets) -> SuppResult:
+    """SUPP of one scene in a model with a pre-load mode (the pile's equilibrium solved first where asked)."""
+    load = None
+    if mode == "equilibrium":
+        from relscene.solvers.assembly import pile_load
+
+        load = pile_load(scene, contacts, mu_supp)
+    return decide_supp(target_problems(scene, contacts, act, mode, load), model, mu_supp, jobs, support_sets)

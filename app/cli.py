@@ -65,6 +65,34 @@ def _add_model_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--jobs", type=_positive_int, help="worker processes for SUPP (default: all cores)")
     _add_support_sets(p)
     _add_friction_margin(p)
+    _add_uncertain_poses(p)
+
+
+_probability = _number_arg(float, lambda v: 0 < v <= 1, "a number in (0, 1]")
+
+
+def _add_uncertain_poses(p: argparse.ArgumentParser) -> None:
+    """Options for scenes whose poses come from a camera (issue 21, docs/perception.md)."""
+    from relscene.analysis import PRELOADS
+
+    p.add_argument(
+        "--preload",
+        choices=PRELOADS,
+        default="auto",
+        help="elastic model's pre-load: overlap (poses exact, compliance), equilibrium (the pile's own), none; "
+        "auto: overlap for a scene with compliance and no uncertainty, equilibrium with uncertainty, else none",
+    )
+    p.add_argument(
+        "--samples", type=int, default=32, metavar="N", help="scene with uncertainty: pose samples for P(SUPP) (default 32; 0: none)"
+    )
+    p.add_argument("--sample-seed", type=int, default=0, metavar="S", help="seed of the pose samples (default 0)")
+    p.add_argument(
+        "--supp-threshold",
+        type=_probability,
+        default=0.5,
+        metavar="P",
+        help="sampled scenes: the PDDL and plans take SUPP where P(SUPP) >= P (default 0.5; the JSON's supp is always p >= 0.5)",
+    )
 
 
 def _add_friction_margin(p: argparse.ArgumentParser) -> None:
@@ -99,6 +127,10 @@ def _analysis(args):
         jobs=args.jobs,
         support_sets=args.support_sets,
         friction_margin=args.friction_margin,
+        preload=args.preload,
+        samples=max(0, args.samples),
+        sample_seed=args.sample_seed,
+        supp_threshold=args.supp_threshold,
     )
 
 

@@ -57,6 +57,18 @@ def document(a: Analysis, *, timing: bool = True) -> dict:
     if a.friction_margin:
         doc["friction_margin"] = stable_number(a.friction_margin)
         doc["mu_supp"] = stable_number(a.mu_supp)
+    if a.model == "elastic":
+        doc["preload"] = a.preload
+    if a.scene.uncertainty is not None:
+        u = a.scene.uncertainty
+        doc["uncertainty"] = {"position": stable_number(u.position), "angle_deg": stable_number(u.angle_deg)}
+    if a.supp_threshold is not None:  # sampled: supp holds p >= 0.5, the PDDL and plans p >= supp_threshold
+        doc["supp"] = _pairs((z, x) for z, x, p in a.supp_probability if p >= 0.5)
+        doc["supp_probability"] = [{"supporter": z, "target": x, "p": stable_number(p)} for z, x, p in a.supp_probability]
+        doc["supp_threshold"] = stable_number(a.supp_threshold)
+        doc["supp_planned"] = _pairs(a.supp.supp)
+        doc["samples"] = a.sampling["samples"]
+        doc["sample_redraws"] = a.sampling["redraws"]
     if a.support_sets > 1:
         doc["support_sets"] = a.support_sets
         doc["supp_sets"] = [{"supporters": list(m), "target": x} for m, x in a.supp.sets] if a.supp else []
@@ -88,6 +100,12 @@ def summary(a: Analysis) -> str:
         lines.append(
             f"SUPP (supporter -> supported, {a.model} model, {mu}): " + (", ".join(f"{z}->{x}" for z, x in _pairs(a.supp.supp)) or "none")
         )
+        if a.supp_threshold is not None:
+            lines.append(
+                f"P(SUPP) from {a.sampling['samples']} pose samples: "
+                + (", ".join(f"{z}->{x} {p:.2f}" for z, x, p in a.supp_probability if p > 0) or "none")
+                + f" (SUPP: p >= {a.supp_threshold:g})"
+            )
         if a.support_sets > 1:
             lines.append(
                 f"support sets (all of them -> supported, up to {a.support_sets}): "

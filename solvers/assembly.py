@@ -200,14 +200,42 @@ def _levenberg_marquardt(residual, jacobian, x, max_iter: int = 300, stall: int 
     return x, r
 
 
+def _spring_forces(u, n, T, p0, k_pt, mu):
+    """Forces on b at each point for relative displacements u (m, 3), and their (m, 3, 3) derivatives by u.
+
+    n (m, 3) normals from a into b, T (m, 3, 2) tangent bases, p0 (m,) pre-load
+    (in compliance units), k_pt (m,) the points' stiffnesses, mu the friction factor.
+    """
+    gap = p0 - np.einsum("mi,mi->m", n, u)
+    pressed = gap > 0
+    p = k_pt * np.where(pressed, gap, 0.0)
+    trial = -k_pt[:, None] * np.einsum("mik,mi->mk", T, u)
+    norm = np.linalg.norm(trial, axis=1)
+    cap = mu * p
+    slide = norm > cap
+    safe = np.where(norm > 0, norm, 1.0)
+    ft = np.where(slide[:, None], trial * (cap / safe)[:, None], trial)
+    f = p[:, None] * n + np.einsum("mik,mk->mi", T, ft)
+    dp = np.where(pressed[:, None], -k_pt[:, None] * n, 0.0)  # (m, 3)
+    dtrial = -k_pt[:, None, None] * np.transpose(T, (0, 2, 1))  # (m, 2, 3)
+    v = trial / safe[:, None]
+    proj = np.eye(2)[None] - np.einsum("mk,ml->mkl", v, v)
+    dslide = np.einsum("mk,mj->mkj", v, mu * dp) + (cap / safe)[:, None, None] * np.einsum("mkl,mlj->mkj", proj, dtrial)
+    dft = np.where(slide[:, None, None], dslide, dtrial)
+    df = np.einsum("mi,mj->mij", n, dp) + np.einsum("mik,mkj->mij", T, dft)
+    return f, df
+
+
 class Assembly:
     """A scene's blocks and contact points, for compliant equilibria of any free set of its blocks."""
 
-    def __init__(self, scene: Scene, contacts: tuple[Contact, ...], mu: float):
+    def __init__(self, scene: Scene, contacts: tuple[Contact, ...], mu: float, overlap_preload: bool = True):
+        """overlap_preload=False: springs start unloaded whatever the overlaps (poses not exact to the micrometre)."""
         self.mu = mu
         self.static = scene.static_ids
         self.pts = _points(contacts)
-        self.preload = self.pts.overlap / scene.compliance if scene.compliance else np.zeros(len(self.pts.overlap))
+        exact = overlap_preload and scene.compliance
+        self.preload = self.pts.overlap / scene.compliance if exact else np.zeros(len(self.pts.overlap))
         blocks = {b.id: b for b in scene.blocks if not b.static}
         self.mass = {k: (b.mass if b.mass else b.volume) for k, b in blocks.items()}
         self.centre = {k: b.p_WB for k, b in blocks.items()}
@@ -285,24 +313,7 @@ class Assembly:
             return ub - ua
 
         def local(u):  # forces on b at each point, and their (m, 3, 3) derivatives by u
-            gap = p0 - np.einsum("mi,mi->m", n, u)
-            pressed = gap > 0
-            p = k_pt * np.where(pressed, gap, 0.0)
-            trial = -k_pt[:, None] * np.einsum("mik,mi->mk", T, u)
-            norm = np.linalg.norm(trial, axis=1)
-            cap = mu * p
-            slide = norm > cap
-            safe = np.where(norm > 0, norm, 1.0)
-            ft = np.where(slide[:, None], trial * (cap / safe)[:, None], trial)
-            f = p[:, None] * n + np.einsum("mik,mk->mi", T, ft)
-            dp = np.where(pressed[:, None], -k_pt[:, None] * n, 0.0)  # (m, 3)
-            dtrial = -k_pt[:, None, None] * np.transpose(T, (0, 2, 1))  # (m, 2, 3)
-            v = trial / safe[:, None]
-            proj = np.eye(2)[None] - np.einsum("mk,ml->mkl", v, v)
-            dslide = np.einsum("mk,mj->mkj", v, mu * dp) + (cap / safe)[:, None, None] * np.einsum("mkl,mlj->mkj", proj, dtrial)
-            dft = np.where(slide[:, None, None], dslide, dtrial)
-            df = np.einsum("mi,mj->mij", n, dp) + np.einsum("mik,mkj->mij", T, dft)
-            return f, df
+            return _spring_forces(u, n, T, p0, k_pt, mu)
 
         last = {}  # the point residual saw last, and the force derivatives there, for jacobian at the same point
 
@@ -348,6 +359,29 @@ class Assembly:
         X.flags.writeable = F.flags.writeable = False  # remembered: shared by every result that asks again
         return {b: F[k] for k, b in enumerate(free)}, {b: X[k] for k, b in enumerate(free)}
 
+    def point_forces(self, displacement: dict) -> np.ndarray:
+        """(m, 3) force on each contact point's b side (newtons, or volume-weights), the blocks displaced as given.
+
+        displacement: body -> its scaled six-vector (AssemblyResult.displacement);
+        a body it lacks (static, held) does not move.
+        """
+        P = self.pts
+        if not len(P.q):
+            return np.zeros((0, 3))
+
+        def move(ids):
+            u = np.zeros((len(ids), 3))
+            for i, b in enumerate(ids):
+                if b in displacement:
+                    x = displacement[b]
+                    u[i] = x[:3] + np.cross(x[3:] / self.scale[b], P.q[i] - self.centre[b])
+            return u
+
+        weight = np.array([[self.mass[b] * GRAVITY if b in displacement else np.inf for b in side] for side in (P.a, P.b)])
+        k_pt = 1.0 / (1.0 / weight[0] + 1.0 / weight[1])
+        f, _ = _spring_forces(move(P.b) - move(P.a), P.n, P.t, self.preload, k_pt, self.mu)
+        return f
+
     def as_observed(self, movable) -> Observed:
         """The least help that balances every block of movable, all free, as observed (none if they stay).
 
@@ -380,3 +414,35 @@ class Observed:
         """id -> the largest of its help's six components, in its weights, for blocks needing more than RESIDUAL_TOL."""
         size = _largest(self.help)
         return {b: size[b] for b in sorted(size, key=id_key) if size[b] > RESIDUAL_TOL}
+
+
+@dataclass(frozen=True, eq=False)
+class PileLoad:
+    """The contact forces that a pile's own weight puts on its blocks, every movable block free (no overlap pre-load).
+
+    forces : one (k, 3) array per contact (in the contacts' order), the force on
+        its b block at each point, in newtons (volume-weights for blocks without a mass)
+    weight : block id -> its weight in the same unit
+    unbalanced : the blocks the least-squares search left unbalanced (pose noise,
+        too little friction); their forces are those at the least residual
+    """
+
+    forces: tuple[np.ndarray, ...]
+    weight: dict
+    unbalanced: tuple[str, ...]
+
+
+def pile_load(scene: Scene, contacts: tuple[Contact, ...], mu: float) -> PileLoad:
+    """Solve the whole pile's compliant equilibrium under gravity from unloaded springs, and read its contact forces.
+
+    The springs start unloaded whatever the overlaps, so poses good to a
+    millimetre give the forces that poses good to a micrometre would: this is
+    the pre-load of poses from a camera (solvers.elastic, "Pre-load").
+    """
+    assembly = Assembly(scene, contacts, mu, overlap_preload=False)
+    result = assembly.solve(scene.movable_ids)
+    f = assembly.point_forces(result.displacement)
+    ends = np.cumsum([len(c.overlap) for c in contacts])
+    parts = tuple(np.split(f, ends[:-1])) if len(contacts) else ()
+    weight = {b: m * GRAVITY for b, m in assembly.mass.items()}
+    return PileLoad(parts, weight, result.unbalanced)

@@ -64,10 +64,11 @@ class ElasticProgram:
         for g in problem.groups:
             e1, e2 = _basis(g.n)
             T = np.column_stack([e1, e2])
-            for r, p0 in zip(g.r, g.preload, strict=True):
+            t0 = np.zeros((len(g.r), 2)) if g.preload_t is None else g.preload_t @ T
+            for r, p0, q0 in zip(g.r, g.preload, t0, strict=True):
                 # theta scaled by the target's size keeps the 6x6 systems well conditioned
                 J = np.hstack([np.eye(3), -skew(r) * s])
-                self.points.append((g.other, J, g.n, T, float(p0)))
+                self.points.append((g.other, J, g.n, T, float(p0), q0))
 
     def solve(self, removed: frozenset[str] = frozenset()) -> ConicResult:
         pts = [p for p in self.points if p[0] not in removed]
@@ -77,13 +78,14 @@ class ElasticProgram:
         N = np.stack([p[2] for p in pts])  # (m, 3)
         T = np.stack([p[3] for p in pts])  # (m, 3, 2)
         p0 = np.array([p[4] for p in pts])  # (m,) pre-load
+        t0 = np.stack([p[5] for p in pts])  # (m, 2) tangential pre-load
         B = np.einsum("mi,mij->mj", N, J)  # compression p_i = p0_i - B_i . delta
         JT = np.einsum("mik,mij->mkj", T, J)  # elastic tangential force -JT_i . delta
         mu = self.mu_max
 
         def point_forces(delta):
             p = np.maximum(0.0, p0 - B @ delta)
-            trial = -np.einsum("mkj,j->mk", JT, delta)  # elastic tangential force
+            trial = t0 - np.einsum("mkj,j->mk", JT, delta)  # elastic tangential force
             norm = np.linalg.norm(trial, axis=1)
             cap = mu * p
             scale = np.where(norm > cap, cap / np.where(norm > 0, norm, 1.0), 1.0)  # radial return onto the disk
@@ -98,7 +100,7 @@ class ElasticProgram:
             pressed = (p0 - B @ delta) > 0
             p = np.where(pressed, p0 - B @ delta, 0.0)
             dp = np.where(pressed[:, None], -B, 0.0)  # (m, 6)
-            trial = -np.einsum("mkj,j->mk", JT, delta)
+            trial = t0 - np.einsum("mkj,j->mk", JT, delta)
             dtrial = -JT  # (m, 2, 6)
             norm = np.linalg.norm(trial, axis=1)
             cap = mu * p
@@ -113,7 +115,7 @@ class ElasticProgram:
             return np.einsum("mik,mij->kj", J, df)
 
         best = None
-        starts = ([np.zeros(6)] if p0.any() else []) + [s / len(pts) for s in _STARTS]
+        starts = ([np.zeros(6)] if p0.any() or t0.any() else []) + [s / len(pts) for s in _STARTS]
         for start in starts:
             sol = least_squares(residual, start, jac=jacobian, method="lm", xtol=1e-14, ftol=1e-14, gtol=1e-14, max_nfev=400)
             r = float(np.abs(sol.fun).max())
@@ -126,7 +128,7 @@ class ElasticProgram:
             return ConicResult(Status.INFEASIBLE, f"no compliant equilibrium (residual {r:.1e})", {})
         p, ft = point_forces(delta)
         forces: dict[str, list] = {}
-        for i, (other, _, n, Ti, _) in enumerate(pts):
+        for i, (other, _, n, Ti, _, _) in enumerate(pts):
             forces.setdefault(other, []).append(p[i] * n + Ti @ ft[i])
         return ConicResult(Status.FEASIBLE, "compliant equilibrium", {k: np.array(v) for k, v in forces.items()})
 

@@ -32,8 +32,12 @@ class ForceGroup:
     r : (k, 3) float, force points relative to the target's centroid (m)
     n : (3,) float, unit normal of the separating plane pointing into the target
     removable : bool, whether ``other`` is movable (static blocks are never removed)
-    preload : (k,) float, the push at each point that the contact's overlap implies,
-        in multiples of the target's weight (zeros when the scene's compliance is unknown)
+    preload : (k,) float, the push at each point before the target moves, in
+        multiples of the target's weight: from the contact's overlap (the scene's
+        compliance), or from the pile's equilibrium (solvers.assembly.pile_load);
+        zeros when neither is asked for
+    preload_t : (k, 3) float or None, the tangential force at each point before the
+        target moves (pile equilibrium only), target weights, in the world
     """
 
     other: str
@@ -42,6 +46,7 @@ class ForceGroup:
     n: np.ndarray
     removable: bool
     preload: np.ndarray
+    preload_t: np.ndarray | None = None
 
 
 @dataclass(frozen=True, eq=False)
@@ -68,15 +73,29 @@ def preload_of(c: Contact, compliance: float | None) -> np.ndarray:
     return np.maximum(c.overlap, 0.0) / compliance
 
 
-def target_problems(scene: Scene, contacts: tuple[Contact, ...], act) -> tuple[TargetProblem, ...]:
-    """One TargetProblem per movable block, groups sorted by neighbour id."""
+def target_problems(scene: Scene, contacts: tuple[Contact, ...], act, preload: str = "overlap", load=None) -> tuple[TargetProblem, ...]:
+    """One TargetProblem per movable block, groups sorted by neighbour id.
+
+    preload: "overlap" (overlap / compliance, where the scene gives one), "none",
+    or "equilibrium": the forces of load (solvers.assembly.PileLoad), the
+    pile's own compliant equilibrium, normal and tangential.
+    """
+    if preload == "equilibrium" and load is None:
+        raise ValueError("the equilibrium pre-load needs the pile's load")
     acts = set(act)
     static = scene.static_ids
     by_target: dict[str, list[ForceGroup]] = {bid: [] for bid in scene.movable_ids}
-    for c in contacts:
+    for k, c in enumerate(contacts):
         for x, y, into_x in ((c.a, c.b, -c.n_W), (c.b, c.a, c.n_W)):
             if x not in by_target:
                 continue
+            tangential = None
+            if preload == "equilibrium":
+                f = (load.forces[k] if x == c.b else -load.forces[k]) / load.weight[x]  # on x, in x's weights
+                normal = f @ into_x
+                push, tangential = np.maximum(normal, 0.0), f - normal[:, None] * into_x[None]
+            else:
+                push = preload_of(c, scene.compliance if preload == "overlap" else None)
             if (x, y) in acts:
                 kind = GroupKind.X_ACTS
             elif (y, x) in acts:
@@ -84,7 +103,7 @@ def target_problems(scene: Scene, contacts: tuple[Contact, ...], act) -> tuple[T
             else:
                 kind = GroupKind.NO_ACT
             p = scene.block(x).p_WB
-            by_target[x].append(ForceGroup(y, kind, c.p_WC - p, into_x, y not in static, preload_of(c, scene.compliance)))
+            by_target[x].append(ForceGroup(y, kind, c.p_WC - p, into_x, y not in static, push, tangential))
     out = []
     for x in scene.movable_ids:
         groups = sorted(by_target[x], key=lambda g: id_key(g.other))

@@ -95,6 +95,15 @@ def _add_uncertain_poses(p: argparse.ArgumentParser) -> None:
     )
 
 
+def _uncertain_pose_options(args) -> dict:
+    return {
+        "preload": args.preload,
+        "samples": max(0, args.samples),
+        "sample_seed": args.sample_seed,
+        "supp_threshold": args.supp_threshold,
+    }
+
+
 def _add_friction_margin(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--friction-margin",
@@ -127,10 +136,7 @@ def _analysis(args):
         jobs=args.jobs,
         support_sets=args.support_sets,
         friction_margin=args.friction_margin,
-        preload=args.preload,
-        samples=max(0, args.samples),
-        sample_seed=args.sample_seed,
-        supp_threshold=args.supp_threshold,
+        **_uncertain_pose_options(args),
     )
 
 
@@ -329,7 +335,13 @@ def cmd_validate(args) -> int:
         same_blocks(scene, truth)
     variant = PlanVariant(args.model, args.support_sets, args.friction_margin, args.pile_check, args.physics_check)
     doc = validate_scene(
-        scene, plan=args.plan, plan_models=(variant.label,), jobs=args.jobs, friction_margin=args.friction_margin, truth=truth
+        scene,
+        plan=args.plan,
+        plan_models=(variant.label,),
+        jobs=args.jobs,
+        friction_margin=args.friction_margin,
+        truth=truth,
+        analysis_options=_uncertain_pose_options(args),
     )
     if args.json:
         text = dumps(doc)
@@ -503,6 +515,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("scene", help="scene file (YAML)")
     p.add_argument("--plan", action="store_true", help="also replay the planned unloading order (and a top-down one)")
     p.add_argument("--truth", metavar="CLEAN.yaml", help="judge in this scene's physics (blocks matched by id), e.g. the clean pile")
+    _add_uncertain_poses(p)
     p.add_argument("--model", choices=MODELS, default="paper", help="relations the replayed plan comes from")
     _add_support_sets(p)
     _add_friction_margin(p)

@@ -1,0 +1,178 @@
+"""Poses from a camera: noisy scenes, the pile's own pre-load, P(SUPP) from pose samples."""
+
+import json
+from dataclasses import replace
+
+import numpy as np
+import pytest
+from conftest import EXAMPLES
+from test_supp import EXPECTED
+
+from relscene.analysis import analyze, preload_mode
+from relscene.cli import main
+from relscene.relations.cpsn import contact_network
+from relscene.relations.loader import load_scene
+from relscene.relations.noise import noise_tolerance, perceived, rotation
+from relscene.relations.scene import Uncertainty
+from relscene.sampling import sample_scenes
+from relscene.solvers.assembly import GRAVITY, pile_load
+
+HAND = ("stack", "counterweight", "bridge", "leaning-slab")  # the lean-to: a slab on a block's edge and the ground
+
+
+@pytest.mark.parametrize("name", HAND)
+@pytest.mark.parametrize("model", ["paper", "cone", "elastic"])
+def test_hand_scenes_with_noise_stay_right(name, model):
+    """Each hand scene perceived +-1 mm and +-0.3 deg (three draws) keeps its hand-derived SUPP (tests/test_supp.py EXPECTED)."""
+    clean = load_scene(EXAMPLES / f"{name}.yaml")
+    for seed in range(3):
+        noisy = perceived(clean, 0.001, 0.3, seed)
+        assert noisy.uncertain and not np.allclose(noisy.blocks[-1].p_WB, clean.blocks[-1].p_WB)
+        a = analyze(noisy, model=model, jobs=1)
+        assert set(a.supp.supp) == EXPECTED[name], (name, model, seed)
+
+
+def test_perceived_moves_within_the_bounds_and_records_them():
+    clean = load_scene(EXAMPLES / "stack.yaml")
+    noisy = perceived(clean, 0.003, 0.7, 5)
+    for b, c in zip(noisy.blocks, clean.blocks, strict=True):
+        assert np.abs(b.p_WB - c.p_WB).max() <= 0.003
+        turn = np.degrees(np.arccos(np.clip((np.trace(b.R_WB @ c.R_WB.T) - 1) / 2, -1, 1)))
+        assert turn <= 0.7 + 1e-9
+    # standard deviations of uniform draws on [-a, a]: a / sqrt(3)
+    assert noisy.uncertainty == Uncertainty(0.003 / np.sqrt(3), 0.7 / np.sqrt(3))
+    # 2 a + 2 h d with h the largest half edge (0.25 m, block 0): 6 mm + 0.5 m * 0.01222 rad = 12.1 mm -> 13 mm
+    assert noise_tolerance(clean, 0.003, 0.7) == pytest.approx(0.013)
+    assert noisy.tolerances.distance == pytest.approx(0.013)
+
+
+def test_rotation_is_rodrigues():
+    R = rotation(np.array([0.0, 0.0, np.pi / 2]))  # a quarter turn about z takes x to y
+    assert np.allclose(R @ [1, 0, 0], [0, 1, 0])
+    assert np.allclose(rotation(np.zeros(3)), np.eye(3))
+
+
+def test_pile_load_carries_the_weights_down_the_stack():
+    """Stack of 0 (0.06 m3), 1 (0.048 m3), 2 (0.0225 m3) at one density: 0 carries 1 and 2, 1 carries 2."""
+    sc = load_scene(EXAMPLES / "stack.yaml")
+    cs = contact_network(sc)
+    load = pile_load(sc, cs, sc.mu_max)
+    assert load.unbalanced == ()
+    total = {(c.a, c.b): f.sum(axis=0) for c, f in zip(cs, load.forces, strict=True)}  # on b, normal from a into b
+    assert np.allclose(total[("1", "2")], [0, 0, 0.0225 * GRAVITY], atol=1e-6)
+    assert np.allclose(total[("0", "1")], [0, 0, (0.048 + 0.0225) * GRAVITY], atol=1e-6)
+    assert np.allclose(total[("0", "ground")], [0, 0, -(0.06 + 0.048 + 0.0225) * GRAVITY], atol=1e-6)  # ground is b: pushed down
+
+
+def test_preload_mode_reads_the_scene():
+    sc = load_scene(EXAMPLES / "stack.yaml")
+    assert preload_mode(sc) == "none"
+    assert preload_mode(replace(sc, compliance=3e-6)) == "overlap"
+    assert preload_mode(replace(sc, compliance=3e-6, uncertainty=Uncertainty(0.001, 0.3))) == "equilibrium"
+    assert preload_mode(replace(sc, compliance=3e-6, uncertainty=Uncertainty(0.0, 0.0))) == "overlap"  # zero: exact
+    assert analyze(replace(sc, uncertainty=Uncertainty(0.001, 0.3)), model="elastic", jobs=1).preload == "equilibrium"
+
+
+def uncertain(name, position=0.001, angle=0.3):
+    return replace(load_scene(EXAMPLES / f"{name}.yaml"), uncertainty=Uncertainty(position, angle), tolerances=replace_tol(name))
+
+
+def replace_tol(name):
+    from relscene.relations.tolerances import Tolerances
+
+    return Tolerances(distance=0.006)
+
+
+def test_p_supp_is_one_and_zero_where_geometry_leaves_no_doubt():
+    """A box resting on one box falls without it (p = 1); a box on the ground or on a box does not need the box above (p = 0)."""
+    a = analyze(uncertain("stack"), model="cone", jobs=1, samples=8, sample_seed=3)
+    p = {(z, x): v for z, x, v in a.supp_probability}
+    assert p == {("0", "1"): 1.0, ("1", "0"): 0.0, ("1", "2"): 1.0, ("2", "1"): 0.0}
+    assert set(a.supp.supp) == {("0", "1"), ("1", "2")}
+    # bridge: the plank stands on both legs; either alone does not hold its centre (0.35 m off each leg's middle): p = 1
+    b = analyze(uncertain("bridge"), model="cone", jobs=1, samples=8)
+    assert {(z, x): v for z, x, v in b.supp_probability} == {("L", "P"): 1.0, ("P", "L"): 0.0, ("P", "R"): 0.0, ("R", "P"): 1.0}
+
+
+def test_sampling_is_deterministic_per_seed():
+    sc = uncertain("counterweight", 0.002, 0.5)
+    one, _ = sample_scenes(sc, 4, seed=7)
+    two, _ = sample_scenes(sc, 4, seed=7)
+    other, _ = sample_scenes(sc, 4, seed=8)
+    pose = lambda scenes: np.array([np.r_[b.p_WB, b.R_WB.ravel()] for s in scenes for b in s.blocks])  # noqa: E731
+    assert np.array_equal(pose(one), pose(two))
+    assert not np.allclose(pose(one), pose(other))
+    assert not np.allclose(pose(one)[:3], pose(one)[9:12])  # samples differ from one another
+    a = analyze(sc, model="cone", jobs=1, samples=6, sample_seed=1)
+    b = analyze(sc, model="cone", jobs=1, samples=6, sample_seed=1)
+    assert a.supp_probability == b.supp_probability
+
+
+def test_samples_are_redrawn_not_errors_when_they_interpenetrate():
+    """Standard deviations close to the tolerance: some draws interpenetrate beyond it and are drawn again."""
+    sc = replace(uncertain("stack", 0.004, 0.5), tolerances=replace(uncertain("stack").tolerances, distance=0.004))
+    scenes, redraws = sample_scenes(sc, 16, seed=0)
+    assert redraws > 0 and len(scenes) == 16
+    for s in scenes:
+        contact_network(s)  # every sample is a static configuration within the tolerance
+
+
+def test_json_and_relations_carry_p_supp(tmp_path, capsys):
+    path = tmp_path / "stack.yaml"
+    text = (
+        (EXAMPLES / "stack.yaml")
+        .read_text()
+        .replace("mu_max: 0.5", "mu_max: 0.5\ntolerance: 0.006\nuncertainty: {position: 0.001, angle_deg: 0.3}")
+    )
+    path.write_text(text)
+    args = ["analyze", str(path), "--json", "--model", "cone", "--jobs", "1", "--samples", "4"]
+    assert main(args) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["supp_probability"] == [
+        {"supporter": "0", "target": "1", "p": 1.0},
+        {"supporter": "1", "target": "0", "p": 0.0},
+        {"supporter": "1", "target": "2", "p": 1.0},
+        {"supporter": "2", "target": "1", "p": 0.0},
+    ]
+    assert doc["supp"] == [["0", "1"], ["1", "2"]] and doc["samples"] == 4
+    assert main(["export", str(path), "-o", str(tmp_path / "out"), "--model", "cone", "--jobs", "1", "--samples", "4"]) == 0
+    rel = json.loads((tmp_path / "out" / "relations.json").read_text())
+    assert rel["supp_probability"] == doc["supp_probability"]
+    again = tmp_path / "again"
+    assert main(["export", str(path), "-o", str(again), "--model", "cone", "--jobs", "1", "--samples", "4"]) == 0
+    assert (again / "relations.json").read_bytes() == (tmp_path / "out" / "relations.json").read_bytes()
+
+
+@pytest.mark.parametrize("option", [["--supp-threshold", "0"], ["--supp-threshold", "1.5"], ["--preload", "guess"]])
+def test_bad_sampling_options_exit_2(option, capsys):
+    with pytest.raises(SystemExit) as info:
+        main(["analyze", str(EXAMPLES / "stack.yaml"), *option])
+    assert info.value.code == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err[-1].startswith("relscene analyze: error: argument")
+
+
+def test_generate_noise_keeps_the_clean_pile_and_validate_judges_in_it(tmp_path, capsys):
+    out = tmp_path / "p.yaml"
+    assert main(["generate", "--kind", "pile", "--blocks", "4", "--seed", "2", "--noise", "0.001", "0.3", "-o", str(out)]) == 0
+    noisy, clean = load_scene(out), load_scene(tmp_path / "p.clean.yaml")
+    assert noisy.uncertain and not clean.uncertain and clean.tolerances.distance == 0.004
+    assert noisy.tolerances.distance == noise_tolerance(clean, 0.001, 0.3)
+    moved = [np.abs(a.p_WB - b.p_WB).max() for a, b in zip(noisy.blocks, clean.blocks, strict=True) if not a.static]
+    assert 0 < max(moved) <= 0.001
+    assert (out.stat().st_mode & 0o777) == 0o644 or (out.stat().st_mode & 0o022) == 0  # the umask's modes
+    capsys.readouterr()
+    assert main(["validate", str(out), "--truth", str(tmp_path / "p.clean.yaml"), "--json", "--model", "cone", "--samples", "0"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["truth"] == clean.name and doc["scene"] == noisy.name
+
+
+def test_generate_noise_needs_a_pile_and_an_output(capsys):
+    assert main(["generate", "--kind", "wall", "--blocks", "3", "--noise", "0.001", "0.3"]) == 2
+    assert capsys.readouterr().err.strip() == "relscene: --noise: needs --kind pile and -o (the clean pile is written beside the output)"
+
+
+def test_validate_truth_must_have_the_same_blocks(tmp_path, capsys):
+    assert main(["validate", str(EXAMPLES / "stack.yaml"), "--truth", str(EXAMPLES / "bridge.yaml")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "bridge.yaml: blocks: the truth's blocks are not the scene's" in err[0]

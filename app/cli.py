@@ -427,6 +427,17 @@ def cmd_bench(args) -> int:
         )
         print(f"wrote {os.path.join(out, 'fig6.csv')} and {os.path.join(out, 'fig6.png')} ({len(rows)} configurations)")
         return 0
+    elif args.what == "agreement" and args.noise:  # poses from a camera: noisy rows (docs/perception.md)
+        from relscene.study import perception, perception_text
+
+        out = args.output or "agreement"
+        seeds = range(args.seed, args.seed + (args.configs or 100))
+        rows, totals = perception(os.path.join(out, "scenes"), seeds, samples=max(0, args.samples), jobs=args.jobs or 1)
+        text = perception_text(totals, seeds)
+        write_atomic(os.path.join(out, "perception.jsonl"), "".join(json.dumps(r, sort_keys=True) + "\n" for r in rows))
+        write_atomic(os.path.join(out, "perception.txt"), text)
+        sys.stdout.write(text)
+        return 0
     elif args.what == "agreement":
         from relscene.study import PLAN_MODELS, agreement
 
@@ -538,6 +549,12 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("bench", help="benchmarks: contacts, supp, plan; fig6 and agreement (MuJoCo piles)")
     p.add_argument("what", choices=("contacts", "supp", "plan", "fig6", "agreement"))
     p.add_argument("--quick", action="store_true", help="fig6: a minute-long preset (N = 5..20, 2 configurations)")
+    p.add_argument(
+        "--noise",
+        action="store_true",
+        help="agreement: rows for piles perceived +-1 mm/0.3 deg and +-3 mm/0.7 deg, every model and P(SUPP)",
+    )
+    p.add_argument("--samples", type=int, default=32, metavar="N", help="agreement --noise: pose samples for P(SUPP) (default 32; 0: none)")
     p.add_argument("--configs", type=_positive_int, help="fig6: configurations per N (default 20); agreement: piles (default 100)")
     p.add_argument("--sizes", type=_positive_int, nargs="+", help="scene sizes in blocks")
     p.add_argument("--repeats", type=_positive_int, default=5)

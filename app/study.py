@@ -103,3 +103,134 @@ def agreement(
     totals["scenes"] = len(rows)
     totals["plans"] = plans
     return rows, totals, [d for _, d in results]
+
+
+# --- poses from a camera (issue 21, docs/perception.md) ---------------------------------------------
+
+NOISE_LEVELS = {"clean": None, "1mm-0.3deg": (0.001, 0.3), "3mm-0.7deg": (0.003, 0.7)}
+# label -> (model, preload); "elastic" is the same command line for every level (--preload auto)
+PERCEPTION_MODELS = {
+    "paper": ("paper", "auto"),
+    "cone": ("cone", "auto"),
+    "elastic-none": ("elastic", "none"),
+    "elastic-overlap": ("elastic", "overlap"),
+    "elastic-equilibrium": ("elastic", "equilibrium"),
+    "elastic": ("elastic", "auto"),
+}
+
+
+def ensure_truth(path: str) -> dict:
+    """The physics truth of a pile's scene file (pairs, supp, unstable), simulated once and kept beside it as .truth.json."""
+    import json
+
+    from relscene.physics.validate import physics_supp
+    from relscene.relations.cpsn import contact_network
+
+    where = path[: -len(".yaml")] + ".truth.json"
+    if os.path.exists(where):
+        with open(where, encoding="utf-8") as f:
+            return json.load(f)
+    scene = load_scene(path)
+    t = physics_supp(scene, contact_network(scene), Thresholds())
+    doc = {"pairs": [list(p) for p in t.pairs], "supp": sorted(list(p) for p in t.supp), "unstable": list(t.unstable)}
+    write_atomic(where, json.dumps(doc, sort_keys=True) + "\n")
+    return doc
+
+
+def _perception_one(args):
+    """Rows (one per pile, level and model) of one pile: counts against the clean pile's physics, and seconds."""
+    import time
+
+    from relscene.analysis import analyze
+    from relscene.physics.validate import PhysicsTruth, confusion
+    from relscene.relations.noise import perceived
+
+    folder, n, seed, models, samples, thresholds, psupp_model = args
+    path = ensure_pile(folder, n, seed)
+    t = ensure_truth(path)
+    truth = PhysicsTruth(frozenset(map(tuple, t["supp"])), tuple(map(tuple, t["pairs"])), tuple(t["unstable"]))
+    clean = load_scene(path)
+    rows = []
+
+    def row(level, label, supp, seconds, extra=None):
+        c = confusion(supp, truth)
+        rows.append({"scene": os.path.basename(path), "blocks": n, "level": level, "model": label, "tp": c.tp, "fp": c.fp, "fn": c.fn,
+                     "seconds": round(seconds, 3), **(extra or {})})  # fmt: skip
+
+    for level, noise in NOISE_LEVELS.items():
+        scene = clean if noise is None else perceived(clean, *noise, seed)
+        for label in models:
+            model, preload = PERCEPTION_MODELS[label]
+            t0 = time.perf_counter()
+            a = analyze(scene, model=model, jobs=1, preload=preload)
+            row(level, label, a.supp.supp, time.perf_counter() - t0, {"inconsistent": len(a.supp.inconsistent), "preload": a.preload})
+        if noise is not None and samples:
+            t0 = time.perf_counter()
+            a = analyze(scene, model=psupp_model, jobs=1, samples=samples)
+            spent = time.perf_counter() - t0
+            for p in thresholds:
+                supp = [(z, x) for z, x, q in a.supp_probability if q >= p]
+                row(level, f"psupp-{psupp_model}-{p:g}", supp, spent, {"sampling_s": round(a.timing["sampling_s"], 3)})
+    return rows
+
+
+def perception(
+    folder: str,
+    seeds,
+    models=tuple(PERCEPTION_MODELS),
+    samples: int = 32,
+    thresholds=(0.25, 0.5, 0.75),
+    psupp_model: str = "elastic",
+    jobs: int = 1,
+    progress=None,
+):
+    """Rows per (pile, noise level, model) and the totals (micro-averaged precision, recall, F1, seconds) per (level, model).
+
+    Pile of seed s has 6 + (7 (s mod 100)) mod 25 blocks, as in agreement(); each is
+    perceived at the NOISE_LEVELS (relations.noise.perceived, seeded by s) and
+    judged against the clean pile's physics (cached beside it).
+    """
+    os.makedirs(folder, exist_ok=True)
+    tasks = [(folder, 6 + ((s % 100) * 7) % 25, s, tuple(models), samples, tuple(thresholds), psupp_model) for s in seeds]
+    rows = []
+    if jobs > 1:
+        with ProcessPoolExecutor(max_workers=jobs) as pool:
+            for r in pool.map(_perception_one, tasks):
+                rows += r
+                if progress:
+                    progress()
+    else:
+        for t in tasks:
+            rows += _perception_one(t)
+            if progress:
+                progress()
+    totals = {}
+    for r in rows:
+        k = (r["level"], r["model"])
+        acc = totals.setdefault(k, {"tp": 0, "fp": 0, "fn": 0, "seconds": 0.0, "piles": 0})
+        for f in ("tp", "fp", "fn", "seconds"):
+            acc[f] += r[f]
+        acc["piles"] += 1
+    for acc in totals.values():
+        tp, fp, fn = acc["tp"], acc["fp"], acc["fn"]
+        p = tp / (tp + fp) if tp + fp else 1.0
+        rc = tp / (tp + fn) if tp + fn else 1.0
+        acc.update(precision=p, recall=rc, f1=2 * p * rc / (p + rc) if p + rc else 0.0)
+    return rows, totals
+
+
+def perception_text(totals: dict, seeds) -> str:
+    """The perception totals as a markdown table."""
+    seeds = list(seeds)
+    lines = [
+        f"piles: seeds {min(seeds)}-{max(seeds)} ({len(seeds)})",
+        "",
+        "| poses | model | TP | FP | FN | precision | recall | F1 | seconds per pile |",
+        "| --- | --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: |",
+    ]
+    for (level, model), t in totals.items():
+        lines.append(
+            f"| {level} | {model} | {t['tp']} | {t['fp']} | {t['fn']} | {t['precision']:.3f} | {t['recall']:.3f} | {t['f1']:.3f} "
+            f"| {t['seconds'] / max(1, t['piles']):.2f} |"
+        )
+    return "\n".join(lines) + "\n"

@@ -176,3 +176,21 @@ def test_validate_truth_must_have_the_same_blocks(tmp_path, capsys):
     assert main(["validate", str(EXAMPLES / "stack.yaml"), "--truth", str(EXAMPLES / "bridge.yaml")]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "bridge.yaml: blocks: the truth's blocks are not the scene's" in err[0]
+
+
+@pytest.mark.slow
+def test_perception_study_counts_every_pair_of_the_clean_truth(tmp_path):
+    """One 6-block pile: each (level, model) row's TP + FN is physics' SUPP count and TP + FP the model's, over the clean pairs."""
+    from relscene.study import ensure_truth, perception, pile_path
+
+    rows, totals = perception(str(tmp_path), [0], models=("cone", "elastic"), samples=2, thresholds=(0.5,))
+    truth = ensure_truth(pile_path(str(tmp_path), 6, 0))
+    assert (tmp_path / "pile-006-0000.truth.json").exists()
+    assert {(r["level"], r["model"]) for r in rows} == {
+        (lv, m) for lv in ("clean", "1mm-0.3deg", "3mm-0.7deg") for m in ("cone", "elastic")
+    } | {("1mm-0.3deg", "psupp-elastic-0.5"), ("3mm-0.7deg", "psupp-elastic-0.5")}
+    for r in rows:
+        assert r["tp"] + r["fn"] == len(truth["supp"])
+    assert next(r for r in rows if r["level"] == "clean" and r["model"] == "elastic")["preload"] == "overlap"
+    assert next(r for r in rows if r["level"] == "3mm-0.7deg" and r["model"] == "elastic")["preload"] == "equilibrium"
+    assert totals[("clean", "cone")]["piles"] == 1

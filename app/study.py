@@ -139,6 +139,8 @@ def ensure_truth(path: str) -> dict:
 
 def _perception_one(args):
     """Rows (one per pile, level and model) of one pile: counts against the clean pile's physics, and seconds."""
+    import hashlib
+    import json
     import time
 
     from relscene.analysis import analyze
@@ -147,6 +149,11 @@ def _perception_one(args):
 
     folder, n, seed, models, samples, thresholds, psupp_model = args
     path = ensure_pile(folder, n, seed)
+    key = hashlib.sha256(repr((models, samples, thresholds, psupp_model)).encode()).hexdigest()[:12]
+    kept = path[: -len(".yaml")] + f".perception-{key}.json"  # a killed study resumes from the piles it finished
+    if os.path.exists(kept):
+        with open(kept, encoding="utf-8") as f:
+            return json.load(f)
     t = ensure_truth(path)
     truth = PhysicsTruth(frozenset(map(tuple, t["supp"])), tuple(map(tuple, t["pairs"])), tuple(t["unstable"]))
     clean = load_scene(path)
@@ -171,6 +178,7 @@ def _perception_one(args):
             for p in thresholds:
                 supp = [(z, x) for z, x, q in a.supp_probability if q >= p]
                 row(level, f"psupp-{psupp_model}-{p:g}", supp, spent, {"sampling_s": round(a.timing["sampling_s"], 3)})
+    write_atomic(kept, json.dumps(rows, sort_keys=True) + "\n")
     return rows
 
 

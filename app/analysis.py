@@ -70,7 +70,7 @@ def analyze(
     preload: str = "auto",
     samples: int = 0,
     sample_seed: int = 0,
-    supp_threshold: float = 0.5,
+    supp_threshold: float = 0.25,
 ) -> Analysis:
     """Contacts, ACT and (supp=True) SUPP relations of a scene.
 

@@ -89,9 +89,10 @@ def _add_uncertain_poses(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--supp-threshold",
         type=_probability,
-        default=0.5,
+        default=0.25,
         metavar="P",
-        help="sampled scenes: the PDDL and plans take SUPP where P(SUPP) >= P (default 0.5; the JSON's supp is always p >= 0.5)",
+        help="sampled scenes: the PDDL and plans take SUPP where P(SUPP) >= P (default 0.25, measured in docs/perception.md; "
+        "the JSON's supp is always p >= 0.5)",
     )
 
 

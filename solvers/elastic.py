@@ -29,7 +29,18 @@ the target, settling under its own weight, presses into it; against MuJoCo
 piles it over-predicts support (README, "Agreement with physics"). Only the
 pre-load's ratio to the target's weight matters, so compliance is per unit
 weight: MuJoCo's soft contacts yield the same under any mass. Tangential
-springs start unloaded. Springs per point, not per contact, is how MuJoCo's
+springs start unloaded.
+
+Pre-load from the pile's equilibrium. Overlaps of micrometres exist only in
+simulator output; poses from a camera turn them into noise. For those
+(a scene with ``uncertainty``, relscene.analysis.preload_mode) the pre-load
+is computed instead: the whole pile's compliant equilibrium under gravity,
+every movable block free and every spring unloaded at the written poses
+(solvers.assembly.pile_load), and each point starts with the force it
+carries there, normal (ForceGroup.preload) and tangential
+(ForceGroup.preload_t, projected on the point's tangent basis), so that the
+target balances at zero displacement with all neighbours present
+(docs/perception.md). Springs per point, not per contact, is how MuJoCo's
 contacts behave: at the written poses of its piles, its normal force over the
 overlap, per point of our contact sets, is about the same for faces (4
 points), edges (2) and vertices (1), within 10 % (physics.mjcf.POINT_COMPLIANCE).

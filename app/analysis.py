@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 from relscene.profiles import Settings, resolve
 from relscene.relations.act import act_relations
@@ -27,11 +27,33 @@ class Analysis:
     friction_margin: float = 0.0  # share of mu_max held in reserve: SUPP is decided with mu_supp
     profile: str = "paper"  # the profile the settings came from (relscene.profiles); explicit settings override it
     settings: Settings = field(default_factory=Settings)  # every setting, the removal checks for plan_of among them
+    preload: str = "none"  # the elastic model's pre-load as used: "overlap", "equilibrium" or "none" (preload_mode)
+    supp_probability: tuple = ()  # (supporter, target, p) from pose samples (relscene.sampling); () when not sampled
+    supp_threshold: float | None = None  # supp holds the pairs with p >= this, when sampled
+    sampling: dict = field(default_factory=dict)  # samples drawn, blocks drawn again
 
     @property
     def mu_supp(self) -> float:
         """The friction factor the equilibrium programs were given: (1 - friction_margin) * mu_max."""
         return self.mu_max * (1.0 - self.friction_margin)
+
+
+PRELOADS = ("auto", "overlap", "equilibrium", "none")
+
+
+def preload_mode(scene: Scene, preload: str = "auto") -> str:
+    """The elastic model's pre-load for a scene: "auto" reads it from the scene (solvers.elastic, "Pre-load").
+
+    A scene whose poses are exact (``compliance``, no ``uncertainty``:
+    simulator output) keeps the overlap pre-load; a scene with ``uncertainty``
+    (poses from a camera) gets the pile's equilibrium; a scene with neither
+    (hand-written) none.
+    """
+    if preload != "auto":
+        return preload
+    if scene.uncertain:
+        return "equilibrium"
+    return "overlap" if scene.compliance else "none"
 
 
 def friction_margin_ok(margin: float) -> bool:
@@ -52,6 +74,10 @@ def analyze(
     pile_check: bool | None = None,
     physics_check: bool | None = None,
     progress: bool = False,
+    preload: str = "auto",
+    samples: int = 0,
+    sample_seed: int = 0,
+    supp_threshold: float = 0.25,
 ) -> Analysis:
     """Contacts, ACT and (supp=True) SUPP relations of a scene.
 
@@ -63,6 +89,10 @@ def analyze(
     stay with that share of its friction gone (a design margin; see
     docs/method.md). pile_check and physics_check are kept for plan_of.
     progress: a bar over the SUPP targets on stderr (relscene.progress).
+    preload: the elastic model's pre-load, one of PRELOADS (preload_mode).
+    samples > 0 on a scene with ``uncertainty``: P(SUPP) from that many pose
+    samples (relscene.sampling, seeded with sample_seed), and SUPP is the
+    pairs with p >= supp_threshold (support sets stay the observed scene's).
     """
     settings = resolve(
         profile,
@@ -85,15 +115,53 @@ def analyze(
     timing["contacts_s"] = t1 - t0
     timing["act_s"] = t2 - t1
     result = None
+    mode = preload_mode(scene, preload) if model == "elastic" else "none"
+    mu_supp = mu * (1.0 - friction_margin)
+    extra = {}
     if supp:
-        problems = target_problems(scene, contacts, act)
-        mu_supp = mu * (1.0 - friction_margin)
-        if progress:
-            result = _decide_with_bar(problems, model, mu_supp, jobs, support_sets)
-        else:
-            result = decide_supp(problems, model, mu_supp, jobs, support_sets)
+        result = _supp(scene, contacts, act, model, mode, mu_supp, jobs, support_sets, progress)
         timing["supp_s"] = time.perf_counter() - t2
-    return Analysis(scene, contacts, act, result, model, mu, timing, support_sets, float(friction_margin), profile or "paper", settings)
+        if samples and scene.uncertain:
+            from relscene.sampling import supp_probability, thresholded
+
+            def analyse(s):
+                cs = contact_network(s)
+                return _supp(s, cs, act_relations(cs, s.tolerances), model, mode, mu_supp, jobs, 1)
+
+            t3 = time.perf_counter()
+            prob, cost = supp_probability(result, scene, analyse, samples, sample_seed)
+            timing["sampling_s"] = time.perf_counter() - t3
+            chosen = set(thresholded(prob, supp_threshold))
+            result = replace(result, supp=tuple(p for p in ((z, x) for z, x, _ in prob) if p in chosen))
+            extra = {"supp_probability": prob, "supp_threshold": float(supp_threshold), "sampling": cost}
+    return Analysis(
+        scene,
+        contacts,
+        act,
+        result,
+        model,
+        mu,
+        timing,
+        support_sets,
+        float(friction_margin),
+        profile or "paper",
+        settings,
+        preload=mode,
+        **extra,
+    )
+
+
+def _supp(scene, contacts, act, model, mode, mu_supp, jobs, support_sets, progress: bool = False) -> SuppResult:
+    """SUPP of one scene in a model with a pre-load mode (the pile's equilibrium solved first where asked)."""
+    load = None
+    if mode == "equilibrium":
+        from relscene.solvers.assembly import pile_load
+
+        load = pile_load(scene, contacts, mu_supp)
+    problems = target_problems(scene, contacts, act, mode, load)
+    if progress:
+        return _decide_with_bar(problems, model, mu_supp, jobs, support_sets)
+    return decide_supp(problems, model, mu_supp, jobs, support_sets)
 
 
 def merge_supp(results) -> SuppResult:

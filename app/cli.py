@@ -54,6 +54,7 @@ _positive_int = _number_arg(int, lambda v: v >= 1, "a positive integer")
 _nonnegative_int = _number_arg(int, lambda v: v >= 0, "an integer >= 0")
 _nonnegative_float = _number_arg(float, lambda v: 0 <= v < float("inf"), "a number >= 0")
 _positive_float = _number_arg(float, lambda v: 0 < v < float("inf"), "a positive number")
+_nonnegative_float = _number_arg(float, lambda v: 0 <= v < float("inf"), "a number >= 0")
 _margin = _number_arg(float, friction_margin_ok, "a number in [0, 1)")
 
 
@@ -101,6 +102,44 @@ def _add_model_options(p: argparse.ArgumentParser) -> None:
     )
     _add_support_sets(p)
     _add_friction_margin(p)
+    _add_uncertain_poses(p)
+
+
+_probability = _number_arg(float, lambda v: 0 < v <= 1, "a number in (0, 1]")
+
+
+def _add_uncertain_poses(p: argparse.ArgumentParser) -> None:
+    """Options for scenes whose poses come from a camera (issue 21, docs/perception.md)."""
+    from relscene.analysis import PRELOADS
+
+    p.add_argument(
+        "--preload",
+        choices=PRELOADS,
+        default="auto",
+        help="elastic model's pre-load: overlap (poses exact, compliance), equilibrium (the pile's own), none; "
+        "auto: overlap for a scene with compliance and no uncertainty, equilibrium with uncertainty, else none (default: auto)",
+    )
+    p.add_argument(
+        "--samples", type=int, default=32, metavar="N", help="scene with uncertainty: pose samples for P(SUPP) (default 32; 0: none)"
+    )
+    p.add_argument("--sample-seed", type=int, default=0, metavar="S", help="seed of the pose samples (default 0)")
+    p.add_argument(
+        "--supp-threshold",
+        type=_probability,
+        default=0.25,
+        metavar="P",
+        help="sampled scenes: the PDDL and plans take SUPP where P(SUPP) >= P (default 0.25, measured in docs/perception.md; "
+        "the JSON's supp is always p >= 0.5)",
+    )
+
+
+def _uncertain_pose_options(args) -> dict:
+    return {
+        "preload": args.preload,
+        "samples": max(0, args.samples),
+        "sample_seed": args.sample_seed,
+        "supp_threshold": args.supp_threshold,
+    }
 
 
 def _add_friction_margin(p: argparse.ArgumentParser) -> None:
@@ -137,6 +176,7 @@ def _analysis(args):
         pile_check=getattr(args, "pile_check", None),
         physics_check=getattr(args, "physics_check", None),
         progress=sys.stderr.isatty(),
+        **_uncertain_pose_options(args),
     )
 
 
@@ -385,6 +425,9 @@ def _container(args):
 
 def cmd_generate(args) -> int:
     _check_generate(args)
+    if args.noise and (args.kind != "pile" or not args.output):
+        print("relscene: --noise: needs --kind pile and -o (the clean pile is written beside the output)", file=sys.stderr)
+        return 2
     if args.kind == "container":
         try:
             scene = _container(args)
@@ -401,13 +444,29 @@ def cmd_generate(args) -> int:
 
         with bar(args.blocks, "pile", "box", enabled=sys.stderr.isatty()) as b:
             scene = pile_scene(args.blocks, args.seed, _pile_config(args), progress=b.update)
+        if args.noise:  # the perceived pile; the clean one is kept beside it
+            from dataclasses import replace
+
+            from relscene.relations.noise import perceived
+
+            clean = _clean_path(args.output)
+            write_atomic(clean, dump_scene(scene))
+            scene = perceived(replace(scene, source=clean), *args.noise, args.seed)
     _emit(dump_scene(scene), args.output)
     if args.output:
         print(f"wrote {args.output} ({len(scene.movable_ids)} movable blocks)")
     return 0
 
 
+def _clean_path(output: str) -> str:
+    """noisy.yaml -> noisy.clean.yaml: where generate --noise keeps the clean scene."""
+    root, ext = os.path.splitext(output)
+    return root + ".clean" + (ext or ".yaml")
+
+
 def cmd_validate(args) -> int:
+    from dataclasses import replace
+
     from relscene.report import dumps
     from relscene.validation import PlanVariant, validate_scene
 
@@ -415,9 +474,14 @@ def cmd_validate(args) -> int:
         check_output_file(args.output)
     scene = load_scene(args.scene)
     if args.mu_max:
-        from dataclasses import replace
-
         scene = replace(scene, mu_max=args.mu_max)
+    truth = None
+    if args.truth:  # the clean scene judges the (noisy) scene's relations and plans
+        from relscene.validation import same_blocks
+
+        truth = load_scene(args.truth)
+        truth = replace(truth, mu_max=args.mu_max) if args.mu_max else truth
+        same_blocks(scene, truth)
     from relscene.profiles import resolve
 
     settings = resolve(
@@ -438,6 +502,8 @@ def cmd_validate(args) -> int:
         jobs=args.jobs,
         friction_margin=settings.friction_margin,
         progress=sys.stderr.isatty(),
+        truth=truth,
+        analysis_options=_uncertain_pose_options(args),
     )
     doc = {"profile": args.profile or "paper", "settings": settings.as_dict(), **doc}
     if args.json:
@@ -447,6 +513,8 @@ def cmd_validate(args) -> int:
             f"scene {doc['scene']}: {doc['pairs']} movable pairs in contact, physics SUPP: "
             + (", ".join(f"{z}->{x}" for z, x in doc["physics_supp"]) or "none")
         ]
+        if "truth" in doc:
+            lines.append(f"judged in the physics of {doc['truth']} ({args.truth})")
         if doc["unstable"]:
             lines.append("moving in physics even with every neighbour present (left out): " + ", ".join(doc["unstable"]))
         if "friction_margin" in doc:
@@ -554,6 +622,17 @@ def cmd_bench(args) -> int:
             out, args.sizes or preset["sizes"], args.configs or preset["configs"], jobs=args.jobs or 1, progress=sys.stderr.isatty()
         )
         print(f"wrote {os.path.join(out, 'fig6.csv')} and {os.path.join(out, 'fig6.png')} ({len(rows)} configurations)")
+        return 0
+    elif args.what == "agreement" and args.noise:  # poses from a camera: noisy rows (docs/perception.md)
+        from relscene.study import perception, perception_text
+
+        out = args.output or "agreement"
+        seeds = range(args.seed, args.seed + (args.configs or 100))
+        rows, totals = perception(os.path.join(out, "scenes"), seeds, samples=max(0, args.samples), jobs=args.jobs or 1)
+        text = perception_text(totals, seeds)
+        write_atomic(os.path.join(out, "perception.jsonl"), "".join(json.dumps(r, sort_keys=True) + "\n" for r in rows))
+        write_atomic(os.path.join(out, "perception.txt"), text)
+        sys.stdout.write(text)
         return 0
     elif args.what == "agreement":
         from relscene.study import PLAN_MODELS, agreement
@@ -696,12 +775,27 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--config", help="pile: YAML file with size, mass, friction, tilt_deg, per_round, tolerance (default: none; options override it)"
     )
+    p.add_argument(
+        "--noise",
+        type=_nonnegative_float,
+        nargs=2,
+        metavar=("POS_M", "ANGLE_DEG"),
+        help="pile: write the pile as perceived, each movable block moved by up to +-POS_M per axis and turned by up to "
+        "+-ANGLE_DEG (with its uncertainty and a raised tolerance); the clean pile goes beside it (OUT.clean.yaml); needs -o "
+        "(default: none, the clean pile only)",
+    )
     p.add_argument("-o", "--output", help="scene file to write (default: standard output)")
     p.set_defaults(func=cmd_generate)
 
     p = sub.add_parser("validate", help="SUPP and plans against MuJoCo physics")
     p.add_argument("scene", help="scene file (YAML)")
     p.add_argument("--plan", action="store_true", help="also replay the planned unloading order (and a top-down one)")
+    p.add_argument(
+        "--truth",
+        metavar="CLEAN.yaml",
+        help="judge in this scene's physics (blocks matched by id), e.g. the clean pile (default: the scene itself)",
+    )
+    _add_uncertain_poses(p)
     _add_profile(p)
     p.add_argument("--model", choices=MODELS, help="relations the replayed plan comes from (default: the profile's; paper)")
     _add_support_sets(p)
@@ -721,7 +815,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--html",
         metavar="PAGE",
         help="write a self-contained HTML page instead (turn the scene around, toggle relations and contacts; "
-        "with --plan, a slider over the removals); opens offline",
+        "with --plan, a slider over the removals); opens offline (default: none)",
     )
     p.add_argument("--plan", action="store_true", help="number the blocks by unloading order (--html: a slider over the steps)")
     p.add_argument("--graph", action="store_true", help="draw the ACT/SUPP relation graph instead")
@@ -733,6 +827,12 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("bench", help="benchmarks: contacts, supp, plan; fig6 and agreement (MuJoCo piles)")
     p.add_argument("what", choices=("contacts", "supp", "plan", "fig6", "agreement", "container"), help="what to measure")
     p.add_argument("--quick", action="store_true", help=f"fig6: a short preset (N = 5..20, 2 configurations; {FIG6_QUICK_TAKES})")
+    p.add_argument(
+        "--noise",
+        action="store_true",
+        help="agreement: rows for piles perceived +-1 mm/0.3 deg and +-3 mm/0.7 deg, every model and P(SUPP) (default: off)",
+    )
+    p.add_argument("--samples", type=int, default=32, metavar="N", help="agreement --noise: pose samples for P(SUPP) (default 32; 0: none)")
     p.add_argument("--configs", type=_positive_int, help="fig6: configurations per N (default 20); agreement: piles (default 100)")
     p.add_argument(
         "--sizes",

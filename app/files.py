@@ -86,6 +86,9 @@ def write_atomic(path: str, data: str | bytes, option: str = "-o") -> None:
         _folder_ok(folder, path, option)
         raise OutputError(path, option, exc.strerror or str(exc)) from None
     try:
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes 0600; a written file gets the umask's modes
         with os.fdopen(fd, "wb") as f:
             f.write(data.encode("utf-8") if isinstance(data, str) else data)
             f.flush()

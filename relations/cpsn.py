@@ -43,21 +43,23 @@ def contact_network(scene: Scene, *, require_support: bool = True) -> tuple[Cont
     try:
         found = contacts_of_pairs(boxes, pairs, tol)
     except Interpenetration as exc:
-        raise SceneError(
+        err = SceneError(
             scene.source,
             f"{_block_key(scene, exc.a)}, {_block_key(scene, exc.b)}",
             f"blocks '{exc.a}' and '{exc.b}' interpenetrate by {exc.depth * 1000:.1f} mm "
             f"(tolerance {tol.distance * 1000:.1f} mm): not a static configuration",
-        ) from None
+        )
+        err.blocks = (exc.a, exc.b)  # for callers that redraw the blocks (relations.noise)
+        raise err from None
     in_id_order = np.lexsort((rank[pairs[:, 1]], rank[pairs[:, 0]])).tolist()
     contacts = [found[k] for k in in_id_order if found[k] is not None]
     if require_support:
         touched = {c.a for c in contacts} | {c.b for c in contacts}
         for i, b in enumerate(scene.blocks):
             if not b.static and b.id not in touched:
-                raise SceneError(
-                    scene.source,
-                    f"blocks[{i}]",
-                    f"block '{b.id}' touches nothing: a movable block in the air cannot be static",
+                err = SceneError(
+                    scene.source, f"blocks[{i}]", f"block '{b.id}' touches nothing: a movable block in the air cannot be static"
                 )
+                err.blocks = (b.id,)
+                raise err
     return tuple(contacts)

@@ -29,7 +29,18 @@ the target, settling under its own weight, presses into it; against MuJoCo
 piles it over-predicts support (docs/agreement.md). Only the
 pre-load's ratio to the target's weight matters, so compliance is per unit
 weight: MuJoCo's soft contacts yield the same under any mass. Tangential
-springs start unloaded. Springs per point, not per contact, is how MuJoCo's
+springs start unloaded.
+
+Pre-load from the pile's equilibrium. Overlaps of micrometres exist only in
+simulator output; poses from a camera turn them into noise. For those
+(a scene with ``uncertainty``, relscene.analysis.preload_mode) the pre-load
+is computed instead: the whole pile's compliant equilibrium under gravity,
+every movable block free and every spring unloaded at the written poses
+(solvers.assembly.pile_load), and each point starts with the force it
+carries there, normal (ForceGroup.preload) and tangential
+(ForceGroup.preload_t, projected on the point's tangent basis), so that the
+target balances at zero displacement with all neighbours present
+(docs/perception.md). Springs per point, not per contact, is how MuJoCo's
 contacts behave: at the written poses of its piles, its normal force over the
 overlap, per point of our contact sets, is about the same for faces (4
 points), edges (2) and vertices (1), within 10 % (physics.mjcf.POINT_COMPLIANCE).
@@ -64,10 +75,11 @@ class ElasticProgram:
         for g in problem.groups:
             e1, e2 = _basis(g.n)
             T = np.column_stack([e1, e2])
-            for r, p0 in zip(g.r, g.preload, strict=True):
+            t0 = np.zeros((len(g.r), 2)) if g.preload_t is None else g.preload_t @ T
+            for r, p0, q0 in zip(g.r, g.preload, t0, strict=True):
                 # theta scaled by the target's size keeps the 6x6 systems well conditioned
                 J = np.hstack([np.eye(3), -skew(r) * s])
-                self.points.append((g.other, J, g.n, T, float(p0)))
+                self.points.append((g.other, J, g.n, T, float(p0), q0))
 
     def solve(self, removed: frozenset[str] = frozenset()) -> ConicResult:
         pts = [p for p in self.points if p[0] not in removed]
@@ -77,13 +89,14 @@ class ElasticProgram:
         N = np.stack([p[2] for p in pts])  # (m, 3)
         T = np.stack([p[3] for p in pts])  # (m, 3, 2)
         p0 = np.array([p[4] for p in pts])  # (m,) pre-load
+        t0 = np.stack([p[5] for p in pts])  # (m, 2) tangential pre-load
         B = np.einsum("mi,mij->mj", N, J)  # compression p_i = p0_i - B_i . delta
         JT = np.einsum("mik,mij->mkj", T, J)  # elastic tangential force -JT_i . delta
         mu = self.mu_max
 
         def point_forces(delta):
             p = np.maximum(0.0, p0 - B @ delta)
-            trial = -np.einsum("mkj,j->mk", JT, delta)  # elastic tangential force
+            trial = t0 - np.einsum("mkj,j->mk", JT, delta)  # elastic tangential force
             norm = np.linalg.norm(trial, axis=1)
             cap = mu * p
             scale = np.where(norm > cap, cap / np.where(norm > 0, norm, 1.0), 1.0)  # radial return onto the disk
@@ -98,7 +111,7 @@ class ElasticProgram:
             pressed = (p0 - B @ delta) > 0
             p = np.where(pressed, p0 - B @ delta, 0.0)
             dp = np.where(pressed[:, None], -B, 0.0)  # (m, 6)
-            trial = -np.einsum("mkj,j->mk", JT, delta)
+            trial = t0 - np.einsum("mkj,j->mk", JT, delta)
             dtrial = -JT  # (m, 2, 6)
             norm = np.linalg.norm(trial, axis=1)
             cap = mu * p
@@ -113,7 +126,7 @@ class ElasticProgram:
             return np.einsum("mik,mij->kj", J, df)
 
         best = None
-        starts = ([np.zeros(6)] if p0.any() else []) + [s / len(pts) for s in _STARTS]
+        starts = ([np.zeros(6)] if p0.any() or t0.any() else []) + [s / len(pts) for s in _STARTS]
         for start in starts:
             sol = least_squares(residual, start, jac=jacobian, method="lm", xtol=1e-14, ftol=1e-14, gtol=1e-14, max_nfev=400)
             r = float(np.abs(sol.fun).max())
@@ -126,7 +139,7 @@ class ElasticProgram:
             return ConicResult(Status.INFEASIBLE, f"no compliant equilibrium (residual {r:.1e})", {})
         p, ft = point_forces(delta)
         forces: dict[str, list] = {}
-        for i, (other, _, n, Ti, _) in enumerate(pts):
+        for i, (other, _, n, Ti, _, _) in enumerate(pts):
             forces.setdefault(other, []).append(p[i] * n + Ti @ ft[i])
         return ConicResult(Status.FEASIBLE, "compliant equilibrium", {k: np.array(v) for k, v in forces.items()})
 

@@ -103,7 +103,11 @@ def test_the_plan_steps_tag_each_block_by_its_removal_step():
     doc = _plan_doc(a)
     assert doc["plan"] == ["2", "1", "0"]  # top down: 2 rests on 1, which rests on 0
     fig, model = figure(a, doc)
-    assert [s["label"] for s in fig.layout.sliders[0].steps] == ["#1: 2", "#2: 1", "#3: 0"]
+    assert [s["label"] for s in fig.layout.sliders[0].steps] == [
+        "#1: 2 via top",
+        "#2: 1 via top",
+        "#3: 0 via top",
+    ]  # no open_side: only the top corridor
     assert [n.text for n in fig.layout.scene.annotations] == ["#1 2"]  # the block taken first, labelled at its top
     assert fig.layout.scene.annotations[0].z == pytest.approx(0.725 + 0.25 / 2)
     names = [t.name for t in fig.data]
@@ -203,7 +207,7 @@ def test_every_block_is_in_the_rendered_page_and_the_slider_has_a_step_per_remov
     texts = browser.evaluate(HOVER_TEXTS)
     assert {i for i in ids if any(t.startswith(f"<b>block {i}</b>") for t in texts)} == set(ids)
     steps = browser.evaluate(f"document.getElementById('{DIV_ID}')._fullLayout.sliders[0].steps.map(function (s) {{ return s.label; }})")
-    assert len(steps) == len(planned) == 4 and steps[0] == f"#1: {planned[0]}"
+    assert len(steps) == len(planned) == 4 and steps[0] == f"#1: {planned[0]} via top"
     # step 3 through the page's own script: two blocks ghosted, one highlighted (12 triangles a box)
     faces = browser.evaluate(
         f"document.getElementById('{DIV_ID}').relsceneShow(3).then(function () {{"

@@ -1,9 +1,14 @@
-"""Batch processing: analyse, export and plan many scenes, resumably and in parallel.
+"""Batch processing: analyse, export and plan many scenes, resumably, in local processes or on a Dask cluster.
 
 OUT/<stem>/ gets domain.pddl, problem.pddl, relations.json and, last, plan.json;
 every file is written atomically. A scene whose plan.json records the same
 options and scene-file digest is complete and skipped on a re-run, so a killed
-batch resumes where it stopped. OUT/summary.csv is written at the end.
+batch resumes where it stopped. OUT/summary.csv is written at the end, in the
+order of the scene names.
+
+This process reads the scenes and writes every file; a task (scene_task) gets
+a scene's text and returns its files, so it runs the same in this process, in
+a local pool or on a cluster's worker (relscene.runners), with the same bytes.
 """
 
 from __future__ import annotations
@@ -15,13 +20,13 @@ import io
 import json
 import os
 import sys
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field
 
 from relscene.analysis import friction_margin_ok
 from relscene.files import write_atomic
 from relscene.relations.errors import PlannerError, RelsceneError, SceneError
-from relscene.relations.loader import Checker, load_scene, parse_yaml, read_text
+from relscene.relations.loader import Checker, parse_yaml, read_text, scene_from_data
+from relscene.runners import SCHEDULER_EXPECTED, Lost, progress_bar, runner, scheduler_ok
 from relscene.solvers.supp import MODELS, default_jobs
 
 BATCH_KEYS = (
@@ -36,6 +41,7 @@ BATCH_KEYS = (
     "planner",
     "encoding",
     "goal",
+    "scheduler",
 )
 COLUMNS = (
     "scene",
@@ -87,6 +93,7 @@ class BatchOptions:
 class Batch:
     scenes: tuple[str, ...]
     options: BatchOptions = field(default_factory=BatchOptions)
+    scheduler: str | None = None  # where the scenes run (relscene.runners); not part of the outputs' stamp
 
 
 def read_batch(path: str) -> Batch:
@@ -149,7 +156,10 @@ def read_batch(path: str) -> Batch:
     options = BatchOptions(
         profile, model, mu_max, planner, tuple(str(g) for g in goal), encoding, support_sets, margin, pile_check, physics_check
     )
-    return _checked(Batch(tuple(scenes), options), path)
+    scheduler = data.get("scheduler")
+    if scheduler is not None and not scheduler_ok(scheduler):
+        c.fail("scheduler", f"expected {SCHEDULER_EXPECTED}, got {scheduler!r}")
+    return _checked(Batch(tuple(scenes), options, scheduler), path)
 
 
 def stem(path: str) -> str:
@@ -210,21 +220,19 @@ def _complete(out_dir: str, stamp: dict):
     return relations, plan
 
 
-def process_scene(scene_path: str, out_root: str, options: BatchOptions) -> dict:
-    """Analyse, export and plan one scene into out_root/<stem>/; returns its summary row."""
+def scene_task(name: str, scene_path: str, text: str, stamp: dict, options: BatchOptions) -> tuple[dict, dict]:
+    """(summary row, files to write) of one scene given as its file's text; the files in order, plan.json last.
+
+    No file is read or written here (a worker of a cluster runs it); scene_path only names the scene in messages.
+    A bad scene gives its row and no files: it never stops the batch.
+    """
     from relscene.analysis import analyze
     from relscene.planning import export_files, plan_document, plan_of, task_of
     from relscene.report import dumps
 
-    name = stem(scene_path)
-    out_dir = os.path.join(out_root, name)
-    stamp = {"options": options.as_dict(), "scene_sha256": _digest(scene_path)}
-    saved = _complete(out_dir, stamp)
-    if saved:
-        return {**_row_from_outputs(name, *saved), "resumed": True}
     try:
         a = analyze(
-            load_scene(scene_path),
+            scene_from_data(parse_yaml(text, scene_path), scene_path),
             profile=options.profile,
             model=options.model,
             mu_max=options.mu_max,
@@ -237,13 +245,15 @@ def process_scene(scene_path: str, out_root: str, options: BatchOptions) -> dict
         plan, checks = plan_of(a, options.goal, options.planner, options.encoding, options.pile_check, options.physics_check)
         plan_doc = {**plan_document(a, plan, checks), "batch": stamp}
     except (RelsceneError, Exception) as exc:  # a bad scene never stops the batch
-        kind = "bad-input" if isinstance(exc, SceneError) else "planner-failed" if isinstance(exc, PlannerError) else "error"
-        message = str(exc) if isinstance(exc, RelsceneError) else f"{scene_path}: {type(exc).__name__}: {exc}"
-        return {"scene": name, "status": kind, "message": message}
-    for file_name, text in files.items():
-        write_atomic(os.path.join(out_dir, file_name), text)
-    write_atomic(os.path.join(out_dir, "plan.json"), dumps(plan_doc))  # last: marks the scene complete
-    return _row_from_outputs(name, json.loads(files["relations.json"]), plan_doc)
+        return _failed(name, scene_path, exc), {}
+    files = {**files, "plan.json": dumps(plan_doc)}  # last: marks the scene complete
+    return _row_from_outputs(name, json.loads(files["relations.json"]), plan_doc), files
+
+
+def _failed(name: str, scene_path: str, exc: Exception) -> dict:
+    kind = "bad-input" if isinstance(exc, SceneError) else "planner-failed" if isinstance(exc, PlannerError) else "error"
+    message = str(exc) if isinstance(exc, RelsceneError) else f"{scene_path}: {type(exc).__name__}: {exc}"
+    return {"scene": name, "status": kind, "message": message}
 
 
 def summary_csv(rows) -> str:
@@ -255,38 +265,56 @@ def summary_csv(rows) -> str:
     return buf.getvalue()
 
 
-def run_batch(batch_path: str, out_root: str, *, jobs: int | None = None, progress: bool = False) -> int:
-    """Run a batch; returns the exit code (0 all fine, 2 a bad scene, 1 another failure)."""
+def run_batch(batch_path: str, out_root: str, *, jobs: int | None = None, progress: bool = False, scheduler: str | None = None) -> int:
+    """Run a batch; returns the exit code (0 all fine, 2 a bad scene, 1 another failure).
+
+    scheduler (else the batch file's 'scheduler' key): a Dask scheduler address or local:N (relscene.runners);
+    without one, jobs local processes (default: all cores). The outputs are the same bytes either way.
+    """
     batch = read_batch(batch_path)
-    jobs = default_jobs() if jobs is None else jobs
-    os.makedirs(out_root, exist_ok=True)
-    for stale in glob.glob(os.path.join(out_root, "**", ".tmp-*"), recursive=True):
-        os.unlink(stale)  # temporary files of a killed run; the files they were for were never written
+    where = "--scheduler" if scheduler else f"{batch_path}: scheduler:"
+    scheduler = scheduler or batch.scheduler
     rows: dict[str, dict] = {}
-    bar = None
-    if progress:
-        from tqdm import tqdm
-
-        bar = tqdm(total=len(batch.scenes), unit="scene", file=sys.stderr)
-
-    def done(row):
-        rows[row["scene"]] = row
-        if row.get("message"):
-            print(f"relscene: {row['message']}", file=sys.stderr)
+    todo = []  # (name, path, text, stamp) of each scene to run; the others are complete or unreadable
+    for s in batch.scenes:
+        name = stem(s)
+        stamp = {"options": batch.options.as_dict(), "scene_sha256": _digest(s)}
+        saved = _complete(os.path.join(out_root, name), stamp)
+        if saved:
+            rows[name] = {**_row_from_outputs(name, *saved), "resumed": True}
+            continue
+        try:
+            todo.append((name, s, read_text(s), stamp, batch.options))
+        except SceneError as exc:
+            rows[name] = _failed(name, s, exc)
+    jobs = default_jobs() if jobs is None else jobs
+    with runner(scheduler, jobs if len(todo) > 1 else 1, where) as r:  # an unreachable scheduler: exit 2, nothing written
+        os.makedirs(out_root, exist_ok=True)
+        for stale in glob.glob(os.path.join(out_root, "**", ".tmp-*"), recursive=True):
+            os.unlink(stale)  # temporary files of a killed run; the files they were for were never written
+        bar = progress_bar(len(batch.scenes), r, progress)
+        for row in list(rows.values()):
+            _report(row, bar)
+        for i, result in r.results(scene_task, todo, [t[0] for t in todo]):
+            name, path = todo[i][:2]
+            if isinstance(result, Lost):  # the scene killed every worker that ran it
+                row, files = {"scene": name, "status": "error", "message": f"{path}: its task was lost: {result.message}"}, {}
+            else:
+                row, files = result
+            for file_name, text in files.items():
+                write_atomic(os.path.join(out_root, name, file_name), text)
+            rows[name] = row
+            _report(row, bar)
         if bar:
-            bar.update(1)
-
-    if jobs == 1 or len(batch.scenes) == 1:
-        for s in batch.scenes:
-            done(process_scene(s, out_root, batch.options))
-    else:
-        with ProcessPoolExecutor(max_workers=jobs) as pool:
-            futures = [pool.submit(process_scene, s, out_root, batch.options) for s in batch.scenes]
-            for f in as_completed(futures):
-                done(f.result())
-    if bar:
-        bar.close()
+            bar.close()
     ordered = [rows[stem(s)] for s in batch.scenes]
     write_atomic(os.path.join(out_root, "summary.csv"), summary_csv(sorted(ordered, key=lambda r: r["scene"])))
     statuses = {r["status"] for r in ordered}
     return 2 if "bad-input" in statuses else 1 if statuses & {"planner-failed", "error"} else 0
+
+
+def _report(row: dict, bar) -> None:
+    if row.get("message"):
+        print(f"relscene: {row['message']}", file=sys.stderr)
+    if bar:
+        bar.update(1)

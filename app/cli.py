@@ -211,10 +211,28 @@ def cmd_plan(args) -> int:
     return 0 if plan.status == "solved" else EXIT_NO_SAFE_SEQUENCE
 
 
+def _scheduler(text: str) -> str:
+    from relscene.runners import SCHEDULER_EXPECTED, scheduler_ok
+
+    if not scheduler_ok(text):
+        raise argparse.ArgumentTypeError(f"expected {SCHEDULER_EXPECTED}, got {text!r}")
+    return text
+
+
+def _add_scheduler(p: argparse.ArgumentParser, which: str = "") -> None:
+    p.add_argument(
+        "--scheduler",
+        type=_scheduler,
+        metavar="ADDRESS",
+        help=f"{which}run each scene as a task on the Dask scheduler at ADDRESS (tcp://HOST:8786), or on local:N, "
+        "a cluster of N worker processes started here; the outputs are the same bytes (default: local processes, --jobs)",
+    )
+
+
 def cmd_batch(args) -> int:
     from relscene.batch import run_batch
 
-    return run_batch(args.batch, args.output, jobs=args.jobs, progress=sys.stderr.isatty())
+    return run_batch(args.batch, args.output, jobs=args.jobs, progress=sys.stderr.isatty(), scheduler=args.scheduler)
 
 
 def _planner_name(text: str) -> str:
@@ -378,7 +396,12 @@ def cmd_bench(args) -> int:
         preset = fig6.QUICK if args.quick else fig6.FULL
         out = args.output or "fig6"
         rows = fig6.run(
-            out, args.sizes or preset["sizes"], args.configs or preset["configs"], jobs=args.jobs or 1, progress=sys.stderr.isatty()
+            out,
+            args.sizes or preset["sizes"],
+            args.configs or preset["configs"],
+            jobs=args.jobs or 1,
+            progress=sys.stderr.isatty(),
+            scheduler=args.scheduler,
         )
         print(f"wrote {os.path.join(out, 'fig6.csv')} and {os.path.join(out, 'fig6.png')} ({len(rows)} configurations)")
         return 0
@@ -387,7 +410,13 @@ def cmd_bench(args) -> int:
 
         out = args.output or "agreement"
         rows, totals, docs = agreement(
-            os.path.join(out, "scenes"), count=args.configs or 100, seed=args.seed, jobs=args.jobs or 1, plans=args.plans or PLAN_MODELS
+            os.path.join(out, "scenes"),
+            count=args.configs or 100,
+            seed=args.seed,
+            jobs=args.jobs or 1,
+            plans=args.plans or PLAN_MODELS,
+            scheduler=args.scheduler,
+            progress=sys.stderr.isatty(),
         )
         text = bench.table(rows) + "\n" + bench.totals_text(totals)
         write_atomic(os.path.join(out, "piles.jsonl"), "".join(json.dumps(d, sort_keys=True) + "\n" for d in docs))
@@ -444,6 +473,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("batch", help="BATCH.yaml (scene files or globs and shared options) or a folder of *.yaml scenes")
     p.add_argument("-o", "--output", required=True, help="output folder")
     p.add_argument("--jobs", type=_positive_int, help="scenes in parallel (default: all cores)")
+    _add_scheduler(p)
     p.set_defaults(func=cmd_batch)
 
     p = sub.add_parser("generate", help="generate a scene file: a synthetic wall, or a pile simulated in MuJoCo")
@@ -501,6 +531,7 @@ def build_parser() -> argparse.ArgumentParser:
         "(default: paper, elastic, elastic-sets3, elastic-sets3-margin0.3, elastic-sets3-margin0.3-pilecheck)",
     )
     p.add_argument("-o", "--output", help="output file; fig6 and agreement: output folder")
+    _add_scheduler(p, "fig6, agreement: ")
     p.set_defaults(func=cmd_bench)
     return parser
 

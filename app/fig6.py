@@ -13,10 +13,11 @@ from relscene.physics.validate import physics_supp
 from relscene.relations.act import act_relations
 from relscene.relations.contacts import ContactType
 from relscene.relations.cpsn import contact_network
-from relscene.relations.loader import load_scene
+from relscene.relations.errors import ClusterError
+from relscene.runners import progress_bar, runner
 from relscene.solvers.problem import target_problems
 from relscene.solvers.supp import MODELS, decide_supp
-from relscene.study import ensure_pile
+from relscene.study import keep_pile, pile_tasks, pile_text
 
 FULL = {"sizes": tuple(range(5, 101, 5)), "configs": 20}
 QUICK = {"sizes": (5, 10, 15, 20), "configs": 2}
@@ -39,9 +40,9 @@ COLUMNS = (
 )
 
 
-def measure(path: str, n: int, seed: int, jobs: int = 1) -> dict:
-    """One configuration's row (times in seconds)."""
-    scene = load_scene(path)
+def measure(path: str, text: str | None, n: int, seed: int, jobs: int = 1) -> tuple[dict, str]:
+    """(one configuration's row, times in seconds; the pile's text): pile_text's text or None; no file access."""
+    scene, text = pile_text(path, n, seed, text)
     t0 = time.perf_counter()
     contacts = contact_network(scene)
     act = act_relations(contacts, scene.tolerances)
@@ -61,26 +62,31 @@ def measure(path: str, n: int, seed: int, jobs: int = 1) -> dict:
     t = time.perf_counter()
     physics_supp(scene, contacts)
     row["physics_s"] = time.perf_counter() - t
-    return row
+    return row, text
 
 
-def run(out: str, sizes, configs: int, seed: int = 0, jobs: int = 1, progress: bool = False) -> list[dict]:
-    """Measure every (N, configuration); writes out/fig6.csv and out/fig6.png; returns the rows."""
+def run(out: str, sizes, configs: int, seed: int = 0, jobs: int = 1, progress: bool = False, scheduler: str | None = None) -> list[dict]:
+    """Measure every (N, configuration); writes out/fig6.csv and out/fig6.png; returns the rows.
+
+    Without a scheduler the configurations run one after another here, SUPP on jobs processes; with one (an address
+    or local:N, relscene.runners) each configuration is a task on a cluster worker, SUPP in that worker.
+    """
     scenes = os.path.join(out, "scenes")
-    os.makedirs(scenes, exist_ok=True)
-    todo = [(n, seed + 1000 * n + k) for n in sizes for k in range(configs)]
-    bar = None
-    if progress:
-        from tqdm import tqdm
-
-        bar = tqdm(total=len(todo), unit="scene")
-    rows = []
-    for n, s in todo:
-        rows.append(measure(ensure_pile(scenes, n, s), n, s, jobs))
+    piles = pile_tasks(scenes, [(n, seed + 1000 * n + k) for n in sizes for k in range(configs)])
+    rows = [None] * len(piles)
+    with runner(scheduler) as r:
+        os.makedirs(scenes, exist_ok=True)
+        bar = progress_bar(len(piles), r, progress)
+        tasks = [(*p, 1 if scheduler else jobs) for p in piles]
+        for i, result in r.results(measure, tasks, [os.path.basename(p[0]) for p in piles]):
+            if not isinstance(result, tuple):  # relscene.runners.Lost
+                raise ClusterError(f"{piles[i][0]}: its task was lost (every worker that ran it died): {result.message}")
+            keep_pile(piles[i], result[1])
+            rows[i] = result[0]
+            if bar:
+                bar.update(1)
         if bar:
-            bar.update(1)
-    if bar:
-        bar.close()
+            bar.close()
     buf = io.StringIO()
     w = csv.DictWriter(buf, fieldnames=COLUMNS, lineterminator="\n")
     w.writeheader()

@@ -3,12 +3,13 @@
 from __future__ import annotations
 
 import os
-from concurrent.futures import ProcessPoolExecutor
 
 from relscene.files import write_atomic
 from relscene.physics.pile import pile_scene
 from relscene.physics.validate import Thresholds
-from relscene.relations.loader import dump_scene, load_scene
+from relscene.relations.errors import ClusterError
+from relscene.relations.loader import dump_scene, parse_yaml, read_text, scene_from_data
+from relscene.runners import progress_bar, runner
 from relscene.validation import validate_scene
 
 
@@ -24,10 +25,35 @@ def ensure_pile(folder: str, n: int, seed: int) -> str:
     return path
 
 
-def _one(args):
-    folder, n, seed, models, plans = args
-    path = ensure_pile(folder, n, seed)
-    doc = validate_scene(load_scene(path), models=models, plan=True, plan_models=plans, th=Thresholds())
+def pile_text(path: str, n: int, seed: int, text: str | None):
+    """(the scene, its file's text) of pile (n, seed): from the text read by the caller, or generated here when None.
+
+    A task on a worker generates the pile and hands its text back, so the caller keeps the file and a worker needs no
+    access to the caller's folder; the scene is always the one its file loads to.
+    """
+    text = dump_scene(pile_scene(n, seed)) if text is None else text
+    return scene_from_data(parse_yaml(text, path), path), text
+
+
+def pile_tasks(folder: str, piles) -> list[tuple]:
+    """(path, text or None, n, seed) of each (n, seed): the text of the piles kept in folder, None for the others."""
+    out = []
+    for n, seed in piles:
+        path = pile_path(folder, n, seed)
+        out.append((path, read_text(path) if os.path.exists(path) else None, n, seed))
+    return out
+
+
+def keep_pile(task: tuple, text: str) -> None:
+    """Write a pile a task generated (task[1] is None) into its file."""
+    if task[1] is None:
+        write_atomic(task[0], text)
+
+
+def _one(path, text, n, seed, models, plans):
+    """(row, validation document, the pile's text) of one pile; no file access (it runs on a worker)."""
+    scene, text = pile_text(path, n, seed, text)
+    doc = validate_scene(scene, models=models, plan=True, plan_models=plans, th=Thresholds())
     row = {"scene": os.path.basename(path), "blocks": n, "pairs": doc["pairs"], "unstable": len(doc["unstable"])}
     for m, c in doc["models"].items():
         row.update({f"{m}_tp": c["tp"], f"{m}_fp": c["fp"], f"{m}_fn": c["fn"], f"{m}_tn": c["tn"]})
@@ -37,7 +63,7 @@ def _one(args):
     row.update(_replay_counts("topdown", doc["top_down"]))
     row.update(_replay_counts("left_alone", doc["left_alone"]))
     row.update(doc["time_s"])
-    return row, doc
+    return row, doc, text
 
 
 def _replay_counts(key: str, replayed: dict) -> dict:
@@ -61,27 +87,32 @@ def agreement(
     seed: int = 0,
     models=("paper", "cone", "elastic"),
     jobs: int = 1,
-    progress=None,
+    progress: bool = False,
     plans=PLAN_MODELS,
+    scheduler: str | None = None,
 ):
-    """Rows per pile and the totals: micro-averaged precision, recall, F1; blocks moved by plans (PlanVariant labels)."""
+    """Rows per pile and the totals: micro-averaged precision, recall, F1; blocks moved by plans (PlanVariant labels).
+
+    Each pile is a task: in this process (jobs 1), in jobs local processes, or on a Dask cluster (scheduler: an
+    address or local:N, relscene.runners); the piles are kept in folder, written here.
+    """
     lo, hi = sizes
-    plans = tuple(plans)
-    tasks = [(folder, lo + (i * 7) % (hi - lo + 1), seed + i, models, plans) for i in range(count)]
-    os.makedirs(folder, exist_ok=True)
-    if jobs > 1:
-        with ProcessPoolExecutor(max_workers=jobs) as pool:
-            results = []
-            for r in pool.map(_one, tasks):
-                results.append(r)
-                if progress:
-                    progress()
-    else:
-        results = []
-        for t in tasks:
-            results.append(_one(t))
-            if progress:
-                progress()
+    plans, models = tuple(plans), tuple(models)
+    piles = pile_tasks(folder, [(lo + (i * 7) % (hi - lo + 1), seed + i) for i in range(count)])
+    results = [None] * count
+    with runner(scheduler, jobs) as r:
+        os.makedirs(folder, exist_ok=True)
+        bar = progress_bar(count, r, progress)
+        tasks = [(*p, models, plans) for p in piles]
+        for i, result in r.results(_one, tasks, [os.path.basename(p[0]) for p in piles]):
+            if not isinstance(result, tuple):  # relscene.runners.Lost: the pile killed every worker that ran it
+                raise ClusterError(f"{piles[i][0]}: its task was lost (every worker that ran it died): {result.message}")
+            keep_pile(piles[i], result[2])
+            results[i] = result[:2]
+            if bar:
+                bar.update(1)
+        if bar:
+            bar.close()
     rows = [r for r, _ in results]
     totals = {}
     for m in models:

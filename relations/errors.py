@@ -32,3 +32,7 @@ class SolverError(RelsceneError):
 
 class PlannerError(RelsceneError):
     """A planner failed, refused the problem, or is not installed."""
+
+
+class ClusterError(RelsceneError):
+    """A Dask scheduler could not be reached, or its workers cannot run this relscene (the message names the address)."""

@@ -30,7 +30,9 @@ _STACK = ("relscene", "numpy", "scipy", "casadi", "clarabel", "networkx", "unifi
 
 def scheduler_ok(text) -> bool:
     """True for local:N (N >= 1) and for a scheduler address with a port."""
-    return isinstance(text, str) and bool(_LOCAL.fullmatch(text) or _ADDRESS.fullmatch(text))
+    if not isinstance(text, str):
+        return False
+    return bool(_LOCAL.fullmatch(text)) if text.startswith("local:") else bool(_ADDRESS.fullmatch(text))
 
 
 @dataclass(frozen=True)
@@ -86,8 +88,17 @@ def _versions() -> dict:
 def _probe(address: str, where: str) -> None:
     """Refuse an address at which no Dask scheduler answers within CONNECT_TIMEOUT_S (raises ClusterError)."""
     import asyncio
+    import socket
 
-    from distributed.comm import connect
+    from distributed.comm import connect, parse_address
+    from distributed.comm.addressing import parse_host_port
+
+    scheme, location = parse_address(address)
+    if scheme == "tcp":  # a refused connection is known at once; Dask would retry it until the timeout
+        try:
+            socket.create_connection(parse_host_port(location), timeout=CONNECT_TIMEOUT_S).close()
+        except OSError as exc:
+            raise ClusterError(f"{where} {address}: no Dask scheduler answered ({exc.strerror or exc})") from None
 
     async def identity():
         comm = await connect(address, timeout=CONNECT_TIMEOUT_S)

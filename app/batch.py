@@ -288,7 +288,8 @@ def run_batch(batch_path: str, out_root: str, *, jobs: int | None = None, progre
         except SceneError as exc:
             rows[name] = _failed(name, s, exc)
     jobs = default_jobs() if jobs is None else jobs
-    with runner(scheduler, jobs if len(todo) > 1 else 1, where) as r:  # an unreachable scheduler: exit 2, nothing written
+    # an unreachable scheduler: exit 2, nothing written; with nothing to run (all complete), no cluster is asked
+    with runner(scheduler if todo else None, jobs if len(todo) > 1 else 1, where) as r:
         os.makedirs(out_root, exist_ok=True)
         for stale in glob.glob(os.path.join(out_root, "**", ".tmp-*"), recursive=True):
             os.unlink(stale)  # temporary files of a killed run; the files they were for were never written

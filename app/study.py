@@ -50,7 +50,7 @@ def keep_pile(task: tuple, text: str) -> None:
         write_atomic(task[0], text)
 
 
-def _one(path, text, n, seed, models, plans):
+def agreement_task(path, text, n, seed, models, plans):
     """(row, validation document, the pile's text) of one pile; no file access (it runs on a worker)."""
     scene, text = pile_text(path, n, seed, text)
     doc = validate_scene(scene, models=models, plan=True, plan_models=plans, th=Thresholds())
@@ -104,7 +104,7 @@ def agreement(
         os.makedirs(folder, exist_ok=True)
         bar = progress_bar(count, r, progress)
         tasks = [(*p, models, plans) for p in piles]
-        for i, result in r.results(_one, tasks, [os.path.basename(p[0]) for p in piles]):
+        for i, result in r.results(agreement_task, tasks, [os.path.basename(p[0]) for p in piles]):
             if not isinstance(result, tuple):  # relscene.runners.Lost: the pile killed every worker that ran it
                 raise ClusterError(f"{piles[i][0]}: its task was lost (every worker that ran it died): {result.message}")
             keep_pile(piles[i], result[2])

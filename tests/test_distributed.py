@@ -117,11 +117,11 @@ def outputs(out):
     return files
 
 
-def computed(cluster, action):
-    """(action's result, the scene names of the batch tasks the cluster computed while it ran), from the task stream."""
+def computed(cluster, action, task="scene_task"):
+    """(action's result, the names of the scenes the cluster ran as tasks of that function meanwhile: its task stream)."""
     with distributed.get_task_stream(client=cluster.client) as stream:
         result = action()
-    prefix = "scene_task-"
+    prefix = f"{task}-"  # keys are function-scene-run (relscene.runners.Cluster.results)
     return result, sorted(t["key"][len(prefix) : -9] for t in stream.data if t["key"].startswith(prefix))
 
 
@@ -242,6 +242,42 @@ def test_ctrl_c_cancels_the_tasks_and_leaves_complete_files_only(cluster, scenes
     while cluster.client.run_on_scheduler(lambda dask_scheduler: len(dask_scheduler.tasks)) and time.time() < deadline:
         time.sleep(0.1)
     assert cluster.client.run_on_scheduler(lambda dask_scheduler: len(dask_scheduler.tasks)) == 0  # nothing left running
+
+
+def without_times(doc):
+    """A JSON document without its time_s entries, at any depth."""
+    if isinstance(doc, dict):
+        return {k: without_times(v) for k, v in doc.items() if k != "time_s"}
+    return [without_times(v) for v in doc] if isinstance(doc, list) else doc
+
+
+def files_in(folder):
+    return {p.name: p.read_bytes() for p in sorted(folder.iterdir())}
+
+
+@pytest.mark.slow
+def test_bench_agreement_and_fig6_on_the_cluster(cluster, tmp_path):
+    """Piles generated and validated on the workers, kept by the client: the local study's files and numbers."""
+    agreement = ["bench", "agreement", "--configs", "2", "--seed", "5", "--plans", "paper", "-o"]
+    fig6 = ["bench", "fig6", "--sizes", "5", "--configs", "1", "-o"]
+    for args, task, piles in (
+        (agreement, "agreement_task", ["pile-006-0005.yaml", "pile-013-0006.yaml"]),
+        (fig6, "measure", ["pile-005-5000.yaml"]),
+    ):
+        here, there = tmp_path / f"{task}-local", tmp_path / f"{task}-cluster"
+        assert run([*args, str(here), "--jobs", "1"])[0] == 0
+        (code, _), names = computed(cluster, lambda args=args, there=there: run([*args, str(there), "--scheduler", cluster.address]), task)
+        # pile i of the agreement study has 6 + 7 i blocks and seed 5 + i; fig6's has seed 1000 N + k
+        assert code == 0 and names == piles and sorted(files_in(here / "scenes")) == piles
+        assert files_in(there / "scenes") == files_in(here / "scenes")  # generated on a worker, written here
+    studies = [tmp_path / f"agreement_task-{w}" for w in ("local", "cluster")]
+    kept = [[without_times(json.loads(line)) for line in (d / "piles.jsonl").read_text().splitlines()] for d in studies]
+    assert kept[0] == kept[1] and len(kept[0]) == 2
+    tables = [(d / "agreement.txt").read_text().split("\n\n", 1)[1] for d in studies]
+    assert tables[0] == tables[1] and "| paper |" in tables[0]  # the totals (the per-pile table has timings)
+    rows = [list(csv.DictReader((tmp_path / f"measure-{w}" / "fig6.csv").open())) for w in ("local", "cluster")]
+    counts = [{k: v for k, v in r.items() if not k.endswith("_s")} for r in rows[0]]
+    assert counts == [{k: v for k, v in r.items() if not k.endswith("_s")} for r in rows[1]] and counts[0]["blocks"] == "5"
 
 
 def test_a_killed_worker_loses_no_scene(cluster, scenes, local, tmp_path):

@@ -118,6 +118,36 @@ def _probe(address: str, where: str) -> None:
         raise ClusterError(f"{where} {address}: something answered, but not a Dask scheduler")
 
 
+@contextmanager
+def _sigint_ignored():
+    """SIGINT ignored meanwhile (in the main thread; elsewhere nothing changes), so processes started inherit that."""
+    import signal
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
+def _quiet_dask_logs() -> dict:
+    """Silence distributed's loggers (each has its level from dask's config) below CRITICAL; their previous levels."""
+    names = ["distributed"] + [n for n in logging.root.manager.loggerDict if n.startswith("distributed.")]
+    levels = {n: logging.getLogger(n).level for n in names}
+    for n in names:
+        logging.getLogger(n).setLevel(logging.CRITICAL)
+    return levels
+
+
+def _restore_logs(levels: dict) -> None:
+    for n, level in levels.items():
+        logging.getLogger(n).setLevel(level)
+
+
 class Cluster:
     """Tasks on a Dask cluster: the scheduler at an address, or (local:N) a LocalCluster of N worker processes."""
 
@@ -126,19 +156,24 @@ class Cluster:
 
         self._cluster = None
         self._pending: dict = {}
+        self._levels = _quiet_dask_logs()  # its tracebacks (a lost connection, a retried task) are not the user's: ours say it
         local = _LOCAL.fullmatch(address)
         with warnings.catch_warnings():  # a busy dashboard port or a client/scheduler version note: not the user's error
             warnings.simplefilter("ignore")
             if local:
-                self._cluster = LocalCluster(
-                    n_workers=int(local[1]), threads_per_worker=1, processes=True, silence_logs=logging.ERROR, scheduler_port=0
-                )
+                with _sigint_ignored():  # the worker processes inherit it: Ctrl-C reaches this process, which closes them
+                    self._cluster = LocalCluster(
+                        n_workers=int(local[1]), threads_per_worker=1, processes=True, silence_logs=logging.ERROR, scheduler_port=0
+                    )
                 self.client = Client(self._cluster, set_as_default=False)
             else:
-                _probe(address, where)
                 try:
+                    _probe(address, where)
                     self.client = Client(address, timeout=CONNECT_TIMEOUT_S, set_as_default=False)
                 except Exception as exc:
+                    _restore_logs(self._levels)
+                    if isinstance(exc, ClusterError):
+                        raise
                     raise ClusterError(f"{where} {address}: no Dask scheduler answered ({type(exc).__name__}: {exc})") from None
         self.address = self.client.scheduler.address
         try:
@@ -177,7 +212,7 @@ class Cluster:
             if f.status == "finished":
                 result = f.result()
             elif f.status == "cancelled":
-                raise ClusterError(f"{self.address}: the scheduler dropped the work (is it still running?); complete outputs are kept")
+                raise ClusterError(f"{self.address}: lost the scheduler; the complete outputs are kept, run again to resume")
             else:
                 exc = f.exception()
                 result = Lost(f"{type(exc).__name__}: {exc}")
@@ -191,6 +226,7 @@ class Cluster:
         self.client.close()
         if self._cluster is not None:
             self._cluster.close()
+        _restore_logs(self._levels)
 
 
 @contextmanager

@@ -98,6 +98,18 @@ class DaskProcesses:
             p.wait(timeout=60)
 
 
+def per_task_s(address: str, count: int = 1000, size: int = 50_000) -> float:
+    """Seconds per task of the scheduler's round trip: count tasks that ship size bytes out and back and do nothing."""
+    from distributed import Client, as_completed
+
+    with Client(address) as c:
+        c.submit(str, "warm", pure=False).result()  # str(text) is text: a task a worker can import
+        t0 = time.perf_counter()
+        for f in as_completed([c.submit(str, "x" * size, pure=False) for _ in range(count)]):
+            f.result()
+        return (time.perf_counter() - t0) / count
+
+
 def _quiet() -> dict:
     return {"stdout": subprocess.DEVNULL, "stderr": subprocess.DEVNULL}
 
@@ -124,6 +136,7 @@ def main(argv=None) -> int:
             outputs[label] = comparable(out)
             rows.append((label, wall, 60 * args.scenes / wall, resume, work, (wall * w - work) / args.scenes))
             print(f"{label}: {wall:.1f} s", file=sys.stderr)
+        round_trip = per_task_s(cluster.address)
     finally:
         cluster.close()
     first = next(iter(outputs.values()))
@@ -135,7 +148,11 @@ def main(argv=None) -> int:
         "| --- | ---: | ---: | ---: | ---: | ---: |",
     ]
     lines += [f"| {r[0]} | {r[1]:.1f} | {r[2]:.1f} | {r[3]:.1f} | {r[4]:.1f} | {r[5]:.3f} |" for r in rows]
-    lines += ["", f"mean compute per scene: {rows[0][4] / args.scenes:.3f} s"]
+    lines += [
+        "",
+        f"mean compute per scene: {', '.join(f'{r[4] / args.scenes:.3f} s' for r in rows)} (in the runs above)",
+        f"scheduler round trip per task (1000 empty tasks shipping 50 kB out and back, this client): {1000 * round_trip:.2f} ms",
+    ]
     text = "\n".join(lines) + "\n"
     write_atomic(os.path.join(args.folder, "distributed.md"), text)
     sys.stdout.write(text)

@@ -23,7 +23,7 @@ import sys
 from dataclasses import dataclass, field
 
 from relscene.analysis import friction_margin_ok
-from relscene.files import write_atomic
+from relscene.files import make_folder, write_atomic
 from relscene.relations.errors import PlannerError, RelsceneError, SceneError
 from relscene.relations.loader import Checker, parse_yaml, read_text, scene_from_data
 from relscene.runners import SCHEDULER_EXPECTED, Lost, progress_bar, runner, scheduler_ok
@@ -42,6 +42,7 @@ BATCH_KEYS = (
     "encoding",
     "goal",
     "scheduler",
+    "together",
 )
 COLUMNS = (
     "scene",
@@ -73,10 +74,12 @@ class BatchOptions:
     friction_margin: float = 0.0
     pile_check: bool = False
     physics_check: bool = False
+    together: int = 1
 
     def as_dict(self) -> dict:
         return {
             "profile": self.profile,
+            **({"together": self.together} if self.together > 1 else {}),  # absent at 1: earlier outputs stay complete
             "model": self.model,
             "mu_max": self.mu_max,
             "friction_margin": self.friction_margin,
@@ -153,8 +156,11 @@ def read_batch(path: str) -> Batch:
     goal = data.get("goal", [])
     if not isinstance(goal, list) or not all(isinstance(g, (str, int)) and not isinstance(g, bool) for g in goal):
         c.fail("goal", f"expected a list of block ids, got {goal!r}")
+    together = data.get("together", 1)
+    if not isinstance(together, int) or isinstance(together, bool) or together < 1:
+        c.fail("together", f"expected a whole number >= 1, got {together!r}")
     options = BatchOptions(
-        profile, model, mu_max, planner, tuple(str(g) for g in goal), encoding, support_sets, margin, pile_check, physics_check
+        profile, model, mu_max, planner, tuple(str(g) for g in goal), encoding, support_sets, margin, pile_check, physics_check, together
     )
     scheduler = data.get("scheduler")
     if scheduler is not None and not scheduler_ok(scheduler):
@@ -240,9 +246,11 @@ def scene_task(name: str, scene_path: str, text: str, stamp: dict, options: Batc
             support_sets=options.support_sets,
             friction_margin=options.friction_margin,
         )
-        task = task_of(a, options.goal)
+        task = task_of(a, options.goal, options.together)
         files = export_files(a, task)
-        plan, checks = plan_of(a, options.goal, options.planner, options.encoding, options.pile_check, options.physics_check)
+        plan, checks = plan_of(
+            a, options.goal, options.planner, options.encoding, options.pile_check, options.physics_check, options.together
+        )
         plan_doc = {**plan_document(a, plan, checks), "batch": stamp}
     except (RelsceneError, Exception) as exc:  # a bad scene never stops the batch
         return _failed(name, scene_path, exc), {}
@@ -290,7 +298,7 @@ def run_batch(batch_path: str, out_root: str, *, jobs: int | None = None, progre
     jobs = default_jobs() if jobs is None else jobs
     # an unreachable scheduler: exit 2, nothing written; with nothing to run (all complete), no cluster is asked
     with runner(scheduler if todo else None, jobs if len(todo) > 1 else 1, where) as r:
-        os.makedirs(out_root, exist_ok=True)
+        make_folder(out_root)
         for stale in glob.glob(os.path.join(out_root, "**", ".tmp-*"), recursive=True):
             os.unlink(stale)  # temporary files of a killed run; the files they were for were never written
         bar = progress_bar(len(batch.scenes), r, progress)
@@ -302,6 +310,8 @@ def run_batch(batch_path: str, out_root: str, *, jobs: int | None = None, progre
                 row, files = {"scene": name, "status": "error", "message": f"{path}: its task was lost: {result.message}"}, {}
             else:
                 row, files = result
+            if files:
+                os.makedirs(os.path.join(out_root, name), exist_ok=True)  # the scene's own folder in out_root
             for file_name, text in files.items():
                 write_atomic(os.path.join(out_root, name, file_name), text)
             rows[name] = row

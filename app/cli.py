@@ -9,11 +9,23 @@ import sys
 
 from relscene import __version__
 from relscene.analysis import friction_margin_ok
-from relscene.files import write_atomic
+from relscene.files import check_output_file, check_output_folder, make_folder, write_atomic
 from relscene.relations.errors import PlannerError, RelsceneError
 from relscene.relations.graph import graph_to_dot, graph_to_graphml
 from relscene.relations.loader import dump_scene, load_scene
 from relscene.solvers.supp import MODELS
+
+
+class OneLineParser(argparse.ArgumentParser):
+    """An ArgumentParser whose errors are one line: 'relscene CMD: error: ... (see relscene CMD --help)', exit 2."""
+
+    def error(self, message: str):
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
+def _refuse(args, message: str):
+    """Refuse an option value found wrong after parsing, as argparse refuses one (one line, exit 2)."""
+    OneLineParser(prog=f"relscene {args.command}").error(message)
 
 
 def _emit(text: str, out: str | None) -> None:
@@ -39,6 +51,8 @@ def _number_arg(kind, ok, expected: str):
 
 
 _positive_int = _number_arg(int, lambda v: v >= 1, "a positive integer")
+_nonnegative_int = _number_arg(int, lambda v: v >= 0, "an integer >= 0")
+_nonnegative_float = _number_arg(float, lambda v: 0 <= v < float("inf"), "a number >= 0")
 _positive_float = _number_arg(float, lambda v: 0 < v < float("inf"), "a positive number")
 _margin = _number_arg(float, friction_margin_ok, "a number in [0, 1)")
 
@@ -51,9 +65,15 @@ def _plan_variant(text: str) -> str:
         variant = PlanVariant.parse(text)
     except ValueError:
         variant = None
-    if variant is None or variant.model not in MODELS or variant.support_sets < 1 or not friction_margin_ok(variant.friction_margin):
+    if (
+        variant is None
+        or variant.model not in MODELS
+        or variant.support_sets < 1
+        or variant.together < 1
+        or not friction_margin_ok(variant.friction_margin)
+    ):
         raise argparse.ArgumentTypeError(
-            f"expected model[-setsK][-marginM][-pilecheck][-physicscheck] with model one of {', '.join(MODELS)}, got {text!r}"
+            f"expected model[-setsK][-marginM][-pilecheck][-physicscheck][-togetherK] with model one of {', '.join(MODELS)}, got {text!r}"
         )
     return variant.label
 
@@ -74,7 +94,11 @@ def _add_model_options(p: argparse.ArgumentParser) -> None:
     _add_profile(p)
     p.add_argument("--model", choices=MODELS, help="equilibrium model for SUPP (default: the profile's; paper)")
     p.add_argument("--mu-max", type=_positive_float, help="maximal friction factor (default: the scene's mu_max)")
-    p.add_argument("--jobs", type=_positive_int, help="worker processes for SUPP (default: all cores)")
+    p.add_argument(
+        "--jobs",
+        type=_positive_int,
+        help="worker processes for SUPP (default: 1 for the paper and cone models with pairwise SUPP, else all cores)",
+    )
     _add_support_sets(p)
     _add_friction_margin(p)
 
@@ -112,12 +136,17 @@ def _analysis(args):
         friction_margin=args.friction_margin,
         pile_check=getattr(args, "pile_check", None),
         physics_check=getattr(args, "physics_check", None),
+        progress=sys.stderr.isatty(),
     )
 
 
 def cmd_analyze(args) -> int:
     from relscene.report import document, dumps, graph, summary
 
+    if args.json and args.format not in (None, "json"):
+        _refuse(args, f"argument --json: not allowed with --format {args.format}")
+    if args.output:
+        check_output_file(args.output)
     a = _analysis(args)
     scene = a.scene
     if args.format == "graphml":
@@ -137,8 +166,10 @@ def cmd_export(args) -> int:
 
     from relscene.planning import export_files, task_of
 
+    check_output_folder(args.output)
     a = _analysis(args)
-    files = export_files(a, task_of(a, args.goal or ()))
+    files = export_files(a, task_of(a, args.goal or (), args.together))
+    make_folder(args.output)
     for name, text in files.items():
         write_atomic(os.path.join(args.output, name), text)
     print(f"wrote {', '.join(os.path.join(args.output, n) for n in files)}")
@@ -146,6 +177,15 @@ def cmd_export(args) -> int:
 
 
 EXIT_NO_SAFE_SEQUENCE = 3
+
+
+class PILE_DEFAULTS:
+    size = (0.12, 0.4)
+    mass = (1.0, 10.0)
+    friction = (0.5, 0.8)
+
+
+FIG6_QUICK_TAKES = "about 20 s with --jobs 1"  # measured 21 s (2 cores, shared): relscene bench fig6 --quick --jobs 1
 
 
 def _add_checks(p: argparse.ArgumentParser) -> None:
@@ -163,21 +203,56 @@ def _add_checks(p: argparse.ArgumentParser) -> None:
     )
 
 
+def _add_together(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--together",
+        type=_positive_int,
+        default=1,
+        metavar="K",
+        help="allow a step that takes up to K blocks at once (a support cycle, a support set with its target, "
+        "a block with one it supports), reachable and with nothing outside it depending on them "
+        "(default 1: one at a time, as the paper)",
+    )
+
+
+def _plan_text(plan, checks) -> list[str]:
+    """The plan's first lines: status, what it was checked against, its steps with their corridors."""
+    named = checks.names
+    valid = "plan valid against the relations" if plan.pddl_valid else "plan NOT valid against the relations"
+    lines = [
+        f"status: {plan.status} ({plan.planner or 'no planner needed'}; {valid}"
+        + (f"; removal checks: {', '.join(named)})" if named else "; no removal checks)")
+    ]
+    lines.append("safe unloading order (first removed first): " + (", ".join(plan.plan) or "nothing to remove"))
+    if any(len(g) > 1 or via == "door" for g, via in plan.steps):  # by the top, one at a time: the order says it all
+        lines.append("steps: " + "; ".join(f"{' + '.join(g)} by {via}" for g, via in plan.steps))
+    return lines
+
+
+def _left_text(left: dict) -> str:
+    why = {
+        "refused": "refused by the removal checks",
+        "support-cycle": "support cycle with {}, larger than --together",
+        "supports": "holds {}, left behind",
+        "support-set": "last of a support set of {}",
+        "corridor": "every corridor blocked by {}",
+    }
+    return "left: " + "; ".join(f"{b}: {why[r['why']].format(', '.join(r.get('with', ())))}" for b, r in left.items())
+
+
 def cmd_plan(args) -> int:
     from relscene.planning import plan_document, plan_of
     from relscene.report import dumps
 
+    if args.output:
+        check_output_file(args.output)
     a = _analysis(args)
-    plan, checks = plan_of(a, args.goal or (), args.planner, args.encoding)
+    plan, checks = plan_of(a, args.goal or (), args.planner, args.encoding, together=args.together, progress=sys.stderr.isatty())
     doc = plan_document(a, plan, checks)
     if args.json:
         text = dumps(doc)
     else:
-        lines = [
-            f"profile {a.profile}: {a.settings.describe()}",
-            f"status: {plan.status} ({plan.planner or 'no planner needed'}, validated: {str(plan.validated).lower()})",
-        ]
-        lines.append("safe unloading order (first removed first): " + (", ".join(plan.plan) or "nothing to remove"))
+        lines = [f"profile {a.profile}: {a.settings.describe()}", *_plan_text(plan, checks)]
         if plan.status != "solved":
             if plan.cycles:  # with support sets, blocks can also hold each other without a cycle
                 lines.append("support cycles: " + "; ".join(" <-> ".join(c) for c in plan.cycles))
@@ -185,6 +260,8 @@ def cmd_plan(args) -> int:
                 lines.append("cannot be removed safely: " + ", ".join(plan.blocked))
             if plan.refused:
                 lines.append("refused by the removal checks: " + ", ".join(plan.refused))
+            if plan.left:
+                lines.append(_left_text(plan.left))
         if checks.pile is not None:
             pile = checks.pile
             lines.append(
@@ -232,7 +309,10 @@ def _add_scheduler(p: argparse.ArgumentParser, which: str = "") -> None:
 def cmd_batch(args) -> int:
     from relscene.batch import run_batch
 
-    return run_batch(args.batch, args.output, jobs=args.jobs, progress=sys.stderr.isatty(), scheduler=args.scheduler)
+    check_output_folder(args.output)
+    code = run_batch(args.batch, args.output, jobs=args.jobs, progress=sys.stderr.isatty(), scheduler=args.scheduler)
+    print(f"wrote {os.path.join(args.output, 'summary.csv')} and a folder per scene in {args.output}")
+    return code
 
 
 def _planner_name(text: str) -> str:
@@ -271,28 +351,77 @@ def _pile_config(args):
         cfg = replace(cfg, **values)
     for key in ("size", "mass", "friction"):
         if getattr(args, key):
-            lo, hi = getattr(args, key)
-            if not 0 < lo <= hi:
-                raise argparse.ArgumentTypeError(f"--{key}: expected 0 < min <= max, got {lo} {hi}")
-            cfg = replace(cfg, **{key: (lo, hi)})
+            cfg = replace(cfg, **{key: tuple(getattr(args, key))})
     return cfg
 
 
+def _check_generate(args) -> None:
+    """Refuse generator option values that would make a scene relscene rejects, or that the kind ignores."""
+    from relscene.wall import MAX_JITTER_SHARE, WALL_TOLERANCE
+
+    unused = {
+        "pile": ("jitter", "shift"),
+        "wall": ("size", "mass", "friction", "config", "shift"),
+        "container": ("jitter", "mass", "friction", "config"),
+    }[args.kind]
+    for key in unused:
+        if getattr(args, key) is not None:
+            _refuse(args, f"argument --{key}: not used by --kind {args.kind}")
+    for key in ("size", "mass", "friction"):
+        if getattr(args, key) and getattr(args, key)[0] > getattr(args, key)[1]:
+            lo, hi = getattr(args, key)
+            _refuse(args, f"argument --{key}: expected MIN <= MAX, got {lo:g} {hi:g}")
+    if args.jitter is not None and args.jitter > MAX_JITTER_SHARE * WALL_TOLERANCE:
+        _refuse(
+            args,
+            f"argument --jitter: expected at most {MAX_JITTER_SHARE * WALL_TOLERANCE:g} m (a quarter of the wall's "
+            f"{WALL_TOLERANCE:g} m contact tolerance: more makes neighbours gap or interpenetrate), got {args.jitter:g}",
+        )
+    if args.output:
+        check_output_file(args.output)
+
+
+def _container(args):
+    """The container scene of generate --kind container; bad option values exit 2 with one line naming the option."""
+    from relscene.container import CartonSizes, container_scene, max_shift
+
+    sizes = CartonSizes()
+    if args.size:
+        lo, hi = args.size
+        if not lo <= hi <= 1.0:
+            raise argparse.ArgumentTypeError(f"--size: expected MIN <= MAX <= 1 (metres), got {lo:g} {hi:g}")
+        sizes = CartonSizes.uniform(lo, hi)
+    if not 0 <= (args.shift or 0.0) <= max_shift(sizes):
+        raise argparse.ArgumentTypeError(
+            f"--shift: expected metres in [0, {max_shift(sizes):g}] (a tenth of the smallest carton edge), got {args.shift:g}"
+        )
+    try:
+        return container_scene(args.blocks, args.seed, shift=args.shift or 0.0, sizes=sizes)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(f"--{exc}") from None
+
+
 def cmd_generate(args) -> int:
-    if args.kind == "wall":
-        from relscene.wall import wall_scene
-
-        scene = wall_scene(args.blocks, args.seed, jitter=args.jitter)
-    else:
-        from relscene.physics.pile import pile_scene
-
+    _check_generate(args)
+    if args.kind == "container":
         try:
-            cfg = _pile_config(args)
+            scene = _container(args)
         except argparse.ArgumentTypeError as exc:
             print(f"relscene: {exc}", file=sys.stderr)
             return 2
-        scene = pile_scene(args.blocks, args.seed, cfg)
+    elif args.kind == "wall":
+        from relscene.wall import wall_scene
+
+        scene = wall_scene(args.blocks, args.seed, jitter=args.jitter or 0.0)
+    else:
+        from relscene.physics.pile import pile_scene
+        from relscene.progress import bar
+
+        with bar(args.blocks, "pile", "box", enabled=sys.stderr.isatty()) as b:
+            scene = pile_scene(args.blocks, args.seed, _pile_config(args), progress=b.update)
     _emit(dump_scene(scene), args.output)
+    if args.output:
+        print(f"wrote {args.output} ({len(scene.movable_ids)} movable blocks)")
     return 0
 
 
@@ -300,6 +429,8 @@ def cmd_validate(args) -> int:
     from relscene.report import dumps
     from relscene.validation import PlanVariant, validate_scene
 
+    if args.output:
+        check_output_file(args.output)
     scene = load_scene(args.scene)
     if args.mu_max:
         from dataclasses import replace
@@ -315,8 +446,17 @@ def cmd_validate(args) -> int:
         pile_check=args.pile_check,
         physics_check=args.physics_check,
     )
-    variant = PlanVariant(settings.model, settings.support_sets, settings.friction_margin, settings.pile_check, settings.physics_check)
-    doc = validate_scene(scene, plan=args.plan, plan_models=(variant.label,), jobs=args.jobs, friction_margin=settings.friction_margin)
+    variant = PlanVariant(
+        settings.model, settings.support_sets, settings.friction_margin, settings.pile_check, settings.physics_check, args.together
+    )
+    doc = validate_scene(
+        scene,
+        plan=args.plan,
+        plan_models=(variant.label,),
+        jobs=args.jobs,
+        friction_margin=settings.friction_margin,
+        progress=sys.stderr.isatty(),
+    )
     doc = {"profile": args.profile or "paper", "settings": settings.as_dict(), **doc}
     if args.json:
         text = dumps(doc)
@@ -365,26 +505,59 @@ def _disturbing_text(replayed: dict) -> str:
 
 def cmd_show(args) -> int:
     from relscene.pictures import draw_graph, draw_scene
+    from relscene.relations.errors import OutputError
 
-    if not args.output.lower().endswith((".png", ".svg", ".pdf")):
-        print(f"relscene: -o {args.output}: expected a .png, .svg or .pdf file", file=sys.stderr)
+    if args.html is not None:  # the page in the browser (relscene.viewer)
+        if args.output or args.graph:
+            print(f"relscene: --html {args.html}: give either --html or -o (and --graph only with -o)", file=sys.stderr)
+            return 2
+        if not args.html.lower().endswith((".html", ".htm")):
+            print(f"relscene: --html {args.html}: expected an .html file", file=sys.stderr)
+            return 2
+        return _show_html(args)
+    if not args.output:
+        print("relscene: show: give -o PICTURE (.png, .svg or .pdf) or --html PAGE.html", file=sys.stderr)
         return 2
+    if not args.output.lower().endswith((".png", ".svg", ".pdf")):
+        raise OutputError(args.output, "-o", "expected a .png, .svg or .pdf file name")
+    check_output_file(args.output)
     a = _analysis(args)
     if args.graph:
         draw_graph(a, args.output)
     else:
-        order = None
+        steps = None
         if args.plan:
             from relscene.planning import plan_of
 
-            order = plan_of(a)[0].plan
-        draw_scene(a, args.output, order)
+            steps = plan_of(a, together=args.together)[0].steps
+        draw_scene(a, args.output, steps=steps)
+    print(f"wrote {args.output}")
+    return 0
+
+
+def _show_html(args) -> int:
+    from relscene.viewer import page
+
+    check_output_file(args.html)
+    a = _analysis(args)
+    plan_doc = None
+    if args.plan:
+        from relscene.planning import plan_document, plan_of
+
+        plan, checks = plan_of(a, together=args.together)  # the checks of the profile, or of --pile-check / --physics-check
+        plan_doc = plan_document(a, plan, checks)
+    _emit(page(a, plan_doc, profile=a.profile), args.html)
+    print(f"wrote {args.html}")
     return 0
 
 
 def cmd_bench(args) -> int:
     from relscene import bench
 
+    if args.output and args.what in ("fig6", "agreement"):
+        make_folder(args.output)
+    elif args.output:
+        check_output_file(args.output)
     if args.what == "contacts":
         sizes = args.sizes or [100, 500, 2000]
         rows = bench.bench_contacts(sizes, repeats=args.repeats)
@@ -423,6 +596,16 @@ def cmd_bench(args) -> int:
         write_atomic(os.path.join(out, "agreement.txt"), text)
         sys.stdout.write(text)
         return 0
+    elif args.what == "container":
+        try:
+            rows = bench.bench_container(
+                args.sizes or [100, 500, 2000], args.seed, args.shift, args.size, args.jobs or 1, plan=args.with_plan
+            )
+        except ValueError as exc:  # cartons that do not fit, a shift out of range
+            print(f"relscene: bench container: {exc}", file=sys.stderr)
+            return 2
+        _emit(bench.table(rows) + "\n" + bench.ratio_text(rows) + bench.ratio_text(rows, "analyze_cpu_s"), args.output)
+        return 0
     else:
         sizes = args.sizes or [20, 50, 100, 200]
         rows = bench.bench_supp(sizes, jobs=args.jobs, support_sets=args.support_sets)
@@ -431,7 +614,7 @@ def cmd_bench(args) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = OneLineParser(
         prog="relscene",
         description="Contacts, ACT/SUPP relations and safe unloading plans for scenes of boxes.",
     )
@@ -440,9 +623,11 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("analyze", help="contacts, ACT and SUPP relations of a scene")
     p.add_argument("scene", help="scene file (YAML)")
-    p.add_argument("--json", action="store_true", help="print the JSON document")
-    p.add_argument("--format", choices=("text", "json", "graphml", "dot"), help="output format (graphml/dot: the relation graph)")
-    p.add_argument("-o", "--output", help="write to this file instead of standard output")
+    p.add_argument("--json", action="store_true", help="print the JSON document (the same as --format json; default: text)")
+    p.add_argument(
+        "--format", choices=("text", "json", "graphml", "dot"), help="output format (graphml/dot: the relation graph; default: text)"
+    )
+    p.add_argument("-o", "--output", help="write to this file instead of standard output (default: standard output)")
     _add_model_options(p)
     p.set_defaults(func=cmd_analyze)
 
@@ -451,40 +636,96 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("-o", "--output", required=True, help="output folder")
     p.add_argument("--goal", nargs="+", metavar="ID", help="blocks to remove (default: every movable block)")
     _add_model_options(p)
+    _add_together(p)
     p.set_defaults(func=cmd_export)
 
     p = sub.add_parser("plan", help="a safe unloading sequence from a planner")
     p.add_argument("scene", help="scene file (YAML)")
     p.add_argument("--planner", type=_planner_name, help="unified-planning engine (default: fast-downward; fast-downward-opt with --goal)")
-    p.add_argument("--goal", nargs="+", metavar="ID", help="extract these blocks, removing only what must go first")
+    p.add_argument(
+        "--goal",
+        nargs="+",
+        metavar="ID",
+        help="extract these blocks, removing only what must go first (default: remove every movable block)",
+    )
     p.add_argument(
         "--encoding",
         choices=("grounded", "lifted"),
         default="grounded",
         help="what the planner gets: relscene's grounding (default, fast) or the lifted domain of `export`",
     )
-    p.add_argument("--json", action="store_true", help="print the plan JSON document")
-    p.add_argument("-o", "--output", help="write to this file instead of standard output")
+    p.add_argument("--json", action="store_true", help="print the plan JSON document (default: text)")
+    p.add_argument("-o", "--output", help="write to this file instead of standard output (default: standard output)")
     _add_model_options(p)
     _add_checks(p)
+    _add_together(p)
     p.set_defaults(func=cmd_plan)
 
-    p = sub.add_parser("batch", help="analyse, export and plan many scenes")
+    from relscene.batch import BATCH_KEYS
+
+    p = sub.add_parser(
+        "batch",
+        help="analyse, export and plan many scenes",
+        description="Analyse, export and plan many scenes into OUT/<scene>/, resumably; OUT/summary.csv at the end.",
+        epilog=f"BATCH.yaml keys: {', '.join(BATCH_KEYS)}. 'scenes' (required) lists scene files or globs; the others "
+        "take the values of the plan command's options of the same name (e.g. support_sets: 3, pile_check: true).",
+    )
     p.add_argument("batch", help="BATCH.yaml (scene files or globs and shared options) or a folder of *.yaml scenes")
-    p.add_argument("-o", "--output", required=True, help="output folder")
+    p.add_argument("-o", "--output", required=True, help="output folder (created if its parent exists)")
     p.add_argument("--jobs", type=_positive_int, help="scenes in parallel (default: all cores)")
     _add_scheduler(p)
     p.set_defaults(func=cmd_batch)
 
-    p = sub.add_parser("generate", help="generate a scene file: a synthetic wall, or a pile simulated in MuJoCo")
-    p.add_argument("--kind", choices=("wall", "pile"), default="wall")
+    p = sub.add_parser("generate", help="generate a scene file: a synthetic wall or container load, or a pile simulated in MuJoCo")
+    from relscene.wall import MAX_JITTER_SHARE, WALL_TOLERANCE
+
+    pile = PILE_DEFAULTS  # physics.pile.PileConfig's (a test keeps them equal); importing MuJoCo here would slow every command
+    p.add_argument(
+        "--kind",
+        choices=("wall", "pile", "container"),
+        default="wall",
+        help="wall: cartons stacked in one wall (no physics); container: a floor-loaded container of mixed cartons, stable "
+        "by construction; pile: boxes dropped and settled in MuJoCo (default: wall)",
+    )
     p.add_argument("--blocks", type=_positive_int, required=True, help="number of blocks")
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--jitter", type=float, default=0.0, help="wall: pose noise in metres (keep below tolerance/4)")
-    p.add_argument("--size", type=_positive_float, nargs=2, metavar=("MIN", "MAX"), help="pile: box edge lengths (m)")
-    p.add_argument("--mass", type=_positive_float, nargs=2, metavar=("MIN", "MAX"), help="pile: box masses (kg)")
-    p.add_argument("--friction", type=_positive_float, nargs=2, metavar=("MIN", "MAX"), help="pile: friction factor")
-    p.add_argument("--config", help="pile: YAML file with size, mass, friction, tilt_deg, per_round, tolerance")
+    p.add_argument("--seed", type=_nonnegative_int, default=0, help="random seed, an integer >= 0; same seed, same scene (default: 0)")
+    p.add_argument(
+        "--jitter",
+        type=_nonnegative_float,
+        metavar="M",
+        help=f"wall: pose noise in metres, at most {MAX_JITTER_SHARE * WALL_TOLERANCE:g} (a quarter of the contact tolerance; default: 0)",
+    )
+    p.add_argument(
+        "--size",
+        type=_positive_float,
+        nargs=2,
+        metavar=("MIN", "MAX"),
+        help=f"pile: box edge lengths (m) (default: {pile.size[0]:g} {pile.size[1]:g}); container: carton edge lengths "
+        "(default: the container generator's mix of carton sizes)",
+    )
+    p.add_argument(
+        "--shift",
+        type=_nonnegative_float,
+        metavar="M",
+        help="container: cartons moved in transit by up to M metres and a degree, still at rest (default: 0)",
+    )
+    p.add_argument(
+        "--mass",
+        type=_positive_float,
+        nargs=2,
+        metavar=("MIN", "MAX"),
+        help=f"pile: box masses (kg) (default: {pile.mass[0]:g} {pile.mass[1]:g})",
+    )
+    p.add_argument(
+        "--friction",
+        type=_positive_float,
+        nargs=2,
+        metavar=("MIN", "MAX"),
+        help=f"pile: friction factor, one drawn per pile (default: {pile.friction[0]:g} {pile.friction[1]:g})",
+    )
+    p.add_argument(
+        "--config", help="pile: YAML file with size, mass, friction, tilt_deg, per_round, tolerance (default: none; options override it)"
+    )
     p.add_argument("-o", "--output", help="scene file to write (default: standard output)")
     p.set_defaults(func=cmd_generate)
 
@@ -496,48 +737,77 @@ def build_parser() -> argparse.ArgumentParser:
     _add_support_sets(p)
     _add_friction_margin(p)
     _add_checks(p)
-    p.add_argument("--json", action="store_true")
-    p.add_argument("--mu-max", type=_positive_float, help="friction in the analysis and the simulation")
-    p.add_argument("--jobs", type=_positive_int, default=1)
-    p.add_argument("-o", "--output")
+    _add_together(p)
+    p.add_argument("--json", action="store_true", help="print the validation JSON document (default: text)")
+    p.add_argument("--mu-max", type=_positive_float, help="friction in the analysis and the simulation (default: the scene's mu_max)")
+    p.add_argument("--jobs", type=_positive_int, default=1, help="worker processes for the simulations (default: 1)")
+    p.add_argument("-o", "--output", help="write to this file instead of standard output (default: standard output)")
     p.set_defaults(func=cmd_validate)
 
     p = sub.add_parser("show", help="a picture of the scene (3-D) or of its relation graph")
     p.add_argument("scene", help="scene file (YAML)")
-    p.add_argument("-o", "--output", required=True, help="picture file (.png, .svg or .pdf)")
-    p.add_argument("--plan", action="store_true", help="number the blocks by unloading order")
+    p.add_argument("-o", "--output", help="picture file (.png, .svg or .pdf) (default: none; give -o or --html)")
+    p.add_argument(
+        "--html",
+        metavar="PAGE",
+        help="write a self-contained HTML page instead (turn the scene around, toggle relations and contacts; "
+        "with --plan, a slider over the removals); opens offline",
+    )
+    p.add_argument("--plan", action="store_true", help="number the blocks by unloading order (--html: a slider over the steps)")
     p.add_argument("--graph", action="store_true", help="draw the ACT/SUPP relation graph instead")
     _add_model_options(p)
     _add_checks(p)
+    _add_together(p)
     p.set_defaults(func=cmd_show)
 
     p = sub.add_parser("bench", help="benchmarks: contacts, supp, plan; fig6 and agreement (MuJoCo piles)")
-    p.add_argument("what", choices=("contacts", "supp", "plan", "fig6", "agreement"))
-    p.add_argument("--quick", action="store_true", help="fig6: a minute-long preset (N = 5..20, 2 configurations)")
+    p.add_argument("what", choices=("contacts", "supp", "plan", "fig6", "agreement", "container"), help="what to measure")
+    p.add_argument("--quick", action="store_true", help=f"fig6: a short preset (N = 5..20, 2 configurations; {FIG6_QUICK_TAKES})")
     p.add_argument("--configs", type=_positive_int, help="fig6: configurations per N (default 20); agreement: piles (default 100)")
-    p.add_argument("--sizes", type=_positive_int, nargs="+", help="scene sizes in blocks")
-    p.add_argument("--repeats", type=_positive_int, default=5)
-    p.add_argument("--seed", type=int, default=0, help="agreement: seed of the first pile (default 0; pile i has seed + i)")
-    p.add_argument("--jobs", type=_positive_int)
     p.add_argument(
-        "--support-sets", type=_positive_int, default=1, metavar="K", help="supp, plan: also find (and plan with) support sets of up to K"
+        "--sizes",
+        type=_positive_int,
+        nargs="+",
+        help="scene sizes in blocks (default: contacts, plan 100 500 2000; supp 20 50 100 200; fig6 5 10 ... 100)",
+    )
+    p.add_argument("--repeats", type=_positive_int, default=5, help="contacts: timed repetitions per size, the best is kept (default: 5)")
+    p.add_argument("--seed", type=int, default=0, help="agreement: seed of the first pile (default 0; pile i has seed + i)")
+    p.add_argument("--jobs", type=_positive_int, help="worker processes (default: all cores; fig6 and agreement: 1)")
+    p.add_argument(
+        "--support-sets",
+        type=_positive_int,
+        default=1,
+        metavar="K",
+        help="supp, plan: also find (and plan with) support sets of up to K (default: 1)",
     )
     p.add_argument(
         "--plans",
         type=_plan_variant,
         nargs="+",
         metavar="LABEL",
-        help="agreement: the plans to replay, as model[-setsK][-marginM][-pilecheck][-physicscheck] "
+        help="agreement: the plans to replay, as model[-setsK][-marginM][-pilecheck][-physicscheck][-togetherK] "
         "(default: paper, elastic, elastic-sets3, elastic-sets3-margin0.3, elastic-sets3-margin0.3-pilecheck)",
     )
-    p.add_argument("-o", "--output", help="output file; fig6 and agreement: output folder")
+    p.add_argument("-o", "--output", help="output file; fig6 and agreement: output folder (default: standard output; fig6, agreement)")
+    # bench container (issue 20): whole containers analysed, stage by stage
+    p.add_argument("--shift", type=float, default=0.0, metavar="M", help="container: transit shift of the cartons (m; default 0)")
+    p.add_argument(
+        "--size",
+        type=_positive_float,
+        nargs=2,
+        metavar=("MIN", "MAX"),
+        help="container: carton edge lengths (m; default: the generator's mixed sizes)",
+    )
+    p.add_argument("--with-plan", action="store_true", help="container: also time plan_of (planner and validation)")
     _add_scheduler(p, "fig6, agreement: ")
     p.set_defaults(func=cmd_bench)
     return parser
 
 
 def main(argv=None) -> int:
-    args = build_parser().parse_args(argv)
+    args, extra = build_parser().parse_known_args(argv)
+    if extra:  # named by the command they were given to, not by the top-level parser
+        _refuse(args, f"unrecognized arguments: {' '.join(extra)}")
     try:
         return args.func(args)
     except PlannerError as exc:

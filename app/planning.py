@@ -7,10 +7,14 @@ import time
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
+import numpy as np
+
 from relscene.analysis import Analysis
 from relscene.pddl.names import pddl_names
 from relscene.pddl.task import UnloadingTask
 from relscene.relations.errors import SceneError
+from relscene.relations.scene import id_key
+from relscene.report import settings_document
 
 if TYPE_CHECKING:  # physics (MuJoCo) is imported only when a plan asks for its check
     from relscene.physics.check import PhysicsCheck
@@ -22,20 +26,27 @@ def removal_preference(a: Analysis) -> dict:
     """id -> sort key: highest top first (in steps of 5 tolerances), then nearest the open side."""
     scene = a.scene
     step = max(5 * scene.tolerances.distance, 0.005)
-    prefs = {}
-    for b in scene.blocks:
-        V = b.vertices_W
-        key = [-math.floor(V[:, 2].max() / step + 1e-9)]
-        if scene.open_side:
-            axis, sign = _SIDE_AXIS[scene.open_side]
-            reach = V[:, axis].max() if sign > 0 else -V[:, axis].min()  # how far out towards the door
-            key.append(-round(float(reach), 6))
-        prefs[b.id] = tuple(key)
+    if not scene.blocks:
+        return {}
+    V = np.stack([b.vertices_W for b in scene.blocks])  # (n, 8, 3), one pass over the blocks
+    tops = [-math.floor(z / step + 1e-9) for z in V[:, :, 2].max(axis=1).tolist()]
+    if scene.open_side:
+        axis, sign = _SIDE_AXIS[scene.open_side]
+        reach = V[:, :, axis].max(axis=1) if sign > 0 else -V[:, :, axis].min(axis=1)  # how far out towards the door
+        prefs = {b.id: (t, -round(r, 6)) for b, t, r in zip(scene.blocks, tops, reach.tolist(), strict=True)}
+    else:
+        prefs = {b.id: (t,) for b, t in zip(scene.blocks, tops, strict=True)}
     return prefs
 
 
-def task_of(a: Analysis, goal=()) -> UnloadingTask:
-    """The unloading task of an analysis; goal ids are checked against the scene (SceneError)."""
+def task_of(a: Analysis, goal=(), together: int = 1, reach: bool = True) -> UnloadingTask:
+    """The unloading task of an analysis, with its corridors (relations.corridors); goal ids are checked against the scene (SceneError).
+
+    together: blocks a group step may take at once (1: one at a time);
+    reach: False leaves corridors out (the paper's task: every block reachable).
+    """
+    from relscene.relations.corridors import all_obstructs, corridors_of
+
     ids = [b.id for b in a.scene.all_blocks()]
     static = a.scene.static_ids
     for g in goal:
@@ -43,10 +54,22 @@ def task_of(a: Analysis, goal=()) -> UnloadingTask:
             raise SceneError(a.scene.source, "--goal", f"no block '{g}' in the scene")
         if g in static:
             raise SceneError(a.scene.source, "--goal", f"block '{g}' is static and is never removed")
-    supp = a.supp.supp if a.supp else ()
+    # a marginal stay (solvers.tolerances: the target stays only by the tolerance) counts as a support: the doubt is against removal
+    supp = tuple(sorted(set(a.supp.supp) | set(a.supp.marginal), key=lambda p: (id_key(p[0]), id_key(p[1])))) if a.supp else ()
     sets = a.supp.sets if a.supp else ()
+    obstructs = tuple((c, y, x) for c, pairs in all_obstructs(a.scene).items() for y, x in pairs) if reach else ()
     return UnloadingTask(
-        a.scene.name, tuple(ids), static, tuple(supp), tuple(a.act), tuple(dict.fromkeys(goal)), removal_preference(a), tuple(sets)
+        a.scene.name,
+        tuple(ids),
+        static,
+        tuple(supp),
+        tuple(a.act),
+        tuple(dict.fromkeys(goal)),
+        removal_preference(a),
+        tuple(sets),
+        corridors=corridors_of(a.scene) if reach else (),
+        obstructs=obstructs,
+        together=together,
     )
 
 
@@ -90,8 +113,19 @@ class RemovalChecks:
     def __bool__(self) -> bool:
         return self.pile is not None or self.physics is not None
 
-    def __call__(self, present, block: str) -> bool:
+    @property
+    def names(self) -> list[str]:
+        """The checks applied, as the plan JSON's "checks" lists them."""
+        return [n for n, c in (("pile", self.pile), ("physics", self.physics)) if c is not None]
+
+    def __call__(self, present, block) -> bool:
         return all(check(present, block) for check in (self.pile, self.physics) if check is not None)
+
+    def partners(self, group) -> tuple[str, ...]:
+        """What the physics check's last trial of group (a tuple of ids) moved: the blocks to take out with it (pddl.cell)."""
+        if self.physics is None:
+            return ()
+        return self.physics.moved_by.get("+".join(group), ())
 
 
 def plan_of(
@@ -101,8 +135,15 @@ def plan_of(
     encoding: str = "grounded",
     pile_check: bool | None = None,
     physics_check: bool | None = None,
+    together: int = 1,
+    reuse=None,
+    progress: bool = False,
 ) -> tuple:
-    """(the unloading plan of an analysis, its RemovalChecks); a check left None is the analysis's setting (its profile's)."""
+    """(the unloading plan of an analysis, its RemovalChecks); a check left None is the analysis's setting (its profile's).
+
+    together: blocks a group step may take at once. reuse: see pddl.unloading.plan_unloading. progress: with removal
+    checks, a bar on stderr over the removals they let through (relscene.progress).
+    """
     from dataclasses import replace
 
     from relscene.pddl.unloading import plan_unloading
@@ -110,7 +151,7 @@ def plan_of(
     pile_check = a.settings.pile_check if pile_check is None else pile_check
     physics_check = a.settings.physics_check if physics_check is None else physics_check
 
-    task = task_of(a, goal)
+    task = task_of(a, goal, together)
     checks, times = RemovalChecks(), {}
     if pile_check:
         t0 = time.perf_counter()
@@ -120,7 +161,22 @@ def plan_of(
         from relscene.physics.check import PhysicsCheck
 
         checks.physics = PhysicsCheck(a.scene)
-    plan = plan_unloading(task, planner, encoding, accept=checks if checks else None)
+    accept = checks if checks else None
+    if accept is not None and progress:
+        from relscene.progress import bar
+
+        counter = bar(len(task.goal_blocks), "removals checked", "removal", enabled=True)
+
+        def accept(present, block, check=checks):
+            ok = check(present, block)
+            counter.update(ok)
+            return ok
+
+    try:
+        plan = plan_unloading(task, planner, encoding, accept=accept, reuse=reuse)
+    finally:
+        if accept is not None and progress:
+            counter.close()
     if physics_check:
         times["physics_check_s"] = checks.physics.wall_s
     return replace(plan, time_s={**plan.time_s, **times}), checks
@@ -136,17 +192,22 @@ def plan_document(a: Analysis, plan, checks: RemovalChecks | None = None) -> dic
     doc = {
         "scene": a.scene.name,
         "profile": a.profile,
-        "settings": settings_document(a, checks),
+        "settings": settings_document(a, checks),  # with the checks the plan was made with
         "status": plan.status,
         "plan": list(plan.plan),
         "goal": list(plan.goal),
         "planner": plan.planner,
         "optimal": plan.optimal,
-        "validated": plan.validated,
+        "pddl_valid": plan.pddl_valid,
+        "validated": plan.pddl_valid,  # deprecated alias of pddl_valid, kept one release
+        "checks": checks.names,
+        "steps": [{"remove": list(g), "via": via, **({"together": True} if len(g) > 1 else {})} for g, via in plan.steps],
     }
     if plan.status != "solved":
         doc["blocked"] = list(plan.blocked)
         doc["cycles"] = [list(c) for c in plan.cycles]
+        if plan.left:
+            doc["left"] = {b: plan.left[b] for b in sorted(plan.left, key=id_key)}
     if checks:
         doc["refused"] = list(plan.refused)
     if checks.pile is not None:
@@ -156,21 +217,6 @@ def plan_document(a: Analysis, plan, checks: RemovalChecks | None = None) -> dic
     timing = {k: round(v, 6) for k, v in a.timing.items()}
     timing.update({k: round(v, 6) for k, v in plan.time_s.items()})
     doc["time_s"] = timing
-    return doc
-
-
-def settings_document(a: Analysis, checks: RemovalChecks | None = None) -> dict:
-    """Every setting the relations (and, given its checks, the plan) were made with."""
-    from relscene.relations.loader import stable_number
-
-    doc = {
-        "model": a.model,
-        "mu_max": stable_number(a.mu_max),
-        "support_sets": a.support_sets,
-        "friction_margin": stable_number(a.friction_margin),
-    }
-    if checks is not None:
-        doc.update(pile_check=checks.pile is not None, physics_check=checks.physics is not None)
     return doc
 
 
@@ -189,7 +235,7 @@ def export_files(a: Analysis, task: UnloadingTask) -> dict[str, str]:
     from relscene.report import dumps
 
     return {
-        "domain.pddl": print_domain(bool(task.sets)),
+        "domain.pddl": print_domain(task=task),
         "problem.pddl": print_problem(task, names_of(task)),
         "relations.json": dumps(relations_document(a, task)),
     }

@@ -5,6 +5,8 @@ from __future__ import annotations
 import json
 from collections import Counter
 
+import networkx as nx
+
 from relscene.analysis import Analysis
 from relscene.relations.contacts import ContactType
 from relscene.relations.graph import relation_graph
@@ -22,6 +24,7 @@ def document(a: Analysis, *, timing: bool = True) -> dict:
     doc = {
         "scene": a.scene.name,
         "profile": a.profile,
+        "settings": settings_document(a),
         "model": a.model,
         "mu_max": stable_number(a.mu_max),
         "tolerance": stable_number(a.scene.tolerances.distance),
@@ -41,6 +44,7 @@ def document(a: Analysis, *, timing: bool = True) -> dict:
         "act": _pairs(a.act),
         "supp": _pairs(a.supp.supp) if a.supp else [],
         "inconsistent": [{"block": t, "reason": r} for t, r in a.supp.inconsistent] if a.supp else [],
+        "marginal": _pairs(a.supp.marginal) if a.supp else [],  # stays only by the tolerance: planned as a support
         "supp_detail": [
             {
                 "supporter": d.supporter,
@@ -49,12 +53,17 @@ def document(a: Analysis, *, timing: bool = True) -> dict:
                 "model": d.model,
                 "decided_by": d.decided_by,
                 "detail": d.detail,
+                "marginal": d.marginal,
             }
             for d in a.supp.decisions
         ]
         if a.supp
         else [],
     }
+    from relscene.relations.corridors import all_obstructs, corridors_of
+
+    doc["access"] = list(corridors_of(a.scene))
+    doc["obstructs"] = {c: _pairs(p) for c, p in all_obstructs(a.scene).items()}
     if a.friction_margin:
         doc["friction_margin"] = stable_number(a.friction_margin)
         doc["mu_supp"] = stable_number(a.mu_supp)
@@ -63,6 +72,19 @@ def document(a: Analysis, *, timing: bool = True) -> dict:
         doc["supp_sets"] = [{"supporters": list(m), "target": x} for m, x in a.supp.sets] if a.supp else []
     if timing:
         doc["timing"] = {k: round(v, 6) for k, v in a.timing.items()}
+    return doc
+
+
+def settings_document(a: Analysis, checks=None) -> dict:
+    """Every setting the relations were made with; given a plan's RemovalChecks, which of them it applied."""
+    doc = {
+        "model": a.model,
+        "mu_max": stable_number(a.mu_max),
+        "support_sets": a.support_sets,
+        "friction_margin": stable_number(a.friction_margin),
+    }
+    if checks is not None:
+        doc.update(pile_check=checks.pile is not None, physics_check=checks.physics is not None)
     return doc
 
 
@@ -80,7 +102,8 @@ def summary(a: Analysis) -> str:
     """A readable multi-line summary: contacts by type, relations, timings."""
     counts = Counter(c.type for c in a.contacts)
     lines = [
-        f"scene {a.scene.name}: {len(a.scene.blocks)} blocks" + (", ground" if a.scene.ground_z is not None else ", no ground"),
+        f"scene {a.scene.name}: {len(a.scene.movable_ids)} movable blocks, {sum(b.static for b in a.scene.blocks)} static"
+        + (", ground" if a.scene.ground_z is not None else ", no ground"),
         f"profile {a.profile}: {a.settings.describe()}",
         f"contacts: {len(a.contacts)} (" + ", ".join(f"{counts.get(t, 0)} {t.value}" for t in ContactType) + ")",
         "ACT (acting -> reacting): " + (", ".join(f"{x}->{y}" for x, y in _pairs(a.act)) or "none"),
@@ -95,6 +118,11 @@ def summary(a: Analysis) -> str:
                 f"support sets (all of them -> supported, up to {a.support_sets}): "
                 + (", ".join(f"{'+'.join(m)}->{x}" for m, x in a.supp.sets) or "none")
             )
+        if a.supp.marginal:
+            lines.append(
+                "marginal (stays only by the tolerance; planned as a support): "
+                + ", ".join(f"{z}->{x}" for z, x in _pairs(a.supp.marginal))
+            )
         undecided = [d for d in a.supp.decisions if d.supp is None]
         if undecided:
             lines.append("undecided: " + ", ".join(f"{d.supporter}->{d.target}" for d in undecided))
@@ -102,3 +130,16 @@ def summary(a: Analysis) -> str:
             lines.append(f"inconsistent {t}: {reason}")
     lines.append("timing: " + ", ".join(f"{k[:-2]} {v * 1000:.1f} ms" for k, v in a.timing.items()))
     return "\n".join(lines) + "\n"
+
+
+def support_depth(a: Analysis) -> dict[str, int]:
+    """Longest chain of SUPP edges ending at each movable block (0: no movable block supports it); a cycle counts once."""
+    g = nx.DiGraph()
+    g.add_nodes_from(a.scene.movable_ids)
+    g.add_edges_from(a.supp.supp if a.supp else ())
+    c = nx.condensation(g)
+    depth_c = dict.fromkeys(c, 0)
+    for n in nx.topological_sort(c):
+        for m in c.successors(n):
+            depth_c[m] = max(depth_c[m], depth_c[n] + 1)
+    return {b: depth_c[n] for n, bs in nx.get_node_attributes(c, "members").items() for b in bs}

@@ -14,7 +14,7 @@ class PlanVariant:
     """The relations a plan comes from (a model, its largest support sets, its friction margin), and its removal checks.
 
     Labelled "elastic", "elastic-sets3", "elastic-sets3-margin0.3", "elastic-sets3-margin0.3-pilecheck",
-    "elastic-sets3-margin0.3-pilecheck-physicscheck".
+    "elastic-sets3-margin0.3-pilecheck-physicscheck", "paper-together2-physicscheck" (group steps of up to 2).
     """
 
     model: str
@@ -22,11 +22,12 @@ class PlanVariant:
     friction_margin: float = 0.0
     pile_check: bool = False
     physics_check: bool = False
+    together: int = 1
 
     @classmethod
     def parse(cls, label: str) -> PlanVariant:
         model, *parts = label.split("-")
-        k, margin, check, physics = 1, 0.0, False, False
+        k, margin, check, physics, together = 1, 0.0, False, False, 1
         for part in parts:
             if part == "pilecheck":
                 check = True
@@ -36,9 +37,11 @@ class PlanVariant:
                 k = int(part[4:])
             elif part.startswith("margin"):
                 margin = float(part[6:])
+            elif part.startswith("together"):
+                together = int(part[8:])
             else:
                 raise ValueError(f"unknown plan variant {label!r}")
-        return cls(model, k, margin, check, physics)
+        return cls(model, k, margin, check, physics, together)
 
     @property
     def label(self) -> str:
@@ -48,6 +51,7 @@ class PlanVariant:
             + (f"-margin{self.friction_margin:g}" if self.friction_margin else "")
             + ("-pilecheck" if self.pile_check else "")
             + ("-physicscheck" if self.physics_check else "")
+            + (f"-together{self.together}" if self.together > 1 else "")
         )
 
     def describe(self) -> str:
@@ -61,6 +65,8 @@ class PlanVariant:
             parts.append("pile check")
         if self.physics_check:
             parts.append("physics check")
+        if self.together > 1:
+            parts.append(f"group steps of up to {self.together}")
         return ", ".join(parts)
 
 
@@ -81,13 +87,15 @@ def validate_scene(
     th: Thresholds = Thresholds(),
     jobs=1,
     friction_margin: float = 0.0,
+    progress: bool = False,
 ) -> dict:
     """The validate document: physics truth, confusion per model, optional plan replays.
 
     models are judged with friction_margin; plan: replay the unloading order
     planned from each of plan_models' relations (PlanVariant labels), and the
     naive top-down order, counting the blocks that move. Physics always has
-    the scene's friction.
+    the scene's friction. progress: bars on stderr over the analyses' targets,
+    the physics targets and the replay steps (relscene.progress).
     """
     from relscene.analysis import analyze
     from relscene.relations.cpsn import contact_network
@@ -99,14 +107,19 @@ def validate_scene(
     for v in (*judged.values(), *planned.values()):
         key = (v.model, v.friction_margin)
         largest[key] = max(v.support_sets, largest.get(key, 1))
-    full = {(m, f): analyze(scene, model=m, jobs=jobs, support_sets=k, friction_margin=f) for (m, f), k in largest.items()}
+    from relscene.progress import bar
+
+    full = {
+        (m, f): analyze(scene, model=m, jobs=jobs, support_sets=k, friction_margin=f, progress=progress) for (m, f), k in largest.items()
+    }
 
     def relations(v: PlanVariant):
         return _up_to(full[(v.model, v.friction_margin)], v.support_sets)
 
     t1 = time.perf_counter()
     contacts = contact_network(scene)
-    truth = physics_supp(scene, contacts, th)
+    with bar(len(scene.movable_ids), "physics SUPP", "target", enabled=progress) as b:
+        truth = physics_supp(scene, contacts, th, progress=b.update)
     t2 = time.perf_counter()
     doc = {
         "scene": scene.name,
@@ -126,16 +139,25 @@ def validate_scene(
         doc["plans"] = {}
         for label, v in planned.items():
             t4 = time.perf_counter()
-            p, checks = plan_of(relations(v), pile_check=v.pile_check, physics_check=v.physics_check)
+            p, checks = plan_of(
+                relations(v), pile_check=v.pile_check, physics_check=v.physics_check, together=v.together, progress=progress
+            )
             times[f"plan_{label}_s"] = round(time.perf_counter() - t4, 4)  # planning with its checks, not the replay
-            doc["plans"][label] = {"status": p.status, "order": list(p.plan), **replay(scene, p.plan, th).as_dict()}
+            groups = [g[0] if len(g) == 1 else g for g, _ in p.steps] if p.steps else list(p.plan)
+            with bar(len(groups), f"replay {label}", "removal", enabled=progress) as b:
+                doc["plans"][label] = {"status": p.status, "order": list(p.plan), **replay(scene, groups, th, progress=b.update).as_dict()}
+            if v.together > 1:
+                doc["plans"][label]["steps"] = [{"remove": list(g), "via": via} for g, via in p.steps]
+            if p.left:
+                doc["plans"][label]["left"] = p.left
             if checks:
                 doc["plans"][label]["refused"] = list(p.refused)
             if checks.physics is not None:
                 doc["plans"][label]["physics_check"] = checks.physics.as_dict()
         naive = top_down_order(scene)
-        doc["top_down"] = {"order": list(naive), **replay(scene, naive, th).as_dict()}
-        alone = replay(scene, (), th, steps=len(naive)).as_dict()
+        with bar(2 * len(naive), "replay top-down, left alone", "step", enabled=progress) as b:
+            doc["top_down"] = {"order": list(naive), **replay(scene, naive, th, progress=b.update).as_dict()}
+            alone = replay(scene, (), th, steps=len(naive), progress=b.update).as_dict()
         del alone["removals"]
         doc["left_alone"] = {"seconds": len(naive) * th.replay_step_s, **alone}
         times["replay_s"] = round(time.perf_counter() - t3, 4)

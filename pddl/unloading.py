@@ -30,11 +30,12 @@ from __future__ import annotations
 
 import heapq
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import networkx as nx
 
-from relscene.pddl.model import build_grounded, build_problem
+from relscene.pddl.cell import cell_order, flat, left_reasons, step_violations
+from relscene.pddl.model import build_grounded, build_grounded_cell, build_problem, unit_names
 from relscene.pddl.names import pddl_names
 from relscene.pddl.planners import DEFAULT_OPTIMAL_PLANNER, DEFAULT_PLANNER, grounded_actions, lifted_actions, solve, validate
 from relscene.pddl.task import UnloadingTask
@@ -48,12 +49,21 @@ class UnloadingPlan:
     plan: tuple[str, ...]  # block ids, first removed first
     planner: str | None
     optimal: bool
-    validated: bool
+    pddl_valid: bool  # unified-planning's validator accepted the steps against the PDDL relations (nothing about physics)
     cycles: tuple[tuple[str, ...], ...]
     blocked: tuple[str, ...]
     goal: tuple[str, ...]
     time_s: dict
     refused: tuple[str, ...] = ()  # planned, but the removal check refused them in every state the order reached
+    chosen: tuple[str, ...] = ()  # the blocks the planner's plan removes (its answer, before relscene orders them)
+    planner_called: bool = False  # False where no planner was needed or its earlier answer was reused (plan_unloading's reuse)
+    steps: tuple = ()  # ((blocks removed at once, corridor), ...): the plan's steps (pddl.cell)
+    left: dict = field(default_factory=dict, compare=False)  # block left -> why (pddl.cell.left_reasons), with corridors or groups
+
+    @property
+    def validated(self) -> bool:
+        """Deprecated alias of pddl_valid (one release)."""
+        return self.pddl_valid
 
 
 def supp_graph(task: UnloadingTask) -> nx.DiGraph:
@@ -63,8 +73,27 @@ def supp_graph(task: UnloadingTask) -> nx.DiGraph:
     return g
 
 
+def _has_cycle(task: UnloadingTask) -> bool:
+    """Whether the SUPP graph has a cycle (a self-loop or a strong component of two or more), with scipy: a quick first look."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    if not task.supp:
+        return False
+    index = {b: i for i, b in enumerate(task.blocks)}
+    z = [index[a] for a, _ in task.supp]
+    x = [index[b] for _, b in task.supp]
+    if any(i == j for i, j in zip(z, x, strict=True)):
+        return True
+    n = len(task.blocks)
+    count, _ = connected_components(coo_matrix(([1] * len(z), (z, x)), shape=(n, n)), directed=True, connection="strong")
+    return count < n
+
+
 def support_cycles(task: UnloadingTask) -> tuple[tuple[str, ...], ...]:
     """Strongly connected components of the SUPP graph with a cycle, each and all sorted."""
+    if not _has_cycle(task):
+        return ()
     g = supp_graph(task)
     cycles = [sorted(c, key=id_key) for c in nx.strongly_connected_components(g) if len(c) > 1 or g.has_edge(*(list(c) * 2))]
     return tuple(tuple(c) for c in sorted(cycles, key=lambda c: id_key(c[0])))
@@ -72,6 +101,8 @@ def support_cycles(task: UnloadingTask) -> tuple[tuple[str, ...], ...]:
 
 def blocked_blocks(task: UnloadingTask, cycles) -> tuple[str, ...]:
     """Cycle members and every block that supports one of them, directly or transitively."""
+    if not cycles:
+        return ()
     g = supp_graph(task)
     blocked = set()
     for c in cycles:
@@ -268,6 +299,26 @@ def violations(task: UnloadingTask, order) -> list[str]:
     return problems
 
 
+def grounded_valid(task: UnloadingTask, order) -> bool:
+    """Whether an order is a valid plan of the task's grounded problem (pddl.model.build_grounded), in one pass.
+
+    Each removal needs its block present and movable, and nothing it drops
+    (task.dropped_by); the goal is every goal block removed. Linear in the
+    order and the relations; a test checks that it accepts exactly the orders
+    unified-planning's validator accepts, on random tasks with and without
+    support sets.
+    """
+    present = set(task.blocks)
+    movable = set(task.movable)
+    for b in order:
+        if b not in present or b not in movable or task.dropped_by(b, present):
+            return False
+        present.discard(b)
+    return not any(g in present for g in task.goal_blocks)
+
+
+UP_VALIDATION_MAX = 200  # removals up to which plans are also validated by unified-planning's validator (it grows superlinearly)
+DIRECT_ENGINES = ("fast-downward", "fast-downward-opt")  # run on relscene's own PDDL text (pddl.fastdownward), grounded encoding
 ENCODINGS = ("grounded", "lifted")
 
 
@@ -295,7 +346,7 @@ def _encode(task: UnloadingTask, names: dict[str, str], encoding: str):
     return problem, block_of, actions_of
 
 
-def plan_unloading(task: UnloadingTask, planner: str | None = None, encoding: str = "grounded", accept=None) -> UnloadingPlan:
+def plan_unloading(task: UnloadingTask, planner: str | None = None, encoding: str = "grounded", accept=None, reuse=None) -> UnloadingPlan:
     """The safe unloading plan of a task (goal: task.goal, or every movable block).
 
     encoding: "grounded" (default) gives the planner relscene's grounding of the
@@ -305,9 +356,23 @@ def plan_unloading(task: UnloadingTask, planner: str | None = None, encoding: st
     With an explicit goal the plan is minimal in the number of removals: the
     default planner is then Fast Downward's optimal configuration with a
     plan-length metric. accept: a removal check (module docstring).
+
+    Fast Downward (the default) on the grounded encoding gets relscene's own
+    PDDL text (pddl.fastdownward); other engines and the lifted encoding go
+    through unified-planning. Plans of up to UP_VALIDATION_MAX removals are
+    validated by unified-planning's validator and grounded_valid, longer ones
+    by grounded_valid alone.
+
+    reuse: the blocks an earlier plan's planner removed (UnloadingPlan.chosen),
+    of a task this one follows (relscene.session). For a full unloading with
+    pairwise SUPP every valid plan removes exactly the blocks no support cycle
+    holds, so where reuse, less the blocks gone, is that set, it is the
+    planner's answer and the planner is not run again.
     """
     if encoding not in ENCODINGS:
         raise ValueError(f"unknown encoding {encoding!r}")
+    if task.reach or task.groups:
+        return _plan_cell(task, planner, encoding, accept, reuse)
     explicit = bool(task.goal)
     planner = planner or (DEFAULT_OPTIMAL_PLANNER if explicit else DEFAULT_PLANNER)
     times = {}
@@ -323,15 +388,27 @@ def plan_unloading(task: UnloadingTask, planner: str | None = None, encoding: st
     optimal = False
     valid = True  # the empty plan
     refused: tuple[str, ...] = ()
+    chosen: list[str] = []
+    called = False
     if reachable:
         sub = task.with_goal(reachable)
-        problem, block_of, actions_of = _encode(sub, names, encoding)
-        outcome = solve(problem, planner, optimal=explicit)
-        times["planner_s"] = outcome.time_s
-        if outcome.status != "solved":
-            raise PlannerError(f"planner '{planner}' found no plan for blocks that no support cycle holds (a bug)")
-        optimal = outcome.optimal
-        chosen = [block_of(a) for a in outcome.actions]
+        if reuse is not None and not explicit and not task.sets and set(reuse) & set(task.blocks) == set(reachable):
+            chosen = list(reachable)
+        elif planner in DIRECT_ENGINES and encoding == "grounded":
+            from relscene.pddl.fastdownward import solve_grounded
+
+            status, chosen, times["planner_s"] = solve_grounded(sub, names, planner)
+            chosen, called, optimal = list(chosen), True, planner == "fast-downward-opt"
+            if status != "solved":
+                raise PlannerError(f"planner '{planner}' found no plan for blocks that no support cycle holds (a bug)")
+        else:
+            problem, block_of, actions_of = _encode(sub, names, encoding)
+            outcome = solve(problem, planner, optimal=explicit)
+            times["planner_s"] = outcome.time_s
+            if outcome.status != "solved":
+                raise PlannerError(f"planner '{planner}' found no plan for blocks that no support cycle holds (a bug)")
+            optimal, called = outcome.optimal, True
+            chosen = [block_of(a) for a in outcome.actions]
         try:  # also with a check: it proves the planner's removals can be ordered safely at all
             order = order_removals(task, chosen)
         except ValueError as exc:
@@ -340,21 +417,157 @@ def plan_unloading(task: UnloadingTask, planner: str | None = None, encoding: st
         if accept is not None:
             order, refused = checked_order(task, chosen, accept)
             times["check_s"] = time.perf_counter() - t1
-            if refused and order:  # the order stops short of the planner's goal: validate it against its own
-                problem, block_of, actions_of = _encode(task.with_goal(order), names, encoding)
         if order:
             t1 = time.perf_counter()
-            valid = validate(problem, actions_of(order)) and not violations(task, order)
+            checked = task.with_goal(order) if refused else sub  # an order that stops short is validated against its own goal
+            valid = grounded_valid(checked, order)
+            if valid and len(order) <= UP_VALIDATION_MAX:
+                problem, _, actions_of = _encode(checked, names, encoding)
+                valid = validate(problem, actions_of(order))
             times["validate_s"] = time.perf_counter() - t1
+    need = must_go_first(task, goal) if blocked else set()
+    present = set(task.blocks)
+    steps = []
+    for b in order:
+        steps.append(((b,), task.via((b,), present)))
+        present.discard(b)
     return UnloadingPlan(
         status="solved" if len(reachable) == len(goal) and not refused else "no-safe-sequence",
         plan=order,
         planner=planner if reachable else None,
         optimal=optimal,
-        validated=valid,
+        pddl_valid=valid,
+        steps=tuple(steps),
         cycles=cycles,
-        blocked=tuple(b for b in blocked if b in must_go_first(task, goal)),
+        blocked=tuple(b for b in blocked if b in need),
         goal=goal,
         time_s=times,
         refused=refused,
+        chosen=tuple(sorted(chosen, key=id_key)),
+        planner_called=called,
+    )
+
+
+def _encode_cell(task: UnloadingTask, names: dict[str, str], encoding: str):
+    """(problem, steps of a plan's actions, actions of given steps) for the cell encodings (corridors, group steps)."""
+    if encoding == "grounded":
+        problem, action_step = build_grounded_cell(task, names)
+        by_step = {v: k for k, v in action_step.items()}
+
+        def steps_of(actions):
+            return [action_step[a.action.name] for a in actions]
+
+        def actions_of(steps):
+            return grounded_actions(problem, [by_step[(tuple(g), c)] for g, c in steps])
+
+        return problem, steps_of, actions_of
+    from unified_planning.plans import ActionInstance
+
+    problem = build_problem(task, names)
+    by_name = {v: k for k, v in names.items()}
+    unit_of = {g: u for u, g in zip(unit_names(task), task.groups, strict=True)} if task.groups else {}
+    group_of = {u: g for g, u in unit_of.items()}
+
+    def steps_of(actions):  # noqa: F811 - one per encoding
+        out = []
+        for a in actions:
+            corridor = a.action.name.rsplit("-", 1)[1]
+            arg = a.actual_parameters[0].object().name
+            out.append((group_of[arg], corridor) if a.action.name.startswith("remove-together-") else ((by_name[arg],), corridor))
+        return out
+
+    def actions_of(steps):  # noqa: F811
+        out = []
+        for g, c in steps:
+            if len(g) == 1:
+                out.append(ActionInstance(problem.action(f"remove-{c}"), (problem.object(names[g[0]]),)))
+            else:
+                out.append(ActionInstance(problem.action(f"remove-together-{c}"), (problem.object(unit_of[tuple(g)]),)))
+        return out
+
+    return problem, steps_of, actions_of
+
+
+def _plan_cell(task: UnloadingTask, planner, encoding: str, accept, reuse=None) -> UnloadingPlan:
+    """plan_unloading with corridors or group steps (pddl.cell): steps through a free corridor, groups where allowed.
+
+    What can go at all is what cell_order takes without a check (all any order
+    can take, without support sets); the planner is asked for those goal blocks
+    and its removals ordered by cell_order, with the check if given, then
+    validated against the encoding.
+    """
+    explicit = bool(task.goal)
+    planner = planner or (DEFAULT_OPTIMAL_PLANNER if explicit else DEFAULT_PLANNER)
+    times = {}
+    t0 = time.perf_counter()
+    cycles = support_cycles(task)
+    possible, _ = cell_order(task, task.movable)
+    can_go = set(flat(possible))
+    goal = task.goal_blocks
+    reachable = tuple(b for b in goal if b in can_go)
+    times["cycles_s"] = time.perf_counter() - t0
+    names = pddl_names(task.blocks)
+    steps: tuple = ()
+    optimal, valid, refused = False, True, ()
+    chosen: tuple[str, ...] = ()
+    called = False
+    if reachable:
+        problem = None
+        direct = planner in DIRECT_ENGINES and encoding == "grounded" and not task.groups
+        if reuse is not None and not explicit and not task.sets and not task.groups and set(reuse) & set(task.blocks) == set(reachable):
+            chosen = reachable  # as in plan_unloading: without sets or groups every full plan removes exactly these
+        elif direct:  # relscene's own grounded text, one action per block and corridor (pddl.fastdownward)
+            from relscene.pddl.fastdownward import solve_grounded
+
+            status, chosen, times["planner_s"] = solve_grounded(task.with_goal(reachable), names, planner)
+            called, optimal = True, planner == "fast-downward-opt"
+            if status != "solved":
+                raise PlannerError(f"planner '{planner}' found no plan for blocks that an order can take (a bug)")
+        else:
+            problem, steps_of, actions_of = _encode_cell(task.with_goal(reachable), names, encoding)
+            outcome = solve(problem, planner, optimal=explicit)
+            times["planner_s"] = outcome.time_s
+            if outcome.status != "solved":
+                raise PlannerError(f"planner '{planner}' found no plan for blocks that an order can take (a bug)")
+            optimal, called = outcome.optimal, True
+            chosen = flat(steps_of(outcome.actions))
+        t1 = time.perf_counter()
+        steps, refused = cell_order(task, chosen, accept)
+        if accept is not None:
+            times["check_s"] = time.perf_counter() - t1
+        taken = flat(steps)
+        if accept is None and set(taken) != set(chosen):
+            raise PlannerError(f"planner '{planner}' returned removals no safe order takes: {', '.join(sorted(set(chosen) - set(taken)))}")
+        if steps:
+            extra = tuple(g for g, _ in steps if len(g) > 1 and g not in task.groups)
+            if extra:  # group steps the check suggested and confirmed: validated with their actions
+                from dataclasses import replace
+
+                task = replace(task, extra_groups=extra)
+            t1 = time.perf_counter()
+            valid = not step_violations(task, steps)  # linear; unified-planning's validator too, up to UP_VALIDATION_MAX steps
+            if valid and len(steps) <= UP_VALIDATION_MAX:
+                if problem is None or set(taken) != set(reachable) or extra:
+                    problem, steps_of, actions_of = _encode_cell(task.with_goal(taken), names, encoding)
+                valid = validate(problem, actions_of(steps))
+            times["validate_s"] = time.perf_counter() - t1
+    taken = set(flat(steps))
+    need = must_go_first(task, goal)
+    left = left_reasons(task, steps, refused)
+    missing = [b for b in goal if b not in taken]
+    return UnloadingPlan(
+        status="solved" if not missing else "no-safe-sequence",
+        plan=flat(steps),
+        planner=planner if reachable else None,
+        optimal=optimal,
+        pddl_valid=valid,
+        cycles=cycles,
+        blocked=tuple(b for b in task.movable if b not in can_go and b in need),
+        goal=goal,
+        time_s=times,
+        refused=refused,
+        steps=steps,
+        left={b: r for b, r in left.items() if b in need} if missing else {},
+        chosen=tuple(sorted(chosen, key=id_key)),
+        planner_called=called,
     )

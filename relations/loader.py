@@ -19,11 +19,13 @@ from relscene.relations.errors import SceneError
 from relscene.relations.rotation import quat_wxyz_to_matrix, quat_xyzw_to_matrix, rpy_to_matrix
 from relscene.relations.scene import GROUND_ID, Block, Scene
 from relscene.relations.tolerances import Tolerances
+from relscene.relations.units import MAX_ANGLE_RAD, MAX_POSITION_M, MAX_SIZE_M, angle_hint, length_hint
 
 MAX_FILE_BYTES = 64 * 2**20
 
-SCENE_KEYS = ("name", "mu_max", "tolerance", "compliance", "ground", "open_side", "blocks")
+SCENE_KEYS = ("name", "mu_max", "tolerance", "compliance", "ground", "open_side", "access", "blocks")
 OPEN_SIDES = ("+x", "-x", "+y", "-y")
+ACCESS = ("door", "top")
 BLOCK_KEYS = ("id", "size", "position", "quat_wxyz", "quat_xyzw", "rpy", "static", "mass")
 GROUND_KEYS = ("z",)
 ORIENTATION_KEYS = ("quat_wxyz", "quat_xyzw", "rpy")
@@ -86,6 +88,12 @@ class Checker:
             self.fail(key, f"{expected}, got {_fmt(value)}")
         return arr
 
+    def bounded(self, arr: np.ndarray, raw, key: str, bound: float, hint: str) -> np.ndarray:
+        """arr, refused with a unit hint when an entry's magnitude exceeds bound (relations.units)."""
+        if np.any(np.abs(arr) > bound):
+            self.fail(key, f"expected magnitudes up to {bound:g} ({hint}), got {_fmt(raw)}")
+        return arr
+
     def boolean(self, value, key: str) -> bool:
         if not isinstance(value, bool):
             self.fail(key, f"expected true or false, got {_fmt(value)}")
@@ -100,7 +108,8 @@ def _orientation(c: Checker, raw: dict, key: str) -> np.ndarray:
         return np.eye(3)
     k = given[0]
     if k == "rpy":
-        return rpy_to_matrix(c.vector(raw[k], f"{key}.rpy", 3, "angles in radians"))
+        rpy = c.vector(raw[k], f"{key}.rpy", 3, "angles in radians")
+        return rpy_to_matrix(c.bounded(rpy, raw[k], f"{key}.rpy", MAX_ANGLE_RAD, angle_hint()))
     q = c.vector(raw[k], f"{key}.{k}", 4)
     if np.linalg.norm(q) < 1e-9:
         c.fail(f"{key}.{k}", f"expected a non-zero quaternion, got {_fmt(raw[k])}")
@@ -120,7 +129,9 @@ def _block(c: Checker, raw, index: int) -> Block:
     if bid == GROUND_ID:
         c.fail(f"{key}.id", f"'{GROUND_ID}' is reserved for the flat ground")
     size = c.vector(raw["size"], f"{key}.size", 3, positive=True)
+    c.bounded(size, raw["size"], f"{key}.size", MAX_SIZE_M, length_hint(MAX_SIZE_M))
     position = c.vector(raw["position"], f"{key}.position", 3)
+    c.bounded(position, raw["position"], f"{key}.position", MAX_POSITION_M, length_hint(MAX_POSITION_M))
     R = _orientation(c, raw, key)
     static = c.boolean(raw.get("static", False), f"{key}.static")
     mass = c.number(raw["mass"], f"{key}.mass", positive=True) if raw.get("mass") is not None else None
@@ -161,12 +172,21 @@ def scene_from_data(data, path: str = "<scene>") -> Scene:
         else:
             c.mapping(g, "ground", GROUND_KEYS)
             ground_z = c.number(g.get("z", 0.0), "ground.z")
+            c.bounded(np.array([ground_z]), g.get("z"), "ground.z", MAX_POSITION_M, length_hint(MAX_POSITION_M))
     open_side = data.get("open_side")
     if open_side is not None and open_side not in OPEN_SIDES:
         c.fail("open_side", f"expected one of {', '.join(OPEN_SIDES)}, got {_fmt(open_side)}")
+    access = data.get("access")
+    if access is not None:
+        if not isinstance(access, list) or not access or any(a not in ACCESS for a in access) or len(set(access)) != len(access):
+            c.fail("access", f"expected a non-empty list of distinct corridors from {', '.join(ACCESS)}, got {_fmt(access)}")
+        if "door" in access and open_side is None:
+            c.fail("access", "the door corridor needs the scene's open_side")
+        access = tuple(a for a in ACCESS if a in access)
     return Scene(
         blocks=tuple(blocks),
         open_side=open_side,
+        access=access,
         compliance=compliance,
         ground_z=ground_z,
         mu_max=mu_max,
@@ -176,10 +196,18 @@ def scene_from_data(data, path: str = "<scene>") -> Scene:
     )
 
 
+_FAST_LOADER = getattr(yaml, "CSafeLoader", None)  # libyaml: a 2000-carton scene in 0.2 s instead of 4 s
+
+
 def parse_yaml(text: str, path: str):
     """Parse YAML text safely (no tags beyond the standard ones, no aliases)."""
     try:
-        return yaml.load(text, Loader=_NoAliasLoader)  # noqa: S506 - a SafeLoader subclass
+        if _FAST_LOADER is None:
+            return yaml.load(text, Loader=_NoAliasLoader)  # noqa: S506 - a SafeLoader subclass
+        for event in yaml.parse(text, Loader=_FAST_LOADER):  # libyaml composes in C: aliases are refused here first
+            if isinstance(event, yaml.AliasEvent):
+                raise yaml.composer.ComposerError(None, None, "aliases (*name) are not allowed in scene files", event.start_mark)
+        return yaml.load(text, Loader=_FAST_LOADER)  # noqa: S506 - libyaml's SafeLoader
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f"line {mark.line + 1}, column {mark.column + 1}" if mark else "YAML"
@@ -236,6 +264,7 @@ def scene_to_data(scene: Scene) -> dict:
         **({"compliance": float(scene.compliance)} if scene.compliance else {}),
         "ground": "none" if scene.ground_z is None else {"z": stable_number(scene.ground_z)},
         **({"open_side": scene.open_side} if scene.open_side else {}),
+        **({"access": list(scene.access)} if scene.access is not None else {}),
         "blocks": blocks,
     }
 

@@ -3,6 +3,12 @@
 For every movable target X and movable neighbour Z, one equilibrium program is
 solved with Z's forces removed; no solution means SUPP(Z, X).
 
+Geometry first (paper and cone models): solvers.geometry's exact rules answer
+most questions of walls and containers without a program (no contact left can
+push the target up: SUPP; its centroid over the bearing contacts left, or
+balanced by them and pushes from above: no SUPP), ``decided_by: "geometry"``;
+a target's programs are built at its first question the rules leave open.
+
 ``paper`` model: the convex relaxation (solvers.conic) decides first. Its
 infeasibility proves the paper's program infeasible (SUPP, decided by
 ``certificate``); a relaxation solution whose friction forces already share
@@ -28,8 +34,15 @@ Observed-scene consistency: X is first checked with all neighbours present.
 Where the paper's (or the elastic) model has no equilibrium even then (pose
 noise, or the paper's case (b) letting an acting block push only straight
 down), X is listed as ``inconsistent`` and its relations are decided with the
-cone model; where the cone model has none either, no SUPP is decided for X
-(``unknown``).
+cone model, labelled ``cone-fallback`` (not ``certificate``: the model asked
+for did not decide them, and its "no" may have been a local Ipopt answer);
+where the cone model has none either, no SUPP is decided for X (``unknown``).
+
+Tolerance and marginal decisions (solvers.tolerances): every path judges
+equilibrium to within RESIDUAL_TOL, the friction bounds included. A target
+that stays only by that tolerance is ``marginal``: SUPP is not decided, but
+SuppResult.marginal lists the pair, and the planner (relscene.planning) counts
+it as a supporter, since for safety the doubt counts against removal.
 """
 
 from __future__ import annotations
@@ -41,6 +54,7 @@ from dataclasses import dataclass
 
 from relscene.relations.scene import id_key
 from relscene.solvers.conic import RESIDUAL_TOL, ConicProgram, Status, coherent_friction, residual
+from relscene.solvers.geometry import GeometryTarget
 from relscene.solvers.problem import TargetProblem
 
 MODELS = ("paper", "cone", "elastic")
@@ -54,8 +68,9 @@ class Decision:
     target: str
     supp: bool | None
     model: str
-    decided_by: str  # "certificate" | "ipopt" | "elastic" | "unknown"
+    decided_by: str  # "geometry" | "certificate" | "cone-fallback" | "ipopt" | "elastic" | "unknown"
     detail: str
+    marginal: bool = False  # stays only by the tolerance (solvers.tolerances); the planner counts it as a support
 
 
 @dataclass(frozen=True)
@@ -65,6 +80,8 @@ class TargetOutcome:
     decisions: tuple[Decision, ...]
     ipopt_solves: int
     sets: tuple[tuple[str, ...], ...] = ()  # minimal support sets of two or more neighbours
+    solves: int = 0  # convex (or elastic) programs solved
+    geometry: int = 0  # questions answered by solvers.geometry's rules, without a program
 
 
 @dataclass(frozen=True)
@@ -74,25 +91,47 @@ class SuppResult:
     decisions: tuple[Decision, ...]
     ipopt_solves: int
     sets: tuple[tuple[tuple[str, ...], str], ...] = ()  # (supporters, target): removing all of them drops the target
+    marginal: tuple[tuple[str, str], ...] = ()  # (z, x): x stays without z only by the tolerance; planned as a support
+    solves: int = 0  # convex (or elastic) programs solved, over all targets
+    geometry: int = 0  # questions answered by geometry alone (solvers.geometry)
 
 
 class _PaperTarget:
-    """The paper model for one target: relaxation first, Ipopt (built lazily) where needed."""
+    """The paper model for one target: geometry first, then the relaxation, Ipopt (built lazily) where needed."""
 
-    def __init__(self, problem: TargetProblem, mu_max: float):
+    def __init__(self, problem: TargetProblem, mu_max: float, geometry: bool = True):
         self.problem, self.mu_max = problem, mu_max
-        self.relaxation = ConicProgram(problem, "relaxation", mu_max)
+        self.geometry = GeometryTarget(problem, mu_max, "relaxation") if geometry else None
+        self._relaxation = None
         self.program = None
-        self.ipopt_solves = 0
+        self.ipopt_solves = self.solves = self.geometry_decisions = 0
 
-    def feasible(self, removed: frozenset[str]) -> tuple[bool | None, str, str]:
-        rel = self.relaxation.solve(removed)
+    @property
+    def relaxation(self) -> ConicProgram:
+        if self._relaxation is None:
+            self._relaxation = ConicProgram(self.problem, "relaxation", self.mu_max)
+        return self._relaxation
+
+    def feasible(self, removed: frozenset[str]) -> tuple[bool | None, str, str, bool]:
+        """(stays?, decided_by, detail, marginal) for the target with ``removed`` gone."""
+        if self.geometry is not None:
+            ok, why = self.geometry.decide(removed)
+            if ok is not None:  # exact: a stay by geometry has an exact solution, never only the tolerance
+                self.geometry_decisions += 1
+                return ok, "geometry", why, False
+        self.solves += 1
+        rel = self.relaxation.decide(removed)
         if rel.status == Status.INFEASIBLE:
-            return False, "certificate", f"convex relaxation infeasible ({rel.solver_status})"
+            return False, "certificate", f"convex relaxation infeasible ({rel.solver_status})", False
         if rel.status == Status.FEASIBLE:
             forces = coherent_friction(self.problem, rel.forces)
-            if residual(self.problem, forces) <= RESIDUAL_TOL:
-                return True, "certificate", "relaxation solution solves the paper's program"
+            r = residual(self.problem, forces)
+            if r <= RESIDUAL_TOL:
+                # marginal only where the relaxation itself needs the tolerance (exactly infeasible); a residual
+                # left by projecting nearly coherent friction is the projection's, not a friction shortfall
+                text = "relaxation solution solves the paper's program"
+                text += f", {rel.solver_status}" if rel.marginal else ""
+                return True, "certificate", text, rel.marginal
         if self.program is None:
             from relscene.solvers.paper import PaperProgram  # casadi only where Ipopt is needed
 
@@ -101,34 +140,51 @@ class _PaperTarget:
         result = self.program.solve(removed, x0)
         self.ipopt_solves += result.starts
         if result.feasible is None:
-            return None, "unknown", f"Ipopt: {result.return_status}"
-        text = f"Ipopt: {result.return_status}, residual {result.residual:.1e}"
-        return result.feasible, "ipopt", text
+            return None, "unknown", f"Ipopt: {result.return_status}", False
+        text = f"Ipopt: {result.return_status}, residual {result.residual:.1e}" + (" (only by the tolerance)" if result.marginal else "")
+        return result.feasible, "ipopt", text, result.marginal
 
 
 class _ProgramTarget:
     """A model answered by one program per removal: the cone SOCP (exact) or the elastic solve (local)."""
 
-    def __init__(self, program, label: str, decided_by: str):
-        self.program, self.label, self.decided_by = program, label, decided_by
+    def __init__(self, make_solve, label: str, decided_by: str, geometry: GeometryTarget | None = None):
+        self.make_solve, self.label, self.decided_by, self.geometry = make_solve, label, decided_by, geometry
+        self._solve = None  # removed -> ConicResult, built at the first question geometry leaves open
+        self.solves = self.geometry_decisions = 0
 
-    def feasible(self, removed: frozenset[str]) -> tuple[bool | None, str, str]:
-        res = self.program.solve(removed)
+    def solve(self, removed: frozenset[str]):
+        if self._solve is None:
+            self._solve = self.make_solve()
+        return self._solve(removed)
+
+    def feasible(self, removed: frozenset[str]) -> tuple[bool | None, str, str, bool]:
+        if self.geometry is not None:
+            ok, why = self.geometry.decide(removed)
+            if ok is not None:
+                self.geometry_decisions += 1
+                return ok, "geometry", why, False
+        self.solves += 1
+        res = self.solve(removed)
         if res.status == Status.UNKNOWN:
-            return None, "unknown", f"{self.label}: {res.solver_status}"
-        return res.status == Status.FEASIBLE, self.decided_by, f"{self.label}: {res.solver_status}"
+            return None, "unknown", f"{self.label}: {res.solver_status}", False
+        return res.status == Status.FEASIBLE, self.decided_by, f"{self.label}: {res.solver_status}", res.marginal
 
 
-def _model_target(model: str, problem: TargetProblem, mu_max: float):
-    """The object that answers "can the target stay without these neighbours?" in a model."""
+def _model_target(model: str, problem: TargetProblem, mu_max: float, geometry: bool = True):
+    """The object that answers "can the target stay without these neighbours?" in a model.
+
+    geometry=False leaves out solvers.geometry's rules (the tests compare them with the programs).
+    """
     if model == "paper":
-        return _PaperTarget(problem, mu_max)
+        return _PaperTarget(problem, mu_max, geometry)
     if model == "cone":
-        return _ProgramTarget(ConicProgram(problem, "cone", mu_max), "cone SOCP", "certificate")
+        rules = GeometryTarget(problem, mu_max, "cone") if geometry else None
+        return _ProgramTarget(lambda: ConicProgram(problem, "cone", mu_max).decide, "cone SOCP", "certificate", rules)
     if model == "elastic":
         from relscene.solvers.elastic import ElasticProgram
 
-        return _ProgramTarget(ElasticProgram(problem, mu_max), "elastic", "elastic")
+        return _ProgramTarget(lambda: ElasticProgram(problem, mu_max).solve, "elastic", "elastic")
     raise ValueError(f"unknown model {model!r}")
 
 
@@ -158,11 +214,12 @@ def decide_target(problem: TargetProblem, model: str, mu_max: float, max_set: in
     target, used = primary, model
     inconsistent = None
     sets: tuple[tuple[str, ...], ...] = ()
-    ok, how, detail = target.feasible(frozenset())
+    ok, how, detail, _ = target.feasible(frozenset())
+    fallback = False
     if ok is not True and used != "cone":
         inconsistent = f"{used} model has no equilibrium as observed ({detail}); decided with the cone model"
-        target, used = _model_target("cone", problem, mu_max), "cone"
-        ok, how, detail = target.feasible(frozenset())
+        target, used, fallback = _model_target("cone", problem, mu_max), "cone", True
+        ok, how, detail, _ = target.feasible(frozenset())
     if ok is not True:
         reason = (
             f"cone model has no equilibrium as observed ({detail}): pose noise, or too little friction (mu_max, less any friction margin)"
@@ -172,11 +229,22 @@ def decide_target(problem: TargetProblem, model: str, mu_max: float, max_set: in
     else:
         decisions = []
         for z in problem.removable:
-            ok, how, detail = target.feasible(frozenset([z]))
-            decisions.append(Decision(z, problem.target, None if ok is None else not ok, used, how, detail))
+            ok, how, detail, marginal = target.feasible(frozenset([z]))
+            if fallback and how in ("certificate", "geometry"):
+                how = "cone-fallback"  # the cone model's answer (its detail says how), for a model that could not balance the scene
+            decisions.append(Decision(z, problem.target, None if ok is None else not ok, used, how, detail, bool(marginal and ok)))
         if max_set > 1:
             sets = support_sets(target, problem.removable, {d.supporter for d in decisions if d.supp}, max_set)
-    return TargetOutcome(problem.target, inconsistent, tuple(decisions), getattr(primary, "ipopt_solves", 0), sets)
+    answered = {id(primary): primary, id(target): target}.values()
+    return TargetOutcome(
+        problem.target,
+        inconsistent,
+        tuple(decisions),
+        getattr(primary, "ipopt_solves", 0),
+        sets,
+        sum(t.solves for t in answered),
+        sum(t.geometry_decisions for t in answered),
+    )
 
 
 def _decide_chunk(args):
@@ -188,6 +256,18 @@ def default_jobs() -> int:
     return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
 
 
+def default_supp_jobs(model: str, max_set: int) -> int:
+    """Worker processes for SUPP when none are asked for: one where the geometry rules leave little to solve.
+
+    Measured (docs/speed.md): with the paper or cone model and pairwise SUPP a
+    target costs about a millisecond, and two workers took longer than one on a
+    2000-carton container (pickling 2000 targets and 25 000 decisions cost the
+    main process 0.9 s of CPU); the elastic model and support sets cost ten
+    times more per target, and there every core pays.
+    """
+    return 1 if model in ("paper", "cone") and max_set <= 1 else default_jobs()
+
+
 def decide_supp(problems, model: str = "paper", mu_max: float = 0.5, jobs: int | None = None, max_set: int = 1) -> SuppResult:
     """SUPP relations of all targets, in worker processes when jobs > 1.
 
@@ -196,7 +276,7 @@ def decide_supp(problems, model: str = "paper", mu_max: float = 0.5, jobs: int |
     target is decided on its own and the outputs are sorted.
     """
     problems = list(problems)
-    jobs = default_jobs() if jobs is None else max(1, int(jobs))
+    jobs = default_supp_jobs(model, max_set) if jobs is None else max(1, int(jobs))
     if jobs == 1 or len(problems) < 4:
         outcomes = _decide_chunk((problems, model, mu_max, max_set))
     else:
@@ -207,6 +287,7 @@ def decide_supp(problems, model: str = "paper", mu_max: float = 0.5, jobs: int |
             outcomes = [o for part in pool.map(_decide_chunk, chunks) for o in part]
     decisions = sorted((d for o in outcomes for d in o.decisions), key=lambda d: (id_key(d.supporter), id_key(d.target)))
     supp = tuple((d.supporter, d.target) for d in decisions if d.supp)
+    marginal = tuple((d.supporter, d.target) for d in decisions if d.marginal)
     inconsistent = tuple(sorted(((o.target, o.inconsistent) for o in outcomes if o.inconsistent), key=lambda t: id_key(t[0])))
     sets = tuple(
         sorted(
@@ -214,4 +295,13 @@ def decide_supp(problems, model: str = "paper", mu_max: float = 0.5, jobs: int |
             key=lambda t: ([id_key(z) for z in t[0]], id_key(t[1])),
         )
     )
-    return SuppResult(supp, inconsistent, tuple(decisions), sum(o.ipopt_solves for o in outcomes), sets)
+    return SuppResult(
+        supp,
+        inconsistent,
+        tuple(decisions),
+        sum(o.ipopt_solves for o in outcomes),
+        sets,
+        marginal,
+        sum(o.solves for o in outcomes),
+        sum(o.geometry for o in outcomes),
+    )

@@ -6,9 +6,14 @@ import pathlib
 
 import numpy as np
 import pytest
+from hypothesis import settings
 
 from relscene.relations.scene import Block, Scene
 from relscene.relations.tolerances import Tolerances
+
+# No test is timed (speed is measured in benchmarks): hypothesis's per-example deadline would fail on a loaded machine.
+settings.register_profile("relscene", deadline=None)
+settings.load_profile("relscene")
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 EXAMPLES = ROOT / "examples"

@@ -64,8 +64,10 @@ def _wedge():
     ["stack", "two-on-one", "bridge", "leaning-slab", "side-by-side", "chocked-on-ramp", "plank-on-three", "board-on-light-box", "wedge"],
 )
 @pytest.mark.parametrize("mu_share", [1.0, 0.6])
-def test_one_free_body_is_the_elastic_model(name, mu_share):
-    """With one block free and the rest held, the assembly's equations are solvers.elastic's, scaled by the weight."""
+def test_regression_one_free_body_is_the_elastic_model(name, mu_share):
+    """Regression test: with one block free and the rest held, the assembly's equations are solvers.elastic's,
+    scaled by the weight. The hand-derived checks beside it: the board's masses (test_board_on_a_light_box...)
+    and the crate's help on the ramp, sin(20 deg - atan 0.35) (test_the_help_a_crate_needs_on_a_ramp...)."""
     sc = _wedge() if name == "wedge" else load_scene(EXAMPLES / f"{name}.yaml")
     mu = sc.mu_max * mu_share
     contacts = contact_network(sc)
@@ -128,10 +130,21 @@ def test_a_removal_check_that_refuses_a_block_in_every_state():
 
     task = task_of(analyze(load_scene(BOARD), model="elastic", jobs=1))
     seen = []
-    plan = plan_unloading(task, accept=lambda present, block: seen.append((len(present), block)) or block != "Z")
+    plan = plan_unloading(task, accept=lambda present, block: seen.append((frozenset(present), block)) or block != "Z")
     assert plan.plan == ("X", "Y") and plan.refused == ("Z",)
     assert plan.status == "no-safe-sequence" and plan.validated and plan.blocked == ()
-    assert seen == [(4, "Z"), (4, "X"), (3, "Z"), (3, "Y"), (2, "Z")]  # preferred first; present counts the ground
+    # the hook is asked about present blocks only, never twice about one block in one state, and in every
+    # state the refused Z is asked again; the accepted answers, in order, are the plan
+    assert all(block in present for present, block in seen) and len(seen) == len(set(seen))
+    assert tuple(block for _, block in seen if block != "Z") == plan.plan
+    states = list(dict.fromkeys(present for present, _ in seen))
+    assert [len(s) for s in states] == [4, 3, 2]  # X, Y, Z and the ground; then without X; then without Y too
+    assert all((s, "Z") in seen for s in states)
+    # within a state, blocks are asked in the unchecked planner's order (Z, X, Y: Z first, as nothing needs it)
+    unchecked = plan_unloading(task).plan
+    for s in states:
+        asked = [b for p, b in seen if p == s]
+        assert asked == [b for b in unchecked if b in asked]
 
 
 def test_pile_check_with_a_goal_it_refuses(capsys):

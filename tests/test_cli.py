@@ -43,7 +43,12 @@ def test_analyze_json_document(capsys):
     assert sorted(map(tuple, ab["points"])) == [(-0.15, -0.2, 0.5), (-0.15, 0.2, 0.5), (0.15, -0.2, 0.5), (0.15, 0.2, 0.5)]
     assert ab["overlap"] == [0.0] * 4 and doc["compliance"] is None
     assert set(doc["timing"]) == {"contacts_s", "act_s", "supp_s"}
-    assert all(d["decided_by"] in ("certificate", "ipopt", "unknown") for d in doc["supp_detail"])
+    # the cone model decides each pair itself, exactly (solvers.supp): by geometry or its certificate, none marginal
+    assert {(d["decided_by"], d["model"], d["marginal"]) for d in doc["supp_detail"]} <= {
+        ("certificate", "cone", False),
+        ("geometry", "cone", False),
+    }
+    assert doc["marginal"] == []
 
 
 def test_friction_margin_option(capsys):
@@ -56,8 +61,12 @@ def test_friction_margin_option(capsys):
     assert "friction_margin" not in json.loads(out)  # documents without a margin are unchanged
     code, out, _ = run(capsys, "analyze", ramp, "--friction-margin", "0.3", "--jobs", "1")
     assert "SUPP (supporter -> supported, paper model, mu_max 0.5, decided with 0.35 (friction margin 0.3)): Z->X" in out
-    # extracting the chock: alone at the real friction, after the crate it holds with the margin
-    assert run(capsys, "plan", ramp, "--goal", "Z", "--json")[1].count('"X"') == 0
+    # extracting the chock: X lies in Z's only corridor (lifted straight up, Z's uphill face, 20 deg off vertical,
+    # runs into X), so X goes first at the real friction too; with the margin, X also needs Z (SUPP above)
+    assert json.loads(run(capsys, "plan", ramp, "--goal", "Z", "--json")[1])["steps"] == [
+        {"remove": ["X"], "via": "top"},
+        {"remove": ["Z"], "via": "top"},
+    ]
     code, out, _ = run(capsys, "plan", ramp, "--goal", "Z", "--json", "--friction-margin", "0.3")
     assert code == 0 and json.loads(out)["plan"] == ["X", "Z"]
     for bad in ("1", "-0.1", "lots"):
@@ -65,7 +74,9 @@ def test_friction_margin_option(capsys):
             main(["analyze", ramp, "--friction-margin", bad])
         out, err = capsys.readouterr()
         assert info.value.code == 2 and out == ""
-        assert err.splitlines()[-1].endswith(f"argument --friction-margin: expected a number in [0, 1), got '{bad}'")
+        assert err.splitlines() == [
+            f"relscene analyze: error: argument --friction-margin: expected a number in [0, 1), got '{bad}' (see relscene analyze --help)"
+        ]
 
 
 def _without_timing(text):
@@ -109,12 +120,25 @@ def test_generate_is_deterministic(tmp_path, capsys):
         assert run(capsys, "generate", "--kind", "wall", "--blocks", "25", "--seed", "4", "--jitter", "0.0004", "-o", str(p))[0] == 0
     assert a.read_bytes() == b.read_bytes()
     code, out, _ = run(capsys, "analyze", str(a))
-    assert code == 0 and "scene wall-25-4: 25 blocks" in out
+    assert code == 0 and "scene wall-25-4: 25 movable blocks, 0 static, ground" in out
 
 
 def test_bench_runs_small(capsys):
     code, out, _ = run(capsys, "bench", "contacts", "--sizes", "10", "--repeats", "1")
-    assert code == 0 and out.splitlines()[0].split() == ["blocks", "contacts", "act", "seconds"]
+    assert code == 0 and out.splitlines()[0].split() == ["blocks", "contacts", "act", "seconds", "cpu_s"]
+
+
+def test_bench_container_runs_small(capsys):
+    code, out, _ = run(capsys, "bench", "container", "--sizes", "40", "20")
+    lines = out.splitlines()
+    assert code == 0 and lines[0].split()[:6] == ["blocks", "contacts", "supp", "inconsistent", "programs", "geometry"]
+    assert [line.split()[0] for line in lines[1:3]] == ["20", "40"]  # increasing sizes
+    assert lines[-2].startswith("analyze_s(40) / analyze_s(20) = ")
+
+
+def test_bench_container_that_does_not_fit_exits_2(capsys):
+    code, out, err = run(capsys, "bench", "container", "--sizes", "5000")
+    assert code == 2 and out == "" and len(err.strip().splitlines()) == 1 and "do not fit" in err
 
 
 BAD_FILES = {

@@ -1,0 +1,225 @@
+"""Exact geometric decisions of a target's equilibrium, before any solver (paper III-C).
+
+Three rules decide most SUPP questions of a wall or container without an
+equilibrium program; each carries its certificate, and where none applies
+the solvers decide as before. All hold for the paper's program, its convex
+relaxation and the cone model (solvers.conic), whose force sets per point are:
+
+* Coulomb point (case (a) in the paper model and relaxation, every point in the
+  cone model): n fn + t, fn >= 0, |t| <= mu fn; one friction direction per
+  group in the paper's program.
+* case (b), the paper model and relaxation: a vertical push (0, 0, -w), w >= 0.
+* case (c), the paper model and relaxation: a normal push n fn, fn >= 0.
+
+Every force is a free variable bounded below by zero: a neighbour above may
+push, never has to.
+
+Rule 1, no upward push (SUPP). The largest upward component a unit of a
+group's force can have is n_z + mu sqrt(1 - n_z^2) for a Coulomb group, n_z
+for a normal ray and -1 for the vertical ray of case (b). If no group left
+after the removal has a positive one, the vertical equation sum f_z = weight
+has no solution: the row (0, 0, 1, 0, 0, 0) is a Farkas certificate
+(y . f <= 0 for every admissible force, y . b = 1 > 0). No equilibrium.
+
+Rule 2, centroid over the support (no SUPP). Let B be the groups left that are
+Coulomb groups whose plane normal points up within the friction angle
+(sqrt(1 - n_z^2) <= mu n_z). If the target's centroid projects vertically
+strictly inside the convex hull of B's contact points, there are weights
+l_i >= 0, sum l_i = 1, sum l_i p_i = c in the horizontal plane (barycentric
+coordinates of c in a triangle of hull vertices). The vertical forces l_i e_z
+at those points, and zero everywhere else, balance the weight (sum = e_z) and
+its moment (sum l_i (p_i - c) x e_z = 0); each lies in its Coulomb cone (its
+tangential part is l_i sin(theta) <= mu l_i cos(theta)) and the tangential
+parts of one group share one direction (the group has one normal), so they
+solve the paper's program, the relaxation and the cone model. The certificate
+is that solution: its residual is checked, to MARGINAL_TOL (solvers.tolerances): a
+stay by geometry is exact, never one only by the tolerance.
+
+Rule 3, a lever (no SUPP). Where the centroid is not over the bearing
+contacts left (a carton that straddled two, one of them removed), a push from
+above can hold it, since the programs let a block above push down at will
+(case (b)), and in the cone model a plane facing down within the friction
+angle. With vertical forces only, equilibrium is three equations: (1, 0, 0)
+in the cone of (1, b) over the bearing points b and (-1, -t) over the pressing
+points t, horizontal coordinates about the centroid. By Caratheodory three
+generators suffice, and the hull vertices of each set generate the same cone;
+every triple is solved and the first with weights in [0, MAX_PUSH] is a
+solution of all three programs (vertical forces in the cones, as in rule 2),
+its residual checked the same way.
+
+Rule 2 needs no friction from side neighbours and no push from above; rule 1
+needs only the signs of the forces. None assumes anything of the neighbours,
+which the programs hold fixed; where the rules do not decide, the programs do.
+"""
+
+from __future__ import annotations
+
+import functools
+import itertools
+import math
+
+import numpy as np
+
+from relscene.solvers.problem import GroupKind, TargetProblem
+from relscene.solvers.tolerances import MARGINAL_TOL
+
+HULL_MARGIN = 1e-7  # m: the centroid must lie this far inside every hull edge (a centroid on an edge is left to the solvers)
+
+
+def _cross2(o, a, b) -> float:
+    return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
+
+
+def _hull(pts: list) -> list[int]:
+    """Indices of the convex hull of points pts (list of (x, y)), counter-clockwise (Andrew's monotone chain)."""
+    order = sorted(range(len(pts)), key=lambda i: (pts[i][0], pts[i][1]))
+    chains = []
+    for seq in (order, order[::-1]):
+        chain: list[int] = []
+        for i in seq:
+            while len(chain) >= 2 and _cross2(pts[chain[-2]], pts[chain[-1]], pts[i]) <= 0:
+                chain.pop()
+            chain.append(i)
+        chains.append(chain[:-1])
+    return chains[0] + chains[1]
+
+
+def convex_hull(Q: np.ndarray) -> np.ndarray:
+    """Indices (h,) of the convex hull of points Q (m, 2), counter-clockwise (Andrew's monotone chain)."""
+    return np.array(_hull(Q.tolist()), dtype=int)
+
+
+def barycentric_weights(Q: np.ndarray, margin: float = HULL_MARGIN) -> np.ndarray | None:
+    """Weights l (m,) >= 0, sum 1, with l @ Q = 0, when the origin lies margin inside the hull of Q (m, 2); else None.
+
+    Plain floats: the point sets are a few dozen points, where numpy's per-call cost is most of the work.
+    """
+    pts = Q.tolist()
+    if len(pts) < 3:
+        return None
+    H = _hull(pts)
+    if len(H) < 3:
+        return None
+    for k, i in enumerate(H):  # the origin at least margin left of every hull edge
+        (x0, y0), (x1, y1) = pts[i], pts[H[(k + 1) % len(H)]]
+        ex, ey = x1 - x0, y1 - y0
+        length = math.hypot(ex, ey)
+        if length > 0 and (ex * -y0 - ey * -x0) / length < margin:
+            return None
+    # fan from hull vertex 0: the triangle (P0, Pi, Pi+1) that holds the origin, and its barycentric coordinates
+    ax, ay = pts[H[0]]
+    for k in range(1, len(H) - 1):
+        (bx, by), (cx, cy) = pts[H[k]], pts[H[k + 1]]
+        v0x, v0y, v1x, v1y = bx - ax, by - ay, cx - ax, cy - ay
+        den = v0x * v1y - v0y * v1x
+        if den <= 0:
+            continue
+        u = (-ax * v1y + ay * v1x) / den
+        v = (v0x * -ay - v0y * -ax) / den
+        if u >= 0 and v >= 0 and u + v <= 1:
+            lam = np.zeros(len(pts))
+            lam[H[0]] += 1.0 - u - v
+            lam[H[k]] += u
+            lam[H[k + 1]] += v
+            return lam
+    return None
+
+
+class GeometryTarget:
+    """The three rules for one target, in a model: "relaxation" (the paper's program and its relaxation) or "cone"."""
+
+    def __init__(self, problem: TargetProblem, mu_max: float, model: str):
+        self.problem = problem
+        groups = problem.groups
+        coulomb = np.array([model == "cone" or g.kind == GroupKind.X_ACTS for g in groups], dtype=bool)
+        nz = np.array([g.n[2] for g in groups], dtype=float)
+        horizontal = np.sqrt(np.maximum(0.0, 1.0 - nz * nz))
+        no_act = np.array([g.kind == GroupKind.NO_ACT for g in groups], dtype=bool)
+        up = np.where(coulomb, nz + mu_max * horizontal > 0, no_act & (nz > 0))
+        bearing = coulomb & (nz > 0) & (horizontal <= mu_max * nz)
+        self.up = frozenset(g.other for g, u in zip(groups, up, strict=True) if u)
+        self.bearing = tuple((i, g.other) for i, (g, b) in enumerate(zip(groups, bearing, strict=True)) if b)
+        # groups that may push straight down: case (b) in the paper's model; in the cone model a plane facing down
+        # within the friction angle
+        if model == "cone":
+            pressing = (nz < 0) & (horizontal <= mu_max * -nz)
+        else:
+            pressing = np.array([g.kind == GroupKind.Y_ACTS for g in groups], dtype=bool)
+        self.pressing = tuple((i, g.other) for i, (g, q) in enumerate(zip(groups, pressing, strict=True)) if q)
+        self._memo: dict = {}
+        self._lever_memo: dict = {}
+
+    def decide(self, removed: frozenset[str]) -> tuple[bool | None, str]:
+        """(False, why) by rule 1, (True, why) by rule 2 or 3, or (None, "") when none applies."""
+        if self.up <= removed:
+            return False, "geometry: no contact left can push the target up"
+        key = tuple(i for i, other in self.bearing if other not in removed)
+        if key not in self._memo:
+            self._memo[key] = self._stands_on(key)
+        if self._memo[key]:
+            return True, "geometry: centroid over the support polygon below; vertical forces there solve the program"
+        if key and self.pressing:
+            down = tuple(i for i, other in self.pressing if other not in removed)
+            if down and (key, down) not in self._lever_memo:
+                self._lever_memo[key, down] = self._lever(key, down)
+            if down and self._lever_memo[key, down]:
+                return True, "geometry: vertical forces below and pushes from above balance the target (a lever)"
+        return None, ""
+
+    def _stands_on(self, groups: tuple[int, ...]) -> bool:
+        """Rule 2 on these groups, with its certificate: the residual of the vertical forces it finds."""
+        if not groups:
+            return False
+        r = np.concatenate([self.problem.groups[i].r for i in groups])
+        lam = barycentric_weights(r[:, :2])
+        if lam is None:
+            return False
+        # forces lam_i e_z at r_i, zero elsewhere: force sum - weight, and sum r_i x lam_i e_z = (r_y, -r_x, 0) lam_i
+        wrench = np.array([0.0, 0.0, lam.sum() - 1.0, lam @ r[:, 1], -(lam @ r[:, 0]), 0.0])
+        wrench[3:] /= self.problem.scale
+        return float(np.abs(wrench).max()) <= MARGINAL_TOL  # an exact solution: not a stay by the tolerance
+
+    def _lever(self, up: tuple[int, ...], down: tuple[int, ...]) -> bool:
+        """Rule 3 with its certificate: vertical forces up at bearing points and down at pressing ones that balance the target.
+
+        With vertical forces only, equilibrium is three equations (F_z, tau_x, tau_y):
+        the vector (1, 0, 0) in the cone of (1, b) over bearing points b and
+        (-1, -t) over pressing points t (horizontal coordinates about the
+        centroid). By Caratheodory three generators suffice, and hull vertices
+        generate the same cone: every triple is solved, and the first with
+        non-negative weights (and none above MAX_PUSH target weights) is the
+        solution, its residual checked like every solver's.
+        """
+        G = self.problem.groups
+        B = np.concatenate([G[i].r[:, :2] for i in up])
+        T = np.concatenate([G[i].r[:, :2] for i in down])
+        B = B[_hull(B.tolist())] if len(B) >= 3 else B
+        T = T[_hull(T.tolist())] if len(T) >= 3 else T
+        gens = np.vstack([np.column_stack([np.ones(len(B)), B]), np.column_stack([-np.ones(len(T)), -T])])  # (k, 3)
+        k = len(gens)
+        if k < 3:
+            return False
+        triples = _triples(k)
+        M = np.transpose(gens[triples], (0, 2, 1))  # (t, 3, 3), generators as columns
+        det = np.linalg.det(M)
+        ok = np.abs(det) > 1e-12
+        if not np.any(ok):
+            return False
+        x = np.linalg.solve(M[ok], np.broadcast_to(np.array([1.0, 0.0, 0.0]), (int(ok.sum()), 3))[..., None])[..., 0]
+        good = np.flatnonzero(np.all(x >= 0, axis=1) & np.all(x <= MAX_PUSH, axis=1))
+        if not len(good):
+            return False
+        w, cols = x[good[0]], triples[ok][good[0]]
+        F = gens[cols].T @ w  # (F_z, sum of moment arms): must be (1, 0, 0)
+        wrench = np.array([F[0] - 1.0, F[2], -F[1]])  # tau_x = sum f r_y, tau_y = -sum f r_x (vertical forces)
+        wrench[1:] /= self.problem.scale
+        return float(np.abs(wrench).max()) <= MARGINAL_TOL  # an exact solution: not a stay by the tolerance
+
+
+MAX_PUSH = 1000.0  # target weights: a lever that needs larger pushes is left to the solvers (ill-conditioned)
+
+
+@functools.lru_cache(maxsize=64)
+def _triples(k: int) -> np.ndarray:
+    """All index triples i < j < l of range(k), (C(k, 3), 3)."""
+    return np.array(list(itertools.combinations(range(k), 3)), dtype=int).reshape(-1, 3)

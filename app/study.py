@@ -3,12 +3,13 @@
 from __future__ import annotations
 
 import os
+from concurrent.futures import ProcessPoolExecutor
 
 from relscene.files import write_atomic
 from relscene.physics.pile import pile_scene
 from relscene.physics.validate import Thresholds
 from relscene.relations.errors import ClusterError
-from relscene.relations.loader import dump_scene, parse_yaml, read_text, scene_from_data
+from relscene.relations.loader import dump_scene, load_scene, parse_yaml, read_text, scene_from_data
 from relscene.runners import progress_bar, runner
 from relscene.validation import validate_scene
 

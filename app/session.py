@@ -57,6 +57,8 @@ class UpdateStats:
 def _load(scene) -> Scene:
     if isinstance(scene, Scene):
         return scene
+    if not isinstance(scene, (str, bytes)) and not hasattr(scene, "__fspath__"):
+        raise TypeError(f"a scene is a scene file's path or a relscene.relations.scene.Scene, got {type(scene).__name__}")
     from relscene.relations.loader import load_scene
 
     return load_scene(scene)
@@ -122,17 +124,31 @@ class Session:
         self,
         scene,
         *,
-        model: str = "paper",
+        profile: str | None = None,
+        model: str | None = None,
         mu_max: float | None = None,
         jobs: int | None = None,
-        support_sets: int = 1,
-        friction_margin: float = 0.0,
+        support_sets: int | None = None,
+        friction_margin: float | None = None,
         goal=(),
         planner: str | None = None,
         encoding: str = "grounded",
-        pile_check: bool = False,
-        physics_check: bool = False,
+        pile_check: bool | None = None,
+        physics_check: bool | None = None,
     ):
+        from relscene.profiles import resolve
+
+        self.profile = profile or "paper"
+        self.settings = resolve(
+            profile,
+            model=model,
+            support_sets=support_sets,
+            friction_margin=friction_margin,
+            pile_check=pile_check,
+            physics_check=physics_check,
+        )
+        model, support_sets, friction_margin = self.settings.model, self.settings.support_sets, self.settings.friction_margin
+        pile_check, physics_check = self.settings.pile_check, self.settings.physics_check
         if model not in MODELS:
             raise ValueError(f"model: expected one of {', '.join(MODELS)}, got {model!r}")
         if not friction_margin_ok(friction_margin):
@@ -205,6 +221,8 @@ class Session:
             dict(self._timing),
             self.support_sets,
             self.friction_margin,
+            self.profile,
+            self.settings,
         )
 
     def update(self, scene) -> UpdateStats:

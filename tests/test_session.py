@@ -140,3 +140,13 @@ def test_a_changed_friction_analyses_again_and_a_bad_scene_keeps_the_last():
     assert session.scene is kept
     with pytest.raises(ValueError, match="model"):
         Session(scene, model="nope")
+
+
+def test_a_session_takes_a_profile_and_refuses_what_is_not_a_scene():
+    """The perceived profile's settings reach the plan document; a dict is neither a path nor a Scene."""
+    from relscene import Session
+
+    doc = Session(str(EXAMPLES / "chocked-on-ramp.yaml"), profile="perceived", jobs=1).plan()
+    assert doc["profile"] == "perceived" and doc["settings"]["friction_margin"] == 0.3 and doc["settings"]["pile_check"]
+    with pytest.raises(TypeError, match="a scene is a scene file's path"):
+        Session({"blocks": []})

@@ -22,9 +22,9 @@ class Settings:
     def as_dict(self) -> dict:
         return asdict(self)
 
-    def describe(self) -> str:
+    def describe(self, noun: str = "model") -> str:
         """'elastic model, support sets of up to 3, friction margin 0.3, pile check'"""
-        parts = [f"{self.model} model"]
+        parts = [f"{self.model} {noun}"]
         if self.support_sets > 1:
             parts.append(f"support sets of up to {self.support_sets}")
         if self.friction_margin:

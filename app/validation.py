@@ -56,18 +56,10 @@ class PlanVariant:
 
     def describe(self) -> str:
         """'elastic relations, support sets of up to 3, friction margin 0.3'"""
-        parts = [f"{self.model} relations"]
-        if self.support_sets > 1:
-            parts.append(f"support sets of up to {self.support_sets}")
-        if self.friction_margin:
-            parts.append(f"friction margin {self.friction_margin:g}")
-        if self.pile_check:
-            parts.append("pile check")
-        if self.physics_check:
-            parts.append("physics check")
-        if self.together > 1:
-            parts.append(f"group steps of up to {self.together}")
-        return ", ".join(parts)
+        from relscene.profiles import Settings
+
+        text = Settings(self.model, self.support_sets, self.friction_margin, self.pile_check, self.physics_check).describe("relations")
+        return text + (f", group steps of up to {self.together}" if self.together > 1 else "")
 
 
 def same_blocks(scene: Scene, truth: Scene) -> None:

@@ -159,6 +159,32 @@ class ConicProgram:
             return ConicResult(Status.FEASIBLE, tolerant.solver_status, tolerant.forces, residual=tolerant.residual, marginal=True)
         return tolerant
 
+    def _cone_rows(self, row, rows_i, cols_i, vals, cones, ray_cols, soc_cols, nvar, n_soc) -> int:
+        """Append the rows and cones of the contact forces from row on; returns the next row.
+
+        Rays (vertical or normal forces) >= 0, and one second-order cone (head, t1, t2)
+        per Coulomb point: the friction cone (mu_max fn, t1, t2), and with
+        min_friction the epigraph (tau, t1, t2) of the columns after nvar.
+        """
+        import clarabel
+
+        if len(ray_cols):
+            rows_i.append(row + np.arange(len(ray_cols)))
+            cols_i.append(ray_cols)
+            vals.append(-np.ones(len(ray_cols)))
+            row += len(ray_cols)
+            cones.append(clarabel.NonnegativeConeT(len(ray_cols)))
+        heads = [(soc_cols, self.mu_max)] + ([(nvar + np.arange(len(soc_cols)), 1.0)] if n_soc else [])
+        for head_cols, head_scale in heads:
+            q = len(soc_cols)
+            base = row + 3 * np.arange(q)
+            rows_i += [base, base + 1, base + 2]
+            cols_i += [head_cols, soc_cols + 1, soc_cols + 2]
+            vals += [np.full(q, -head_scale), -np.ones(q), -np.ones(q)]
+            row += 3 * q
+            cones += [clarabel.SecondOrderConeT(3)] * q
+        return row
+
     def solve(self, removed: frozenset[str] = frozenset()) -> ConicResult:
         """Whether the target can be in equilibrium with ``removed`` neighbours gone (equations met exactly)."""
         import clarabel
@@ -188,10 +214,7 @@ class ConicProgram:
                 Status.INFEASIBLE, f"equilibrium equations inconsistent for forces up to {limit:.0e} weights", {}, margin=margin
             )
 
-        starts = np.cumsum([0] + [p[2] * p[3].shape[1] for p in parts])
-        ray_cols = np.concatenate([np.arange(s0, s0 + p[2]) for s0, p in zip(starts[:-1], parts, strict=True) if not p[1]] or [[]])
-        soc_cols = np.concatenate([np.arange(s0, s0 + 3 * p[2], 3) for s0, p in zip(starts[:-1], parts, strict=True) if p[1]] or [[]])
-        ray_cols, soc_cols = ray_cols.astype(int), soc_cols.astype(int)
+        starts, ray_cols, soc_cols = _columns(parts)
         n_soc = len(soc_cols) if self.min_friction else 0
         ntot = nvar + n_soc
 
@@ -201,25 +224,8 @@ class ConicProgram:
         rows_i.append(r_eq.ravel())
         cols_i.append(c_eq.ravel())
         vals.append(dense.ravel())
-        row = rank
         cones = [clarabel.ZeroConeT(rank)]
-        if len(ray_cols):
-            rows_i.append(row + np.arange(len(ray_cols)))
-            cols_i.append(ray_cols)
-            vals.append(-np.ones(len(ray_cols)))
-            row += len(ray_cols)
-            cones.append(clarabel.NonnegativeConeT(len(ray_cols)))
-        # one second-order cone (head, t1, t2) per Coulomb point: the friction cone
-        # (mu_max fn, t1, t2), and with min_friction the epigraph (tau, t1, t2)
-        heads = [(soc_cols, self.mu_max)] + ([(nvar + np.arange(len(soc_cols)), 1.0)] if n_soc else [])
-        for head_cols, head_scale in heads:
-            q = len(soc_cols)
-            base = row + 3 * np.arange(q)
-            rows_i += [base, base + 1, base + 2]
-            cols_i += [head_cols, soc_cols + 1, soc_cols + 2]
-            vals += [np.full(q, -head_scale), -np.ones(q), -np.ones(q)]
-            row += 3 * q
-            cones += [clarabel.SecondOrderConeT(3)] * q
+        row = self._cone_rows(rank, rows_i, cols_i, vals, cones, ray_cols, soc_cols, nvar, n_soc)
         A = _csc(np.concatenate(vals), np.concatenate(rows_i), np.concatenate(cols_i), (row, ntot))
         b = np.zeros(row)
         b[:rank] = coeff
@@ -267,11 +273,7 @@ class ConicProgram:
         A_eq = np.hstack([p[4] for p in parts])
         b_eq = np.concatenate([-GRAVITY_W, np.zeros(3)])
         nvar = A_eq.shape[1]
-        starts = np.cumsum([0] + [p[2] * p[3].shape[1] for p in parts])
-        ray_cols = [np.arange(s0, s0 + p[2]) for s0, p in zip(starts[:-1], parts, strict=True) if not p[1]]
-        soc_cols = [np.arange(s0, s0 + 3 * p[2], 3) for s0, p in zip(starts[:-1], parts, strict=True) if p[1]]
-        ray_cols = np.concatenate(ray_cols).astype(int) if ray_cols else np.zeros(0, int)
-        soc_cols = np.concatenate(soc_cols).astype(int) if soc_cols else np.zeros(0, int)
+        starts, ray_cols, soc_cols = _columns(parts)
         n_soc = len(soc_cols) if self.min_friction else 0
         t_col = nvar + n_soc
         ntot = t_col + 1
@@ -280,24 +282,9 @@ class ConicProgram:
         rows_i = [r_box.ravel(), 6 + r_box.ravel(), np.arange(12)]
         cols_i = [c_box.ravel(), c_box.ravel(), np.full(12, t_col)]
         vals = [A_eq.ravel(), -A_eq.ravel(), -np.ones(12)]
-        row = 12
         cones = [clarabel.NonnegativeConeT(12)]
-        if len(ray_cols):
-            rows_i.append(row + np.arange(len(ray_cols)))
-            cols_i.append(ray_cols)
-            vals.append(-np.ones(len(ray_cols)))
-            row += len(ray_cols)
-            cones.append(clarabel.NonnegativeConeT(len(ray_cols)))
-        heads = [(soc_cols, self.mu_max)] + ([(nvar + np.arange(len(soc_cols)), 1.0)] if n_soc else [])
-        for head_cols, head_scale in heads:
-            q = len(soc_cols)
-            base = row + 3 * np.arange(q)
-            rows_i += [base, base + 1, base + 2]
-            cols_i += [head_cols, soc_cols + 1, soc_cols + 2]
-            vals += [np.full(q, -head_scale), -np.ones(q), -np.ones(q)]
-            row += 3 * q
-            cones += [clarabel.SecondOrderConeT(3)] * q
-        A = sparse.csc_matrix((np.concatenate(vals), (np.concatenate(rows_i), np.concatenate(cols_i))), shape=(row, ntot))
+        row = self._cone_rows(12, rows_i, cols_i, vals, cones, ray_cols, soc_cols, nvar, n_soc)
+        A = _csc(np.concatenate(vals), np.concatenate(rows_i), np.concatenate(cols_i), (row, ntot))
         b = np.zeros(row)
         b[:12] = np.concatenate([b_eq, -b_eq])
         P = sparse.diags(np.concatenate([np.full(nvar, 1e-6), np.zeros(n_soc + 1)]), format="csc")
@@ -313,6 +300,16 @@ class ConicProgram:
         marginal = r > MARGINAL_TOL
         text = f"balanced only by the tolerance (residual {r:.1e} <= {RESIDUAL_TOL:g})" if marginal else f"tolerant form: residual {r:.1e}"
         return ConicResult(Status.FEASIBLE, text, self._forces(parts, starts, x[:nvar]), residual=r, marginal=marginal)
+
+
+def _columns(parts):
+    """(start column of each part, ray columns, Coulomb-point columns) of the force vector of these parts."""
+    starts = np.cumsum([0] + [p[2] * p[3].shape[1] for p in parts])
+    rays = [np.arange(s0, s0 + p[2]) for s0, p in zip(starts[:-1], parts, strict=True) if not p[1]]
+    socs = [np.arange(s0, s0 + 3 * p[2], 3) for s0, p in zip(starts[:-1], parts, strict=True) if p[1]]
+    ray_cols = np.concatenate(rays).astype(int) if rays else np.zeros(0, int)
+    soc_cols = np.concatenate(socs).astype(int) if socs else np.zeros(0, int)
+    return starts, ray_cols, soc_cols
 
 
 def _csc(vals: np.ndarray, rows: np.ndarray, cols: np.ndarray, shape) -> sparse.csc_matrix:

@@ -56,11 +56,6 @@ def preload_mode(scene: Scene, preload: str = "auto") -> str:
     return "overlap" if scene.compliance else "none"
 
 
-def friction_margin_ok(margin: float) -> bool:
-    """A friction margin is a share of mu_max held in reserve: 0 <= margin < 1."""
-    return 0.0 <= margin < 1.0
-
-
 def analyze(
     scene: Scene,
     *,
@@ -103,8 +98,6 @@ def analyze(
         physics_check=physics_check,
     )
     model, support_sets, friction_margin = settings.model, settings.support_sets, settings.friction_margin
-    if not friction_margin_ok(friction_margin):
-        raise ValueError(f"friction_margin must be in [0, 1), got {friction_margin!r}")
     mu = scene.mu_max if mu_max is None else float(mu_max)
     timing = {}
     t0 = time.perf_counter()

@@ -22,8 +22,8 @@ import os
 import sys
 from dataclasses import dataclass, field
 
-from relscene.analysis import friction_margin_ok
 from relscene.files import make_folder, write_atomic
+from relscene.profiles import friction_margin_ok
 from relscene.relations.errors import PlannerError, RelsceneError, SceneError
 from relscene.relations.loader import Checker, parse_yaml, read_text, scene_from_data
 from relscene.runners import SCHEDULER_EXPECTED, Lost, progress_bar, runner, scheduler_ok

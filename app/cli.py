@@ -8,8 +8,8 @@ import os
 import sys
 
 from relscene import __version__
-from relscene.analysis import friction_margin_ok
 from relscene.files import check_output_file, check_output_folder, make_folder, write_atomic
+from relscene.profiles import friction_margin_ok
 from relscene.relations.errors import PlannerError, RelsceneError
 from relscene.relations.graph import graph_to_dot, graph_to_graphml
 from relscene.relations.loader import dump_scene, load_scene

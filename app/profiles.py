@@ -66,12 +66,29 @@ DEFAULT_PROFILE = "paper"
 SETTING_NAMES = tuple(f.name for f in fields(Settings))
 
 
+def friction_margin_ok(margin: float) -> bool:
+    """A friction margin is a share of mu_max held in reserve: 0 <= margin < 1."""
+    return 0.0 <= margin < 1.0
+
+
 def resolve(profile: str | None = None, **given) -> Settings:
-    """The settings of a profile (default 'paper'), with every given setting that is not None put over it."""
+    """The settings of a profile (default 'paper'), with every given setting that is not None put over it.
+
+    The one place settings are made, so the one place they are checked (ValueError naming the setting).
+    """
+    from relscene.solvers.supp import MODELS
+
     name = DEFAULT_PROFILE if profile is None else profile
     if name not in PROFILES:
         raise ValueError(f"unknown profile {name!r} (profiles: {', '.join(PROFILES)})")
     unknown = sorted(set(given) - set(SETTING_NAMES))
     if unknown:
         raise TypeError(f"unknown settings {unknown}")
-    return replace(PROFILES[name].settings, **{k: v for k, v in given.items() if v is not None})
+    settings = replace(PROFILES[name].settings, **{k: v for k, v in given.items() if v is not None})
+    if settings.model not in MODELS:
+        raise ValueError(f"model: expected one of {', '.join(MODELS)}, got {settings.model!r}")
+    if not friction_margin_ok(settings.friction_margin):
+        raise ValueError(f"friction_margin must be in [0, 1), got {settings.friction_margin!r}")
+    if int(settings.support_sets) < 1:
+        raise ValueError(f"support_sets must be >= 1, got {settings.support_sets!r}")
+    return settings

@@ -31,14 +31,14 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from relscene.analysis import Analysis, friction_margin_ok, merge_supp
+from relscene.analysis import Analysis, merge_supp
 from relscene.relations.act import act_relations
 from relscene.relations.contacts import Box, Contact, Interpenetration, contacts_between
 from relscene.relations.cpsn import contact_network
 from relscene.relations.errors import SceneError
 from relscene.relations.scene import Block, Scene, id_key
 from relscene.solvers.problem import target_problems
-from relscene.solvers.supp import MODELS, SuppResult, decide_supp
+from relscene.solvers.supp import SuppResult, decide_supp
 
 
 @dataclass(frozen=True)
@@ -148,13 +148,7 @@ class Session:
             physics_check=physics_check,
         )
         model, support_sets, friction_margin = self.settings.model, self.settings.support_sets, self.settings.friction_margin
-        pile_check, physics_check = self.settings.pile_check, self.settings.physics_check
-        if model not in MODELS:
-            raise ValueError(f"model: expected one of {', '.join(MODELS)}, got {model!r}")
-        if not friction_margin_ok(friction_margin):
-            raise ValueError(f"friction_margin must be in [0, 1), got {friction_margin!r}")
-        if int(support_sets) < 1:
-            raise ValueError(f"support_sets must be >= 1, got {support_sets!r}")
+        pile_check, physics_check = self.settings.pile_check, self.settings.physics_check  # checked by resolve
         self.model, self.mu_max, self.jobs = model, mu_max, jobs
         self.support_sets, self.friction_margin = int(support_sets), float(friction_margin)
         self.goal, self.planner, self.encoding = tuple(goal), planner, encoding

@@ -93,3 +93,23 @@ def test_batch_files_take_a_profile(tmp_path, capsys):
     assert main(["batch", str(batch), "-o", str(tmp_path / "bad")]) == 2
     err = capsys.readouterr().err.splitlines()
     assert err[-1] == f"relscene: {batch}: profile: expected one of {', '.join(PROFILES)}, got 'safest'"
+
+
+@pytest.mark.parametrize(
+    ("given", "message"),
+    [
+        ({"friction_margin": 1.0}, r"friction_margin must be in \[0, 1\), got 1.0"),
+        ({"support_sets": 0}, "support_sets must be >= 1, got 0"),
+        ({"model": "rigid"}, "model: expected one of paper, cone, elastic, got 'rigid'"),
+    ],
+)
+def test_settings_are_checked_where_they_are_made(given, message):
+    """resolve is the one place settings are made; analyze and Session get its check."""
+    from relscene import Session
+
+    with pytest.raises(ValueError, match=message):
+        resolve("perceived", **given)
+    with pytest.raises(ValueError, match=message):
+        analyze(load_scene(RAMP), jobs=1, **given)
+    with pytest.raises(ValueError, match=message):
+        Session(RAMP, jobs=1, **given)

@@ -251,16 +251,7 @@ def build_grounded(task: UnloadingTask, names: dict[str, str] | None = None) -> 
     Returns the problem and the map action name -> block id.
     """
     names = names or pddl_names(task.blocks)
-    block = UserType("block")
-    present = Fluent("present", BoolType(), b=block)
-    removed = Fluent("removed", BoolType(), b=block)
-    problem = Problem(task.name)
-    problem.add_fluent(present, default_initial_value=False)
-    problem.add_fluent(removed, default_initial_value=False)
-    objects = {b: Object(names[b], block) for b in sorted(task.blocks, key=id_key)}
-    problem.add_objects(objects.values())
-    for o in objects.values():
-        problem.set_initial_value(present(o), True)
+    problem, present, removed, objects = _grounded_base(task, names)
     actions = {}
     for b in task.movable:
         action = InstantaneousAction(f"remove_{names[b]}")
@@ -277,6 +268,21 @@ def build_grounded(task: UnloadingTask, names: dict[str, str] | None = None) -> 
         actions[action.name] = b
     problem.add_goal(And(*(removed(objects[g]) for g in task.goal_blocks)))
     return problem, actions
+
+
+def _grounded_base(task: UnloadingTask, names: dict[str, str]):
+    """(problem, present, removed, objects) of a grounded encoding: every block an object, present at the start."""
+    block = UserType("block")
+    present = Fluent("present", BoolType(), b=block)
+    removed = Fluent("removed", BoolType(), b=block)
+    problem = Problem(task.name)
+    problem.add_fluent(present, default_initial_value=False)
+    problem.add_fluent(removed, default_initial_value=False)
+    objects = {b: Object(names[b], block) for b in sorted(task.blocks, key=id_key)}
+    problem.add_objects(objects.values())
+    for o in objects.values():
+        problem.set_initial_value(present(o), True)
+    return problem, present, removed, objects
 
 
 def group_cost(task: UnloadingTask) -> int:
@@ -297,16 +303,7 @@ def build_grounded_cell(task: UnloadingTask, names: dict[str, str] | None = None
     Returns the problem and the map action name -> (blocks, corridor).
     """
     names = names or pddl_names(task.blocks)
-    block = UserType("block")
-    present = Fluent("present", BoolType(), b=block)
-    removed = Fluent("removed", BoolType(), b=block)
-    problem = Problem(task.name)
-    problem.add_fluent(present, default_initial_value=False)
-    problem.add_fluent(removed, default_initial_value=False)
-    objects = {b: Object(names[b], block) for b in sorted(task.blocks, key=id_key)}
-    problem.add_objects(objects.values())
-    for o in objects.values():
-        problem.set_initial_value(present(o), True)
+    problem, present, removed, objects = _grounded_base(task, names)
     static = set(task.static)
     corridors = task.corridors or ("any",)
     actions: dict[str, tuple] = {}

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field, replace
+from functools import cached_property
 
 from relscene.profiles import Settings, resolve
 from relscene.relations.act import act_relations
@@ -36,6 +37,13 @@ class Analysis:
     def mu_supp(self) -> float:
         """The friction factor the equilibrium programs were given: (1 - friction_margin) * mu_max."""
         return self.mu_max * (1.0 - self.friction_margin)
+
+    @cached_property
+    def obstructs(self) -> dict[str, tuple[tuple[str, str], ...]]:
+        """Corridor -> OBSTRUCTS(Y, X) pairs of the scene (relations.corridors), computed once per analysis."""
+        from relscene.relations.corridors import all_obstructs
+
+        return all_obstructs(self.scene)
 
 
 PRELOADS = ("auto", "overlap", "equilibrium", "none")

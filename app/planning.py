@@ -45,7 +45,7 @@ def task_of(a: Analysis, goal=(), together: int = 1, reach: bool = True) -> Unlo
     together: blocks a group step may take at once (1: one at a time);
     reach: False leaves corridors out (the paper's task: every block reachable).
     """
-    from relscene.relations.corridors import all_obstructs, corridors_of
+    from relscene.relations.corridors import corridors_of
 
     ids = [b.id for b in a.scene.all_blocks()]
     static = a.scene.static_ids
@@ -57,7 +57,7 @@ def task_of(a: Analysis, goal=(), together: int = 1, reach: bool = True) -> Unlo
     # a marginal stay (solvers.tolerances: the target stays only by the tolerance) counts as a support: the doubt is against removal
     supp = tuple(sorted(set(a.supp.supp) | set(a.supp.marginal), key=lambda p: (id_key(p[0]), id_key(p[1])))) if a.supp else ()
     sets = a.supp.sets if a.supp else ()
-    obstructs = tuple((c, y, x) for c, pairs in all_obstructs(a.scene).items() for y, x in pairs) if reach else ()
+    obstructs = tuple((c, y, x) for c, pairs in a.obstructs.items() for y, x in pairs) if reach else ()
     return UnloadingTask(
         a.scene.name,
         tuple(ids),

@@ -60,10 +60,10 @@ def document(a: Analysis, *, timing: bool = True) -> dict:
         if a.supp
         else [],
     }
-    from relscene.relations.corridors import all_obstructs, corridors_of
+    from relscene.relations.corridors import corridors_of
 
     doc["access"] = list(corridors_of(a.scene))
-    doc["obstructs"] = {c: _pairs(p) for c, p in all_obstructs(a.scene).items()}
+    doc["obstructs"] = {c: _pairs(p) for c, p in a.obstructs.items()}
     if a.friction_margin:
         doc["friction_margin"] = stable_number(a.friction_margin)
         doc["mu_supp"] = stable_number(a.mu_supp)

@@ -332,3 +332,17 @@ def test_the_direct_planner_path_takes_the_corridors_as_unified_planning_does():
     assert direct.planner_called and set(direct.plan) == set(through_up.plan) == set(t.movable)
     problem, _, actions_of = _encode_cell(t, pddl_names(t.blocks), "grounded")
     assert validate(problem, actions_of(direct.steps))
+
+
+def test_the_corridors_of_an_analysis_are_computed_once(monkeypatch, tmp_path):
+    """export writes relations.json (obstructs) and problem.pddl (blocks-door/top facts) from one computation."""
+    import relscene.relations.corridors as corridors
+
+    calls = []
+    real = corridors.all_obstructs
+    monkeypatch.setattr(corridors, "all_obstructs", lambda scene: calls.append(scene.name) or real(scene))
+    wall = tmp_path / "wall.yaml"
+    assert main(["generate", "--kind", "wall", "--blocks", "12", "--seed", "1", "-o", str(wall)]) == 0
+    assert main(["export", str(wall), "-o", str(tmp_path / "out"), "--jobs", "1"]) == 0
+    assert calls == ["wall-12-1"]
+    assert "(blocks-top b-5 b-0)" in (tmp_path / "out" / "problem.pddl").read_text()  # carton 5 stands on 0

@@ -346,7 +346,9 @@ def _encode(task: UnloadingTask, names: dict[str, str], encoding: str):
     return problem, block_of, actions_of
 
 
-def plan_unloading(task: UnloadingTask, planner: str | None = None, encoding: str = "grounded", accept=None, reuse=None) -> UnloadingPlan:
+def plan_unloading(
+    task: UnloadingTask, planner: str | None = None, encoding: str = "grounded", accept=None, reuse=None, search: int | None = None
+) -> UnloadingPlan:
     """The safe unloading plan of a task (goal: task.goal, or every movable block).
 
     encoding: "grounded" (default) gives the planner relscene's grounding of the
@@ -368,11 +370,15 @@ def plan_unloading(task: UnloadingTask, planner: str | None = None, encoding: st
     pairwise SUPP every valid plan removes exactly the blocks no support cycle
     holds, so where reuse, less the blocks gone, is that set, it is the
     planner's answer and the planner is not run again.
+
+    search: with a check and corridors or group steps, the order looks back
+    (pddl.search) with at most this many checks per planned removal (None:
+    SEARCH_CHECKS, 0: the greedy order of pddl.cell).
     """
     if encoding not in ENCODINGS:
         raise ValueError(f"unknown encoding {encoding!r}")
     if task.reach or task.groups:
-        return _plan_cell(task, planner, encoding, accept, reuse)
+        return _plan_cell(task, planner, encoding, accept, reuse, SEARCH_CHECKS if search is None else search)
     explicit = bool(task.goal)
     planner = planner or (DEFAULT_OPTIMAL_PLANNER if explicit else DEFAULT_PLANNER)
     times = {}
@@ -488,7 +494,10 @@ def _encode_cell(task: UnloadingTask, names: dict[str, str], encoding: str):
     return problem, steps_of, actions_of
 
 
-def _plan_cell(task: UnloadingTask, planner, encoding: str, accept, reuse=None) -> UnloadingPlan:
+SEARCH_CHECKS = 20  # checks per planned removal the order's search may make (pddl.search; docs/reachability.md)
+
+
+def _plan_cell(task: UnloadingTask, planner, encoding: str, accept, reuse=None, search: int = 0) -> UnloadingPlan:
     """plan_unloading with corridors or group steps (pddl.cell): steps through a free corridor, groups where allowed.
 
     What can go at all is what cell_order takes without a check (all any order
@@ -533,6 +542,12 @@ def _plan_cell(task: UnloadingTask, planner, encoding: str, accept, reuse=None) 
             chosen = flat(steps_of(outcome.actions))
         t1 = time.perf_counter()
         steps, refused = cell_order(task, chosen, accept)
+        if accept is not None and search and len(flat(steps)) < len(chosen):  # the greedy order stopped: look back (pddl.search)
+            from relscene.pddl.search import search_order
+
+            found, _ = search_order(task, chosen, accept, search * len(chosen))
+            if len(flat(found[0])) > len(flat(steps)):
+                steps, refused = found
         if accept is not None:
             times["check_s"] = time.perf_counter() - t1
         taken = flat(steps)

@@ -36,20 +36,25 @@ from relscene.physics.sim import World
 from relscene.physics.validate import Thresholds
 from relscene.relations.scene import Scene, id_key
 
+DRIFT_FROM = ("start", "step")  # what a block's pose at the end of a trial is compared with (module docstring)
 _CHUNKS = 10  # steps of a second are taken 50 at a time: the same steps as one call, so still bit for bit the replay's
 
 
 class PhysicsCheck:
     """accept(present, block): can block go from the simulated pile of present without moving another block?"""
 
-    def __init__(self, scene: Scene, th: Thresholds = Thresholds()):
+    def __init__(self, scene: Scene, th: Thresholds = Thresholds(), drift_from: str = "start"):
+        if drift_from not in DRIFT_FROM:
+            raise ValueError(f"drift_from must be one of {', '.join(DRIFT_FROM)}, not {drift_from!r}")
         self.th = th
+        self.drift_from = drift_from
         self.world = World(specs_of(scene), scene.ground_z, scene.mu_max)
         self.movable = tuple(scene.movable_ids)
         self.removed: frozenset[str] = frozenset()  # what the world's current state has taken out
         self._states = {self.removed: self.world.snapshot()}  # removed set -> state after its removals
         self.start = self.world.poses(self.movable)  # the scene's poses: no block may end a trial that far from its own
         self.refusals = 0
+        self.refused_by = {"moved": 0, "moving": 0, "drifted": 0}  # refusals per rule (the first that applies)
         self.trials = 0
         self.simulated_s = 0.0
         self.wall_s = 0.0
@@ -67,7 +72,7 @@ class PhysicsCheck:
         before = self.world.poses(others)
         for b in group:
             self.world.remove(b)
-        moved = ()
+        moved, rule = (), "moved"
         for k in range(_CHUNKS):  # noqa: B007 (k counts the chunks simulated, read after the loop); the replay's second in tenths: a refusal is seen as soon as a block passes
             self.world.step(self.th.replay_step_s / _CHUNKS)
             motion = self.world.moved(before, others)
@@ -76,13 +81,16 @@ class PhysicsCheck:
                 break
         if not moved:
             speed = self._speeds(others)
+            moved, rule = tuple(b for b in others if speed[b] > self.th.move_m / self.th.replay_step_s), "moving"
+        if not moved and self.drift_from == "start":
             drift = self.world.moved(self.start, others)
-            moved = tuple(b for b in others if speed[b] > self.th.move_m / self.th.replay_step_s or self.th.exceeded(drift[b]))
+            moved, rule = tuple(b for b in others if self.th.exceeded(drift[b])), "drifted"
         moved = tuple(sorted(moved, key=id_key))
         self.trials += 1
         self.simulated_s += self.th.replay_step_s * (k + 1) / _CHUNKS
         if moved:
             self.refusals += 1
+            self.refused_by[rule] += 1
             self.moved_by["+".join(group)] = moved
             self._go_to(removed, force=True)
         else:
@@ -109,6 +117,7 @@ class PhysicsCheck:
     def as_dict(self) -> dict:
         return {
             "refusals": self.refusals,
+            "refused_by": dict(self.refused_by),
             "trials": self.trials,
             "simulated_s": round(self.simulated_s, 3),
             "moved_by": {b: list(m) for b, m in sorted(self.moved_by.items(), key=lambda kv: id_key(kv[0]))},

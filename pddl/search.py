@@ -1,0 +1,109 @@
+"""An order with a removal check that looks back: depth first over the steps the relations allow, bounded by a budget of checks.
+
+Without a check, removals only get easier as blocks go (pddl.cell), so the greedy
+order takes all any order can. A removal check that simulates the pile
+(physics.check) is not monotone: what a removal does depends on the state the
+earlier removals left, and the same blocks taken in another order leave another
+state. On the MuJoCo piles of the agreement benchmark the greedy order often runs
+into a state where every removal the relations allow moves a block, while another
+order of the same first removals goes on (docs/reachability.md: pile-027-0003,
+5 of 27 blocks greedily, all 27 in 54 trials of the search).
+
+search_order goes depth first. At each state its children are the steps
+pddl.cell's greedy order would try, in the same order: the allowed single
+removals, preferred first, then the group steps (what the check suggests for a
+refused removal, its partners, then the task's groups), smallest first. The first
+child the check accepts is entered, so the first descent is the greedy order;
+where a state has no accepted child, the search goes back to the latest state
+with a child not yet tried. A set of removed blocks reached a second time (in
+another order) is not searched again. It stops when every block of removals is
+taken, or when budget checks have been made; the answer is the longest order
+found (the first of equal length).
+
+The check is asked about states in search order, not only along one order: it
+must answer accept(present, step) for any present set of the order being built,
+which physics.check.PhysicsCheck does (it keeps the state of each accepted
+prefix of the current order).
+"""
+
+from __future__ import annotations
+
+from relscene.pddl.cell import Step
+from relscene.pddl.task import UnloadingTask
+from relscene.relations.scene import id_key
+
+
+def _children(task: UnloadingTask, removals: set[str], present: set[str], accept, refused: set[str]):
+    """(group, via) steps the relations allow from present, in the greedy order's order; refused collects the blocks refused."""
+    key = task.preferred
+    singles = sorted((b for b in removals if b in present), key=key)
+    for b in singles:
+        if task.dropped_by(b, present):
+            continue
+        via = task.via((b,), present)
+        if via is not None:
+            yield (b,), via
+    if task.together < 2:
+        return
+    partners = getattr(accept, "partners", None)
+    tried: set[tuple[str, ...]] = set()
+    queue: list[tuple[str, ...]] = []
+    if partners is not None:
+        for b in sorted(refused, key=key):
+            queue.append(tuple(sorted({b, *partners((b,))}, key=id_key)))
+    queue += list(task.groups)
+    while queue:
+        group = queue.pop(0)
+        if group in tried or len(group) < 2 or len(group) > task.together:
+            continue
+        tried.add(group)
+        if not all(b in present and b in removals for b in group) or task.dropped_by_group(group, present):
+            continue
+        via = task.via(group, present)
+        if via is None:
+            continue
+        yield group, via
+        if partners is not None:  # reached only when the step was refused: grow it by what its trial moved
+            queue.insert(0, tuple(sorted({*group, *partners(group)}, key=id_key)))
+
+
+def search_order(task: UnloadingTask, removals, accept, budget: int) -> tuple[tuple[tuple[Step, ...], tuple[str, ...]], int]:
+    """((steps, refused), checks made): the longest order found within budget checks (module docstring).
+
+    refused: at the state the order ends in, the blocks the relations allow (alone or in a group) that the check refused.
+    """
+    removals = set(removals) - set(task.static)
+    present = set(task.blocks)
+    seen: set[frozenset[str]] = {frozenset(present)}
+    best: tuple = ((), ())
+    asked = 0
+    path: list[Step] = []
+    refused: list[set[str]] = [set()]  # per state of the path: the blocks the check refused there
+    stack = [_children(task, removals, present, accept, refused[0])]  # per state of the path: its children still to try
+    while stack:
+        stop = asked >= budget or not removals & present
+        step = None if stop else next(stack[-1], None)
+        if step is None:  # the state is searched, or the search stops: the longest order so far
+            if sum(len(g) for g, _ in path) > sum(len(g) for g, _ in best[0]):
+                best = (tuple(path), tuple(sorted(refused[-1], key=id_key)))
+            if stop:
+                break
+            stack.pop()  # back one step
+            refused.pop()
+            if path:
+                present.update(path.pop()[0])
+            continue
+        group, via = step
+        after = frozenset(present - set(group))
+        if after in seen:
+            continue
+        asked += 1
+        if not accept(frozenset(present), group[0] if len(group) == 1 else group):
+            refused[-1].update(group)
+            continue
+        seen.add(after)
+        path.append((group, via))
+        present.difference_update(group)
+        refused.append(set())
+        stack.append(_children(task, removals, present, accept, refused[-1]))
+    return best, asked

@@ -1,0 +1,103 @@
+"""The order that looks back (pddl.search): a removal check that depends on the order, by hand and in MuJoCo."""
+
+import numpy as np
+import pytest
+from conftest import EXAMPLES
+
+from relscene.pddl.cell import cell_order, flat, step_violations
+from relscene.pddl.search import search_order
+from relscene.pddl.task import UnloadingTask
+from relscene.pddl.unloading import plan_unloading
+from relscene.physics.check import PhysicsCheck
+from relscene.relations.loader import load_scene
+
+# three free blocks, A preferred over B over C; the top corridor of each is free (an obstruction by the static wall W
+# keeps the task a reach task without constraining anyone: W is never in a movable block's way here)
+TASK = UnloadingTask(
+    "abc",
+    ("A", "B", "C", "W"),
+    frozenset({"W"}),
+    (),
+    preference={"A": (0,), "B": (1,), "C": (2,)},
+    corridors=("top",),
+    obstructs=(("top", "A", "W"),),
+)
+
+
+def order_dependent(present, step):
+    """A check whose answer depends on what went before: B only while A is there, C only once B is gone.
+
+    The greedy order takes A (preferred, accepted), then B is refused (A is gone) and C is refused (B is there): stuck
+    after one. Taking B first (A there: accepted), then A, then C (B gone) takes all three.
+    """
+    if step == "B":
+        return "A" in present
+    if step == "C":
+        return "B" not in present
+    return True
+
+
+def test_greedy_order_stops_where_an_order_dependent_check_refuses():
+    steps, refused = cell_order(TASK, TASK.movable, order_dependent)
+    assert flat(steps) == ("A",) and refused == ("B", "C")
+
+
+def test_search_goes_back_and_takes_every_block():
+    # DFS: A (accepted), B refused, C refused -> back to the start; B (accepted), A (accepted), C (accepted): 6 checks
+    (steps, refused), asked = search_order(TASK, TASK.movable, order_dependent, budget=100)
+    assert flat(steps) == ("B", "A", "C") and refused == () and asked == 6
+    assert steps == ((("B",), "top"), (("A",), "top"), (("C",), "top")) and not step_violations(TASK, steps)
+
+
+def test_search_stops_at_its_budget_with_the_longest_order_found():
+    # 3 checks: A accepted, B and C refused; the budget is spent, the longest order is the greedy one
+    (steps, refused), asked = search_order(TASK, TASK.movable, order_dependent, budget=3)
+    assert flat(steps) == ("A",) and refused == ("B", "C") and asked == 3
+
+
+def test_search_never_takes_what_the_relations_forbid():
+    # SUPP(A, B): A holds B, so A goes only after B. The check accepts everything: the order is B, A, C (the
+    # preferred allowed removal at each step), and the search stops after 3 accepted checks (every block taken)
+    from dataclasses import replace
+
+    t = replace(TASK, supp=(("A", "B"),))
+    (steps, refused), asked = search_order(t, t.movable, lambda present, step: True, budget=100)
+    assert flat(steps) == ("B", "A", "C") and asked == 3
+
+
+def test_plan_unloading_looks_back_only_where_the_greedy_order_stops():
+    plan = plan_unloading(TASK, accept=order_dependent)
+    assert plan.plan == ("B", "A", "C") and plan.status == "solved" and plan.pddl_valid
+    greedy = plan_unloading(TASK, accept=order_dependent, search=0)
+    assert greedy.plan == ("A",) and greedy.status == "no-safe-sequence" and greedy.refused == ("B", "C")
+    calls = []
+    plan_unloading(TASK, accept=lambda present, step: calls.append(step) or True)
+    assert calls == ["A", "B", "C"]  # the greedy order took everything: no search
+
+
+def test_the_physics_check_answers_for_an_earlier_state_after_going_back():
+    """stack (0 under 1 under 2): take 2, then 1; going back to "2 gone" and asking about 1 again gives the same state.
+
+    The state after "2 gone" is the one the check kept when it accepted 2, so a trial from there is the same trial
+    (MuJoCo is deterministic): the poses after it equal those of a fresh check that took 2 then 1.
+    """
+    sc = load_scene(EXAMPLES / "stack.yaml")
+    everything = frozenset(b.id for b in sc.all_blocks())
+    check, fresh = PhysicsCheck(sc), PhysicsCheck(sc)
+    assert check(everything, "2") and check(everything - {"2"}, "1") and check(everything - {"2", "1"}, "0")
+    assert check(everything - {"2"}, "1")  # back two steps
+    assert fresh(everything, "2") and fresh(everything - {"2"}, "1")
+    mine, theirs = check.world.poses(["0"]), fresh.world.poses(["0"])
+    assert np.array_equal(mine["0"][0], theirs["0"][0]) and np.array_equal(mine["0"][1], theirs["0"][1])
+    assert check.removed == frozenset({"2", "1"})
+
+
+def test_physics_check_counts_refusals_by_rule():
+    sc = load_scene(EXAMPLES / "stack.yaml")
+    check = PhysicsCheck(sc)
+    everything = frozenset(b.id for b in sc.all_blocks())
+    assert not check(everything, "0")  # 1 and 2 fall freely: 4.9 cm in the first tenth of a second, the first rule
+    assert check.refused_by == {"moved": 1, "moving": 0, "drifted": 0}
+    assert check.as_dict()["refused_by"] == {"moved": 1, "moving": 0, "drifted": 0}
+    with pytest.raises(ValueError, match="drift_from"):
+        PhysicsCheck(sc, drift_from="never")

@@ -121,6 +121,11 @@ class RemovalChecks:
     def __call__(self, present, block) -> bool:
         return all(check(present, block) for check in (self.pile, self.physics) if check is not None)
 
+    @property
+    def order_dependent(self) -> bool:
+        """Whether the answers depend on the order of the removals so far (the physics check's do): plans may look back."""
+        return self.physics is not None
+
     def partners(self, group) -> tuple[str, ...]:
         """What the physics check's last trial of group (a tuple of ids) moved: the blocks to take out with it (pddl.cell)."""
         if self.physics is None:
@@ -138,8 +143,11 @@ def plan_of(
     together: int = 1,
     reuse=None,
     progress: bool = False,
+    search: int | None = None,
 ) -> tuple:
     """(the unloading plan of an analysis, its RemovalChecks); a check left None is the analysis's setting (its profile's).
+
+    search: checks per removal a physics-checked order may spend looking back (pddl.unloading.plan_unloading).
 
     together: blocks a group step may take at once. reuse: see pddl.unloading.plan_unloading. progress: with removal
     checks, a bar on stderr over the removals they let through (relscene.progress).
@@ -172,8 +180,10 @@ def plan_of(
             counter.update(ok)
             return ok
 
+        accept.partners, accept.order_dependent = checks.partners, checks.order_dependent  # what pddl.cell and pddl.search ask
+
     try:
-        plan = plan_unloading(task, planner, encoding, accept=accept, reuse=reuse)
+        plan = plan_unloading(task, planner, encoding, accept=accept, reuse=reuse, search=search)
     finally:
         if accept is not None and progress:
             counter.close()

@@ -371,9 +371,10 @@ def plan_unloading(
     holds, so where reuse, less the blocks gone, is that set, it is the
     planner's answer and the planner is not run again.
 
-    search: with a check and corridors or group steps, the order looks back
-    (pddl.search) with at most this many checks per planned removal (None:
-    SEARCH_CHECKS, 0: the greedy order of pddl.cell).
+    search: with a check whose answers depend on the order (accept.order_dependent:
+    the physics check) and corridors or group steps, an order the greedy one
+    leaves short looks back (pddl.search) with at most this many checks per
+    planned removal (None: SEARCH_CHECKS, 0: the greedy order of pddl.cell).
     """
     if encoding not in ENCODINGS:
         raise ValueError(f"unknown encoding {encoding!r}")
@@ -542,7 +543,8 @@ def _plan_cell(task: UnloadingTask, planner, encoding: str, accept, reuse=None, 
             chosen = flat(steps_of(outcome.actions))
         t1 = time.perf_counter()
         steps, refused = cell_order(task, chosen, accept)
-        if accept is not None and search and len(flat(steps)) < len(chosen):  # the greedy order stopped: look back (pddl.search)
+        looks_back = accept is not None and search and getattr(accept, "order_dependent", False)
+        if looks_back and len(flat(steps)) < len(chosen):  # the greedy order stopped: look back (pddl.search)
             from relscene.pddl.search import search_order
 
             found, _ = search_order(task, chosen, accept, search * len(chosen))

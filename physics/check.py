@@ -43,6 +43,8 @@ _CHUNKS = 10  # steps of a second are taken 50 at a time: the same steps as one 
 class PhysicsCheck:
     """accept(present, block): can block go from the simulated pile of present without moving another block?"""
 
+    order_dependent = True  # its answer depends on the order the removals so far were taken in (pddl.search)
+
     def __init__(self, scene: Scene, th: Thresholds = Thresholds(), drift_from: str = "start"):
         if drift_from not in DRIFT_FROM:
             raise ValueError(f"drift_from must be one of {', '.join(DRIFT_FROM)}, not {drift_from!r}")

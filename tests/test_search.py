@@ -37,6 +37,9 @@ def order_dependent(present, step):
     return True
 
 
+order_dependent.order_dependent = True  # as the physics check says of itself: plans may look back
+
+
 def test_greedy_order_stops_where_an_order_dependent_check_refuses():
     steps, refused = cell_order(TASK, TASK.movable, order_dependent)
     assert flat(steps) == ("A",) and refused == ("B", "C")
@@ -71,8 +74,16 @@ def test_plan_unloading_looks_back_only_where_the_greedy_order_stops():
     greedy = plan_unloading(TASK, accept=order_dependent, search=0)
     assert greedy.plan == ("A",) and greedy.status == "no-safe-sequence" and greedy.refused == ("B", "C")
     calls = []
-    plan_unloading(TASK, accept=lambda present, step: calls.append(step) or True)
+
+    def accepts_all(present, step):
+        calls.append(step)
+        return True
+
+    accepts_all.order_dependent = True
+    plan_unloading(TASK, accept=accepts_all)
     assert calls == ["A", "B", "C"]  # the greedy order took everything: no search
+    # a check that does not depend on the order (the pile check: a function of the present blocks) is not searched
+    assert plan_unloading(TASK, accept=lambda present, step: order_dependent(present, step)).plan == ("A",)
 
 
 def test_the_physics_check_answers_for_an_earlier_state_after_going_back():
@@ -101,3 +112,32 @@ def test_physics_check_counts_refusals_by_rule():
     assert check.as_dict()["refused_by"] == {"moved": 1, "moving": 0, "drifted": 0}
     with pytest.raises(ValueError, match="drift_from"):
         PhysicsCheck(sc, drift_from="never")
+
+
+@pytest.mark.slow
+def test_a_mujoco_pile_the_greedy_order_leaves_is_emptied_by_looking_back(tmp_path):
+    """pile-027-0003 (the agreement benchmark's fourth pile), cone relations, physics check, group steps of 2.
+
+    The greedy order takes 22, 11, 26, 19, 23, and then every removal the relations allow moves a block in MuJoCo
+    (23 before 20 starts 21 sliding); taking 20 before 23 goes on (docs/reachability.md). Whatever the order, the
+    replay in the same simulator moves nothing, since each accepted step is the replay's step from the same state.
+    """
+    from relscene.analysis import analyze
+    from relscene.physics.pile import pile_scene
+    from relscene.physics.validate import replay
+    from relscene.planning import plan_of
+    from relscene.relations.loader import dump_scene
+
+    path = tmp_path / "pile-027-0003.yaml"
+    path.write_text(dump_scene(pile_scene(27, 3)))
+    a = analyze(load_scene(path), model="cone", jobs=1)
+    import relscene.pddl.unloading as unloading
+
+    greedy, first = plan_of(a, physics_check=True, together=2, search=0)
+    plan, checks = plan_of(a, physics_check=True, together=2)
+    assert greedy.plan[:5] == ("22", "11", "26", "19", "23") and len(greedy.plan) < len(plan.plan)
+    assert plan.status == "solved" and plan.pddl_valid and set(plan.plan) == set(a.scene.movable_ids)
+    assert checks.physics.trials <= first.physics.trials + unloading.SEARCH_CHECKS * 27  # the greedy order's, then the budget
+    groups = [g[0] if len(g) == 1 else g for g, _ in plan.steps]
+    done = replay(a.scene, groups)
+    assert done.moved == () and done.disturbing == ()

@@ -141,3 +141,17 @@ def test_a_mujoco_pile_the_greedy_order_leaves_is_emptied_by_looking_back(tmp_pa
     groups = [g[0] if len(g) == 1 else g for g, _ in plan.steps]
     done = replay(a.scene, groups)
     assert done.moved == () and done.disturbing == ()
+
+
+def test_drift_from_the_step_ignores_how_far_a_block_is_from_its_scene_pose():
+    """As in test_physics_check: the scene is told 0 stood 2 cm aside. From the scene's pose that refuses taking 1 (a drift);
+    compared with the state before the step (drift_from="step") nothing moved within it, so it is accepted."""
+    sc = load_scene(EXAMPLES / "stack.yaml")
+    everything = frozenset(b.id for b in sc.all_blocks())
+    start, step = PhysicsCheck(sc), PhysicsCheck(sc, drift_from="step")
+    for check in (start, step):
+        assert check(everything, "2")
+        p, q = check.start["0"]
+        check.start["0"] = (p + np.array([0.02, 0.0, 0.0]), q)
+    assert not start(everything - {"2"}, "1") and start.refused_by == {"moved": 0, "moving": 0, "drifted": 1}
+    assert step(everything - {"2"}, "1") and step.refusals == 0

@@ -70,6 +70,9 @@ class PhysicsCheck:
         if any(b in removed or b not in self.movable for b in group):
             raise ValueError(f"block {block!r} is not a present movable block")
         self._go_to(removed)
+        # states of removals beyond the one asked about are never asked about again: an order that goes back (pddl.search)
+        # re-enters a state only by accepting its removal anew; what is kept is the states of the asked one's prefixes
+        self._states = {s: v for s, v in self._states.items() if s <= removed}
         others = [b for b in self.movable if b not in removed and b not in group]
         before = self.world.poses(others)
         for b in group:

@@ -101,6 +101,10 @@ def test_the_physics_check_answers_for_an_earlier_state_after_going_back():
     mine, theirs = check.world.poses(["0"]), fresh.world.poses(["0"])
     assert np.array_equal(mine["0"][0], theirs["0"][0]) and np.array_equal(mine["0"][1], theirs["0"][1])
     assert check.removed == frozenset({"2", "1"})
+    # back to the start: the states after it are dropped, so "1 and 2 gone" is unknown until 1 is accepted again
+    assert check(everything, "2")
+    with pytest.raises(ValueError, match="in the order"):
+        check(everything - {"2", "1"}, "0")
 
 
 def test_physics_check_counts_refusals_by_rule():

@@ -18,7 +18,9 @@ where a state has no accepted child, the search goes back to the latest state
 with a child not yet tried. A set of removed blocks reached a second time (in
 another order) is not searched again. It stops when every block of removals is
 taken, or when budget checks have been made; the answer is the longest order
-found (the first of equal length).
+found (the first of equal length). Where the search ended on another order,
+the check is asked along the answer once more (not counted in the budget), so
+that it ends in the state the answer leaves, as after a greedy order.
 
 The check is asked about states in search order, not only along one order: it
 must answer accept(present, step) for any present set of the order being built,
@@ -106,4 +108,10 @@ def search_order(task: UnloadingTask, removals, accept, budget: int) -> tuple[tu
         present.difference_update(group)
         refused.append(set())
         stack.append(_children(task, removals, present, accept, refused[-1]))
+    if list(best[0]) != path:  # the search ended elsewhere: ask along the best order again, so the check ends in its state
+        present = set(task.blocks)
+        for group, _ in best[0]:
+            if not accept(frozenset(present), group[0] if len(group) == 1 else group):
+                raise RuntimeError(f"the check refused {'+'.join(group)} on an order it had accepted (it is not deterministic)")
+            present.difference_update(group)
     return best, asked

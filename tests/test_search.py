@@ -159,3 +159,19 @@ def test_drift_from_the_step_ignores_how_far_a_block_is_from_its_scene_pose():
         check.start["0"] = (p + np.array([0.02, 0.0, 0.0]), q)
     assert not start(everything - {"2"}, "1") and start.refused_by == {"moved": 0, "moving": 0, "drifted": 1}
     assert step(everything - {"2"}, "1") and step.refusals == 0
+
+
+def test_search_that_runs_out_asks_along_the_longest_order_again():
+    """C is always refused, A and B never. Depth first: A, B, C refused (the longest: A, B), C refused after A; B first,
+    then A (its set was searched: skipped), C refused; C refused at the start: 7 checks, every order searched. The search
+    ended at the start, so it asks A, then B once more, and the check ends in the answer's state."""
+    calls = []
+
+    def no_c(present, step):
+        calls.append((step, len(present)))
+        return step != "C"
+
+    (steps, refused), asked = search_order(TASK, TASK.movable, no_c, budget=100)
+    assert flat(steps) == ("A", "B") and refused == ("C",) and asked == 7
+    assert [s for s, _ in calls] == ["A", "B", "C", "C", "B", "C", "C", "A", "B"]
+    assert calls[-2:] == [("A", 4), ("B", 3)]  # from every block present, then without A

@@ -606,7 +606,7 @@ def cmd_show(args) -> int:
 def _show_html(args) -> int:
     from relscene.viewer import page
 
-    check_output_file(args.html)
+    check_output_file(args.html, "--html")
     a = _analysis(args)
     plan_doc = None
     if args.plan:

@@ -588,6 +588,9 @@ def cmd_show(args) -> int:
         return 2
     if not args.output.lower().endswith((".png", ".svg", ".pdf")):
         raise OutputError(args.output, "-o", "expected a .png, .svg or .pdf file name")
+    if args.graph and args.plan:  # the graph has no removal order to show
+        print(f"relscene: {args.output}: --plan: numbers the blocks of the scene picture; not with --graph", file=sys.stderr)
+        return 2
     check_output_file(args.output)
     a = _analysis(args)
     if args.graph:

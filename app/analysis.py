@@ -81,6 +81,7 @@ def analyze(
     samples: int = 0,
     sample_seed: int = 0,
     supp_threshold: float = 0.25,
+    elastic_solver: str = "batch",
 ) -> Analysis:
     """Contacts, ACT and (supp=True) SUPP relations of a scene.
 
@@ -96,6 +97,7 @@ def analyze(
     samples > 0 on a scene with ``uncertainty``: P(SUPP) from that many pose
     samples (relscene.sampling, seeded with sample_seed), and SUPP is the
     pairs with p >= supp_threshold (support sets stay the observed scene's).
+    elastic_solver: solvers.supp.ELASTIC_SOLVERS, how the elastic model is solved.
     """
     settings = resolve(
         profile,
@@ -120,14 +122,14 @@ def analyze(
     mu_supp = mu * (1.0 - friction_margin)
     extra = {}
     if supp:
-        result = _supp(scene, contacts, act, model, mode, mu_supp, jobs, support_sets, progress)
+        result = _supp(scene, contacts, act, model, mode, mu_supp, jobs, support_sets, progress, elastic_solver)
         timing["supp_s"] = time.perf_counter() - t2
         if samples and scene.uncertain:
             from relscene.sampling import supp_probability, thresholded
 
             def analyse(s):
                 cs = contact_network(s)
-                return _supp(s, cs, act_relations(cs, s.tolerances), model, mode, mu_supp, jobs, 1)
+                return _supp(s, cs, act_relations(cs, s.tolerances), model, mode, mu_supp, jobs, 1, False, elastic_solver)
 
             t3 = time.perf_counter()
             prob, cost = supp_probability(result, scene, analyse, samples, sample_seed)
@@ -152,7 +154,9 @@ def analyze(
     )
 
 
-def _supp(scene, contacts, act, model, mode, mu_supp, jobs, support_sets, progress: bool = False) -> SuppResult:
+def _supp(
+    scene, contacts, act, model, mode, mu_supp, jobs, support_sets, progress: bool = False, elastic_solver: str = "batch"
+) -> SuppResult:
     """SUPP of one scene in a model with a pre-load mode (the pile's equilibrium solved first where asked)."""
     load = None
     if mode == "equilibrium":
@@ -161,8 +165,8 @@ def _supp(scene, contacts, act, model, mode, mu_supp, jobs, support_sets, progre
         load = pile_load(scene, contacts, mu_supp)
     problems = target_problems(scene, contacts, act, mode, load)
     if progress:
-        return _decide_with_bar(problems, model, mu_supp, jobs, support_sets)
-    return decide_supp(problems, model, mu_supp, jobs, support_sets)
+        return _decide_with_bar(problems, model, mu_supp, jobs, support_sets, elastic_solver)
+    return decide_supp(problems, model, mu_supp, jobs, support_sets, elastic_solver)
 
 
 def merge_supp(results) -> SuppResult:
@@ -177,7 +181,7 @@ def merge_supp(results) -> SuppResult:
     return SuppResult(supp, inconsistent, tuple(decisions), sum(r.ipopt_solves for r in results), sets)
 
 
-def _decide_with_bar(problems, model: str, mu_supp: float, jobs, support_sets: int) -> SuppResult:
+def _decide_with_bar(problems, model: str, mu_supp: float, jobs, support_sets: int, elastic_solver: str = "batch") -> SuppResult:
     """decide_supp in about 20 parts, with a bar over the targets decided (each target is decided on its own)."""
     from relscene.progress import bar
     from relscene.solvers.supp import default_jobs
@@ -189,6 +193,6 @@ def _decide_with_bar(problems, model: str, mu_supp: float, jobs, support_sets: i
     with bar(len(problems), "SUPP", "target", enabled=True) as b:
         for i in range(0, len(problems), size):
             chunk = problems[i : i + size]
-            parts.append(decide_supp(chunk, model, mu_supp, jobs, support_sets))
+            parts.append(decide_supp(chunk, model, mu_supp, jobs, support_sets, elastic_solver))
             b.update(len(chunk))
     return merge_supp(parts)

@@ -131,10 +131,18 @@ def _add_uncertain_poses(p: argparse.ArgumentParser) -> None:
         help="sampled scenes: the PDDL and plans take SUPP where P(SUPP) >= P (default 0.25, measured in docs/perception.md; "
         "the JSON's supp is always p >= 0.5)",
     )
+    p.add_argument(
+        "--elastic-solver",
+        choices=("batch", "minpack"),
+        default="batch",
+        help="how the elastic model's equations are solved: batch (every question of a scene in one vectorised solve) "
+        "or minpack (scipy per question, the solver before; docs/perception.md compares them) (default: batch)",
+    )
 
 
 def _uncertain_pose_options(args) -> dict:
     return {
+        "elastic_solver": args.elastic_solver,
         "preload": args.preload,
         "samples": max(0, args.samples),
         "sample_seed": args.sample_seed,

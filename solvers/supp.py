@@ -171,10 +171,11 @@ class _ProgramTarget:
         return res.status == Status.FEASIBLE, self.decided_by, f"{self.label}: {res.solver_status}", res.marginal
 
 
-def _model_target(model: str, problem: TargetProblem, mu_max: float, geometry: bool = True):
+def _model_target(model: str, problem: TargetProblem, mu_max: float, geometry: bool = True, batch=None):
     """The object that answers "can the target stay without these neighbours?" in a model.
 
     geometry=False leaves out solvers.geometry's rules (the tests compare them with the programs).
+    batch: the elastic model's answers for a chunk of targets (_ElasticAnswers), when its batch solver is used.
     """
     if model == "paper":
         return _PaperTarget(problem, mu_max, geometry)
@@ -182,6 +183,8 @@ def _model_target(model: str, problem: TargetProblem, mu_max: float, geometry: b
         rules = GeometryTarget(problem, mu_max, "cone") if geometry else None
         return _ProgramTarget(lambda: ConicProgram(problem, "cone", mu_max).decide, "cone SOCP", "certificate", rules)
     if model == "elastic":
+        if batch is not None:
+            return _ProgramTarget(lambda: lambda removed: batch.answer(problem.target, removed), "elastic", "elastic")
         from relscene.solvers.elastic import ElasticProgram
 
         return _ProgramTarget(lambda: ElasticProgram(problem, mu_max).solve, "elastic", "elastic")
@@ -208,9 +211,40 @@ def support_sets(target, supporters, singles, max_set: int) -> tuple[tuple[str, 
     return tuple(found)
 
 
-def decide_target(problem: TargetProblem, model: str, mu_max: float, max_set: int = 1) -> TargetOutcome:
-    """Every SUPP decision for one target block, and its minimal support sets up to max_set neighbours."""
-    primary = _model_target(model, problem, mu_max)
+class _ElasticAnswers:
+    """The elastic model's questions of a chunk of targets, solved together (solvers.elastic_batch).
+
+    All targets as observed first, then every single removal of the targets
+    that stay as observed, each in one vectorised solve; any other question
+    (support sets) is solved when asked.
+    """
+
+    def __init__(self, problems, mu_max: float):
+        from relscene.solvers.elastic_batch import ElasticBatch
+
+        self.batch = ElasticBatch(problems, mu_max)
+        first = [(p.target, frozenset()) for p in problems]
+        self.known = dict(zip(first, self.batch.solve(first), strict=True))
+        stay = [p for p in problems if self.known[(p.target, frozenset())].status == Status.FEASIBLE]
+        rest = [(p.target, frozenset([z])) for p in stay for z in p.removable]
+        self.known.update(zip(rest, self.batch.solve(rest), strict=True))
+
+    def answer(self, target: str, removed: frozenset[str]):
+        key = (target, frozenset(removed))
+        if key not in self.known:
+            self.known[key] = self.batch.solve([key])[0]
+        return self.known[key]
+
+
+ELASTIC_SOLVERS = ("batch", "minpack")  # solvers.elastic_batch (default), solvers.elastic (scipy MINPACK per question)
+
+
+def decide_target(problem: TargetProblem, model: str, mu_max: float, max_set: int = 1, batch=None) -> TargetOutcome:
+    """Every SUPP decision for one target block, and its minimal support sets up to max_set neighbours.
+
+    batch: the elastic model's answers of the chunk the target is in (_ElasticAnswers), or None.
+    """
+    primary = _model_target(model, problem, mu_max, batch=batch)
     target, used = primary, model
     inconsistent = None
     sets: tuple[tuple[str, ...], ...] = ()
@@ -248,41 +282,50 @@ def decide_target(problem: TargetProblem, model: str, mu_max: float, max_set: in
 
 
 def _decide_chunk(args):
-    problems, model, mu_max, max_set = args
-    return [decide_target(p, model, mu_max, max_set) for p in problems]
+    problems, model, mu_max, max_set, solver = args
+    batch = _ElasticAnswers(problems, mu_max) if model == "elastic" and solver == "batch" and problems else None
+    return [decide_target(p, model, mu_max, max_set, batch) for p in problems]
 
 
 def default_jobs() -> int:
     return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
 
 
-def default_supp_jobs(model: str, max_set: int) -> int:
+def default_supp_jobs(model: str, max_set: int, elastic_solver: str = "batch") -> int:
     """Worker processes for SUPP when none are asked for: one where the geometry rules leave little to solve.
 
     Measured (docs/speed.md): with the paper or cone model and pairwise SUPP a
     target costs about a millisecond, and two workers took longer than one on a
     2000-carton container (pickling 2000 targets and 25 000 decisions cost the
     main process 0.9 s of CPU); the elastic model and support sets cost ten
-    times more per target, and there every core pays.
+    times more per target, and there every core pays. The elastic model's
+    batch solver (solvers.elastic_batch) answers a whole scene's pairwise
+    questions in one vectorised solve, which worker chunks would split.
     """
-    return 1 if model in ("paper", "cone") and max_set <= 1 else default_jobs()
+    one = model in ("paper", "cone") or (model == "elastic" and elastic_solver == "batch")
+    return 1 if one and max_set <= 1 else default_jobs()
 
 
-def decide_supp(problems, model: str = "paper", mu_max: float = 0.5, jobs: int | None = None, max_set: int = 1) -> SuppResult:
+def decide_supp(
+    problems, model: str = "paper", mu_max: float = 0.5, jobs: int | None = None, max_set: int = 1, elastic_solver: str = "batch"
+) -> SuppResult:
     """SUPP relations of all targets, in worker processes when jobs > 1.
 
     max_set >= 2 also finds each target's minimal support sets of up to that
     many neighbours (module docstring). Results do not depend on jobs: each
-    target is decided on its own and the outputs are sorted.
+    target is decided on its own and the outputs are sorted. elastic_solver:
+    one of ELASTIC_SOLVERS, how the elastic model's equations are solved.
     """
+    if elastic_solver not in ELASTIC_SOLVERS:
+        raise ValueError(f"unknown elastic solver {elastic_solver!r}")
     problems = list(problems)
-    jobs = default_supp_jobs(model, max_set) if jobs is None else max(1, int(jobs))
+    jobs = default_supp_jobs(model, max_set, elastic_solver) if jobs is None else max(1, int(jobs))
     if jobs == 1 or len(problems) < 4:
-        outcomes = _decide_chunk((problems, model, mu_max, max_set))
+        outcomes = _decide_chunk((problems, model, mu_max, max_set, elastic_solver))
     else:
         # interleaved chunks balance heavy and light targets across workers
         n_chunks = min(len(problems), jobs * 4)
-        chunks = [(problems[i::n_chunks], model, mu_max, max_set) for i in range(n_chunks)]
+        chunks = [(problems[i::n_chunks], model, mu_max, max_set, elastic_solver) for i in range(n_chunks)]
         with ProcessPoolExecutor(max_workers=jobs) as pool:
             outcomes = [o for part in pool.map(_decide_chunk, chunks) for o in part]
     decisions = sorted((d for o in outcomes for d in o.decisions), key=lambda d: (id_key(d.supporter), id_key(d.target)))

@@ -1,0 +1,259 @@
+"""The elastic model's equilibria for many targets and removals at once: one vectorised Levenberg-Marquardt.
+
+Same model as solvers.elastic (read its docstring): every force point a
+linear spring, normal and tangential, compression-only, its tangential force
+returned radially onto the friction disk of mu_max times its normal force (no
+dilatancy: a sliding point pushes no harder for sliding), pre-loaded as the
+target problem says. A question (target, removed neighbours) asks whether some
+small rigid displacement delta of the target makes its springs balance its
+weight, six equations in six unknowns:
+
+    R(delta) = sum_i B_i p_i(delta) + JT_i^T ft_i(delta) - (0, 0, 1, 0, 0, 0) = 0
+
+with B_i = n_i^T J_i, JT_i = T_i^T J_i and J_i = [I, -[r_i]x s] (theta scaled by
+the target's half diagonal s, as in solvers.elastic).
+
+What changes is the solver. solvers.elastic runs scipy's MINPACK per
+question and per start, a Python call per residual; here every question of
+a scene (and of all its pose samples) is one row of padded arrays (questions
+x force points), and one Levenberg-Marquardt iteration (Marquardt's diagonal
+scaling, the damping divided by 3 after a step that lowers the squared
+residual, raised otherwise) advances all of them with a few dozen numpy
+operations. Rows that have converged or stalled leave the arrays. The starts
+are solvers.elastic's (zero displacement where there is a pre-load, then
+straight down and down with a small turn about each horizontal axis, divided
+by the number of points); a question takes its next start only when the
+previous one ended above the tolerance.
+
+Why not a convex program. Minimising the complementary energy 1/2 |f - f0|^2
+subject to equilibrium and Coulomb cones is convex (an SOCP), and its
+optimality conditions are f_i = Proj_cone(f0_i - J_i delta): the same springs,
+but with *associated* friction, where a sliding point's force is projected
+onto the cone and so gains normal force from tangential motion (dilatancy).
+Its feasible set is the cone model's, so it balances a target exactly when the
+cone model does: it would give the cone model's SUPP (F1 0.80 against physics,
+docs/perception.md), and lose what the elastic model is for (no self-stress:
+a block between two walls and nothing below falls). The non-associated law
+is not a convex program; it is solved here as the six equations above.
+
+Like MINPACK this is a local search, and a different one: on nonsmooth
+residuals (points at the edge of sliding or lifting) the two can end in
+different places. docs/perception.md counts how often their verdicts differ.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from relscene.relations.rotation import skew
+from relscene.solvers.conic import RESIDUAL_TOL, ConicResult, Status, _basis
+from relscene.solvers.problem import TargetProblem
+
+MAX_ITER = 400  # Levenberg-Marquardt iterations per start (MINPACK's max_nfev in solvers.elastic)
+STALL = 20  # a row stops when its last STALL accepted steps cut the squared residual by less than 1 %
+_STARTS = np.array(
+    [
+        [0, 0, -1.0, 0, 0, 0],
+        [0, 0, -1.0, 0.3, 0, 0],
+        [0, 0, -1.0, 0, 0.3, 0],
+        [0, 0, -1.0, -0.3, 0, 0],
+        [0, 0, -1.0, 0, -0.3, 0],
+    ]
+)
+_WEIGHT = np.array([0.0, 0.0, 1.0, 0.0, 0.0, 0.0])
+
+
+@dataclass(frozen=True, eq=False)
+class _Targets:
+    """The force points of several targets, padded to one length M (pad rows carry zeros and push nothing)."""
+
+    B: np.ndarray  # (P, M, 6) normal row n^T J per point
+    JT: np.ndarray  # (P, M, 2, 6) tangential rows T^T J
+    N: np.ndarray  # (P, M, 3) normals (into the target)
+    T: np.ndarray  # (P, M, 3, 2) tangent bases
+    p0: np.ndarray  # (P, M) normal pre-load
+    t0: np.ndarray  # (P, M, 2) tangential pre-load in the tangent basis
+    group: np.ndarray  # (P, M) index of the point's neighbour in its problem's groups, -1 on pad rows
+
+
+def _targets(problems: Sequence[TargetProblem]) -> _Targets:
+    rows = []
+    for pr in problems:
+        parts = []
+        for k, g in enumerate(pr.groups):
+            r = np.asarray(g.r, float).reshape(-1, 3)
+            e1, e2 = _basis(np.asarray(g.n, float))
+            T = np.column_stack([e1, e2])
+            J = np.concatenate([np.broadcast_to(np.eye(3), (len(r), 3, 3)), -skew(r) * pr.scale], axis=2)  # (k, 3, 6)
+            t0 = np.zeros((len(r), 2)) if g.preload_t is None else np.asarray(g.preload_t, float) @ T
+            parts.append((J, np.broadcast_to(g.n, (len(r), 3)), np.broadcast_to(T, (len(r), 3, 2)), np.asarray(g.preload, float), t0, k))
+        rows.append(parts)
+    M = max([sum(len(p[3]) for p in parts) for parts in rows] + [1])
+    P = len(problems)
+    J = np.zeros((P, M, 3, 6))
+    N, T = np.zeros((P, M, 3)), np.zeros((P, M, 3, 2))
+    p0, t0 = np.zeros((P, M)), np.zeros((P, M, 2))
+    group = np.full((P, M), -1)
+    for i, parts in enumerate(rows):
+        at = 0
+        for Jk, n, Tk, p, q, k in parts:
+            s = slice(at, at + len(p))
+            J[i, s], N[i, s], T[i, s], p0[i, s], t0[i, s], group[i, s] = Jk, n, Tk, p, q, k
+            at += len(p)
+    B = np.einsum("pmi,pmij->pmj", N, J)
+    JT = np.einsum("pmik,pmij->pmkj", T, J)
+    return _Targets(B, JT, N, T, p0, t0, group)
+
+
+def _forces(x, B, JT, p0, t0, mu):
+    """Normal and tangential spring forces (S, M), (S, M, 2) at displacements x (S, 6), and the intermediates."""
+    q = p0 - np.einsum("smj,sj->sm", B, x)
+    p = np.maximum(q, 0.0)
+    trial = t0 - np.einsum("smkj,sj->smk", JT, x)
+    norm = np.sqrt(np.einsum("smk,smk->sm", trial, trial))
+    cap = mu * p
+    slide = norm > cap
+    safe = np.where(norm > 0, norm, 1.0)
+    ft = np.where(slide[..., None], trial * (cap / safe)[..., None], trial)
+    return q, p, trial, norm, cap, slide, safe, ft
+
+
+def _residual(x, B, JT, p0, t0, mu):
+    _, p, _, _, _, _, _, ft = _forces(x, B, JT, p0, t0, mu)
+    return np.einsum("smj,sm->sj", B, p) + np.einsum("smkj,smk->sj", JT, ft) - _WEIGHT
+
+
+def _jacobian(x, B, JT, p0, t0, mu):
+    """dR/dx (S, 6, 6), the one-sided derivative solvers.elastic uses (a point exactly at a kink counts as not pressed/sticking)."""
+    q, p, trial, norm, cap, slide, safe, ft = _forces(x, B, JT, p0, t0, mu)
+    dp = np.where((q > 0)[..., None], -B, 0.0)  # (S, M, 6)
+    u = trial / safe[..., None]
+    # sliding: ft = cap u; d ft = u d cap + cap / |trial| (I - u u^T) d trial, d trial = -JT
+    uJT = np.einsum("smk,smkj->smj", u, JT)
+    dslide = mu * u[..., None] * dp[..., None, :] - (cap / safe)[..., None, None] * (JT - u[..., None] * uJT[..., None, :])
+    dft = np.where(slide[..., None, None], dslide, -JT)
+    return np.einsum("smi,smj->sij", B, dp) + np.einsum("smki,smkj->sij", JT, dft)
+
+
+def _levenberg_marquardt(x, B, JT, p0, t0, mu, question):
+    """Vectorised LM from starts x (S, 6): the end points and their residuals (S, 6).
+
+    question (S,): the question each row (start) is for; once one start of a
+    question balances, its other rows stop. A row also stops after MAX_ITER
+    steps, when its last STALL accepted steps cut its squared residual by less
+    than 1 %, or when its damping passes 1e10 (only steps too small to matter
+    are left).
+    """
+    S = len(x)
+    x = x.copy()
+    r = _residual(x, B, JT, p0, t0, mu)
+    cost = np.einsum("sj,sj->s", r, r)
+    lam = np.zeros(S)  # a Gauss-Newton step first, as MINPACK takes one inside its first trust region
+    nu = np.full(S, 2.0)
+    hist = np.full((S, STALL + 1), np.inf)  # the squared residual after each of the last accepted steps
+    hist[:, -1] = cost
+    dmax = np.full((S, 6), 1e-12)  # MINPACK's scaling: the largest column norms seen so far
+    J = _jacobian(x, B, JT, p0, t0, mu)  # kept per row, recomputed only where a step was taken
+    A = J.transpose(0, 2, 1) @ J
+    live = np.arange(S)
+    for _ in range(MAX_ITER):
+        done = np.abs(r[live]).max(axis=1) <= RESIDUAL_TOL
+        if done.any():
+            live = live[~np.isin(question[live], question[live[done]])]
+        if not len(live):
+            break
+        xs, Bs, JTs, p0s, t0s = x[live], B[live], JT[live], p0[live], t0[live]
+        Al = A[live]
+        g = np.einsum("ski,sk->si", J[live], r[live])
+        d = np.maximum(dmax[live], np.einsum("sii->si", Al))
+        dmax[live] = d
+        ls = lam[live]
+        damp = np.maximum(ls, 1e-10)[:, None] * d  # never quite zero: A is singular where points have lifted off
+        dx = -np.linalg.solve(Al + damp[:, :, None] * np.eye(6), g[..., None])[..., 0]
+        x_new = xs + dx
+        r_new = _residual(x_new, Bs, JTs, p0s, t0s, mu)
+        cost_new = np.einsum("sj,sj->s", r_new, r_new)
+        ok = cost_new < cost[live]
+        acc, rej = live[ok], live[~ok]
+        x[acc], r[acc], cost[acc] = x_new[ok], r_new[ok], cost_new[ok]
+        lam[acc], nu[acc] = ls[ok] / 10.0, 2.0  # (/3 as in solvers.assembly stalled in sliding regimes that MINPACK crossed)
+        hist[acc, :-1] = hist[acc, 1:]
+        hist[acc, -1] = cost_new[ok]
+        if len(acc):
+            J[acc] = _jacobian(x[acc], B[acc], JT[acc], p0[acc], t0[acc], mu)
+            A[acc] = J[acc].transpose(0, 2, 1) @ J[acc]
+        lam[rej] = np.where(ls[~ok] > 0, ls[~ok] * nu[rej], 1e-3)  # relative to the scaling d
+        nu[rej] *= 2.0
+        stalled = np.isfinite(hist[live, 0]) & (cost[live] > 0.99 * hist[live, 0])
+        live = live[~stalled & (lam[live] <= 1e10)]
+    return x, r
+
+
+class ElasticBatch:
+    """The elastic model's questions for several targets, answered together (module docstring)."""
+
+    def __init__(self, problems: Sequence[TargetProblem], mu_max: float):
+        self.problems, self.mu = list(problems), float(mu_max)
+        self.index = {p.target: i for i, p in enumerate(self.problems)}
+        self.tg = _targets(self.problems)
+        self.solves = 0  # questions answered
+        self.iterations = 0  # rows x LM starts run
+
+    def solve(self, questions: Sequence[tuple[str, frozenset[str]]]) -> list[ConicResult]:
+        """One result per (target, removed neighbours), as solvers.elastic.ElasticProgram.solve gives it."""
+        tg, mu = self.tg, self.mu
+        questions = list(questions)
+        if not questions:
+            return []
+        self.solves += len(questions)
+        pi = np.array([self.index[t] for t, _ in questions], dtype=int).reshape(-1)
+        keep = tg.group[pi] >= 0  # (Q, M) points present: real rows of neighbours not removed
+        for q, (_, removed) in enumerate(questions):
+            if removed:
+                gone = [k for k, g in enumerate(self.problems[pi[q]].groups) if g.other in removed]
+                keep[q] &= ~np.isin(tg.group[pi[q]], gone)
+        B = np.where(keep[..., None], tg.B[pi], 0.0)
+        JT = np.where(keep[..., None, None], tg.JT[pi], 0.0)
+        p0 = np.where(keep, tg.p0[pi], 0.0)
+        t0 = np.where(keep[..., None], tg.t0[pi], 0.0)
+        count = keep.sum(axis=1)
+        preloaded = (p0 != 0).any(axis=1) | (t0 != 0).any(axis=(1, 2))
+        # every start of every question is a row: zero (pre-loaded questions only), then _STARTS / its number of points
+        qs = np.flatnonzero(count > 0)
+        first = qs[preloaded[qs]]
+        question = np.concatenate([first, np.repeat(qs, len(_STARTS))])
+        x0 = np.concatenate([np.zeros((len(first), 6)), (_STARTS[None] / count[qs][:, None, None]).reshape(-1, 6)])
+        self.iterations += len(question)
+        x, r = _levenberg_marquardt(x0, B[question], JT[question], p0[question], t0[question], mu, question)
+        res = np.abs(r).max(axis=1) if len(question) else np.zeros(0)
+        best_r = np.full(len(questions), np.inf)
+        best_x = np.zeros((len(questions), 6))
+        # per question the first start that balances, else the least residual (solvers.elastic's choice)
+        key = np.where(res <= RESIDUAL_TOL, -1.0, res)
+        order = np.lexsort((np.arange(len(question)), key, question))
+        q_sorted = question[order]
+        pick = order[np.r_[True, q_sorted[1:] != q_sorted[:-1]]] if len(order) else order
+        best_r[question[pick]], best_x[question[pick]] = res[pick], x[pick]
+        out = []
+        for q in range(len(questions)):
+            if count[q] == 0:
+                out.append(ConicResult(Status.INFEASIBLE, "no contacts left", {}))
+            elif best_r[q] > RESIDUAL_TOL:
+                out.append(ConicResult(Status.INFEASIBLE, f"no compliant equilibrium (residual {best_r[q]:.1e})", {}))
+            else:
+                out.append(ConicResult(Status.FEASIBLE, "compliant equilibrium", self._forces(pi[q], keep[q], best_x[q])))
+        return out
+
+    def _forces(self, p: int, keep: np.ndarray, x: np.ndarray) -> dict:
+        tg = self.tg
+        on = np.flatnonzero(keep)
+        _, pn, _, _, _, _, _, ft = _forces(x[None], tg.B[p, on][None], tg.JT[p, on][None], tg.p0[p, on][None], tg.t0[p, on][None], self.mu)
+        f = pn[0][:, None] * tg.N[p, on] + np.einsum("mik,mk->mi", tg.T[p, on], ft[0])
+        groups = self.problems[p].groups
+        out: dict[str, list] = {}
+        for i, m in enumerate(on):
+            out.setdefault(groups[tg.group[p, m]].other, []).append(f[i])
+        return {k: np.array(v) for k, v in out.items()}

@@ -1,0 +1,214 @@
+"""The elastic model's batch solver (solvers.elastic_batch): hand-derived cases, and MINPACK (solvers.elastic) as the reference."""
+
+import numpy as np
+import pytest
+from conftest import EXAMPLES
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from relscene.analysis import analyze
+from relscene.relations.act import act_relations
+from relscene.relations.cpsn import contact_network
+from relscene.relations.loader import load_scene
+from relscene.solvers import supp as S
+from relscene.solvers.conic import Status, _basis
+from relscene.solvers.elastic import ElasticProgram
+from relscene.solvers.elastic_batch import ElasticBatch
+from relscene.solvers.problem import ForceGroup, GroupKind, TargetProblem, target_problems
+
+H = 0.1  # half edge of the hand-made targets (m)
+UP, DOWN = np.array([0.0, 0, 1]), np.array([0.0, 0, -1])
+
+
+def group(other, points, n, preload=0.0, kind=GroupKind.Y_ACTS):
+    r = np.array(points, float)
+    return ForceGroup(other, kind, r, np.array(n, float), True, np.full(len(r), float(preload)))
+
+
+def problem(*groups):
+    return TargetProblem("X", tuple(groups), float(np.sqrt(3) * H))
+
+
+def bottom(other, xs, ys=(-H, H), preload=0.0):
+    return group(other, [(x, y, -H) for x in xs for y in ys], UP, preload)
+
+
+def answers(p, questions, mu=0.5):
+    return dict(zip(questions, ElasticBatch([p], mu).solve([("X", frozenset(q)) for q in questions]), strict=True))
+
+
+def balance(p, forces):
+    """The six equilibrium equations' left side: sum of forces and of moments about the centroid, minus the weight."""
+    total = np.zeros(6)
+    for g in p.groups:
+        for r, f in zip(g.r, forces.get(g.other, []), strict=False):
+            total[:3] += f
+            total[3:] += np.cross(r, f)
+    return total - np.array([0, 0, 1.0, 0, 0, 0])
+
+
+def test_stack_four_points_carry_a_quarter_each():
+    """A cube on a fixed block, four points at the corners of its bottom face: by symmetry each carries 1/4 of its weight."""
+    p = problem(bottom("S", (-H, H)))
+    res = answers(p, [(), ("S",)])
+    assert res[()].status == Status.FEASIBLE
+    np.testing.assert_allclose(res[()].forces["S"], np.tile([0, 0, 0.25], (4, 1)), atol=1e-5)  # the solve stops within RESIDUAL_TOL
+    assert res[("S",)].status == Status.INFEASIBLE and res[("S",)].solver_status == "no contacts left"
+
+
+@pytest.mark.parametrize("a, b", [(H, H), (0.5 * H, H), (0.25 * H, 0.75 * H)])
+def test_bridge_splits_its_weight_by_the_lever_rule(a, b):
+    """Supports along y at x = -a and x = +b (two points each). Vertical forces and the moment about y are the only
+    non-zero equations, two unknown group totals: F_a + F_b = 1, a F_a = b F_b, so F_a = b / (a + b), F_b = a / (a + b),
+    shared by the two points of each. No horizontal force is needed, so the springs' tangential forces are zero.
+    On one support only (a line not under the centroid) the target tips."""
+    p = problem(bottom("A", (-a,)), bottom("B", (b,)))
+    res = answers(p, [(), ("A",), ("B",)])
+    assert res[()].status == Status.FEASIBLE
+    np.testing.assert_allclose(
+        res[()].forces["A"], np.tile([0, 0, b / (a + b) / 2], (2, 1)), atol=1e-5
+    )  # the solve stops within RESIDUAL_TOL
+    np.testing.assert_allclose(
+        res[()].forces["B"], np.tile([0, 0, a / (a + b) / 2], (2, 1)), atol=1e-5
+    )  # the solve stops within RESIDUAL_TOL
+    assert res[("A",)].status == res[("B",)].status == Status.INFEASIBLE
+
+
+def _walls(preload):
+    """X between walls L (x = -H, normal +x) and R (x = +H, normal -x), four points each, nothing below."""
+    corners = [(y, z) for y in (-H, H) for z in (-H, H)]
+    left = group("L", [(-H, y, z) for y, z in corners], [1, 0, 0], preload, GroupKind.NO_ACT)
+    right = group("R", [(H, y, z) for y, z in corners], [-1, 0, 0], preload, GroupKind.NO_ACT)
+    return problem(left, right)
+
+
+def test_wedge_without_preload_falls_though_the_cone_model_holds_it():
+    """Unloaded springs on vertical walls push nothing when X moves down: it falls (the elastic model has no self-stress).
+    The cone model balances it (two walls squeezing, friction up), and so would any convex complementary-energy program:
+    its feasible set is the cone model's (solvers.elastic_batch, "Why not a convex program")."""
+    p = _walls(0.0)
+    assert answers(p, [()])[()].status == Status.INFEASIBLE
+    assert S.decide_target(p, "cone", 0.5).inconsistent is None  # the cone model: X stays as observed
+
+
+def test_wedge_with_preload_hangs_on_friction():
+    """Pre-load 1 per point, mu 0.5: each point can hold 0.5 up. Moving down by d (compliance units) stretches the eight
+    tangential springs by d each (stiffness 1), all sticking while d <= 0.5: 8 d = 1, d = 1/8, each point (+-1, 0, 1/8),
+    and nothing rotates (the points are symmetric about the centroid). Without R the pre-load on L alone pushes X away."""
+    p = _walls(1.0)
+    res = answers(p, [(), ("R",), ("L",)])
+    assert res[()].status == Status.FEASIBLE
+    np.testing.assert_allclose(res[()].forces["L"], np.tile([1, 0, 0.125], (4, 1)), atol=1e-5)  # the solve stops within RESIDUAL_TOL
+    np.testing.assert_allclose(res[()].forces["R"], np.tile([-1, 0, 0.125], (4, 1)), atol=1e-5)  # the solve stops within RESIDUAL_TOL
+    assert res[("R",)].status == res[("L",)].status == Status.INFEASIBLE
+
+
+def test_wedge_with_too_little_friction_slides():
+    """Pre-load 0.2 per point, mu 0.5: friction holds at most 8 * 0.1 = 0.8 < 1 of the weight, however far X slides."""
+    assert answers(_walls(0.2), [()])[()].status == Status.INFEASIBLE
+
+
+def test_counterweight_holds_a_plank_that_overhangs_its_support():
+    """A plank (centroid at x = 0) on a support line at x = +H/2 tips toward -x without the counterweight C pressing on
+    its far end (x = +H). Pressed with 0.75 per point (its weight, as a pile's equilibrium pre-loads it), P = 1.5
+    against the 1 the moments about the support line ask for (P H/2 = 1 H/2): the plank turns a little, C's
+    springs give back the excess, and it stays; the forces balance."""
+    top = group("C", [(H, y, H) for y in (-H, H)], DOWN, 0.75, GroupKind.Y_ACTS)
+    p = problem(bottom("S", (H / 2,), preload=1.25), top)
+    res = answers(p, [(), ("C",)])
+    assert res[()].status == Status.FEASIBLE
+    np.testing.assert_allclose(balance(p, res[()].forces), 0, atol=1e-5)
+    assert res[("C",)].status == Status.INFEASIBLE
+
+
+def _random_problem(seed):
+    """A target on a support of 1-4 points under it, with 0-3 side or top neighbours, pre-loaded at random."""
+    rng = np.random.default_rng(seed)
+    groups = []
+    k = int(rng.integers(1, 5))
+    groups.append(group("S", [(x, y, -H) for x, y in rng.uniform(-H, H, (k, 2))], UP, rng.choice([0.0, rng.uniform(0, 0.5)])))
+    for i in range(int(rng.integers(0, 4))):
+        axis = int(rng.integers(0, 3))
+        sign = rng.choice([-1.0, 1.0])
+        n = np.zeros(3)
+        n[axis] = -sign
+        pts = rng.uniform(-H, H, (int(rng.integers(1, 5)), 3))
+        pts[:, axis] = sign * H
+        groups.append(group(f"N{i}", pts, n, rng.choice([0.0, rng.uniform(0, 0.5)]), GroupKind.NO_ACT))
+    return problem(*groups)
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.integers(0, 10**6), st.sampled_from([0.3, 0.6, 1.0]))
+def test_property_batch_answers_are_equilibria_of_the_spring_law(seed, mu):
+    """Wherever the batch solver says the target stays, its forces balance the weight (six equations within 1e-6) and
+    obey the law: normal pushes only, friction within mu times the normal force, recomputed here from the forces."""
+    p = _random_problem(seed)
+    questions = [()] + [(z,) for z in p.removable]
+    for q, res in answers(p, questions, mu).items():
+        if res.status != Status.FEASIBLE:
+            continue
+        np.testing.assert_allclose(balance(p, res.forces), 0, atol=1e-5)
+        for g in p.groups:
+            if g.other in q:
+                assert g.other not in res.forces
+                continue
+            f = res.forces[g.other]
+            fn = f @ g.n
+            assert (fn >= -1e-12).all()
+            assert (np.linalg.norm(f - fn[:, None] * g.n, axis=1) <= mu * fn + 1e-9).all()
+
+
+def test_property_batch_and_minpack_agree_on_random_targets():
+    """The same equations, two local searches: their verdicts on 60 random targets and all their single removals agree
+    but for a few, where the residual has kinks and one search ends above the tolerance (on 300 such targets, 1047
+    questions: 14 differ, 8 balanced only by MINPACK, 6 only by the batch; docs/perception.md counts piles)."""
+    same = total = 0
+    for seed in range(60):
+        p = _random_problem(seed)
+        questions = [()] + [(z,) for z in p.removable]
+        batch = answers(p, questions, 0.6)
+        for q in questions:
+            total += 1
+            same += ElasticProgram(p, 0.6).solve(frozenset(q)).status == batch[q].status
+    assert total > 150 and same >= 0.95 * total  # 191 of 197 when written
+
+
+def test_tangent_basis_matches_the_minpack_solver():
+    """Both solvers read tangential pre-load in solvers.conic._basis's frame: a pre-loaded tangential force comes back."""
+    p = problem(bottom("S", (-H, H), preload=0.25))
+    e1, _ = _basis(UP)
+    g = p.groups[0]
+    p = problem(ForceGroup("S", g.kind, g.r, g.n, True, g.preload, np.tile(0.05 * e1, (4, 1))), group("W", [(H, 0, 0)], [-1, 0, 0]))
+    res = answers(p, [()])[()]
+    ref = ElasticProgram(p, 0.5).solve(frozenset())
+    assert res.status == ref.status == Status.FEASIBLE
+    np.testing.assert_allclose(balance(p, res.forces), 0, atol=1e-6)
+
+
+@pytest.mark.parametrize(
+    "name", ["stack", "bridge", "counterweight", "leaning-pair", "leaning-slab", "plank-on-three", "board-on-light-box"]
+)
+def test_examples_same_supp_as_minpack_and_two_batched_solves(name, monkeypatch):
+    """Every example decided by both solvers: the same SUPP; the batch answers the pairwise questions in two solves
+    (the targets as observed, then the removals of those that stay), each question counted once."""
+    sc = load_scene(EXAMPLES / f"{name}.yaml")
+    cs = contact_network(sc)
+    problems = target_problems(sc, cs, act_relations(cs, sc.tolerances))
+    calls = []
+    solve = ElasticBatch.solve
+    monkeypatch.setattr(ElasticBatch, "solve", lambda self, qs: calls.append(len(qs)) or solve(self, qs))
+    batch = S.decide_supp(problems, "elastic", sc.mu_max, 1, elastic_solver="batch")
+    reference = S.decide_supp(problems, "elastic", sc.mu_max, 1, elastic_solver="minpack")
+    assert batch.supp == reference.supp and batch.inconsistent == reference.inconsistent
+    stay = [p for p in problems if p.target not in dict(reference.inconsistent)]
+    assert calls == [len(problems), sum(len(p.removable) for p in stay)]
+
+
+def test_analyze_elastic_solver_option():
+    sc = load_scene(EXAMPLES / "bridge.yaml")
+    a = analyze(sc, model="elastic", jobs=1)
+    b = analyze(sc, model="elastic", jobs=1, elastic_solver="minpack")
+    assert a.supp.supp == b.supp.supp
+    with pytest.raises(ValueError):
+        S.decide_supp([], "elastic", 0.5, 1, elastic_solver="simplex")

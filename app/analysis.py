@@ -11,8 +11,9 @@ from relscene.relations.act import act_relations
 from relscene.relations.contacts import Contact
 from relscene.relations.cpsn import contact_network
 from relscene.relations.scene import Scene
+from relscene.solvers.carried import carried_load
 from relscene.solvers.problem import target_problems
-from relscene.solvers.supp import SuppResult, decide_supp
+from relscene.solvers.supp import SuppResult, decide_supp, decide_supp_scenes
 
 
 @dataclass(frozen=True, eq=False)
@@ -127,9 +128,15 @@ def analyze(
         if samples and scene.uncertain:
             from relscene.sampling import supp_probability, thresholded
 
-            def analyse(s):
-                cs = contact_network(s)
-                return _supp(s, cs, act_relations(cs, s.tolerances), model, mode, mu_supp, jobs, 1, False, elastic_solver)
+            observed_load = _pile_load(scene, contacts, mode, mu_supp) if SAMPLE_LOAD == "carried" else None
+
+            def analyse(scenes):
+                sets = []
+                for s in scenes:
+                    cs = contact_network(s)
+                    load = None if observed_load is None else carried_load(observed_load, contacts, cs)
+                    sets.append(_problems(s, cs, act_relations(cs, s.tolerances), mode, mu_supp, load))
+                return decide_supp_scenes(sets, model, mu_supp, 1, elastic_solver)
 
             t3 = time.perf_counter()
             prob, cost = supp_probability(result, scene, analyse, samples, sample_seed)
@@ -158,15 +165,31 @@ def _supp(
     scene, contacts, act, model, mode, mu_supp, jobs, support_sets, progress: bool = False, elastic_solver: str = "batch"
 ) -> SuppResult:
     """SUPP of one scene in a model with a pre-load mode (the pile's equilibrium solved first where asked)."""
-    load = None
-    if mode == "equilibrium":
-        from relscene.solvers.assembly import pile_load
-
-        load = pile_load(scene, contacts, mu_supp)
-    problems = target_problems(scene, contacts, act, mode, load)
+    problems = _problems(scene, contacts, act, mode, mu_supp)
     if progress:
         return _decide_with_bar(problems, model, mu_supp, jobs, support_sets, elastic_solver)
     return decide_supp(problems, model, mu_supp, jobs, support_sets, elastic_solver)
+
+
+def _pile_load(scene, contacts, mode, mu_supp):
+    """The pile's equilibrium load (solvers.assembly.pile_load) where mode asks for it, else None."""
+    if mode != "equilibrium":
+        return None
+    from relscene.solvers.assembly import pile_load
+
+    return pile_load(scene, contacts, mu_supp)
+
+
+# Pose samples with the equilibrium pre-load: "carried" takes the observed scene's pile load over to each sample
+# (solvers.carried), "own" solves each sample's (docs/perception.md compares them).
+SAMPLE_LOAD = "carried"
+
+
+def _problems(scene, contacts, act, mode, mu_supp, load=None):
+    """The scene's target problems with the pre-load of mode (the pile's equilibrium solved first where asked, unless given)."""
+    if load is None:
+        load = _pile_load(scene, contacts, mode, mu_supp)
+    return target_problems(scene, contacts, act, mode, load)
 
 
 def merge_supp(results) -> SuppResult:

@@ -39,13 +39,13 @@ def sample_scenes(scene: Scene, samples: int, seed: int = 0):
 def supp_probability(observed, scene: Scene, analyse, samples: int, seed: int = 0) -> tuple[tuple[tuple[str, str, float], ...], dict]:
     """((supporter, target, p), ...) sorted by (supporter, target), and what it cost.
 
-    observed: the observed scene's SuppResult; analyse(scene) -> the SuppResult
-    of a sample's scene (the same model, friction and pre-load).
+    observed: the observed scene's SuppResult; analyse(scenes) -> the SuppResults
+    of the samples' scenes, in order (the same model, friction and pre-load;
+    all at once, so that the elastic model solves them in one batch).
     """
     count: dict[tuple[str, str], int] = {(d.supporter, d.target): 0 for d in observed.decisions}
     scenes, redraws = sample_scenes(scene, samples, seed)
-    for s in scenes:
-        result = analyse(s)
+    for result in analyse(scenes):
         for d in result.decisions:
             count.setdefault((d.supporter, d.target), 0)
         for z, x in result.supp:

@@ -52,8 +52,8 @@ from relscene.relations.rotation import skew
 from relscene.solvers.conic import RESIDUAL_TOL, ConicResult, Status, _basis
 from relscene.solvers.problem import TargetProblem
 
-MAX_ITER = 400  # Levenberg-Marquardt iterations per start (MINPACK's max_nfev in solvers.elastic)
-STALL = 20  # a row stops when its last STALL accepted steps cut the squared residual by less than 1 %
+MAX_ITER = 100  # Levenberg-Marquardt iterations per start (docs/perception.md: 400 and STALL 20 cost twice the time for the same F1)
+STALL = 10  # a row stops when its last STALL accepted steps cut the squared residual by less than 1 %
 _STARTS = np.array(
     [
         [0, 0, -1.0, 0, 0, 0],
@@ -127,15 +127,21 @@ def _residual(x, B, JT, p0, t0, mu):
 
 
 def _jacobian(x, B, JT, p0, t0, mu):
-    """dR/dx (S, 6, 6), the one-sided derivative solvers.elastic uses (a point exactly at a kink counts as not pressed/sticking)."""
+    """dR/dx (S, 6, 6), the one-sided derivative solvers.elastic uses (a point exactly at a kink counts as not pressed/sticking).
+
+    Per point, pressed: -B^T B; sticking: -JT^T JT; sliding (ft = cap u, cap = mu p):
+    mu (JT^T u) dp^T - cap / |trial| (JT^T JT - (JT^T u)(JT^T u)^T). Sums over points as batched matrix products.
+    """
     q, p, trial, norm, cap, slide, safe, ft = _forces(x, B, JT, p0, t0, mu)
+    S, M = q.shape
     dp = np.where((q > 0)[..., None], -B, 0.0)  # (S, M, 6)
-    u = trial / safe[..., None]
-    # sliding: ft = cap u; d ft = u d cap + cap / |trial| (I - u u^T) d trial, d trial = -JT
-    uJT = np.einsum("smk,smkj->smj", u, JT)
-    dslide = mu * u[..., None] * dp[..., None, :] - (cap / safe)[..., None, None] * (JT - u[..., None] * uJT[..., None, :])
-    dft = np.where(slide[..., None, None], dslide, -JT)
-    return np.einsum("smi,smj->sij", B, dp) + np.einsum("smki,smkj->sij", JT, dft)
+    out = B.transpose(0, 2, 1) @ dp
+    c = np.where(slide, cap / safe, 1.0)  # a sticking point's elastic term has weight 1
+    T2 = JT.reshape(S, 2 * M, 6)
+    out -= (T2 * np.repeat(c, 2, axis=1)[..., None]).transpose(0, 2, 1) @ T2
+    v = np.einsum("smk,smkj->smj", trial / safe[..., None], JT) * slide[..., None]  # JT^T u, sliding points only
+    out += mu * (v.transpose(0, 2, 1) @ dp) + (v * c[..., None]).transpose(0, 2, 1) @ v
+    return out
 
 
 def _levenberg_marquardt(x, B, JT, p0, t0, mu, question):
@@ -145,51 +151,59 @@ def _levenberg_marquardt(x, B, JT, p0, t0, mu, question):
     question balances, its other rows stop. A row also stops after MAX_ITER
     steps, when its last STALL accepted steps cut its squared residual by less
     than 1 %, or when its damping passes 1e10 (only steps too small to matter
-    are left).
+    are left). The arrays are compacted to the rows still running whenever
+    those are fewer than half of them (a stopped row in between costs flops,
+    a gather every step would cost more).
     """
-    S = len(x)
-    x = x.copy()
-    r = _residual(x, B, JT, p0, t0, mu)
+    x_out = x.copy()
+    r_out = _residual(x_out, B, JT, p0, t0, mu)
+    ids = np.arange(len(x))  # the pool: original rows still in the arrays
+    x, r = x_out.copy(), r_out.copy()
     cost = np.einsum("sj,sj->s", r, r)
-    lam = np.zeros(S)  # a Gauss-Newton step first, as MINPACK takes one inside its first trust region
-    nu = np.full(S, 2.0)
-    hist = np.full((S, STALL + 1), np.inf)  # the squared residual after each of the last accepted steps
+    lam = np.zeros(len(x))  # a Gauss-Newton step first, as MINPACK takes one inside its first trust region
+    nu = np.full(len(x), 2.0)
+    hist = np.full((len(x), STALL + 1), np.inf)  # the squared residual after each of the last accepted steps
     hist[:, -1] = cost
-    dmax = np.full((S, 6), 1e-12)  # MINPACK's scaling: the largest column norms seen so far
+    dmax = np.full((len(x), 6), 1e-12)  # MINPACK's scaling: the largest column norms seen so far
     J = _jacobian(x, B, JT, p0, t0, mu)  # kept per row, recomputed only where a step was taken
     A = J.transpose(0, 2, 1) @ J
-    live = np.arange(S)
+    live = np.ones(len(x), bool)
     for _ in range(MAX_ITER):
-        done = np.abs(r[live]).max(axis=1) <= RESIDUAL_TOL
+        done = live & (np.abs(r).max(axis=1) <= RESIDUAL_TOL)
         if done.any():
-            live = live[~np.isin(question[live], question[live[done]])]
-        if not len(live):
+            live &= ~np.isin(question, question[done])
+        if not live.any():
             break
-        xs, Bs, JTs, p0s, t0s = x[live], B[live], JT[live], p0[live], t0[live]
-        Al = A[live]
-        g = np.einsum("ski,sk->si", J[live], r[live])
-        d = np.maximum(dmax[live], np.einsum("sii->si", Al))
-        dmax[live] = d
-        ls = lam[live]
-        damp = np.maximum(ls, 1e-10)[:, None] * d  # never quite zero: A is singular where points have lifted off
-        dx = -np.linalg.solve(Al + damp[:, :, None] * np.eye(6), g[..., None])[..., 0]
-        x_new = xs + dx
-        r_new = _residual(x_new, Bs, JTs, p0s, t0s, mu)
+        if live.sum() < len(ids) // 2:  # compact
+            x_out[ids], r_out[ids] = x, r
+            keep = np.flatnonzero(live)
+            ids, question = ids[keep], question[keep]
+            x, r, cost, lam, nu, hist, dmax, J, A = (v[keep] for v in (x, r, cost, lam, nu, hist, dmax, J, A))
+            B, JT, p0, t0 = B[keep], JT[keep], p0[keep], t0[keep]
+            live = np.ones(len(ids), bool)
+        g = np.einsum("ski,sk->si", J, r)
+        d = np.maximum(dmax, np.einsum("sii->si", A))
+        dmax = np.where(live[:, None], d, dmax)
+        damp = np.maximum(lam, 1e-10)[:, None] * d  # never quite zero: A is singular where points have lifted off
+        dx = -np.linalg.solve(A + damp[:, :, None] * np.eye(6), g[..., None])[..., 0]
+        x_new = x + dx
+        r_new = _residual(x_new, B, JT, p0, t0, mu)
         cost_new = np.einsum("sj,sj->s", r_new, r_new)
-        ok = cost_new < cost[live]
-        acc, rej = live[ok], live[~ok]
-        x[acc], r[acc], cost[acc] = x_new[ok], r_new[ok], cost_new[ok]
-        lam[acc], nu[acc] = ls[ok] / 10.0, 2.0  # (/3 as in solvers.assembly stalled in sliding regimes that MINPACK crossed)
-        hist[acc, :-1] = hist[acc, 1:]
-        hist[acc, -1] = cost_new[ok]
-        if len(acc):
-            J[acc] = _jacobian(x[acc], B[acc], JT[acc], p0[acc], t0[acc], mu)
-            A[acc] = J[acc].transpose(0, 2, 1) @ J[acc]
-        lam[rej] = np.where(ls[~ok] > 0, ls[~ok] * nu[rej], 1e-3)  # relative to the scaling d
-        nu[rej] *= 2.0
-        stalled = np.isfinite(hist[live, 0]) & (cost[live] > 0.99 * hist[live, 0])
-        live = live[~stalled & (lam[live] <= 1e10)]
-    return x, r
+        ok = live & (cost_new < cost)
+        bad = live & ~ok
+        x[ok], r[ok], cost[ok] = x_new[ok], r_new[ok], cost_new[ok]
+        lam[ok], nu[ok] = lam[ok] / 10.0, 2.0  # (/3 as in solvers.assembly stalled in sliding regimes that MINPACK crossed)
+        hist[ok, :-1] = hist[ok, 1:]
+        hist[ok, -1] = cost_new[ok]
+        if ok.any():
+            J[ok] = _jacobian(x[ok], B[ok], JT[ok], p0[ok], t0[ok], mu)
+            A[ok] = J[ok].transpose(0, 2, 1) @ J[ok]
+        lam[bad] = np.where(lam[bad] > 0, lam[bad] * nu[bad], 1e-3)  # relative to the scaling d
+        nu[bad] *= 2.0
+        stalled = np.isfinite(hist[:, 0]) & (cost > 0.99 * hist[:, 0])
+        live &= ~stalled & (lam <= 1e10)
+    x_out[ids], r_out[ids] = x, r
+    return x_out, r_out
 
 
 class ElasticBatch:
@@ -197,19 +211,18 @@ class ElasticBatch:
 
     def __init__(self, problems: Sequence[TargetProblem], mu_max: float):
         self.problems, self.mu = list(problems), float(mu_max)
-        self.index = {p.target: i for i, p in enumerate(self.problems)}
         self.tg = _targets(self.problems)
         self.solves = 0  # questions answered
         self.iterations = 0  # rows x LM starts run
 
-    def solve(self, questions: Sequence[tuple[str, frozenset[str]]]) -> list[ConicResult]:
-        """One result per (target, removed neighbours), as solvers.elastic.ElasticProgram.solve gives it."""
+    def solve(self, questions: Sequence[tuple[int, frozenset[str]]]) -> list[ConicResult]:
+        """One result per (index of the target's problem, removed neighbours), as solvers.elastic.ElasticProgram.solve gives it."""
         tg, mu = self.tg, self.mu
         questions = list(questions)
         if not questions:
             return []
         self.solves += len(questions)
-        pi = np.array([self.index[t] for t, _ in questions], dtype=int).reshape(-1)
+        pi = np.array([i for i, _ in questions], dtype=int).reshape(-1)
         keep = tg.group[pi] >= 0  # (Q, M) points present: real rows of neighbours not removed
         for q, (_, removed) in enumerate(questions):
             if removed:
@@ -221,13 +234,28 @@ class ElasticBatch:
         t0 = np.where(keep[..., None], tg.t0[pi], 0.0)
         count = keep.sum(axis=1)
         preloaded = (p0 != 0).any(axis=1) | (t0 != 0).any(axis=(1, 2))
-        # every start of every question is a row: zero (pre-loaded questions only), then _STARTS / its number of points
+        # every start of a question is a row: zero (pre-loaded questions only), then _STARTS / its number of points;
+        # each question's first start runs alone, the others only where it did not balance (most balance at once)
         qs = np.flatnonzero(count > 0)
         first = qs[preloaded[qs]]
-        question = np.concatenate([first, np.repeat(qs, len(_STARTS))])
-        x0 = np.concatenate([np.zeros((len(first), 6)), (_STARTS[None] / count[qs][:, None, None]).reshape(-1, 6)])
-        self.iterations += len(question)
-        x, r = _levenberg_marquardt(x0, B[question], JT[question], p0[question], t0[question], mu, question)
+        starts = [(first, np.zeros((len(first), 6)))]
+        starts += [(qs, _STARTS[k][None] / count[qs][:, None]) for k in range(len(_STARTS))]
+        question = np.concatenate([q for q, _ in starts])
+        x0 = np.concatenate([x for _, x in starts])
+        stage = np.concatenate([np.full(len(q), k) for k, (q, _) in enumerate(starts)])
+        lead = np.r_[True, np.sort(question, kind="stable")[1:] != np.sort(question, kind="stable")[:-1]]
+        is_first = np.zeros(len(question), bool)
+        is_first[np.lexsort((stage, question))[lead]] = True
+        x, r = x0.copy(), np.full((len(question), 6), np.inf)
+        for rows in (np.flatnonzero(is_first), None):
+            if rows is None:
+                solved = question[np.flatnonzero(is_first)][np.abs(r[is_first]).max(axis=1) <= RESIDUAL_TOL]
+                rows = np.flatnonzero(~is_first & ~np.isin(question, solved))
+            if not len(rows):
+                continue
+            self.iterations += len(rows)
+            qr = question[rows]
+            x[rows], r[rows] = _levenberg_marquardt(x0[rows], B[qr], JT[qr], p0[qr], t0[qr], mu, qr)
         res = np.abs(r).max(axis=1) if len(question) else np.zeros(0)
         best_r = np.full(len(questions), np.inf)
         best_x = np.zeros((len(questions), 6))

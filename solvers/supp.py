@@ -212,28 +212,48 @@ def support_sets(target, supporters, singles, max_set: int) -> tuple[tuple[str, 
 
 
 class _ElasticAnswers:
-    """The elastic model's questions of a chunk of targets, solved together (solvers.elastic_batch).
+    """The elastic model's questions of several scenes' targets, solved together (solvers.elastic_batch).
 
     All targets as observed first, then every single removal of the targets
     that stay as observed, each in one vectorised solve; any other question
-    (support sets) is solved when asked.
+    (support sets) is solved when asked. problem_sets: one sequence of
+    TargetProblems per scene (pose samples share one batch).
     """
 
-    def __init__(self, problems, mu_max: float):
+    def __init__(self, problem_sets, mu_max: float):
         from relscene.solvers.elastic_batch import ElasticBatch
 
-        self.batch = ElasticBatch(problems, mu_max)
-        first = [(p.target, frozenset()) for p in problems]
+        flat = [p for ps in problem_sets for p in ps]
+        self.batch = ElasticBatch(flat, mu_max)
+        self.index = {}
+        for k, ps in enumerate(problem_sets):
+            for p in ps:
+                self.index[(k, p.target)] = len(self.index)
+        first = [(i, frozenset()) for i in range(len(flat))]
         self.known = dict(zip(first, self.batch.solve(first), strict=True))
-        stay = [p for p in problems if self.known[(p.target, frozenset())].status == Status.FEASIBLE]
-        rest = [(p.target, frozenset([z])) for p in stay for z in p.removable]
+        rest = [
+            (i, frozenset([z])) for i, p in enumerate(flat) if self.known[(i, frozenset())].status == Status.FEASIBLE for z in p.removable
+        ]
         self.known.update(zip(rest, self.batch.solve(rest), strict=True))
 
-    def answer(self, target: str, removed: frozenset[str]):
-        key = (target, frozenset(removed))
+    def answer(self, scene: int, target: str, removed: frozenset[str]):
+        key = (self.index[(scene, target)], frozenset(removed))
         if key not in self.known:
             self.known[key] = self.batch.solve([key])[0]
         return self.known[key]
+
+    def of_scene(self, scene: int):
+        """The answers of one scene's targets, as decide_target asks them."""
+        return _SceneAnswers(self, scene)
+
+
+@dataclass(frozen=True)
+class _SceneAnswers:
+    answers: _ElasticAnswers
+    scene: int
+
+    def answer(self, target: str, removed: frozenset[str]):
+        return self.answers.answer(self.scene, target, removed)
 
 
 ELASTIC_SOLVERS = ("batch", "minpack")  # solvers.elastic_batch (default), solvers.elastic (scipy MINPACK per question)
@@ -283,7 +303,7 @@ def decide_target(problem: TargetProblem, model: str, mu_max: float, max_set: in
 
 def _decide_chunk(args):
     problems, model, mu_max, max_set, solver = args
-    batch = _ElasticAnswers(problems, mu_max) if model == "elastic" and solver == "batch" and problems else None
+    batch = _ElasticAnswers([problems], mu_max).of_scene(0) if model == "elastic" and solver == "batch" and problems else None
     return [decide_target(p, model, mu_max, max_set, batch) for p in problems]
 
 
@@ -328,6 +348,25 @@ def decide_supp(
         chunks = [(problems[i::n_chunks], model, mu_max, max_set, elastic_solver) for i in range(n_chunks)]
         with ProcessPoolExecutor(max_workers=jobs) as pool:
             outcomes = [o for part in pool.map(_decide_chunk, chunks) for o in part]
+    return _result(outcomes)
+
+
+def decide_supp_scenes(problem_sets, model: str = "paper", mu_max: float = 0.5, max_set: int = 1, elastic_solver: str = "batch"):
+    """decide_supp (one process) of several scenes, e.g. pose samples: one SuppResult per scene.
+
+    With the elastic model's batch solver every scene's questions are solved
+    together, so a sample costs about as many numpy operations as one scene
+    (solvers.elastic_batch); other models decide the scenes one by one.
+    """
+    problem_sets = [list(ps) for ps in problem_sets]
+    if model != "elastic" or elastic_solver != "batch" or not any(problem_sets):
+        return [decide_supp(ps, model, mu_max, 1, max_set, elastic_solver) for ps in problem_sets]
+    answers = _ElasticAnswers(problem_sets, mu_max)
+    return [_result([decide_target(p, model, mu_max, max_set, answers.of_scene(k)) for p in ps]) for k, ps in enumerate(problem_sets)]
+
+
+def _result(outcomes) -> SuppResult:
+    """The SuppResult of targets' outcomes, sorted (results do not depend on how targets were grouped)."""
     decisions = sorted((d for o in outcomes for d in o.decisions), key=lambda d: (id_key(d.supporter), id_key(d.target)))
     supp = tuple((d.supporter, d.target) for d in decisions if d.supp)
     marginal = tuple((d.supporter, d.target) for d in decisions if d.marginal)

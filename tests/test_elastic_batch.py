@@ -34,7 +34,7 @@ def bottom(other, xs, ys=(-H, H), preload=0.0):
 
 
 def answers(p, questions, mu=0.5):
-    return dict(zip(questions, ElasticBatch([p], mu).solve([("X", frozenset(q)) for q in questions]), strict=True))
+    return dict(zip(questions, ElasticBatch([p], mu).solve([(0, frozenset(q)) for q in questions]), strict=True))
 
 
 def balance(p, forces):
@@ -212,3 +212,76 @@ def test_analyze_elastic_solver_option():
     assert a.supp.supp == b.supp.supp
     with pytest.raises(ValueError):
         S.decide_supp([], "elastic", 0.5, 1, elastic_solver="simplex")
+
+
+@settings(max_examples=30, deadline=None)
+@given(st.integers(0, 10**6), st.sampled_from([0.3, 1.0]))
+def test_property_jacobian_is_the_residuals_derivative(seed, mu):
+    """The analytic Jacobian against central differences of the residual, at random displacements of random targets
+    (a point whose state would change within the difference step is rare; such draws are skipped)."""
+    from relscene.solvers import elastic_batch as EB
+
+    p = _random_problem(seed)
+    tg = EB._targets([p])
+    x = np.random.default_rng(seed).normal(0, 0.5, (1, 6))
+    args = (tg.B, tg.JT, tg.p0, tg.t0, mu)
+    q, pn, trial, norm, cap, *_ = EB._forces(x, *args)
+    h = 1e-7
+    if (np.abs(q) < 1e-4).any() or (np.abs(norm - cap) < 1e-4).any():
+        return
+    numeric = np.stack([(EB._residual(x + h * e, *args) - EB._residual(x - h * e, *args))[0] / (2 * h) for e in np.eye(6)], axis=1)
+    np.testing.assert_allclose(EB._jacobian(x, *args)[0], numeric, atol=1e-5)
+
+
+def test_samples_in_one_batch_decide_as_each_alone(monkeypatch):
+    """decide_supp_scenes over three scenes gives each scene's decide_supp result, with two batched solves in all."""
+    scenes = [load_scene(EXAMPLES / f"{n}.yaml") for n in ("stack", "bridge", "board-on-light-box")]
+    sets = []
+    for sc in scenes:
+        cs = contact_network(sc)
+        sets.append(target_problems(sc, cs, act_relations(cs, sc.tolerances)))
+    alone = [S.decide_supp(ps, "elastic", 0.5, 1) for ps in sets]
+    calls = []
+    solve = ElasticBatch.solve
+    monkeypatch.setattr(ElasticBatch, "solve", lambda self, qs: calls.append(len(qs)) or solve(self, qs))
+    together = S.decide_supp_scenes(sets, "elastic", 0.5)
+    assert [r.supp for r in together] == [r.supp for r in alone] and any(r.supp for r in alone)
+    assert [r.decisions for r in together] == [r.decisions for r in alone]
+    assert len(calls) == 2 and calls[0] == sum(len(ps) for ps in sets)
+
+
+def _two_stack():
+    """B on A on the ground (solvers.assembly.pile_load: A carries B's weight, the ground both)."""
+    from conftest import box, scene
+
+    return scene(box("A", [0.4, 0.4, 0.2], [0, 0, 0.1]), box("B", [0.2, 0.2, 0.2], [0, 0, 0.3]), mu_max=0.5)
+
+
+def test_carried_load_keeps_each_contacts_total():
+    """The same scene: every point keeps its force. A sample that moved B by 1 mm along x: A-B's four points still
+    carry B's weight in all, pointing the same way; a contact the observed scene names (B, A) gets the negated force."""
+    import dataclasses
+
+    from relscene.solvers.assembly import pile_load
+    from relscene.solvers.carried import carried_load
+
+    sc = _two_stack()
+    cs = contact_network(sc)
+    load = pile_load(sc, cs, 0.5)
+    same = carried_load(load, cs, cs)
+    for f, g in zip(load.forces, same.forces, strict=True):
+        np.testing.assert_array_equal(f, g)
+    moved = dataclasses.replace(
+        sc, blocks=tuple(dataclasses.replace(b, p_WB=b.p_WB + [0.001, 0, 0]) if b.id == "B" else b for b in sc.blocks)
+    )
+    cs2 = contact_network(moved)
+    out = carried_load(load, cs, cs2)
+    k = next(i for i, c in enumerate(cs) if {c.a, c.b} == {"A", "B"})
+    k2 = next(i for i, c in enumerate(cs2) if {c.a, c.b} == {"A", "B"})
+    np.testing.assert_allclose(out.forces[k2].sum(axis=0), load.forces[k].sum(axis=0))
+    # B's weight: 0.2^3 m^3 of volume-weight, times g (solvers.assembly weighs blocks without a mass by volume)
+    assert abs(np.linalg.norm(load.forces[k].sum(axis=0)) - 0.008 * 9.81) < 1e-6
+    c = cs2[k2]
+    flipped = dataclasses.replace(c, a=c.b, b=c.a, n_W=-c.n_W)
+    np.testing.assert_allclose(carried_load(load, cs, (flipped,)).forces[0].sum(axis=0), -load.forces[k].sum(axis=0))
+    assert not carried_load(load, (), cs2).forces[k2].any()  # a contact the observed scene lacks carries nothing

@@ -48,12 +48,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from relscene.relations.rotation import skew
-from relscene.solvers.conic import RESIDUAL_TOL, ConicResult, Status, _basis
+from relscene.relations.contacts import plane_basis
+from relscene.solvers.conic import RESIDUAL_TOL, ConicResult, Status
 from relscene.solvers.problem import TargetProblem
 
-MAX_ITER = 100  # Levenberg-Marquardt iterations per start (docs/perception.md: 400 and STALL 20 cost twice the time for the same F1)
+MAX_ITER = 100  # Levenberg-Marquardt iterations per start (docs/perception.md: 400 gave the same F1 in twice the time, 50 less)
 STALL = 10  # a row stops when its last STALL accepted steps cut the squared residual by less than 1 %
+CHUNK = 2048  # questions per vectorised solve
 _STARTS = np.array(
     [
         [0, 0, -1.0, 0, 0, 0],
@@ -80,40 +81,60 @@ class _Targets:
 
 
 def _targets(problems: Sequence[TargetProblem]) -> _Targets:
-    rows = []
-    for pr in problems:
-        parts = []
+    """Every problem's force points, stacked and padded; rows per point: B = [n, s (r x n)], JT = [e_k, s (r x e_k)]."""
+    r, n, p0, t0w, prob, grp, scale = [], [], [], [], [], [], []
+    for i, pr in enumerate(problems):
         for k, g in enumerate(pr.groups):
-            r = np.asarray(g.r, float).reshape(-1, 3)
-            e1, e2 = _basis(np.asarray(g.n, float))
-            T = np.column_stack([e1, e2])
-            J = np.concatenate([np.broadcast_to(np.eye(3), (len(r), 3, 3)), -skew(r) * pr.scale], axis=2)  # (k, 3, 6)
-            t0 = np.zeros((len(r), 2)) if g.preload_t is None else np.asarray(g.preload_t, float) @ T
-            parts.append((J, np.broadcast_to(g.n, (len(r), 3)), np.broadcast_to(T, (len(r), 3, 2)), np.asarray(g.preload, float), t0, k))
-        rows.append(parts)
-    M = max([sum(len(p[3]) for p in parts) for parts in rows] + [1])
+            m = len(g.preload)
+            r.append(np.asarray(g.r, float).reshape(-1, 3))
+            n.append(np.broadcast_to(np.asarray(g.n, float), (m, 3)))
+            p0.append(np.asarray(g.preload, float))
+            t0w.append(np.zeros((m, 3)) if g.preload_t is None else np.asarray(g.preload_t, float).reshape(-1, 3))
+            prob.append(np.full(m, i))
+            grp.append(np.full(m, k))
+            scale.append(np.full(m, pr.scale))
     P = len(problems)
-    J = np.zeros((P, M, 3, 6))
-    N, T = np.zeros((P, M, 3)), np.zeros((P, M, 3, 2))
-    p0, t0 = np.zeros((P, M)), np.zeros((P, M, 2))
-    group = np.full((P, M), -1)
-    for i, parts in enumerate(rows):
-        at = 0
-        for Jk, n, Tk, p, q, k in parts:
-            s = slice(at, at + len(p))
-            J[i, s], N[i, s], T[i, s], p0[i, s], t0[i, s], group[i, s] = Jk, n, Tk, p, q, k
-            at += len(p)
-    B = np.einsum("pmi,pmij->pmj", N, J)
-    JT = np.einsum("pmik,pmij->pmkj", T, J)
-    return _Targets(B, JT, N, T, p0, t0, group)
+    if not r:
+        z = np.zeros((P, 1))
+        return _Targets(
+            np.zeros((P, 1, 6)),
+            np.zeros((P, 1, 2, 6)),
+            np.zeros((P, 1, 3)),
+            np.zeros((P, 1, 3, 2)),
+            z,
+            np.zeros((P, 1, 2)),
+            np.full((P, 1), -1),
+        )
+    r, n, p0, t0w = np.concatenate(r), np.concatenate(n), np.concatenate(p0), np.concatenate(t0w)
+    prob, grp, scale = np.concatenate(prob), np.concatenate(grp), np.concatenate(scale)
+    e1, e2 = plane_basis(n)  # the frame solvers.conic._basis gives each group's normal
+    T = np.stack([e1, e2], axis=2)  # (m, 3, 2)
+    B = np.concatenate([n, scale[:, None] * np.cross(r, n)], axis=1)
+    JT = np.stack([np.concatenate([e, scale[:, None] * np.cross(r, e)], axis=1) for e in (e1, e2)], axis=1)  # (m, 2, 6)
+    counts = np.bincount(prob, minlength=P)
+    slot = np.arange(len(prob)) - np.repeat(np.cumsum(counts) - counts, counts)  # the point's place in its problem
+    M = max(int(counts.max()), 1)
+    out = _Targets(
+        np.zeros((P, M, 6)),
+        np.zeros((P, M, 2, 6)),
+        np.zeros((P, M, 3)),
+        np.zeros((P, M, 3, 2)),
+        np.zeros((P, M)),
+        np.zeros((P, M, 2)),
+        np.full((P, M), -1),
+    )
+    out.B[prob, slot], out.JT[prob, slot], out.N[prob, slot], out.T[prob, slot] = B, JT, n, T
+    out.p0[prob, slot], out.t0[prob, slot], out.group[prob, slot] = p0, np.einsum("mi,mik->mk", t0w, T), grp
+    return out
 
 
 def _forces(x, B, JT, p0, t0, mu):
     """Normal and tangential spring forces (S, M), (S, M, 2) at displacements x (S, 6), and the intermediates."""
-    q = p0 - np.einsum("smj,sj->sm", B, x)
+    S, M = p0.shape
+    q = p0 - (B @ x[:, :, None])[..., 0]
     p = np.maximum(q, 0.0)
-    trial = t0 - np.einsum("smkj,sj->smk", JT, x)
-    norm = np.sqrt(np.einsum("smk,smk->sm", trial, trial))
+    trial = t0 - (JT.reshape(S, 2 * M, 6) @ x[:, :, None]).reshape(S, M, 2)
+    norm = np.sqrt(trial[..., 0] ** 2 + trial[..., 1] ** 2)
     cap = mu * p
     slide = norm > cap
     safe = np.where(norm > 0, norm, 1.0)
@@ -123,7 +144,8 @@ def _forces(x, B, JT, p0, t0, mu):
 
 def _residual(x, B, JT, p0, t0, mu):
     _, p, _, _, _, _, _, ft = _forces(x, B, JT, p0, t0, mu)
-    return np.einsum("smj,sm->sj", B, p) + np.einsum("smkj,smk->sj", JT, ft) - _WEIGHT
+    S, M = p.shape
+    return (p[:, None, :] @ B)[:, 0] + (ft.reshape(S, 1, 2 * M) @ JT.reshape(S, 2 * M, 6))[:, 0] - _WEIGHT
 
 
 def _jacobian(x, B, JT, p0, t0, mu):
@@ -219,6 +241,8 @@ class ElasticBatch:
         """One result per (index of the target's problem, removed neighbours), as solvers.elastic.ElasticProgram.solve gives it."""
         tg, mu = self.tg, self.mu
         questions = list(questions)
+        if len(questions) > CHUNK:  # bounded memory: the arrays are questions x points x 12
+            return [r for i in range(0, len(questions), CHUNK) for r in self.solve(questions[i : i + CHUNK])]
         if not questions:
             return []
         self.solves += len(questions)
@@ -265,6 +289,11 @@ class ElasticBatch:
         q_sorted = question[order]
         pick = order[np.r_[True, q_sorted[1:] != q_sorted[:-1]]] if len(order) else order
         best_r[question[pick]], best_x[question[pick]] = res[pick], x[pick]
+        ok = np.flatnonzero((count > 0) & (best_r <= RESIDUAL_TOL))
+        # the forces of every balanced question at once: (Q', M, 3) on the target, zero on pad and removed rows
+        _, pn, _, _, _, _, _, ft = _forces(best_x[ok], B[ok], JT[ok], p0[ok], t0[ok], mu)
+        f = pn[..., None] * tg.N[pi[ok]] + (tg.T[pi[ok]] @ ft[..., None])[..., 0]
+        forces = dict(zip(ok.tolist(), f, strict=True))
         out = []
         for q in range(len(questions)):
             if count[q] == 0:
@@ -272,16 +301,9 @@ class ElasticBatch:
             elif best_r[q] > RESIDUAL_TOL:
                 out.append(ConicResult(Status.INFEASIBLE, f"no compliant equilibrium (residual {best_r[q]:.1e})", {}))
             else:
-                out.append(ConicResult(Status.FEASIBLE, "compliant equilibrium", self._forces(pi[q], keep[q], best_x[q])))
+                group = tg.group[pi[q]]
+                on = keep[q]
+                groups = self.problems[pi[q]].groups
+                by = {groups[k].other: forces[q][on & (group == k)] for k in np.unique(group[on])}
+                out.append(ConicResult(Status.FEASIBLE, "compliant equilibrium", by))
         return out
-
-    def _forces(self, p: int, keep: np.ndarray, x: np.ndarray) -> dict:
-        tg = self.tg
-        on = np.flatnonzero(keep)
-        _, pn, _, _, _, _, _, ft = _forces(x[None], tg.B[p, on][None], tg.JT[p, on][None], tg.p0[p, on][None], tg.t0[p, on][None], self.mu)
-        f = pn[0][:, None] * tg.N[p, on] + np.einsum("mik,mk->mi", tg.T[p, on], ft[0])
-        groups = self.problems[p].groups
-        out: dict[str, list] = {}
-        for i, m in enumerate(on):
-            out.setdefault(groups[tg.group[p, m]].other, []).append(f[i])
-        return {k: np.array(v) for k, v in out.items()}

@@ -49,7 +49,9 @@ f_i(delta) is continuous and piecewise smooth (the tangential trial force is
 projected back onto the friction disk, a radial return), so the six equations
 are solved in the least-squares sense (scipy's Levenberg-Marquardt) from a few
 starting displacements. No zero residual means the target cannot stay: it
-tips, slides or falls. Like Ipopt, this is a local search: its "no solution"
+tips, slides or falls. (solvers.elastic_batch solves the same equations for
+every question of a scene at once, the default; this solver is
+``--elastic-solver minpack``.) Like Ipopt, this is a local search: its "no solution"
 is not a proof, and the observed scene is checked first (solvers.supp).
 """
 

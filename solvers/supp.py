@@ -19,8 +19,10 @@ yields no SUPP.
 
 ``cone`` model: the Coulomb-cone SOCP decides exactly (``certificate``).
 
-``elastic`` model: compliant contacts without pre-load (solvers.elastic), a
-local least-squares solve per decision (``elastic``).
+``elastic`` model: compliant contacts (solvers.elastic), a local
+least-squares solve per decision (``elastic``); by default all decisions of a
+scene (or of all its pose samples) in one vectorised solve
+(solvers.elastic_batch), with elastic_solver="minpack" one scipy call each.
 
 Support sets (``max_set`` >= 2): SUPP is pairwise, so a block held by
 redundant neighbours (wedged between two, resting on three) has no supporter,

@@ -285,3 +285,20 @@ def test_carried_load_keeps_each_contacts_total():
     flipped = dataclasses.replace(c, a=c.b, b=c.a, n_W=-c.n_W)
     np.testing.assert_allclose(carried_load(load, cs, (flipped,)).forces[0].sum(axis=0), -load.forces[k].sum(axis=0))
     assert not carried_load(load, (), cs2).forces[k2].any()  # a contact the observed scene lacks carries nothing
+
+
+def test_cli_elastic_solver_option(capsys):
+    """--elastic-solver minpack gives the batch solver's SUPP on the bridge; a bad value is exit 2 and one line."""
+    import json
+
+    from relscene.cli import main
+
+    bridge = str(EXAMPLES / "bridge.yaml")
+    docs = []
+    for solver in ("batch", "minpack"):
+        assert main(["analyze", bridge, "--model", "elastic", "--elastic-solver", solver, "--json"]) == 0
+        docs.append(json.loads(capsys.readouterr().out)["supp"])
+    assert docs[0] == docs[1] == [["L", "P"], ["R", "P"]]  # the plank P needs both of its supports L and R
+    with pytest.raises(SystemExit) as e:
+        main(["analyze", bridge, "--elastic-solver", "simplex"])
+    assert e.value.code == 2 and len(capsys.readouterr().err.strip().splitlines()) == 1

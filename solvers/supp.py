@@ -150,6 +150,8 @@ class _PaperTarget:
 class _ProgramTarget:
     """A model answered by one program per removal: the cone SOCP (exact) or the elastic solve (local)."""
 
+    prefetch = None  # sets -> None: answer these removals together before they are asked (the elastic batch solver)
+
     def __init__(self, make_solve, label: str, decided_by: str, geometry: GeometryTarget | None = None):
         self.make_solve, self.label, self.decided_by, self.geometry = make_solve, label, decided_by, geometry
         self._solve = None  # removed -> ConicResult, built at the first question geometry leaves open
@@ -186,7 +188,9 @@ def _model_target(model: str, problem: TargetProblem, mu_max: float, geometry: b
         return _ProgramTarget(lambda: ConicProgram(problem, "cone", mu_max).decide, "cone SOCP", "certificate", rules)
     if model == "elastic":
         if batch is not None:
-            return _ProgramTarget(lambda: lambda removed: batch.answer(problem.target, removed), "elastic", "elastic")
+            target = _ProgramTarget(lambda: lambda removed: batch.answer(problem.target, removed), "elastic", "elastic")
+            target.prefetch = lambda sets: batch.prefetch(problem.target, sets)
+            return target
         from relscene.solvers.elastic import ElasticProgram
 
         return _ProgramTarget(lambda: ElasticProgram(problem, mu_max).solve, "elastic", "elastic")
@@ -203,10 +207,12 @@ def support_sets(target, supporters, singles, max_set: int) -> tuple[tuple[str, 
     found = []
     rest = [z for z in supporters if z not in singles]
     for size in range(2, min(max_set, len(rest)) + 1):
-        for combo in itertools.combinations(rest, size):
+        # a set of this size never contains another: the sets to test are known before the first is
+        combos = [c for c in itertools.combinations(rest, size) if not any(f <= frozenset(c) for f in falling)]
+        if getattr(target, "prefetch", None) is not None:
+            target.prefetch([frozenset(c) for c in combos])  # the elastic batch solver: all of them in one solve
+        for combo in combos:
             s = frozenset(combo)
-            if any(f <= s for f in falling):
-                continue
             if target.feasible(s)[0] is False:
                 falling.append(s)
                 found.append(combo)
@@ -244,6 +250,11 @@ class _ElasticAnswers:
             self.known[key] = self.batch.solve([key])[0]
         return self.known[key]
 
+    def prefetch(self, scene: int, target: str, sets) -> None:
+        """Solve the questions (target, removed) for each removed set in sets not answered yet, in one batch."""
+        keys = [k for k in dict.fromkeys((self.index[(scene, target)], frozenset(r)) for r in sets) if k not in self.known]
+        self.known.update(zip(keys, self.batch.solve(keys), strict=True))
+
     def of_scene(self, scene: int):
         """The answers of one scene's targets, as decide_target asks them."""
         return _SceneAnswers(self, scene)
@@ -256,6 +267,9 @@ class _SceneAnswers:
 
     def answer(self, target: str, removed: frozenset[str]):
         return self.answers.answer(self.scene, target, removed)
+
+    def prefetch(self, target: str, sets) -> None:
+        self.answers.prefetch(self.scene, target, sets)
 
 
 ELASTIC_SOLVERS = ("batch", "minpack")  # solvers.elastic_batch (default), solvers.elastic (scipy MINPACK per question)

@@ -302,3 +302,20 @@ def test_cli_elastic_solver_option(capsys):
     with pytest.raises(SystemExit) as e:
         main(["analyze", bridge, "--elastic-solver", "simplex"])
     assert e.value.code == 2 and len(capsys.readouterr().err.strip().splitlines()) == 1
+
+
+@pytest.mark.parametrize("name", ["plank-on-three", "leaning-pair", "two-on-one", "stack"])
+def test_support_sets_batched_as_minpack_finds_them(name, monkeypatch):
+    """Support sets of up to 3 with the batch solver (each target's candidate sets of one size in one solve) are
+    MINPACK's; plank-on-three's plank needs two of its three supports gone, so it has sets there."""
+    sc = load_scene(EXAMPLES / f"{name}.yaml")
+    cs = contact_network(sc)
+    problems = target_problems(sc, cs, act_relations(cs, sc.tolerances))
+    calls = []
+    solve = ElasticBatch.solve
+    monkeypatch.setattr(ElasticBatch, "solve", lambda self, qs: calls.append(len(qs)) or solve(self, qs))
+    batch = S.decide_supp(problems, "elastic", sc.mu_max, 1, 3, elastic_solver="batch")
+    reference = S.decide_supp(problems, "elastic", sc.mu_max, 1, 3, elastic_solver="minpack")
+    assert batch.sets == reference.sets and batch.supp == reference.supp
+    if name == "plank-on-three":
+        assert batch.sets and max(calls[2:], default=0) > 1  # a size's sets of one target asked together

@@ -169,6 +169,11 @@ def ensure_truth(path: str) -> dict:
     return doc
 
 
+# Part of the kept rows' key: bump it when a row's analysis changes, so that a study does not resume from old rows
+# (2: the elastic model's batch solver and the samples' carried pile load, docs/perception.md).
+_PERCEPTION_VERSION = 2
+
+
 def _perception_one(args):
     """Rows (one per pile, level and model) of one pile: counts against the clean pile's physics, and seconds."""
     import hashlib
@@ -181,7 +186,7 @@ def _perception_one(args):
 
     folder, n, seed, models, samples, thresholds, psupp_model = args
     path = ensure_pile(folder, n, seed)
-    key = hashlib.sha256(repr((models, samples, thresholds, psupp_model)).encode()).hexdigest()[:12]
+    key = hashlib.sha256(repr((models, samples, thresholds, psupp_model, _PERCEPTION_VERSION)).encode()).hexdigest()[:12]
     kept = path[: -len(".yaml")] + f".perception-{key}.json"  # a killed study resumes from the piles it finished
     if os.path.exists(kept):
         with open(kept, encoding="utf-8") as f:

@@ -20,6 +20,8 @@ from __future__ import annotations
 
 import heapq
 
+import numpy as np
+
 from relscene.pddl.task import UnloadingTask
 from relscene.relations.scene import id_key
 
@@ -27,40 +29,62 @@ Step = tuple[tuple[str, ...], str]  # (blocks removed at once, sorted; corridor)
 
 
 class _Counts:
-    """Per block: present blocks it supports, present blocks in each corridor (static ones never leave)."""
+    """Per block: present blocks it supports, present blocks in each corridor (static ones never leave), as integer arrays.
 
-    def __init__(self, task: UnloadingTask, present: set[str]):
+    Every block is present at the start. gone(b) lowers the counts b was in
+    with one numpy step over b's relations (no Python loop per relation) and
+    returns the blocks a count of which reached zero: only those can have
+    become ready.
+    """
+
+    def __init__(self, task: UnloadingTask):
         self.task = task
-        self.supports = {b: 0 for b in task.blocks}
-        self.supporters: dict[str, list[str]] = {}
-        for z, x in task.supp:
-            if x in present:
-                self.supports[z] += 1
-            self.supporters.setdefault(x, []).append(z)
-        self.corridor = {(b, c): 0 for b in task.blocks for c in task.corridors}
-        self.blocked: dict[str, list[tuple[str, str]]] = {}
-        for c, y, x in task.obstructs:
-            if c in task.corridors:
-                if y in present:
-                    self.corridor[(x, c)] += 1
-                self.blocked.setdefault(y, []).append((x, c))
+        self.ids = task.blocks
+        arrays = task.arrays
+        self.index = arrays["index"]
+        n, k = len(task.blocks), len(task.corridors)
+        z, x = arrays["supp"][:, 0], arrays["supp"][:, 1]
+        self.supports = np.bincount(z, minlength=n)
+        self.supporters = _csr(x, z, n)  # x -> the blocks that support it
+        arr = arrays["obstructs"]
+        self.corridor = np.zeros((n, k), dtype=np.int64)
+        np.add.at(self.corridor, (arr[:, 2], arr[:, 0]), 1)
+        self.blocked = _csr(arr[:, 1], arr[:, 2] * k + arr[:, 0], n)  # y -> (x * k + corridor) whose corridor y lies in
+        self.k = k
 
     def gone(self, b: str) -> list[str]:
-        """Count b as removed; the blocks whose counts changed."""
-        changed = []
-        for z in self.supporters.get(b, ()):
-            self.supports[z] -= 1
-            changed.append(z)
-        for x, c in self.blocked.get(b, ()):
-            self.corridor[(x, c)] -= 1
-            changed.append(x)
-        return changed
+        """Count b as removed; the blocks a count of which reached zero."""
+        i = self.index[b]
+        ptr, zs = self.supporters
+        zs = zs[ptr[i] : ptr[i + 1]]
+        self.supports[zs] -= 1
+        ptr, cells = self.blocked
+        cells = cells[ptr[i] : ptr[i + 1]]
+        flat_counts = self.corridor.reshape(-1)
+        flat_counts[cells] -= 1
+        hit = np.concatenate([zs[self.supports[zs] == 0], cells[flat_counts[cells] == 0] // max(self.k, 1)])
+        return [self.ids[j] for j in np.unique(hit)]
 
     def ready(self, b: str) -> bool:
         """No present block b supports, and a free corridor (or no corridors at all)."""
-        if self.supports[b]:
+        i = self.index[b]
+        if self.supports[i]:
             return False
-        return not self.task.corridors or any(self.corridor[(b, c)] == 0 for c in self.task.corridors)
+        return not self.k or bool((self.corridor[i] == 0).any())
+
+    def via(self, b: str) -> str:
+        """The first corridor of b with no present block in it (task.via for b alone, from the counts); "any" without corridors."""
+        if not self.k:
+            return "any"
+        return self.task.corridors[int(np.flatnonzero(self.corridor[self.index[b]] == 0)[0])]
+
+
+def _csr(rows: np.ndarray, values: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """(ptr, values sorted by row): row r's values are values[ptr[r]:ptr[r + 1]], in their given order."""
+    order = np.argsort(rows, kind="stable")
+    ptr = np.zeros(n + 1, dtype=np.int64)
+    np.cumsum(np.bincount(rows, minlength=n), out=ptr[1:])
+    return ptr, values[order]
 
 
 def cell_order(task: UnloadingTask, removals, accept=None) -> tuple[tuple[Step, ...], tuple[str, ...]]:
@@ -73,7 +97,7 @@ def cell_order(task: UnloadingTask, removals, accept=None) -> tuple[tuple[Step, 
     key = task.preferred
     removals = set(removals) - set(task.static)
     present = set(task.blocks)
-    counts = _Counts(task, present)
+    counts = _Counts(task)
     heap = [key(b) for b in removals if counts.ready(b)]
     heapq.heapify(heap)
     queued = {k[-1] for k in heap}
@@ -107,7 +131,7 @@ def cell_order(task: UnloadingTask, removals, accept=None) -> tuple[tuple[Step, 
             aside.append(k)
             if task.dropped_by(b, present):
                 continue
-            via = task.via((b,), present)
+            via = counts.via(b)
             if accept is None or accept(frozenset(present), b):
                 aside.pop()
                 take((b,), via)

@@ -19,6 +19,15 @@ applicable removal reaches one more goal and, without support sets, no removal
 leads into a dead end. For a full unloading without support sets every valid
 plan removes the same blocks, and relscene orders them itself, so the plan is
 the same with either search.
+
+Without support sets relscene also does the translator's work: the grounded
+task is already a SAS+ task of one binary variable per block, and sas_text
+writes it in the translator's output format, so only Fast Downward's search
+runs. At 2000 blocks with corridors (a wall: 4000 actions, 186 000 corridor
+preconditions) the translator took 4.7 s of the planner's 6.8 s, parsing and
+instantiating the PDDL; the search itself reads the SAS file in 0.1 s. With
+support sets the PDDL text (disjunctive preconditions, which the translator
+splits) still goes through the translator. Tests compare both paths' plans.
 """
 
 from __future__ import annotations
@@ -43,6 +52,19 @@ LARGE_SEARCH = ("--search", "lazy_greedy([goalcount()])")
 SEARCH_UNSOLVABLE, TRANSLATE_UNSOLVABLE = 12, 11  # Fast Downward driver exit codes
 
 
+def _ways(task: UnloadingTask, b: str, n: str) -> list[tuple[str, tuple[str, ...]]]:
+    """(action name, the blocks in its corridor) per way block b (PDDL name n) may leave.
+
+    Without corridors one action, ``remove_N``; with corridors (task.reach) one
+    per corridor, ``remove_N_C``, which needs every block in it removed first;
+    a static block in a corridor closes it (no action).
+    """
+    if not task.reach:
+        return [(f"remove_{n}", ())]
+    ways = [(f"remove_{n}_{c}", task.blockers.get((b, c), ())) for c in task.corridors]
+    return [(a, ys) for a, ys in ways if not any(y in task.static for y in ys)]
+
+
 def grounded_text(task: UnloadingTask, names: dict[str, str]) -> tuple[str, str]:
     """(domain, problem) PDDL text of the grounded task, with goal task.goal_blocks (no group steps: task.groups empty).
 
@@ -62,12 +84,7 @@ def grounded_text(task: UnloadingTask, names: dict[str, str]) -> tuple[str, str]
                 pre.append("(or " + " ".join([f"(removed-{names[x]})", *(f"(present-{names[w]})" for w in others)]) + ")")
             else:
                 pre.append(f"(removed-{names[x]})")
-        # with corridors (task.reach), one action per corridor: every block in it removed first; a static one closes it
-        ways = [(f"remove_{n}", ())]
-        if task.reach:
-            ways = [(f"remove_{n}_{c}", task.blockers.get((b, c), ())) for c in task.corridors]
-            ways = [(a, ys) for a, ys in ways if not any(y in task.static for y in ys)]
-        for action, ys in ways:
+        for action, ys in _ways(task, b, n):
             cond = " ".join([*pre, *(f"(removed-{names[y]})" for y in ys)])
             actions.append(
                 f" (:action {action}\n  :parameters ()\n  :precondition (and {cond})\n  :effect (and (not (present-{n})) (removed-{n})))\n"
@@ -84,8 +101,86 @@ def grounded_text(task: UnloadingTask, names: dict[str, str]) -> tuple[str, str]
     return domain, problem
 
 
-def solve_grounded(task: UnloadingTask, names: dict[str, str], planner: str) -> tuple[str, tuple[str, ...], float]:
-    """(status "solved" or "unsolvable", the removed block ids in plan order, seconds) from Fast Downward."""
+def sas_text(task: UnloadingTask, names: dict[str, str]) -> str | None:
+    """Fast Downward's translator output (SAS+, format version 3) of the grounded task without support sets; None if unsolvable.
+
+    What the translator makes of grounded_text's PDDL, written directly: one
+    binary variable per movable block relevant to the goal (value 0 present,
+    1 removed; a goal block and, transitively, every block an action of a
+    relevant block needs removed), in id order; one operator per _ways action
+    whose required blocks are all movable (a static one is never removed, nor
+    is a block that would need itself removed first), with those blocks'
+    value 1 as prevail conditions, the block's 0 -> 1 as its effect, cost 1.
+    The task is monotone (a removed block stays removed and nothing but its
+    own removal needs a block present), so relaxed reachability is exact: a
+    goal block no operator sequence can remove makes the task unsolvable
+    (None), as the translator's relaxed exploration finds.
+    """
+    if task.sets:
+        raise ValueError("support sets need disjunctions: grounded_text and Fast Downward's translator")
+    movable = set(task.movable)
+    ops: dict[str, list[tuple[str, tuple[str, ...]]]] = {}
+    for b in task.movable:
+        supported = [x for others, x in task.holds.get(b, ()) if not others]
+        ways = []
+        for action, ys in _ways(task, b, names[b]):
+            need = {*supported, *ys}
+            if need <= movable and b not in need:
+                ways.append((action, need))
+        ops[b] = ways
+    relevant, queue = set(task.goal_blocks), list(task.goal_blocks)
+    while queue:
+        for _, need in ops[queue.pop()]:
+            for y in need:
+                if y not in relevant:
+                    relevant.add(y)
+                    queue.append(y)
+    blocks = [b for b in task.movable if b in relevant]
+    var = {b: i for i, b in enumerate(blocks)}
+    # relaxed reachability: an operator fires once every block it needs is removable
+    flat_ops = [(b, need) for b in blocks for _, need in ops[b]]
+    left = [len(need) for _, need in flat_ops]
+    waiting: dict[str, list[int]] = {}
+    for k, (_, need) in enumerate(flat_ops):
+        for y in need:
+            waiting.setdefault(y, []).append(k)
+    removable: set[str] = set()
+    ready = [b for b, need in flat_ops if not need]
+    while ready:
+        b = ready.pop()
+        if b in removable:
+            continue
+        removable.add(b)
+        for k in waiting.get(b, ()):
+            left[k] -= 1
+            if left[k] == 0:
+                ready.append(flat_ops[k][0])
+    if not set(task.goal_blocks) <= removable:
+        return None
+    out = ["begin_version\n3\nend_version\nbegin_metric\n0\nend_metric\n", f"{len(blocks)}\n"]
+    out += [
+        f"begin_variable\nvar{i}\n-1\n2\nAtom present-{names[b]}()\nAtom removed-{names[b]}()\nend_variable\n" for i, b in enumerate(blocks)
+    ]
+    out.append("0\nbegin_state\n" + "0\n" * len(blocks) + "end_state\n")
+    out.append(f"begin_goal\n{len(task.goal_blocks)}\n" + "".join(f"{var[g]} 1\n" for g in task.goal_blocks) + "end_goal\n")
+    operators = []
+    for b in blocks:
+        for action, need in ops[b]:
+            prevail = "".join(f"{v} 1\n" for v in sorted(var[y] for y in need))
+            operators.append(f"begin_operator\n{action}\n{len(need)}\n{prevail}1\n0 {var[b]} 0 1\n1\nend_operator\n")
+    out.append(f"{len(operators)}\n")
+    out += operators
+    out.append("0\n")
+    return "".join(out)
+
+
+def solve_grounded(task: UnloadingTask, names: dict[str, str], planner: str, translate: bool = False) -> tuple[str, tuple[str, ...], float]:
+    """(status "solved" or "unsolvable", the removed block ids in plan order, seconds) from Fast Downward.
+
+    Without support sets Fast Downward's search reads sas_text (its translator
+    does not run); with them, or with translate, it gets grounded_text's PDDL
+    through its translator (tests compare the two).
+    """
     if planner not in ENGINES:
         raise ValueError(f"no direct Fast Downward configuration for {planner!r}")
     driver = importlib.resources.files("up_fast_downward").joinpath("downward/fast-downward.py")
@@ -93,17 +188,24 @@ def solve_grounded(task: UnloadingTask, names: dict[str, str], planner: str) -> 
     by_action.update({f"remove_{names[b]}_{c}": b for b in task.movable for c in task.corridors})
     t0 = time.perf_counter()
     with tempfile.TemporaryDirectory(prefix="relscene-planner-") as tmp, importlib.resources.as_file(driver) as path:
-        domain, problem = grounded_text(task, names)
-        for name, text in (("domain.pddl", domain), ("problem.pddl", problem)):
+        if task.sets or translate:  # disjunctions: the PDDL text, through Fast Downward's translator
+            domain, problem = grounded_text(task, names)
+            files = {"domain.pddl": domain, "problem.pddl": problem}
+        else:  # the translator's output written directly: only the search runs
+            sas = sas_text(task, names)
+            if sas is None:
+                return "unsolvable", (), time.perf_counter() - t0
+            files = {"output.sas": sas}
+        for name, text in files.items():
             with open(os.path.join(tmp, name), "w", encoding="utf-8") as f:
                 f.write(text)
         plan_file = os.path.join(tmp, "plan")
         cmd = [sys.executable, str(path), "--plan-file", plan_file, "--log-level", "warning"]
         args = LARGE_SEARCH if planner == "fast-downward" and len(task.movable) > LARGE_TASK else ENGINES[planner]
         if args[0] == "--alias":
-            cmd += [*args, "domain.pddl", "problem.pddl"]
+            cmd += [*args, *files]
         else:
-            cmd += ["domain.pddl", "problem.pddl", *args]
+            cmd += [*files, *args]
         done = subprocess.run(cmd, cwd=tmp, capture_output=True, text=True)
         elapsed = time.perf_counter() - t0
         if done.returncode in (SEARCH_UNSOLVABLE, TRANSLATE_UNSOLVABLE):

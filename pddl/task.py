@@ -41,7 +41,7 @@ class UnloadingTask:
     together: int = 1
     extra_groups: tuple[tuple[str, ...], ...] = ()  # group steps a removal check confirmed (pddl.cell), besides the relations' own
 
-    @property
+    @cached_property
     def movable(self) -> tuple[str, ...]:
         return tuple(sorted((b for b in self.blocks if b not in self.static), key=id_key))
 
@@ -50,12 +50,29 @@ class UnloadingTask:
         return tuple(sorted(self.goal, key=id_key)) if self.goal else self.movable
 
     def with_goal(self, goal) -> UnloadingTask:
-        return replace(self, goal=tuple(goal))
+        """The task with another goal; what it has computed of its relations (blockers, holds, groups) carries over."""
+        task = replace(self, goal=tuple(goal))
+        for name in ("movable", "arrays", "blockers", "holds", "groups"):
+            if name in self.__dict__:
+                task.__dict__[name] = self.__dict__[name]
+        return task
 
     @property
     def reach(self) -> bool:
         """Whether reachability constrains removals (some block lies in another's corridor)."""
         return bool(self.corridors and self.obstructs)
+
+    @cached_property
+    def arrays(self) -> dict:
+        """The relations as integer arrays over positions in self.blocks: "index" (id -> position), "supp" (m, 2) z, x,
+        "obstructs" (m, 3) corridor (position in self.corridors; pairs of other corridors left out), y, x."""
+        import numpy as np
+
+        index = {b: i for i, b in enumerate(self.blocks)}
+        corridor_of = {c: i for i, c in enumerate(self.corridors)}
+        supp = np.array([(index[z], index[x]) for z, x in self.supp], dtype=np.int64).reshape(-1, 2)
+        obs = [(corridor_of[c], index[y], index[x]) for c, y, x in self.obstructs if c in corridor_of]
+        return {"index": index, "supp": supp, "obstructs": np.array(obs, dtype=np.int64).reshape(-1, 3)}
 
     @cached_property
     def blockers(self) -> dict[tuple[str, str], tuple[str, ...]]:

@@ -532,7 +532,12 @@ def _plan_cell(task: UnloadingTask, planner, encoding: str, accept, reuse=None) 
             optimal, called = outcome.optimal, True
             chosen = flat(steps_of(outcome.actions))
         t1 = time.perf_counter()
-        steps, refused = cell_order(task, chosen, accept)
+        if accept is None and not task.groups and set(chosen) == can_go:
+            # the order of exactly the blocks the first cell_order took is that order: at each step both take the
+            # preferred allowed removal, and a block it never took was never allowed (pddl.cell)
+            steps, refused = possible, ()
+        else:
+            steps, refused = cell_order(task, chosen, accept)
         if accept is not None:
             times["check_s"] = time.perf_counter() - t1
         taken = flat(steps)

@@ -26,6 +26,7 @@ exactly (tests/test_session.py checks it over sequences of picks).
 
 from __future__ import annotations
 
+import bisect
 import time
 from dataclasses import dataclass, field, replace
 
@@ -52,6 +53,7 @@ class UpdateStats:
     pairs_checked: int = 0  # block pairs whose contact was computed again (-1 after a full analysis: all of them)
     targets: tuple[str, ...] = ()  # targets whose SUPP decisions were made again
     time_s: dict = field(default_factory=dict)
+    corridor_pairs_checked: int = 0  # (corridor, Y, X) tests made again for OBSTRUCTS (-1: all, at the next plan)
 
 
 def _load(scene) -> Scene:
@@ -156,6 +158,8 @@ class Session:
         self.planner_calls = 0  # times .plan() ran the planner (the rest reused its answer)
         self.ipopt_solves = 0  # Ipopt solves of every decision this session made
         self._chosen: frozenset[str] | None = None  # the planner's last answer: the blocks it removes
+        self._obstructs: dict | None = None  # corridor -> OBSTRUCTS pairs of self._scene; None: computed at the next plan
+        self._reach: dict[str, float] = {}  # corridor -> relations.corridors.reach of self._scene
         self.last_update = self._full(_load(scene))
 
     @property
@@ -178,8 +182,9 @@ class Session:
         self._contacts = {(c.a, c.b): c for c in contacts}
         self._outcomes: dict[str, tuple] = {x: ((), None, ()) for x in scene.movable_ids}
         self._merge(result, scene.movable_ids)
+        self._obstructs = None
         self._timing = {"contacts_s": t1 - t0, "act_s": t2 - t1, "supp_s": t3 - t2}
-        return UpdateStats(True, targets=scene.movable_ids, pairs_checked=-1, time_s=dict(self._timing))
+        return UpdateStats(True, targets=scene.movable_ids, pairs_checked=-1, time_s=dict(self._timing), corridor_pairs_checked=-1)
 
     def _mu_supp(self, scene: Scene) -> float:
         return self._mu(scene) * (1.0 - self.friction_margin)
@@ -205,7 +210,7 @@ class Session:
     def analysis(self) -> Analysis:
         """The current analysis, as relscene.analysis.analyze makes it of Session.scene."""
         contacts = tuple(sorted(self._contacts.values(), key=lambda c: (id_key(c.a), id_key(c.b))))
-        return Analysis(
+        a = Analysis(
             self._scene,
             contacts,
             self._act,
@@ -218,6 +223,43 @@ class Session:
             self.profile,
             self.settings,
         )
+        if self._obstructs is not None:
+            vars(a)["obstructs"] = dict(self._obstructs)  # Analysis.obstructs is a cached property: the session's pairs are it
+        return a
+
+    def _corridors(self, old: Scene, scene: Scene, changed: set, gone: set) -> int:
+        """Keep the OBSTRUCTS pairs up to date: only pairs with a changed block are tested again; the number tested.
+
+        A pair's test depends on its two blocks, the tolerance and how far the
+        scene reaches along the corridor (relations.corridors.corridor_pairs);
+        where the reach, the door or the corridors allowed changed, every pair
+        is computed again at the next plan (-1).
+        """
+        from relscene.relations.corridors import corridor_pairs, corridors_of, reach
+
+        if self._obstructs is None:
+            return 0
+        corridors = corridors_of(scene)
+        if corridors != corridors_of(old) or scene.open_side != old.open_side:
+            self._obstructs = None
+            return -1
+        now = {c: reach(scene, c) for c in corridors}
+        if now != self._reach:
+            self._obstructs = None
+            return -1
+        tested = 0
+
+        def key(p):
+            return (id_key(p[0]), id_key(p[1]))
+
+        for c in corridors:
+            pairs = [p for p in self._obstructs[c] if p[0] not in gone and p[1] not in gone]
+            fresh, n = corridor_pairs(scene, c, among=changed) if changed else ((), 0)
+            tested += n
+            for p in fresh:  # few: each put in its place in the sorted list
+                pairs.insert(bisect.bisect_left(pairs, key(p), key=key), p)
+            self._obstructs[c] = tuple(pairs)
+        return tested
 
     def update(self, scene) -> UpdateStats:
         """Take the next perceived scene (a path or a Scene); re-decide what its changes can affect."""
@@ -243,7 +285,7 @@ class Session:
                 blocks.append(b)
                 (moved if b.id in old_by_id else added).append(b.id)
         removed = sorted(set(old_by_id) - {b.id for b in new.blocks}, key=id_key)
-        scene = Scene(tuple(blocks), new.ground_z, new.mu_max, new.tolerances, new.name, new.source, new.open_side, new.compliance)
+        scene = replace(new, blocks=tuple(blocks))  # the new scene's settings (access, uncertainty too), the kept poses
         changed = set(moved) | set(added)
         gone = changed | set(removed)
         old_ground, ground = old.ground_block(), scene.ground_block()
@@ -328,6 +370,7 @@ class Session:
         result = decide_supp(problems, self.model, self._mu_supp(scene), 1, self.support_sets)
         t3 = time.perf_counter()
 
+        corridor_tests = self._corridors(old, scene, changed, gone)
         self._scene, self._contacts, self._act = scene, contacts, act
         for x in removed:
             self._outcomes.pop(x, None)
@@ -341,6 +384,7 @@ class Session:
             len(pairs),
             tuple(targets),
             dict(self._timing),
+            corridor_tests,
         )
         return self.last_update
 
@@ -349,6 +393,11 @@ class Session:
         from relscene.planning import plan_document, plan_of
 
         a = self.analysis()
+        if self._obstructs is None:
+            from relscene.relations.corridors import reach
+
+            self._obstructs = dict(a.obstructs)
+            self._reach = {c: reach(a.scene, c) for c in self._obstructs}
         plan, checks = plan_of(a, self.goal, self.planner, self.encoding, self.pile_check, self.physics_check, reuse=self._chosen)
         if plan.planner_called:
             self.planner_calls += 1

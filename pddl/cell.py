@@ -72,6 +72,16 @@ class _Counts:
             return False
         return not self.k or bool((self.corridor[i] == 0).any())
 
+    def held(self, b: str, corridor: str, inside=()) -> bool:
+        """Whether a present block other than those of inside (present ones) lies in b's corridor."""
+        i, c = self.index[b], self.task.corridors.index(corridor)
+        count = int(self.corridor[i, c])
+        ptr, cells = self.blocked
+        for y in inside:
+            j = self.index[y]
+            count -= int(np.any(cells[ptr[j] : ptr[j + 1]] == i * self.k + c))
+        return count > 0
+
     def via(self, b: str) -> str:
         """The first corridor of b with no present block in it (task.via for b alone, from the counts); "any" without corridors."""
         if not self.k:
@@ -187,9 +197,14 @@ def flat(steps) -> tuple[str, ...]:
 
 
 def step_violations(task: UnloadingTask, steps) -> list[str]:
-    """Every step that removes a static block, drops a block outside it, or goes by a corridor a present block is in."""
+    """Every step that removes a static block, drops a block outside it, or goes by a corridor a present block is in.
+
+    The corridors are checked from _Counts (present blocks per corridor, a
+    group's own members taken off), so the check is linear in the relations.
+    """
     present = set(task.blocks)
     problems = []
+    counts = _Counts(task) if task.corridors else None
     for group, via in steps:
         inside = set(group)
         for b in group:
@@ -201,14 +216,16 @@ def step_violations(task: UnloadingTask, steps) -> list[str]:
             problems.append(f"{', '.join(group)}: more than {task.together} blocks at once")
         for _, x in task.dropped_by_group(group, present):
             problems.append(f"{', '.join(group)} removed while '{x}', which they support, is present")
-        if task.corridors:
+        if counts is not None:
             if via not in task.corridors:
                 problems.append(f"{', '.join(group)}: corridor {via!r} is not allowed")
             else:
                 for b in group:
-                    held = [y for y in task.blockers.get((b, via), ()) if y in present and y not in inside]
-                    if held:
+                    if counts.held(b, via, [y for y in inside if y in present]):
+                        held = [y for y in task.blockers.get((b, via), ()) if y in present and y not in inside]
                         problems.append(f"'{b}' taken by the {via} corridor while {', '.join(held)} lie in it")
+            for b in inside & present:
+                counts.gone(b)
         present -= inside
     return problems
 

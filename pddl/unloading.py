@@ -557,9 +557,9 @@ def _plan_cell(task: UnloadingTask, planner, encoding: str, accept, reuse=None) 
                 valid = validate(problem, actions_of(steps))
             times["validate_s"] = time.perf_counter() - t1
     taken = set(flat(steps))
-    need = must_go_first(task, goal)
-    left = left_reasons(task, steps, refused)
     missing = [b for b in goal if b not in taken]
+    need = must_go_first(task, goal) if missing or not can_go >= set(task.movable) else set()
+    left = left_reasons(task, steps, refused) if missing else {}
     return UnloadingPlan(
         status="solved" if not missing else "no-safe-sequence",
         plan=flat(steps),

@@ -67,30 +67,78 @@ def swept_overlap(c: np.ndarray, G: np.ndarray, chunk: int = 20000) -> np.ndarra
     return out
 
 
-def _candidates(lo_a, hi_a, lo_b, hi_b) -> np.ndarray:
-    """(m, 2) index pairs (a, b) whose axis-aligned bounds overlap: b sorted along x, a range per a by searchsorted."""
+def _candidates(lo_a, hi_a, lo_b, hi_b, chunk: int = 1_000_000) -> np.ndarray:
+    """(m, 2) index pairs (a, b) whose axis-aligned bounds overlap, with no Python loop per box.
+
+    b is sorted along the axis that leaves the fewest candidates (a door's
+    sweeps are long along the door's axis, short across it); each a gets the
+    range of b that can overlap it there by searchsorted, and the ranges are
+    tested at once, in chunks of about chunk pairs. The few b much larger
+    than the others (a container's walls, floor and ceiling), which would
+    widen every range, are tested against every a apart.
+    """
     if len(lo_a) == 0 or len(lo_b) == 0:
         return np.zeros((0, 2), dtype=int)
-    order = np.argsort(lo_b[:, 0], kind="stable")
-    starts = lo_b[order, 0]
-    width = float((hi_b[:, 0] - lo_b[:, 0]).max())
-    first = np.searchsorted(starts, lo_a[:, 0] - width, side="left")
-    last = np.searchsorted(starts, hi_a[:, 0], side="right")
-    out = []
-    for i in range(len(lo_a)):  # one slice per swept block, the test over its slice vectorised
-        js = order[first[i] : last[i]]
-        ok = np.all(lo_b[js] <= hi_a[i], axis=1) & np.all(hi_b[js] >= lo_a[i], axis=1)
-        out.append(np.stack([np.full(int(ok.sum()), i), js[ok]], axis=1))
-    return np.concatenate(out).astype(int) if out else np.zeros((0, 2), dtype=int)
+    extent = hi_b - lo_b
+    large = np.any(extent > 4 * np.median(extent, axis=0) + 1e-9, axis=1)
+    out = [_overlapping(lo_a, hi_a, lo_b, hi_b, np.arange(len(lo_a)), np.flatnonzero(large))]
+    small = np.flatnonzero(~large)
+    if len(small):
+        best = None
+        for axis in range(3):
+            order = small[np.argsort(lo_b[small, axis], kind="stable")]
+            starts = lo_b[order, axis]
+            width = float(extent[small, axis].max())
+            first = np.searchsorted(starts, lo_a[:, axis] - width, side="left")
+            counts = np.maximum(np.searchsorted(starts, hi_a[:, axis], side="right") - first, 0)
+            if best is None or counts.sum() < best[2].sum():
+                best = (order, first, counts)
+        order, first, counts = best
+        ends = np.cumsum(counts)
+        s = 0
+        while s < len(lo_a):
+            e = max(int(np.searchsorted(ends, (ends[s - 1] if s else 0) + chunk, side="right")), s + 1)
+            c = counts[s:e]
+            ia = np.repeat(np.arange(s, e), c)
+            offsets = np.arange(int(c.sum())) - np.repeat(np.cumsum(c) - c, c) + np.repeat(first[s:e], c)
+            out.append(_overlapping(lo_a, hi_a, lo_b, hi_b, ia, order[offsets], paired=True))
+            s = e
+    return np.concatenate(out).astype(int)
+
+
+def _overlapping(lo_a, hi_a, lo_b, hi_b, ia, jb, paired: bool = False) -> np.ndarray:
+    """(m, 2) pairs (a, b) with overlapping bounds: of the pairs ia[k], jb[k] (paired), or of every a in ia with every b in jb."""
+    if not paired:
+        ia, jb = np.repeat(ia, len(jb)), np.tile(jb, len(ia))
+    ok = np.all(lo_b[jb] <= hi_a[ia], axis=1) & np.all(hi_b[jb] >= lo_a[ia], axis=1)
+    return np.stack([ia[ok], jb[ok]], axis=1)
+
+
+def reach(scene: Scene, corridor: str) -> float:
+    """How far along the corridor's direction the scene's blocks reach (m): every sweep ends past it (module docstring)."""
+    if not scene.blocks:
+        return 0.0
+    return float((np.stack([b.vertices_W for b in scene.blocks]) @ direction(scene, corridor)).max())
 
 
 def obstructs(scene: Scene, corridor: str) -> tuple[tuple[str, str], ...]:
     """(Y, X) pairs, sorted: Y lies in the corridor X sweeps on its way out (module docstring)."""
+    return corridor_pairs(scene, corridor)[0]
+
+
+def corridor_pairs(scene: Scene, corridor: str, among=None) -> tuple[tuple[tuple[str, str], ...], int]:
+    """(the (Y, X) pairs of obstructs, the number of pairs the exact test was evaluated on).
+
+    among: block ids; then only the pairs in which X or Y is one of them
+    (relscene.session: the pairs of blocks that moved). A pair's test depends
+    on X, Y, the tolerance and reach(scene, corridor) alone, so these are
+    exactly obstructs' pairs that involve them.
+    """
     d = direction(scene, corridor)
     blocks = scene.blocks
     movable = [k for k, b in enumerate(blocks) if not b.static]
     if not movable:
-        return ()
+        return (), 0
     tol = scene.tolerances.distance
     V = np.stack([b.vertices_W for b in blocks])  # (n, 8, 3)
     P = np.stack([b.p_WB for b in blocks])
@@ -103,17 +151,31 @@ def obstructs(scene: Scene, corridor: str) -> tuple[tuple[str, str], ...]:
     lo_b, hi_b = V.min(axis=1), V.max(axis=1)
     lo_a = np.minimum(lo_b[mv], lo_b[mv] + L[:, None] * d)
     hi_a = np.maximum(hi_b[mv], hi_b[mv] + L[:, None] * d)
-    cand = _candidates(lo_a, hi_a, lo_b, hi_b)
+    if among is None:
+        cand = _candidates(lo_a, hi_a, lo_b, hi_b)
+    else:
+        chosen = set(among)
+        sel_b = np.array([k for k, b in enumerate(blocks) if b.id in chosen], dtype=int)
+        sel_a = np.array([i for i, k in enumerate(movable) if blocks[k].id in chosen], dtype=int)
+        first = _candidates(lo_a[sel_a], hi_a[sel_a], lo_b, hi_b)
+        second = _candidates(lo_a, hi_a, lo_b[sel_b], hi_b[sel_b])
+        first[:, 0] = sel_a[first[:, 0]]
+        second[:, 1] = sel_b[second[:, 1]]
+        cand = np.unique(np.concatenate([first, second]).reshape(-1, 2), axis=0)
     cand = cand[mv[cand[:, 0]] != cand[:, 1]]
     if len(cand) == 0:
-        return ()
+        return (), 0
     xa, yb = mv[cand[:, 0]], cand[:, 1]
     sweep = (L[cand[:, 0]] / 2)[:, None] * d  # (m, 3) half the move
     c = P[xa] + sweep - P[yb]
     G = np.concatenate([H[xa], sweep[:, None, :], H[yb]], axis=1)
     hit = swept_overlap(c, G) > tol
-    pairs = {(blocks[y].id, blocks[x].id) for x, y in zip(xa[hit], yb[hit], strict=True)}
-    return tuple(sorted(pairs, key=lambda p: (id_key(p[0]), id_key(p[1]))))
+    ids = [b.id for b in blocks]
+    rank = np.empty(len(ids), dtype=np.int64)
+    rank[sorted(range(len(ids)), key=lambda k: id_key(ids[k]))] = np.arange(len(ids))
+    y, x = yb[hit], xa[hit]
+    order = np.argsort(rank[y] * len(ids) + rank[x], kind="stable")  # sorted by (id_key(Y), id_key(X))
+    return tuple(zip([ids[k] for k in y[order]], [ids[k] for k in x[order]], strict=True)), len(cand)
 
 
 def all_obstructs(scene: Scene) -> dict[str, tuple[tuple[str, str], ...]]:

@@ -3,6 +3,7 @@ cell order against a plain scan, and corridors kept up to date by a Session."""
 
 from __future__ import annotations
 
+import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -118,3 +119,113 @@ def test_the_counting_cell_order_takes_what_a_plain_scan_takes(task, data):
     removals = data.draw(st.lists(st.sampled_from(task.movable), unique=True)) if data.draw(st.booleans()) else task.movable
     steps, refused = cell_order(task, removals)
     assert steps == scan_order(task, removals) and refused == ()
+
+
+def group_ok(task: UnloadingTask, group, via, present: set) -> bool:
+    """Whether a step may take group at once by via, read off the relations directly."""
+    inside = set(group)
+    if len(group) > max(task.together, 1) or any(b not in present or b in task.static for b in group):
+        return False
+    outside = present - inside
+    if any(z in inside and x in outside for z, x in task.supp):
+        return False
+    if any(x in outside and inside & set(m) and not outside & set(m) for m, x in task.sets):
+        return False
+    return via in task.corridors and not any(k == via and x in inside and y in outside for k, y, x in task.obstructs)
+
+
+@settings(max_examples=200, deadline=None)
+@given(corridor_tasks(sets_allowed=True), st.data())
+def test_the_step_check_refuses_exactly_the_steps_the_relations_refuse(task, data):
+    """step_violations (counts of present blocks per corridor, a group's own members taken off) against a plain scan,
+    on random sequences of single and pair steps by either corridor, static and repeated blocks among them."""
+    from dataclasses import replace
+
+    from relscene.pddl.cell import step_violations
+
+    task = replace(task, together=2)
+    unit = st.lists(st.sampled_from(task.blocks), min_size=1, max_size=2, unique=True).map(lambda g: tuple(sorted(g)))
+    steps = data.draw(st.lists(st.tuples(unit, st.sampled_from(CORRIDORS)), max_size=len(task.blocks)))
+    present, ok = set(task.blocks), True
+    for group, via in steps:
+        ok = ok and group_ok(task, group, via, present)
+        present -= set(group)
+    assert (step_violations(task, steps) == []) == ok
+    for group, via in steps:  # each step alone, from the start, where a group's own members in its corridor matter most
+        assert (step_violations(task, [(group, via)]) == []) == group_ok(task, group, via, set(task.blocks)), (group, via)
+
+
+def _two_in_a_row(y_of_front: float, wall: bool = False):
+    """Unit cube X on the ground at x, y in [0, 1]; a unit cube Y in front of it (door +x) at x in [1.5, 2.5], y from
+    y_of_front; with wall, a static slab beside them (x in [0, 3.1], y in [3, 3.1], in no corridor) that fixes how far
+    the door corridor reaches."""
+    from dataclasses import replace
+
+    from conftest import box, scene
+
+    blocks = [box("X", [1, 1, 1], [0.5, 0.5, 0.5]), box("Y", [1, 1, 1], [2.0, y_of_front + 0.5, 0.5])]
+    if wall:
+        blocks.append(box("W", [3.1, 0.1, 1], [1.55, 3.05, 0.5], static=True))
+    return replace(scene(*blocks), open_side="+x")
+
+
+def _strip(doc: dict) -> dict:
+    return {k: v for k, v in doc.items() if k != "time_s"}
+
+
+def test_a_carton_moved_out_of_a_corridor_leaves_it_and_a_pick_frees_one():
+    """Y overlaps X's door corridor by 1 - 0.9975 = 2.5 mm (more than the 2 mm tolerance): OBSTRUCTS(Y, X). Moved 3 mm
+    along +y, it overlaps by -0.5 mm: the pair is gone. Picking Y instead frees X's door corridor too. The walls' reach
+    along +x (the slab's end at 3.1) stays, so the session tests only the moved block's pairs; without the slab the reach
+    changes with the pick (Y's front at 2.5 goes) and every pair is computed again (-1)."""
+    from relscene import Session
+
+    for wall in (True, False):
+        scene = _two_in_a_row(0.9975, wall)
+        session = Session(scene, jobs=1)
+        first = session.plan()
+        assert session.analysis().obstructs == {"door": (("Y", "X"),), "top": ()}
+        moved = _two_in_a_row(1.0005, wall)
+        stats = session.update(moved)
+        assert stats.moved == ("Y",) and stats.corridor_pairs_checked >= 0
+        assert session.analysis().obstructs == {"door": (), "top": ()}
+        assert _strip(session.plan()) == _strip(Session(moved, jobs=1).plan())
+        session = Session(scene, jobs=1)
+        session.plan()
+        picked = replace_blocks(scene, [b for b in scene.blocks if b.id != "Y"])
+        stats = session.update(picked)
+        assert stats.removed == ("Y",) and stats.corridor_pairs_checked == (0 if wall else -1)
+        assert session.analysis().obstructs == {"door": (), "top": ()}
+        assert _strip(session.plan()) == _strip(Session(picked, jobs=1).plan()) and first["status"] == "solved"
+
+
+def replace_blocks(scene, blocks):
+    from dataclasses import replace
+
+    return replace(scene, blocks=tuple(blocks))
+
+
+def test_a_session_tests_only_the_corridor_pairs_of_what_moved_and_keeps_them_exact():
+    """A 300-carton container (its walls and ceiling fix the corridors' reach): after a pick and two cartons moved 3 mm,
+    the corridors equal a fresh computation, and the pairs tested again are those of the two moved cartons, at most
+    (2 corridors) x (2 cartons) x (each one's sweep against every block, and every carton's sweep against it), a small
+    share of what a fresh computation tests."""
+    from test_session import _next_scene
+
+    from relscene import Session
+    from relscene.container import container_scene
+    from relscene.relations.corridors import all_obstructs, corridor_pairs, corridors_of
+
+    scene = container_scene(300, 4, shift=0.01)
+    session = Session(scene, jobs=1)
+    doc = session.plan()
+    rng = np.random.default_rng(4)
+    for _ in range(3):
+        scene, moved = _next_scene(scene, doc["plan"][0], rng, 2, 0.003)
+        stats = session.update(scene)
+        doc = session.plan()
+        assert session.analysis().obstructs == all_obstructs(scene)
+        assert _strip(doc) == _strip(Session(scene, jobs=1).plan())
+        full = sum(corridor_pairs(scene, c)[1] for c in corridors_of(scene))
+        n = len(scene.blocks)
+        assert 0 < stats.corridor_pairs_checked <= 2 * len(moved) * 2 * n and stats.corridor_pairs_checked < full / 20

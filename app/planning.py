@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import math
 import time
 from dataclasses import dataclass
@@ -57,7 +58,11 @@ def task_of(a: Analysis, goal=(), together: int = 1, reach: bool = True) -> Unlo
     # a marginal stay (solvers.tolerances: the target stays only by the tolerance) counts as a support: the doubt is against removal
     supp = tuple(sorted(set(a.supp.supp) | set(a.supp.marginal), key=lambda p: (id_key(p[0]), id_key(p[1])))) if a.supp else ()
     sets = a.supp.sets if a.supp else ()
-    obstructs = tuple((c, y, x) for c, pairs in a.obstructs.items() for y, x in pairs) if reach else ()
+    # (corridor, y, x) per pair, built with C-level zips (a container has 10^5 pairs)
+    obstructs = ()
+    if reach:
+        by_corridor = (zip([c] * len(pairs), *zip(*pairs, strict=True), strict=True) for c, pairs in a.obstructs.items() if pairs)
+        obstructs = tuple(itertools.chain.from_iterable(by_corridor))
     return UnloadingTask(
         a.scene.name,
         tuple(ids),

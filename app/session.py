@@ -27,6 +27,8 @@ exactly (tests/test_session.py checks it over sequences of picks).
 from __future__ import annotations
 
 import bisect
+import contextlib
+import gc
 import time
 from dataclasses import dataclass, field, replace
 
@@ -54,6 +56,25 @@ class UpdateStats:
     targets: tuple[str, ...] = ()  # targets whose SUPP decisions were made again
     time_s: dict = field(default_factory=dict)
     corridor_pairs_checked: int = 0  # (corridor, Y, X) tests made again for OBSTRUCTS (-1: all, at the next plan)
+
+
+@contextlib.contextmanager
+def _collector_paused():
+    """Pause Python's cyclic garbage collector for one update or plan (it is turned back on, if it was on, after).
+
+    A plan of a 2000-carton container makes some 10^5 short-lived tuples (corridor
+    pairs, relation arrays, heap keys), none in a cycle; each 700 allocations
+    the collector scans its youngest generation and now and then every object
+    the session holds (10^5: contacts, decisions), which took 0.15 s of a
+    0.25 s plan here. Reference counting still frees what the plan drops.
+    """
+    was = gc.isenabled()
+    gc.disable()
+    try:
+        yield
+    finally:
+        if was:
+            gc.enable()
 
 
 def _load(scene) -> Scene:
@@ -263,6 +284,10 @@ class Session:
 
     def update(self, scene) -> UpdateStats:
         """Take the next perceived scene (a path or a Scene); re-decide what its changes can affect."""
+        with _collector_paused():
+            return self._update(scene)
+
+    def _update(self, scene) -> UpdateStats:
         new = _load(scene)
         if not _same_setting(self._scene, new):
             self.last_update = self._full(new)
@@ -390,6 +415,10 @@ class Session:
 
     def plan(self) -> dict:
         """The document of ``relscene plan --json`` for the current scene."""
+        with _collector_paused():
+            return self._plan()
+
+    def _plan(self) -> dict:
         from relscene.planning import plan_document, plan_of
 
         a = self.analysis()

@@ -50,20 +50,24 @@ class _Counts:
         self.corridor = np.zeros((n, k), dtype=np.int64)
         np.add.at(self.corridor, (arr[:, 2], arr[:, 0]), 1)
         self.blocked = _csr(arr[:, 1], arr[:, 2] * k + arr[:, 0], n)  # y -> (x * k + corridor) whose corridor y lies in
+        self.flat = self.corridor.reshape(-1)  # a view: corridor[x, c] is flat[x * k + c]
         self.k = k
 
-    def gone(self, b: str) -> list[str]:
+    def gone(self, b: str) -> set[str]:
         """Count b as removed; the blocks a count of which reached zero."""
         i = self.index[b]
+        hit: list[int] = []
         ptr, zs = self.supporters
-        zs = zs[ptr[i] : ptr[i + 1]]
-        self.supports[zs] -= 1
+        if ptr[i] < ptr[i + 1]:
+            zs = zs[ptr[i] : ptr[i + 1]]
+            self.supports[zs] -= 1
+            hit += zs[self.supports[zs] == 0].tolist()
         ptr, cells = self.blocked
-        cells = cells[ptr[i] : ptr[i + 1]]
-        flat_counts = self.corridor.reshape(-1)
-        flat_counts[cells] -= 1
-        hit = np.concatenate([zs[self.supports[zs] == 0], cells[flat_counts[cells] == 0] // max(self.k, 1)])
-        return [self.ids[j] for j in np.unique(hit)]
+        if ptr[i] < ptr[i + 1]:
+            cells = cells[ptr[i] : ptr[i + 1]]
+            self.flat[cells] -= 1
+            hit += (cells[self.flat[cells] == 0] // self.k).tolist()
+        return {self.ids[j] for j in hit}
 
     def ready(self, b: str) -> bool:
         """No present block b supports, and a free corridor (or no corridors at all)."""
@@ -71,16 +75,6 @@ class _Counts:
         if self.supports[i]:
             return False
         return not self.k or bool((self.corridor[i] == 0).any())
-
-    def held(self, b: str, corridor: str, inside=()) -> bool:
-        """Whether a present block other than those of inside (present ones) lies in b's corridor."""
-        i, c = self.index[b], self.task.corridors.index(corridor)
-        count = int(self.corridor[i, c])
-        ptr, cells = self.blocked
-        for y in inside:
-            j = self.index[y]
-            count -= int(np.any(cells[ptr[j] : ptr[j + 1]] == i * self.k + c))
-        return count > 0
 
     def via(self, b: str) -> str:
         """The first corridor of b with no present block in it (task.via for b alone, from the counts); "any" without corridors."""
@@ -199,13 +193,15 @@ def flat(steps) -> tuple[str, ...]:
 def step_violations(task: UnloadingTask, steps) -> list[str]:
     """Every step that removes a static block, drops a block outside it, or goes by a corridor a present block is in.
 
-    The corridors are checked from _Counts (present blocks per corridor, a
-    group's own members taken off), so the check is linear in the relations.
+    The corridors are checked at once over the relations (_corridor_held):
+    a block in the corridor a step takes is still present when it is
+    removed later or never, and not of the step's own group when that is
+    another step.
     """
     present = set(task.blocks)
     problems = []
-    counts = _Counts(task) if task.corridors else None
-    for group, via in steps:
+    held = _corridor_held(task, steps) if task.corridors else {}
+    for t, (group, via) in enumerate(steps):
         inside = set(group)
         for b in group:
             if b in task.static:
@@ -216,18 +212,48 @@ def step_violations(task: UnloadingTask, steps) -> list[str]:
             problems.append(f"{', '.join(group)}: more than {task.together} blocks at once")
         for _, x in task.dropped_by_group(group, present):
             problems.append(f"{', '.join(group)} removed while '{x}', which they support, is present")
-        if counts is not None:
+        if task.corridors:
             if via not in task.corridors:
                 problems.append(f"{', '.join(group)}: corridor {via!r} is not allowed")
             else:
                 for b in group:
-                    if counts.held(b, via, [y for y in inside if y in present]):
-                        held = [y for y in task.blockers.get((b, via), ()) if y in present and y not in inside]
-                        problems.append(f"'{b}' taken by the {via} corridor while {', '.join(held)} lie in it")
-            for b in inside & present:
-                counts.gone(b)
+                    if (t, b) in held:
+                        problems.append(f"'{b}' taken by the {via} corridor while {', '.join(held[(t, b)])} lie in it")
         present -= inside
     return problems
+
+
+def _corridor_held(task: UnloadingTask, steps) -> dict[tuple[int, str], list[str]]:
+    """(step, block) -> the present blocks outside the step in the corridor it takes that block by, where there are any.
+
+    With no block in two steps, one pass over the relations as arrays: with
+    t(b) the step that removes b (never: after every step), y holds x's step
+    exactly when y lies in the corridor of x that step takes and t(y) > t(x).
+    Otherwise step by step (a plan that repeats a block is invalid anyway).
+    """
+    members = [(t, b, via) for t, (group, via) in enumerate(steps) for b in group]
+    if len({b for _, b, _ in members}) < len(members):
+        present, out = set(task.blocks), {}
+        for t, (group, via) in enumerate(steps):
+            for b in group:
+                ys = [y for y in task.blockers.get((b, via), ()) if y in present and y not in group]
+                if ys:
+                    out[(t, b)] = ys
+            present -= set(group)
+        return out
+    arrays, never = task.arrays, len(steps)
+    index = arrays["index"]
+    step_of = np.full(len(task.blocks), never, dtype=np.int64)
+    via_of = np.full(len(task.blocks), -1, dtype=np.int64)
+    for t, b, via in members:
+        step_of[index[b]] = t
+        via_of[index[b]] = task.corridors.index(via) if via in task.corridors else -1
+    c, y, x = arrays["obstructs"].T
+    bad = (via_of[x] == c) & (step_of[x] < never) & (step_of[y] > step_of[x])
+    out: dict[tuple[int, str], list[str]] = {}
+    for yy, xx in zip(y[bad].tolist(), x[bad].tolist(), strict=True):
+        out.setdefault((int(step_of[xx]), task.blocks[xx]), []).append(task.blocks[yy])
+    return {k: sorted(v, key=id_key) for k, v in out.items()}
 
 
 def left_reasons(task: UnloadingTask, steps, refused=()) -> dict[str, dict]:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
 from functools import cached_property
+from operator import itemgetter
 
 from relscene.relations.scene import id_key
 
@@ -70,9 +71,17 @@ class UnloadingTask:
 
         index = {b: i for i, b in enumerate(self.blocks)}
         corridor_of = {c: i for i, c in enumerate(self.corridors)}
-        supp = np.array([(index[z], index[x]) for z, x in self.supp], dtype=np.int64).reshape(-1, 2)
-        obs = [(corridor_of[c], index[y], index[x]) for c, y, x in self.obstructs if c in corridor_of]
-        return {"index": index, "supp": supp, "obstructs": np.array(obs, dtype=np.int64).reshape(-1, 3)}
+
+        def positions(ids) -> np.ndarray:  # C-level maps: no Python frame per relation
+            return np.fromiter(map(index.__getitem__, ids), dtype=np.int64, count=len(ids))
+
+        supp = np.stack([positions([z for z, _ in self.supp]), positions([x for _, x in self.supp])], axis=1)
+        obs = self.obstructs
+        if not set(map(itemgetter(0), obs)) <= set(corridor_of):
+            obs = [o for o in obs if o[0] in corridor_of]
+        c = np.fromiter(map(corridor_of.__getitem__, map(itemgetter(0), obs)), dtype=np.int64, count=len(obs))
+        y, x = positions(list(map(itemgetter(1), obs))), positions(list(map(itemgetter(2), obs)))
+        return {"index": index, "supp": supp.reshape(-1, 2), "obstructs": np.stack([c, y, x], axis=1).reshape(-1, 3)}
 
     @cached_property
     def blockers(self) -> dict[tuple[str, str], tuple[str, ...]]:

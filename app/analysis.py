@@ -6,6 +6,7 @@ import time
 from dataclasses import dataclass, field, replace
 from functools import cached_property
 
+from relscene.collector import paused
 from relscene.profiles import Settings, resolve
 from relscene.relations.act import act_relations
 from relscene.relations.contacts import Contact
@@ -64,6 +65,7 @@ def preload_mode(scene: Scene, preload: str = "auto") -> str:
     return "overlap" if scene.compliance else "none"
 
 
+@paused()  # relscene.collector: the collector's scans grew faster than the scene
 def analyze(
     scene: Scene,
     *,

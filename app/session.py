@@ -27,14 +27,13 @@ exactly (tests/test_session.py checks it over sequences of picks).
 from __future__ import annotations
 
 import bisect
-import contextlib
-import gc
 import time
 from dataclasses import dataclass, field, replace
 
 import numpy as np
 
 from relscene.analysis import Analysis, merge_supp
+from relscene.collector import paused
 from relscene.relations.act import act_relations
 from relscene.relations.contacts import Box, Contact, Interpenetration, contacts_between
 from relscene.relations.cpsn import contact_network
@@ -56,25 +55,6 @@ class UpdateStats:
     targets: tuple[str, ...] = ()  # targets whose SUPP decisions were made again
     time_s: dict = field(default_factory=dict)
     corridor_pairs_checked: int = 0  # (corridor, Y, X) tests made again for OBSTRUCTS (-1: all, at the next plan)
-
-
-@contextlib.contextmanager
-def _collector_paused():
-    """Pause Python's cyclic garbage collector for one update or plan (it is turned back on, if it was on, after).
-
-    A plan of a 2000-carton container makes some 10^5 short-lived tuples (corridor
-    pairs, relation arrays, heap keys), none in a cycle; each 700 allocations
-    the collector scans its youngest generation and now and then every object
-    the session holds (10^5: contacts, decisions), which took 0.15 s of a
-    0.25 s plan here. Reference counting still frees what the plan drops.
-    """
-    was = gc.isenabled()
-    gc.disable()
-    try:
-        yield
-    finally:
-        if was:
-            gc.enable()
 
 
 def _load(scene) -> Scene:
@@ -191,6 +171,7 @@ class Session:
     def _mu(self, scene: Scene) -> float:
         return scene.mu_max if self.mu_max is None else float(self.mu_max)
 
+    @paused()
     def _full(self, scene: Scene) -> UpdateStats:
         t0 = time.perf_counter()
         contacts = contact_network(scene)
@@ -284,7 +265,7 @@ class Session:
 
     def update(self, scene) -> UpdateStats:
         """Take the next perceived scene (a path or a Scene); re-decide what its changes can affect."""
-        with _collector_paused():
+        with paused():
             return self._update(scene)
 
     def _update(self, scene) -> UpdateStats:
@@ -415,7 +396,7 @@ class Session:
 
     def plan(self) -> dict:
         """The document of ``relscene plan --json`` for the current scene."""
-        with _collector_paused():
+        with paused():
             return self._plan()
 
     def _plan(self) -> dict:

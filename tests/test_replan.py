@@ -229,3 +229,38 @@ def test_a_session_tests_only_the_corridor_pairs_of_what_moved_and_keeps_them_ex
         full = sum(corridor_pairs(scene, c)[1] for c in corridors_of(scene))
         n = len(scene.blocks)
         assert 0 < stats.corridor_pairs_checked <= 2 * len(moved) * 2 * n and stats.corridor_pairs_checked < full / 20
+
+
+def test_the_collector_waits_until_an_analysis_or_a_session_step_is_done():
+    """Counted with gc.callbacks: the cyclic collector makes no pass during analyze, Session(), Session.plan or
+    Session.update of a 200-carton container, at most the one it owes when each returns (5 calls; with the collector
+    running, these calls made dozens of young passes), and it is on again after."""
+    import gc
+
+    from test_session import _next_scene
+
+    from relscene import Session
+    from relscene.analysis import analyze
+    from relscene.container import container_scene
+
+    passes = []
+
+    def count(phase, info):
+        if phase == "start":
+            passes.append(info["generation"])
+
+    scene = container_scene(200, 3)
+    after = _next_scene(scene, "0", np.random.default_rng(0), 2, 0.003)[0]
+    gc.callbacks.append(count)
+    try:
+        analyze(scene, jobs=1)
+        session = Session(scene, jobs=1)
+        session.plan()
+        session.update(after)
+        session.plan()
+        assert len(passes) <= 5 and gc.isenabled()
+        passes.clear()
+        gc.collect()  # the counter itself works
+        assert passes == [2]
+    finally:
+        gc.callbacks.remove(count)

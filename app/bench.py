@@ -114,8 +114,14 @@ def _peak_rss_mb() -> float:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
 
 
-def bench_container(sizes=(100, 500, 2000), seed: int = 0, shift: float = 0.0, carton_size=None, jobs=1, plan: bool = False):
+def bench_container(
+    sizes=(100, 500, 2000), seed: int = 0, shift: float = 0.0, carton_size=None, jobs=1, plan: bool = False, repeats: int = 1
+):
     """Rows per container size: contacts, SUPP, programs solved, geometry decisions, stage times (wall and CPU), peak memory.
+
+    repeats: analyses per size; the stage and analysis times are the medians
+    (a 100-carton analysis takes some 0.04 s, so one run's time(2000) /
+    time(100) moved with the machine's load by a third).
 
     Sizes run in increasing order in this process, so peak_rss_mb is the peak
     over this size and the smaller ones before it. carton_size (min, max)
@@ -131,9 +137,13 @@ def bench_container(sizes=(100, 500, 2000), seed: int = 0, shift: float = 0.0, c
     rows = []
     for n in sorted(sizes):
         scene = container_scene(n, seed, shift=shift, sizes=sizes_of)
-        w0, c0 = time.perf_counter(), time.process_time()
-        a = analyze(scene, jobs=jobs)
-        w1, c1 = time.perf_counter(), time.process_time()
+        runs = []
+        for _ in range(max(1, repeats)):
+            w0, c0 = time.perf_counter(), time.process_time()
+            a = analyze(scene, jobs=jobs)
+            w1, c1 = time.perf_counter(), time.process_time()
+            runs.append({**{k: a.timing[k] for k in ("contacts_s", "act_s", "supp_s")}, "analyze_s": w1 - w0, "analyze_cpu_s": c1 - c0})
+        median = {k: statistics.median(r[k] for r in runs) for k in runs[0]}
         row = {
             "blocks": n,
             "contacts": len(a.contacts),
@@ -141,11 +151,7 @@ def bench_container(sizes=(100, 500, 2000), seed: int = 0, shift: float = 0.0, c
             "inconsistent": len(a.supp.inconsistent),
             "programs": a.supp.solves,
             "geometry": a.supp.geometry,
-            "contacts_s": a.timing["contacts_s"],
-            "act_s": a.timing["act_s"],
-            "supp_s": a.timing["supp_s"],
-            "analyze_s": w1 - w0,
-            "analyze_cpu_s": c1 - c0,
+            **median,
         }
         if plan:
             from relscene.planning import plan_of

@@ -678,7 +678,13 @@ def cmd_bench(args) -> int:
     elif args.what == "container":
         try:
             rows = bench.bench_container(
-                args.sizes or [100, 500, 2000], args.seed, args.shift, args.size, args.jobs or 1, plan=args.with_plan
+                args.sizes or [100, 500, 2000],
+                args.seed,
+                args.shift,
+                args.size,
+                args.jobs or 1,
+                plan=args.with_plan,
+                repeats=args.repeats,
             )
         except ValueError as exc:  # cartons that do not fit, a shift out of range
             print(f"relscene: bench container: {exc}", file=sys.stderr)
@@ -870,7 +876,12 @@ def build_parser() -> argparse.ArgumentParser:
         nargs="+",
         help="scene sizes in blocks (default: contacts, plan 100 500 2000; supp 20 50 100 200; fig6 5 10 ... 100)",
     )
-    p.add_argument("--repeats", type=_positive_int, default=5, help="contacts: timed repetitions per size, the best is kept (default: 5)")
+    p.add_argument(
+        "--repeats",
+        type=_positive_int,
+        default=5,
+        help="contacts: timed repetitions per size, the best is kept; container: analyses per size, the median kept (default: 5)",
+    )
     p.add_argument("--seed", type=int, default=0, help="agreement: seed of the first pile (default 0; pile i has seed + i)")
     p.add_argument("--jobs", type=_positive_int, help="worker processes (default: all cores; fig6 and agreement: 1)")
     p.add_argument(

@@ -137,8 +137,9 @@ def bench_container(
     rows = []
     for n in sorted(sizes):
         scene = container_scene(n, seed, shift=shift, sizes=sizes_of)
-        runs = []
+        runs, a = [], None
         for _ in range(max(1, repeats)):
+            a = None  # the last analysis freed first: peak_rss_mb is of one analysis at a time
             w0, c0 = time.perf_counter(), time.process_time()
             a = analyze(scene, jobs=jobs)
             w1, c1 = time.perf_counter(), time.process_time()

@@ -82,7 +82,8 @@ def main(argv=None) -> None:
         cpu.append(c2 - c0)
         print(
             f"pick {k + 1:2d}: took {picked}, moved {', '.join(moved)}; targets decided again {len(stats.targets)}, "
-            f"pairs checked {stats.pairs_checked}; update {t1 - t0:.3f} s, plan {t2 - t1:.3f} s, both {t2 - t0:.3f} s "
+            f"pairs checked {stats.pairs_checked}, corridor pairs tested {stats.corridor_pairs_checked}; "
+            f"update {t1 - t0:.3f} s, plan {t2 - t1:.3f} s, both {t2 - t0:.3f} s "
             f"(CPU {cpu[-1]:.3f} s; {doc['status']})"
         )
     both = [u + q for u, q in steps]

@@ -32,7 +32,7 @@ splits) still goes through the translator. Tests compare both paths' plans.
 
 from __future__ import annotations
 
-import importlib.resources
+import importlib.util
 import os
 import subprocess
 import sys
@@ -43,6 +43,8 @@ from relscene.pddl.task import UnloadingTask
 from relscene.relations.errors import PlannerError
 from relscene.relations.scene import id_key
 
+DEFAULT_PLANNER = "fast-downward"  # lama-first; takes the lifted domain (its translator makes axioms of the forall)
+DEFAULT_OPTIMAL_PLANNER = "fast-downward-opt"
 ENGINES = {  # engine name -> the Fast Downward arguments unified-planning's engine of that name passes
     "fast-downward": ("--alias", "lama-first"),
     "fast-downward-opt": ("--search", "astar(lmcut())"),
@@ -174,6 +176,14 @@ def sas_text(task: UnloadingTask, names: dict[str, str]) -> str | None:
     return "".join(out)
 
 
+def _driver() -> str:
+    """The Fast Downward driver up-fast-downward installs, found without importing that package (it imports unified-planning)."""
+    spec = importlib.util.find_spec("up_fast_downward")
+    if spec is None or not spec.submodule_search_locations:
+        raise PlannerError("planner 'fast-downward' is not installed (the up-fast-downward package)")
+    return os.path.join(list(spec.submodule_search_locations)[0], "downward", "fast-downward.py")
+
+
 def solve_grounded(task: UnloadingTask, names: dict[str, str], planner: str, translate: bool = False) -> tuple[str, tuple[str, ...], float]:
     """(status "solved" or "unsolvable", the removed block ids in plan order, seconds) from Fast Downward.
 
@@ -183,11 +193,11 @@ def solve_grounded(task: UnloadingTask, names: dict[str, str], planner: str, tra
     """
     if planner not in ENGINES:
         raise ValueError(f"no direct Fast Downward configuration for {planner!r}")
-    driver = importlib.resources.files("up_fast_downward").joinpath("downward/fast-downward.py")
+    driver = _driver()
     by_action = {f"remove_{names[b]}": b for b in task.movable}
     by_action.update({f"remove_{names[b]}_{c}": b for b in task.movable for c in task.corridors})
     t0 = time.perf_counter()
-    with tempfile.TemporaryDirectory(prefix="relscene-planner-") as tmp, importlib.resources.as_file(driver) as path:
+    with tempfile.TemporaryDirectory(prefix="relscene-planner-") as tmp:
         if task.sets or translate:  # disjunctions: the PDDL text, through Fast Downward's translator
             domain, problem = grounded_text(task, names)
             files = {"domain.pddl": domain, "problem.pddl": problem}
@@ -200,7 +210,7 @@ def solve_grounded(task: UnloadingTask, names: dict[str, str], planner: str, tra
             with open(os.path.join(tmp, name), "w", encoding="utf-8") as f:
                 f.write(text)
         plan_file = os.path.join(tmp, "plan")
-        cmd = [sys.executable, str(path), "--plan-file", plan_file, "--log-level", "warning"]
+        cmd = [sys.executable, driver, "--plan-file", plan_file, "--log-level", "warning"]
         args = LARGE_SEARCH if planner == "fast-downward" and len(task.movable) > LARGE_TASK else ENGINES[planner]
         if args[0] == "--alias":
             cmd += [*args, *files]

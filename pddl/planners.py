@@ -12,11 +12,10 @@ from unified_planning.engines import CompilationKind, PlanGenerationResultStatus
 from unified_planning.plans import ActionInstance, SequentialPlan
 from unified_planning.shortcuts import MinimizeSequentialPlanLength, OneshotPlanner, PlanValidator, get_environment
 
+# defined in pddl.fastdownward (no unified-planning import), so that a plan can start without unified-planning
+from relscene.pddl.fastdownward import DEFAULT_OPTIMAL_PLANNER, DEFAULT_PLANNER  # noqa: E402, F401
 from relscene.pddl.model import GROUNDING_STEPS, compile_chain
 from relscene.relations.errors import PlannerError
-
-DEFAULT_PLANNER = "fast-downward"  # lama-first; takes the lifted domain (its translator makes axioms of the forall)
-DEFAULT_OPTIMAL_PLANNER = "fast-downward-opt"
 
 SOLVED = (PlanGenerationResultStatus.SOLVED_SATISFICING, PlanGenerationResultStatus.SOLVED_OPTIMALLY)
 UNSOLVABLE = (PlanGenerationResultStatus.UNSOLVABLE_PROVEN, PlanGenerationResultStatus.UNSOLVABLE_INCOMPLETELY)

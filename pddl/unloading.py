@@ -35,12 +35,32 @@ from dataclasses import dataclass, field
 import networkx as nx
 
 from relscene.pddl.cell import cell_order, flat, left_reasons, step_violations
-from relscene.pddl.model import build_grounded, build_grounded_cell, build_problem, unit_names
+from relscene.pddl.fastdownward import DEFAULT_OPTIMAL_PLANNER, DEFAULT_PLANNER
 from relscene.pddl.names import pddl_names
-from relscene.pddl.planners import DEFAULT_OPTIMAL_PLANNER, DEFAULT_PLANNER, grounded_actions, lifted_actions, solve, validate
 from relscene.pddl.task import UnloadingTask
 from relscene.relations.errors import PlannerError
 from relscene.relations.scene import id_key
+
+# unified-planning (1-3 s to import) is imported where a plan needs it: another engine, the lifted encoding, or
+# unified-planning's validator (up to UP_VALIDATION_MAX removals). Its names stay importable from here.
+_UP_NAMES = {
+    "build_grounded": "model",
+    "build_grounded_cell": "model",
+    "build_problem": "model",
+    "unit_names": "model",
+    "grounded_actions": "planners",
+    "lifted_actions": "planners",
+    "solve": "planners",
+    "validate": "planners",
+}
+
+
+def __getattr__(name: str):
+    if name in _UP_NAMES:
+        import importlib
+
+        return getattr(importlib.import_module(f"relscene.pddl.{_UP_NAMES[name]}"), name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 @dataclass(frozen=True)
@@ -324,6 +344,9 @@ ENCODINGS = ("grounded", "lifted")
 
 def _encode(task: UnloadingTask, names: dict[str, str], encoding: str):
     """(problem, block id of a plan action, actions removing given blocks) for an encoding."""
+    from relscene.pddl.model import build_grounded, build_problem
+    from relscene.pddl.planners import grounded_actions, lifted_actions
+
     if encoding == "grounded":
         problem, action_block = build_grounded(task, names)
 
@@ -403,6 +426,8 @@ def plan_unloading(task: UnloadingTask, planner: str | None = None, encoding: st
                 raise PlannerError(f"planner '{planner}' found no plan for blocks that no support cycle holds (a bug)")
         else:
             problem, block_of, actions_of = _encode(sub, names, encoding)
+            from relscene.pddl.planners import solve
+
             outcome = solve(problem, planner, optimal=explicit)
             times["planner_s"] = outcome.time_s
             if outcome.status != "solved":
@@ -423,6 +448,8 @@ def plan_unloading(task: UnloadingTask, planner: str | None = None, encoding: st
             valid = grounded_valid(checked, order)
             if valid and len(order) <= UP_VALIDATION_MAX:
                 problem, _, actions_of = _encode(checked, names, encoding)
+                from relscene.pddl.planners import validate
+
                 valid = validate(problem, actions_of(order))
             times["validate_s"] = time.perf_counter() - t1
     need = must_go_first(task, goal) if blocked else set()
@@ -450,6 +477,9 @@ def plan_unloading(task: UnloadingTask, planner: str | None = None, encoding: st
 
 def _encode_cell(task: UnloadingTask, names: dict[str, str], encoding: str):
     """(problem, steps of a plan's actions, actions of given steps) for the cell encodings (corridors, group steps)."""
+    from relscene.pddl.model import build_grounded_cell, build_problem, unit_names
+    from relscene.pddl.planners import grounded_actions
+
     if encoding == "grounded":
         problem, action_step = build_grounded_cell(task, names)
         by_step = {v: k for k, v in action_step.items()}
@@ -525,6 +555,8 @@ def _plan_cell(task: UnloadingTask, planner, encoding: str, accept, reuse=None) 
                 raise PlannerError(f"planner '{planner}' found no plan for blocks that an order can take (a bug)")
         else:
             problem, steps_of, actions_of = _encode_cell(task.with_goal(reachable), names, encoding)
+            from relscene.pddl.planners import solve
+
             outcome = solve(problem, planner, optimal=explicit)
             times["planner_s"] = outcome.time_s
             if outcome.status != "solved":
@@ -554,6 +586,8 @@ def _plan_cell(task: UnloadingTask, planner, encoding: str, accept, reuse=None) 
             if valid and len(steps) <= UP_VALIDATION_MAX:
                 if problem is None or set(taken) != set(reachable) or extra:
                     problem, steps_of, actions_of = _encode_cell(task.with_goal(taken), names, encoding)
+                from relscene.pddl.planners import validate
+
                 valid = validate(problem, actions_of(steps))
             times["validate_s"] = time.perf_counter() - t1
     taken = set(flat(steps))

@@ -264,3 +264,24 @@ def test_the_collector_waits_until_an_analysis_or_a_session_step_is_done():
         assert passes == [2]
     finally:
         gc.callbacks.remove(count)
+
+
+def test_a_plan_beyond_unified_plannings_validation_does_not_import_it():
+    """A 250-carton container has more removals than UP_VALIDATION_MAX (200): Fast Downward's search on the SAS+ text
+    and the linear check plan it, so a fresh interpreter never imports unified-planning (1-3 s); a 30-carton one is
+    also validated by unified-planning's validator, which imports it."""
+    import subprocess
+    import sys
+
+    code = (
+        "import sys\n"
+        "from relscene.analysis import analyze\n"
+        "from relscene.planning import plan_of\n"
+        "from relscene.container import container_scene\n"
+        "plan, _ = plan_of(analyze(container_scene(int(sys.argv[1]), 1, shift=0.01), jobs=1))\n"
+        "print(plan.status, len(plan.plan), plan.pddl_valid, 'unified_planning' in sys.modules)\n"
+    )
+    big = subprocess.run([sys.executable, "-c", code, "250"], capture_output=True, text=True, check=True).stdout.split()
+    small = subprocess.run([sys.executable, "-c", code, "30"], capture_output=True, text=True, check=True).stdout.split()
+    assert big == ["solved", "250", "True", "False"]
+    assert small == ["solved", "30", "True", "True"]

@@ -160,7 +160,6 @@ class Session:
         self.ipopt_solves = 0  # Ipopt solves of every decision this session made
         self._chosen: frozenset[str] | None = None  # the planner's last answer: the blocks it removes
         self._obstructs: dict | None = None  # corridor -> OBSTRUCTS pairs of self._scene; None: computed at the next plan
-        self._reach: dict[str, float] = {}  # corridor -> relations.corridors.reach of self._scene
         self.last_update = self._full(_load(scene))
 
     @property
@@ -232,21 +231,16 @@ class Session:
     def _corridors(self, old: Scene, scene: Scene, changed: set, gone: set) -> int:
         """Keep the OBSTRUCTS pairs up to date: only pairs with a changed block are tested again; the number tested.
 
-        A pair's test depends on its two blocks, the tolerance and how far the
-        scene reaches along the corridor (relations.corridors.corridor_pairs);
-        where the reach, the door or the corridors allowed changed, every pair
-        is computed again at the next plan (-1).
+        A pair's test depends on its two blocks and the tolerance alone
+        (relations.corridors); where the door or the corridors allowed change,
+        every pair is computed again at the next plan (-1).
         """
-        from relscene.relations.corridors import corridor_pairs, corridors_of, reach
+        from relscene.relations.corridors import corridor_pairs, corridors_of
 
         if self._obstructs is None:
             return 0
         corridors = corridors_of(scene)
         if corridors != corridors_of(old) or scene.open_side != old.open_side:
-            self._obstructs = None
-            return -1
-        now = {c: reach(scene, c) for c in corridors}
-        if now != self._reach:
             self._obstructs = None
             return -1
         tested = 0
@@ -404,10 +398,7 @@ class Session:
 
         a = self.analysis()
         if self._obstructs is None:
-            from relscene.relations.corridors import reach
-
             self._obstructs = dict(a.obstructs)
-            self._reach = {c: reach(a.scene, c) for c in self._obstructs}
         plan, checks = plan_of(a, self.goal, self.planner, self.encoding, self.pile_check, self.physics_check, reuse=self._chosen)
         if plan.planner_called:
             self.planner_calls += 1

@@ -20,6 +20,19 @@ i.e. the cross product of two generators (21 axes). The depth of overlap along
 a unit axis n is sum_i |n . g_i| - |n . c|; Y obstructs X when the least depth
 over the axes exceeds the tolerance. Candidate pairs come from a broad phase on
 axis-aligned bounds; the test is batched over all of them with numpy.
+
+The least depth over those axes (all the facet normals of the difference) is
+the penetration depth: how far Y must move to leave X's corridor. For the pair
+(Y, X) the test sweeps X only until it is past Y, L = max(Y's reach along d -
+X's start along d + tolerance, 0), not past every block: the decision is the
+same. Moved by at most the tolerance, Y stays where along d it is at most its
+reach plus the tolerance, and there a longer sweep has no point that the
+shorter one lacks (a point x + s d of X's sweep that far back has s <= L); so
+if a move of at most the tolerance takes Y out of the short corridor it takes
+it out of the long one, and the long one contains the short one. A pair's test
+then depends on its two blocks and the tolerance alone, not on the rest of the
+scene, so a session tests again only the pairs of blocks that moved
+(relscene.session).
 """
 
 from __future__ import annotations
@@ -114,13 +127,6 @@ def _overlapping(lo_a, hi_a, lo_b, hi_b, ia, jb, paired: bool = False) -> np.nda
     return np.stack([ia[ok], jb[ok]], axis=1)
 
 
-def reach(scene: Scene, corridor: str) -> float:
-    """How far along the corridor's direction the scene's blocks reach (m): every sweep ends past it (module docstring)."""
-    if not scene.blocks:
-        return 0.0
-    return float((np.stack([b.vertices_W for b in scene.blocks]) @ direction(scene, corridor)).max())
-
-
 def obstructs(scene: Scene, corridor: str) -> tuple[tuple[str, str], ...]:
     """(Y, X) pairs, sorted: Y lies in the corridor X sweeps on its way out (module docstring)."""
     return corridor_pairs(scene, corridor)[0]
@@ -131,8 +137,8 @@ def corridor_pairs(scene: Scene, corridor: str, among=None) -> tuple[tuple[tuple
 
     among: block ids; then only the pairs in which X or Y is one of them
     (relscene.session: the pairs of blocks that moved). A pair's test depends
-    on X, Y, the tolerance and reach(scene, corridor) alone, so these are
-    exactly obstructs' pairs that involve them.
+    on X, Y and the tolerance alone, so these are exactly obstructs' pairs that
+    involve them.
     """
     d = direction(scene, corridor)
     blocks = scene.blocks
@@ -147,7 +153,7 @@ def corridor_pairs(scene: Scene, corridor: str, among=None) -> tuple[tuple[tuple
     along = V @ d  # (n, 8)
     far = float(along.max())
     mv = np.array(movable)
-    L = far - along[mv].min(axis=1) + tol  # (k,) how far each X moves to be past every block
+    L = far - along[mv].min(axis=1) + tol  # (k,) how far each X moves to be past every block: its broad-phase bounds
     lo_b, hi_b = V.min(axis=1), V.max(axis=1)
     lo_a = np.minimum(lo_b[mv], lo_b[mv] + L[:, None] * d)
     hi_a = np.maximum(hi_b[mv], hi_b[mv] + L[:, None] * d)
@@ -166,7 +172,9 @@ def corridor_pairs(scene: Scene, corridor: str, among=None) -> tuple[tuple[tuple
     if len(cand) == 0:
         return (), 0
     xa, yb = mv[cand[:, 0]], cand[:, 1]
-    sweep = (L[cand[:, 0]] / 2)[:, None] * d  # (m, 3) half the move
+    # the exact test sweeps X only until it is past Y (per pair, from the two blocks alone; module docstring)
+    reach_pair = np.maximum(along[yb].max(axis=1) - along[xa].min(axis=1) + tol, 0.0)
+    sweep = (reach_pair / 2)[:, None] * d  # (m, 3) half the move
     c = P[xa] + sweep - P[yb]
     G = np.concatenate([H[xa], sweep[:, None, :], H[yb]], axis=1)
     hit = swept_overlap(c, G) > tol

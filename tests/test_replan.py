@@ -175,9 +175,9 @@ def _strip(doc: dict) -> dict:
 
 def test_a_carton_moved_out_of_a_corridor_leaves_it_and_a_pick_frees_one():
     """Y overlaps X's door corridor by 1 - 0.9975 = 2.5 mm (more than the 2 mm tolerance): OBSTRUCTS(Y, X). Moved 3 mm
-    along +y, it overlaps by -0.5 mm: the pair is gone. Picking Y instead frees X's door corridor too. The walls' reach
-    along +x (the slab's end at 3.1) stays, so the session tests only the moved block's pairs; without the slab the reach
-    changes with the pick (Y's front at 2.5 goes) and every pair is computed again (-1)."""
+    along +y, it overlaps by -0.5 mm: the pair is gone. Picking Y instead frees X's door corridor too; no pair is
+    tested again for it. With and without a static slab that reaches farther along +x than Y (without it, the pick
+    takes the block that reaches farthest: a pair's test does not depend on that)."""
     from relscene import Session
 
     for wall in (True, False):
@@ -194,7 +194,7 @@ def test_a_carton_moved_out_of_a_corridor_leaves_it_and_a_pick_frees_one():
         session.plan()
         picked = replace_blocks(scene, [b for b in scene.blocks if b.id != "Y"])
         stats = session.update(picked)
-        assert stats.removed == ("Y",) and stats.corridor_pairs_checked == (0 if wall else -1)
+        assert stats.removed == ("Y",) and stats.corridor_pairs_checked == 0
         assert session.analysis().obstructs == {"door": (), "top": ()}
         assert _strip(session.plan()) == _strip(Session(picked, jobs=1).plan()) and first["status"] == "solved"
 
@@ -206,17 +206,23 @@ def replace_blocks(scene, blocks):
 
 
 def test_a_session_tests_only_the_corridor_pairs_of_what_moved_and_keeps_them_exact():
-    """A 300-carton container (its walls and ceiling fix the corridors' reach): after a pick and two cartons moved 3 mm,
-    the corridors equal a fresh computation, and the pairs tested again are those of the two moved cartons, at most
-    (2 corridors) x (2 cartons) x (each one's sweep against every block, and every carton's sweep against it), a small
-    share of what a fresh computation tests."""
+    """A 300-carton container and a 200-carton free-standing wall (no static block: a pick at its front changes how far
+    the blocks reach along the door): after a pick and two cartons moved 3 mm, the corridors equal a fresh computation,
+    and the pairs tested again are those of the two moved cartons, at most (2 corridors) x (2 cartons) x (each one's
+    sweep against every block, and every carton's sweep against it), a small share of what a fresh computation tests."""
+    from relscene.container import container_scene
+    from relscene.wall import wall_scene
+
+    for scene in (container_scene(300, 4, shift=0.01), wall_scene(200, 4, jitter=0.0004)):
+        _picks_keep_corridors(scene)
+
+
+def _picks_keep_corridors(scene):
     from test_session import _next_scene
 
     from relscene import Session
-    from relscene.container import container_scene
     from relscene.relations.corridors import all_obstructs, corridor_pairs, corridors_of
 
-    scene = container_scene(300, 4, shift=0.01)
     session = Session(scene, jobs=1)
     doc = session.plan()
     rng = np.random.default_rng(4)
@@ -285,3 +291,18 @@ def test_a_plan_beyond_unified_plannings_validation_does_not_import_it():
     small = subprocess.run([sys.executable, "-c", code, "30"], capture_output=True, text=True, check=True).stdout.split()
     assert big == ["solved", "250", "True", "False"]
     assert small == ["solved", "30", "True", "True"]
+
+
+def test_a_pairs_corridor_test_does_not_depend_on_how_far_the_scene_reaches():
+    """A static block 50 m out along the door (+x) and 10 m to the side (in no corridor) makes every door sweep 50 m
+    longer; the pairs of a jittered 40-carton wall stay the same, in both corridors."""
+    from dataclasses import replace
+
+    from conftest import box
+
+    from relscene.relations.corridors import all_obstructs
+    from relscene.wall import wall_scene
+
+    wall = wall_scene(40, 5, jitter=0.0004)
+    far = replace(wall, blocks=(*wall.blocks, box("far", [1, 1, 1], [50.0, 10.0, 0.5], static=True)))
+    assert all_obstructs(far) == all_obstructs(wall) and all_obstructs(wall)["door"]

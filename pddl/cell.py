@@ -20,6 +20,8 @@ from __future__ import annotations
 
 import heapq
 
+import numpy as np
+
 from relscene.pddl.task import UnloadingTask
 from relscene.relations.scene import id_key
 
@@ -27,40 +29,66 @@ Step = tuple[tuple[str, ...], str]  # (blocks removed at once, sorted; corridor)
 
 
 class _Counts:
-    """Per block: present blocks it supports, present blocks in each corridor (static ones never leave)."""
+    """Per block: present blocks it supports, present blocks in each corridor (static ones never leave), as integer arrays.
 
-    def __init__(self, task: UnloadingTask, present: set[str]):
+    Every block is present at the start. gone(b) lowers the counts b was in
+    with one numpy step over b's relations (no Python loop per relation) and
+    returns the blocks a count of which reached zero: only those can have
+    become ready.
+    """
+
+    def __init__(self, task: UnloadingTask):
         self.task = task
-        self.supports = {b: 0 for b in task.blocks}
-        self.supporters: dict[str, list[str]] = {}
-        for z, x in task.supp:
-            if x in present:
-                self.supports[z] += 1
-            self.supporters.setdefault(x, []).append(z)
-        self.corridor = {(b, c): 0 for b in task.blocks for c in task.corridors}
-        self.blocked: dict[str, list[tuple[str, str]]] = {}
-        for c, y, x in task.obstructs:
-            if c in task.corridors:
-                if y in present:
-                    self.corridor[(x, c)] += 1
-                self.blocked.setdefault(y, []).append((x, c))
+        self.ids = task.blocks
+        arrays = task.arrays
+        self.index = arrays["index"]
+        n, k = len(task.blocks), len(task.corridors)
+        z, x = arrays["supp"][:, 0], arrays["supp"][:, 1]
+        self.supports = np.bincount(z, minlength=n)
+        self.supporters = _csr(x, z, n)  # x -> the blocks that support it
+        arr = arrays["obstructs"]
+        self.corridor = np.zeros((n, k), dtype=np.int64)
+        np.add.at(self.corridor, (arr[:, 2], arr[:, 0]), 1)
+        self.blocked = _csr(arr[:, 1], arr[:, 2] * k + arr[:, 0], n)  # y -> (x * k + corridor) whose corridor y lies in
+        self.flat = self.corridor.reshape(-1)  # a view: corridor[x, c] is flat[x * k + c]
+        self.k = k
 
-    def gone(self, b: str) -> list[str]:
-        """Count b as removed; the blocks whose counts changed."""
-        changed = []
-        for z in self.supporters.get(b, ()):
-            self.supports[z] -= 1
-            changed.append(z)
-        for x, c in self.blocked.get(b, ()):
-            self.corridor[(x, c)] -= 1
-            changed.append(x)
-        return changed
+    def gone(self, b: str) -> set[str]:
+        """Count b as removed; the blocks a count of which reached zero."""
+        i = self.index[b]
+        hit: list[int] = []
+        ptr, zs = self.supporters
+        if ptr[i] < ptr[i + 1]:
+            zs = zs[ptr[i] : ptr[i + 1]]
+            self.supports[zs] -= 1
+            hit += zs[self.supports[zs] == 0].tolist()
+        ptr, cells = self.blocked
+        if ptr[i] < ptr[i + 1]:
+            cells = cells[ptr[i] : ptr[i + 1]]
+            self.flat[cells] -= 1
+            hit += (cells[self.flat[cells] == 0] // self.k).tolist()
+        return {self.ids[j] for j in hit}
 
     def ready(self, b: str) -> bool:
         """No present block b supports, and a free corridor (or no corridors at all)."""
-        if self.supports[b]:
+        i = self.index[b]
+        if self.supports[i]:
             return False
-        return not self.task.corridors or any(self.corridor[(b, c)] == 0 for c in self.task.corridors)
+        return not self.k or bool((self.corridor[i] == 0).any())
+
+    def via(self, b: str) -> str:
+        """The first corridor of b with no present block in it (task.via for b alone, from the counts); "any" without corridors."""
+        if not self.k:
+            return "any"
+        return self.task.corridors[int(np.flatnonzero(self.corridor[self.index[b]] == 0)[0])]
+
+
+def _csr(rows: np.ndarray, values: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """(ptr, values sorted by row): row r's values are values[ptr[r]:ptr[r + 1]], in their given order."""
+    order = np.argsort(rows, kind="stable")
+    ptr = np.zeros(n + 1, dtype=np.int64)
+    np.cumsum(np.bincount(rows, minlength=n), out=ptr[1:])
+    return ptr, values[order]
 
 
 def cell_order(task: UnloadingTask, removals, accept=None) -> tuple[tuple[Step, ...], tuple[str, ...]]:
@@ -73,7 +101,7 @@ def cell_order(task: UnloadingTask, removals, accept=None) -> tuple[tuple[Step, 
     key = task.preferred
     removals = set(removals) - set(task.static)
     present = set(task.blocks)
-    counts = _Counts(task, present)
+    counts = _Counts(task)
     heap = [key(b) for b in removals if counts.ready(b)]
     heapq.heapify(heap)
     queued = {k[-1] for k in heap}
@@ -107,7 +135,7 @@ def cell_order(task: UnloadingTask, removals, accept=None) -> tuple[tuple[Step, 
             aside.append(k)
             if task.dropped_by(b, present):
                 continue
-            via = task.via((b,), present)
+            via = counts.via(b)
             if accept is None or accept(frozenset(present), b):
                 aside.pop()
                 take((b,), via)
@@ -163,10 +191,17 @@ def flat(steps) -> tuple[str, ...]:
 
 
 def step_violations(task: UnloadingTask, steps) -> list[str]:
-    """Every step that removes a static block, drops a block outside it, or goes by a corridor a present block is in."""
+    """Every step that removes a static block, drops a block outside it, or goes by a corridor a present block is in.
+
+    The corridors are checked at once over the relations (_corridor_held):
+    a block in the corridor a step takes is still present when it is
+    removed later or never, and not of the step's own group when that is
+    another step.
+    """
     present = set(task.blocks)
     problems = []
-    for group, via in steps:
+    held = _corridor_held(task, steps) if task.corridors else {}
+    for t, (group, via) in enumerate(steps):
         inside = set(group)
         for b in group:
             if b in task.static:
@@ -182,11 +217,43 @@ def step_violations(task: UnloadingTask, steps) -> list[str]:
                 problems.append(f"{', '.join(group)}: corridor {via!r} is not allowed")
             else:
                 for b in group:
-                    held = [y for y in task.blockers.get((b, via), ()) if y in present and y not in inside]
-                    if held:
-                        problems.append(f"'{b}' taken by the {via} corridor while {', '.join(held)} lie in it")
+                    if (t, b) in held:
+                        problems.append(f"'{b}' taken by the {via} corridor while {', '.join(held[(t, b)])} lie in it")
         present -= inside
     return problems
+
+
+def _corridor_held(task: UnloadingTask, steps) -> dict[tuple[int, str], list[str]]:
+    """(step, block) -> the present blocks outside the step in the corridor it takes that block by, where there are any.
+
+    With no block in two steps, one pass over the relations as arrays: with
+    t(b) the step that removes b (never: after every step), y holds x's step
+    exactly when y lies in the corridor of x that step takes and t(y) > t(x).
+    Otherwise step by step (a plan that repeats a block is invalid anyway).
+    """
+    members = [(t, b, via) for t, (group, via) in enumerate(steps) for b in group]
+    if len({b for _, b, _ in members}) < len(members):
+        present, out = set(task.blocks), {}
+        for t, (group, via) in enumerate(steps):
+            for b in group:
+                ys = [y for y in task.blockers.get((b, via), ()) if y in present and y not in group]
+                if ys:
+                    out[(t, b)] = ys
+            present -= set(group)
+        return out
+    arrays, never = task.arrays, len(steps)
+    index = arrays["index"]
+    step_of = np.full(len(task.blocks), never, dtype=np.int64)
+    via_of = np.full(len(task.blocks), -1, dtype=np.int64)
+    for t, b, via in members:
+        step_of[index[b]] = t
+        via_of[index[b]] = task.corridors.index(via) if via in task.corridors else -1
+    c, y, x = arrays["obstructs"].T
+    bad = (via_of[x] == c) & (step_of[x] < never) & (step_of[y] > step_of[x])
+    out: dict[tuple[int, str], list[str]] = {}
+    for yy, xx in zip(y[bad].tolist(), x[bad].tolist(), strict=True):
+        out.setdefault((int(step_of[xx]), task.blocks[xx]), []).append(task.blocks[yy])
+    return {k: sorted(v, key=id_key) for k, v in out.items()}
 
 
 def left_reasons(task: UnloadingTask, steps, refused=()) -> dict[str, dict]:

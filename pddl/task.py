@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
 from functools import cached_property
+from operator import itemgetter
 
 from relscene.relations.scene import id_key
 
@@ -41,7 +42,7 @@ class UnloadingTask:
     together: int = 1
     extra_groups: tuple[tuple[str, ...], ...] = ()  # group steps a removal check confirmed (pddl.cell), besides the relations' own
 
-    @property
+    @cached_property
     def movable(self) -> tuple[str, ...]:
         return tuple(sorted((b for b in self.blocks if b not in self.static), key=id_key))
 
@@ -50,12 +51,37 @@ class UnloadingTask:
         return tuple(sorted(self.goal, key=id_key)) if self.goal else self.movable
 
     def with_goal(self, goal) -> UnloadingTask:
-        return replace(self, goal=tuple(goal))
+        """The task with another goal; what it has computed of its relations (blockers, holds, groups) carries over."""
+        task = replace(self, goal=tuple(goal))
+        for name in ("movable", "arrays", "blockers", "holds", "groups"):
+            if name in self.__dict__:
+                task.__dict__[name] = self.__dict__[name]
+        return task
 
     @property
     def reach(self) -> bool:
         """Whether reachability constrains removals (some block lies in another's corridor)."""
         return bool(self.corridors and self.obstructs)
+
+    @cached_property
+    def arrays(self) -> dict:
+        """The relations as integer arrays over positions in self.blocks: "index" (id -> position), "supp" (m, 2) z, x,
+        "obstructs" (m, 3) corridor (position in self.corridors; pairs of other corridors left out), y, x."""
+        import numpy as np
+
+        index = {b: i for i, b in enumerate(self.blocks)}
+        corridor_of = {c: i for i, c in enumerate(self.corridors)}
+
+        def positions(ids) -> np.ndarray:  # C-level maps: no Python frame per relation
+            return np.fromiter(map(index.__getitem__, ids), dtype=np.int64, count=len(ids))
+
+        supp = np.stack([positions([z for z, _ in self.supp]), positions([x for _, x in self.supp])], axis=1)
+        obs = self.obstructs
+        if not set(map(itemgetter(0), obs)) <= set(corridor_of):
+            obs = [o for o in obs if o[0] in corridor_of]
+        c = np.fromiter(map(corridor_of.__getitem__, map(itemgetter(0), obs)), dtype=np.int64, count=len(obs))
+        y, x = positions(list(map(itemgetter(1), obs))), positions(list(map(itemgetter(2), obs)))
+        return {"index": index, "supp": supp.reshape(-1, 2), "obstructs": np.stack([c, y, x], axis=1).reshape(-1, 3)}
 
     @cached_property
     def blockers(self) -> dict[tuple[str, str], tuple[str, ...]]:

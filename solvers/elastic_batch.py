@@ -236,6 +236,7 @@ class ElasticBatch:
         self.tg = _targets(self.problems)
         self.solves = 0  # questions answered
         self.iterations = 0  # rows x LM starts run
+        self.runs = 0  # vectorised Levenberg-Marquardt runs (each a fixed cost of numpy steps per iteration)
 
     def solve(self, questions: Sequence[tuple[int, frozenset[str]]]) -> list[ConicResult]:
         """One result per (index of the target's problem, removed neighbours), as solvers.elastic.ElasticProgram.solve gives it."""
@@ -267,7 +268,8 @@ class ElasticBatch:
         question = np.concatenate([q for q, _ in starts])
         x0 = np.concatenate([x for _, x in starts])
         stage = np.concatenate([np.full(len(q), k) for k, (q, _) in enumerate(starts)])
-        lead = np.r_[True, np.sort(question, kind="stable")[1:] != np.sort(question, kind="stable")[:-1]]
+        lead = np.r_[len(question) > 0, np.sort(question, kind="stable")[1:] != np.sort(question, kind="stable")[:-1]]
+        lead = lead[: len(question)]  # (no row at all where every question has lost all its contacts)
         is_first = np.zeros(len(question), bool)
         is_first[np.lexsort((stage, question))[lead]] = True
         x, r = x0.copy(), np.full((len(question), 6), np.inf)
@@ -278,6 +280,7 @@ class ElasticBatch:
             if not len(rows):
                 continue
             self.iterations += len(rows)
+            self.runs += 1
             qr = question[rows]
             x[rows], r[rows] = _levenberg_marquardt(x0[rows], B[qr], JT[qr], p0[qr], t0[qr], mu, qr)
         res = np.abs(r).max(axis=1) if len(question) else np.zeros(0)

@@ -222,13 +222,18 @@ def support_sets(target, supporters, singles, max_set: int) -> tuple[tuple[str, 
 class _ElasticAnswers:
     """The elastic model's questions of several scenes' targets, solved together (solvers.elastic_batch).
 
-    All targets as observed first, then every single removal of the targets
-    that stay as observed, each in one vectorised solve; any other question
-    (support sets) is solved when asked. problem_sets: one sequence of
-    TargetProblems per scene (pose samples share one batch).
+    Every target as observed and every single removal in one vectorised
+    solve (speculate=True: the removals of targets that turn out not to stand
+    as observed are solved too, unused, which costs less than a second solve's
+    fixed number of numpy steps); with speculate=False the observed questions
+    first and then only the removals of the targets that stand, in two. Rows of
+    one solve do not interact (solvers.elastic_batch), so both give the same
+    answers. Any other question (support sets) is solved when asked.
+    problem_sets: one sequence of TargetProblems per scene (pose samples share
+    one batch).
     """
 
-    def __init__(self, problem_sets, mu_max: float):
+    def __init__(self, problem_sets, mu_max: float, speculate: bool = True):
         from relscene.solvers.elastic_batch import ElasticBatch
 
         flat = [p for ps in problem_sets for p in ps]
@@ -238,6 +243,10 @@ class _ElasticAnswers:
             for p in ps:
                 self.index[(k, p.target)] = len(self.index)
         first = [(i, frozenset()) for i in range(len(flat))]
+        if speculate:
+            rest = [(i, frozenset([z])) for i, p in enumerate(flat) for z in p.removable]
+            self.known = dict(zip(first + rest, self.batch.solve(first + rest), strict=True))
+            return
         self.known = dict(zip(first, self.batch.solve(first), strict=True))
         rest = [
             (i, frozenset([z])) for i, p in enumerate(flat) if self.known[(i, frozenset())].status == Status.FEASIBLE for z in p.removable

@@ -189,9 +189,9 @@ def test_tangent_basis_matches_the_minpack_solver():
 @pytest.mark.parametrize(
     "name", ["stack", "bridge", "counterweight", "leaning-pair", "leaning-slab", "plank-on-three", "board-on-light-box"]
 )
-def test_examples_same_supp_as_minpack_and_two_batched_solves(name, monkeypatch):
-    """Every example decided by both solvers: the same SUPP; the batch answers the pairwise questions in two solves
-    (the targets as observed, then the removals of those that stay), each question counted once."""
+def test_examples_same_supp_as_minpack_and_one_batched_solve(name, monkeypatch):
+    """Every example decided by both solvers: the same SUPP; the batch answers the pairwise questions in one solve
+    (every target as observed and every single removal, supp._ElasticAnswers' speculate), each question counted once."""
     sc = load_scene(EXAMPLES / f"{name}.yaml")
     cs = contact_network(sc)
     problems = target_problems(sc, cs, act_relations(cs, sc.tolerances))
@@ -201,8 +201,7 @@ def test_examples_same_supp_as_minpack_and_two_batched_solves(name, monkeypatch)
     batch = S.decide_supp(problems, "elastic", sc.mu_max, 1, elastic_solver="batch")
     reference = S.decide_supp(problems, "elastic", sc.mu_max, 1, elastic_solver="minpack")
     assert batch.supp == reference.supp and batch.inconsistent == reference.inconsistent
-    stay = [p for p in problems if p.target not in dict(reference.inconsistent)]
-    assert calls == [len(problems), sum(len(p.removable) for p in stay)]
+    assert calls == [len(problems) + sum(len(p.removable) for p in problems)]
 
 
 def test_analyze_elastic_solver_option():
@@ -234,7 +233,7 @@ def test_property_jacobian_is_the_residuals_derivative(seed, mu):
 
 
 def test_samples_in_one_batch_decide_as_each_alone(monkeypatch):
-    """decide_supp_scenes over three scenes gives each scene's decide_supp result, with two batched solves in all."""
+    """decide_supp_scenes over three scenes gives each scene's decide_supp result, with one batched solve in all."""
     scenes = [load_scene(EXAMPLES / f"{n}.yaml") for n in ("stack", "bridge", "board-on-light-box")]
     sets = []
     for sc in scenes:
@@ -247,7 +246,7 @@ def test_samples_in_one_batch_decide_as_each_alone(monkeypatch):
     together = S.decide_supp_scenes(sets, "elastic", 0.5)
     assert [r.supp for r in together] == [r.supp for r in alone] and any(r.supp for r in alone)
     assert [r.decisions for r in together] == [r.decisions for r in alone]
-    assert len(calls) == 2 and calls[0] == sum(len(ps) for ps in sets)
+    assert calls == [sum(len(ps) + sum(len(p.removable) for p in ps) for ps in sets)]
 
 
 def _two_stack():
@@ -318,4 +317,47 @@ def test_support_sets_batched_as_minpack_finds_them(name, monkeypatch):
     reference = S.decide_supp(problems, "elastic", sc.mu_max, 1, 3, elastic_solver="minpack")
     assert batch.sets == reference.sets and batch.supp == reference.supp
     if name == "plank-on-three":
-        assert batch.sets and max(calls[2:], default=0) > 1  # a size's sets of one target asked together
+        assert batch.sets and max(calls[1:], default=0) > 1  # after the pairwise solve, a size's sets of one target asked together
+
+
+def _pile_problems():
+    """The examples and four small MuJoCo piles (real tilted contacts), as (mu_max, target problems)."""
+    from relscene.physics.pile import pile_scene
+
+    scenes = [load_scene(EXAMPLES / f"{n}.yaml") for n in ("stack", "bridge", "counterweight", "leaning-pair", "board-on-light-box")]
+    scenes += [pile_scene(n, seed) for n, seed in ((5, 5000), (6, 3), (8, 11), (10, 10001))]
+    out = []
+    for sc in scenes:
+        cs = contact_network(sc)
+        out.append((sc.mu_max, target_problems(sc, cs, act_relations(cs, sc.tolerances))))
+    return out
+
+
+def test_speculative_single_solve_decides_as_the_two_stage_route_and_each_question_alone():
+    """supp._ElasticAnswers solves every single removal with the observed questions (speculate=True, one solve of at
+    most two Levenberg-Marquardt runs: first starts, other starts) instead of after them (two solves, up to four runs).
+    Rows of a vectorised solve do not interact, so every decision (pair, verdict, decided_by, detail) must be the same
+    as the two-stage route's, and every answer the same as the question's own one-row solve (an independent batch)."""
+    compared = 0
+    for mu, problems in _pile_problems():
+        routes = {}
+        for speculate in (True, False):
+            a = S._ElasticAnswers([problems], mu, speculate=speculate)
+            routes[speculate] = (S._result([S.decide_target(p, "elastic", mu, 1, a.of_scene(0)) for p in problems]), a)
+        (fast, a), (slow, b) = routes[True], routes[False]
+        assert fast.decisions == slow.decisions
+        assert a.batch.runs <= 2 and b.batch.runs >= a.batch.runs
+        alone = ElasticBatch(problems, mu)
+        for i, removed in b.known:  # every question the two-stage route asked, solved on its own
+            one = alone.solve([(i, removed)])[0]
+            assert (one.status, one.solver_status) == (a.known[(i, removed)].status, a.known[(i, removed)].solver_status)
+            compared += 1
+    assert compared > 50
+
+
+def test_a_solve_of_only_questions_without_contacts_answers_them():
+    """A target on one support with that support removed has no force point left: no compliant equilibrium, and no
+    Levenberg-Marquardt row at all (a solve of such questions alone once raised an IndexError)."""
+    p = problem(bottom("A", (-H, H)))
+    (res,) = ElasticBatch([p], 0.5).solve([(0, frozenset({"A"}))])
+    assert res.status == Status.INFEASIBLE and res.solver_status == "no contacts left"

@@ -55,6 +55,7 @@ from relscene.solvers.problem import TargetProblem
 MAX_ITER = 100  # Levenberg-Marquardt iterations per start (docs/perception.md: 400 gave the same F1 in twice the time, 50 less)
 STALL = 10  # a row stops when its last STALL accepted steps cut the squared residual by less than 1 %
 CHUNK = 2048  # questions per vectorised solve
+TOGETHER = 256  # up to this many questions, every start runs from the first iteration (ElasticBatch.solve)
 _STARTS = np.array(
     [
         [0, 0, -1.0, 0, 0, 0],
@@ -238,12 +239,21 @@ class ElasticBatch:
         self.iterations = 0  # rows x LM starts run
         self.runs = 0  # vectorised Levenberg-Marquardt runs (each a fixed cost of numpy steps per iteration)
 
-    def solve(self, questions: Sequence[tuple[int, frozenset[str]]]) -> list[ConicResult]:
-        """One result per (index of the target's problem, removed neighbours), as solvers.elastic.ElasticProgram.solve gives it."""
+    def solve(self, questions: Sequence[tuple[int, frozenset[str]]], together: bool | None = None) -> list[ConicResult]:
+        """One result per (index of the target's problem, removed neighbours), as solvers.elastic.ElasticProgram.solve gives it.
+
+        together: run every start of every question in one Levenberg-Marquardt run (default: up to TOGETHER
+        questions) instead of the first starts, then the other starts of the questions those left unbalanced. The
+        verdicts and texts are the same: rows do not interact, a row only stops early when another start of its
+        question has balanced (so the question balances either way), and an unbalanced question's rows all run as
+        they would have. Only which start's forces a balanced question reports may differ. One run instead of two
+        halves the fixed cost of numpy steps on small scenes; on large batches the extra rows would cost more.
+        """
         tg, mu = self.tg, self.mu
         questions = list(questions)
         if len(questions) > CHUNK:  # bounded memory: the arrays are questions x points x 12
-            return [r for i in range(0, len(questions), CHUNK) for r in self.solve(questions[i : i + CHUNK])]
+            return [r for i in range(0, len(questions), CHUNK) for r in self.solve(questions[i : i + CHUNK], together)]
+        together = len(questions) <= TOGETHER if together is None else together
         if not questions:
             return []
         self.solves += len(questions)
@@ -273,7 +283,7 @@ class ElasticBatch:
         is_first = np.zeros(len(question), bool)
         is_first[np.lexsort((stage, question))[lead]] = True
         x, r = x0.copy(), np.full((len(question), 6), np.inf)
-        for rows in (np.flatnonzero(is_first), None):
+        for rows in (np.arange(len(question)),) if together else (np.flatnonzero(is_first), None):
             if rows is None:
                 solved = question[np.flatnonzero(is_first)][np.abs(r[is_first]).max(axis=1) <= RESIDUAL_TOL]
                 rows = np.flatnonzero(~is_first & ~np.isin(question, solved))

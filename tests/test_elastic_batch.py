@@ -361,3 +361,24 @@ def test_a_solve_of_only_questions_without_contacts_answers_them():
     p = problem(bottom("A", (-H, H)))
     (res,) = ElasticBatch([p], 0.5).solve([(0, frozenset({"A"}))])
     assert res.status == Status.INFEASIBLE and res.solver_status == "no contacts left"
+
+
+def test_every_start_together_gives_the_verdicts_of_the_first_starts_then_the_others(monkeypatch):
+    """ElasticBatch.solve(together=True) runs all starts of all questions in one Levenberg-Marquardt run; the default
+    route below TOGETHER. Every question's verdict and text must be those of the two-run route (together=False), and
+    the SUPP decisions of decide_supp the same with TOGETHER set to 0 (never together); one run against up to two."""
+    from relscene.solvers import elastic_batch as EB
+
+    compared = 0
+    for mu, problems in _pile_problems():
+        questions = [(i, frozenset(r)) for i, p in enumerate(problems) for r in [(), *[(z,) for z in p.removable]]]
+        one, two = ElasticBatch(problems, mu), ElasticBatch(problems, mu)
+        a, b = one.solve(questions, together=True), two.solve(questions, together=False)
+        assert [(x.status, x.solver_status) for x in a] == [(x.status, x.solver_status) for x in b]
+        assert one.runs <= 1 and two.runs >= one.runs
+        compared += len(questions)
+        default = S.decide_supp(problems, "elastic", mu, 1)
+        monkeypatch.setattr(EB, "TOGETHER", 0)
+        assert S.decide_supp(problems, "elastic", mu, 1).decisions == default.decisions
+        monkeypatch.undo()
+    assert compared > 50

@@ -40,9 +40,30 @@ COLUMNS = (
 )
 
 
+_WARM = []  # set once this process has run every stage untimed (see _warm_up)
+
+
+def _warm_up(scene) -> None:
+    """Run every timed stage once untimed, the first time a process measures: the rows are per-pile times, and the
+    imports (scipy.sparse, Clarabel, CasADi and its Ipopt plugin, MuJoCo) and first set-ups are the process's, once."""
+    if _WARM:
+        return
+    contacts = contact_network(scene)
+    problems = target_problems(scene, contacts, act_relations(contacts, scene.tolerances))
+    for model in MODELS:
+        decide_supp(problems, model, scene.mu_max, 1)
+    from relscene.solvers.paper import PaperProgram
+
+    for p in problems[:1]:
+        PaperProgram(p, scene.mu_max).solve(frozenset())
+    physics_supp(scene, contacts)
+    _WARM.append(True)
+
+
 def measure(path: str, text: str | None, n: int, seed: int, jobs: int = 1) -> tuple[dict, str]:
     """(one configuration's row, times in seconds; the pile's text): pile_text's text or None; no file access."""
     scene, text = pile_text(path, n, seed, text)
+    _warm_up(scene)
     t0 = time.perf_counter()
     contacts = contact_network(scene)
     act = act_relations(contacts, scene.tolerances)

@@ -54,7 +54,7 @@ def _warm_up(scene) -> None:
         decide_supp(problems, model, scene.mu_max, 1)
     from relscene.solvers.paper import PaperProgram
 
-    for p in problems[:1]:
+    for p in [q for q in problems if q.groups][:1]:  # one Ipopt solve loads CasADi's Ipopt plugin
         PaperProgram(p, scene.mu_max).solve(frozenset())
     physics_supp(scene, contacts)
     _WARM.append(True)

@@ -6,13 +6,15 @@ import time
 from dataclasses import dataclass, field, replace
 from functools import cached_property
 
+from relscene.collector import paused
 from relscene.profiles import Settings, resolve
 from relscene.relations.act import act_relations
 from relscene.relations.contacts import Contact
 from relscene.relations.cpsn import contact_network
 from relscene.relations.scene import Scene
+from relscene.solvers.carried import carried_load
 from relscene.solvers.problem import target_problems
-from relscene.solvers.supp import SuppResult, decide_supp
+from relscene.solvers.supp import SuppResult, decide_supp, decide_supp_scenes
 
 
 @dataclass(frozen=True, eq=False)
@@ -64,6 +66,7 @@ def preload_mode(scene: Scene, preload: str = "auto") -> str:
     return "overlap" if scene.compliance else "none"
 
 
+@paused()  # relscene.collector: the collector's scans grew faster than the scene
 def analyze(
     scene: Scene,
     *,
@@ -81,6 +84,7 @@ def analyze(
     samples: int = 0,
     sample_seed: int = 0,
     supp_threshold: float = 0.25,
+    elastic_solver: str = "batch",
 ) -> Analysis:
     """Contacts, ACT and (supp=True) SUPP relations of a scene.
 
@@ -96,6 +100,7 @@ def analyze(
     samples > 0 on a scene with ``uncertainty``: P(SUPP) from that many pose
     samples (relscene.sampling, seeded with sample_seed), and SUPP is the
     pairs with p >= supp_threshold (support sets stay the observed scene's).
+    elastic_solver: solvers.supp.ELASTIC_SOLVERS, how the elastic model is solved.
     """
     settings = resolve(
         profile,
@@ -120,14 +125,20 @@ def analyze(
     mu_supp = mu * (1.0 - friction_margin)
     extra = {}
     if supp:
-        result = _supp(scene, contacts, act, model, mode, mu_supp, jobs, support_sets, progress)
+        result = _supp(scene, contacts, act, model, mode, mu_supp, jobs, support_sets, progress, elastic_solver)
         timing["supp_s"] = time.perf_counter() - t2
         if samples and scene.uncertain:
             from relscene.sampling import supp_probability, thresholded
 
-            def analyse(s):
-                cs = contact_network(s)
-                return _supp(s, cs, act_relations(cs, s.tolerances), model, mode, mu_supp, jobs, 1)
+            observed_load = _pile_load(scene, contacts, mode, mu_supp) if SAMPLE_LOAD == "carried" else None
+
+            def analyse(scenes):
+                sets = []
+                for s in scenes:
+                    cs = contact_network(s)
+                    load = None if observed_load is None else carried_load(observed_load, contacts, cs)
+                    sets.append(_problems(s, cs, act_relations(cs, s.tolerances), mode, mu_supp, load))
+                return decide_supp_scenes(sets, model, mu_supp, 1, elastic_solver)
 
             t3 = time.perf_counter()
             prob, cost = supp_probability(result, scene, analyse, samples, sample_seed)
@@ -152,17 +163,35 @@ def analyze(
     )
 
 
-def _supp(scene, contacts, act, model, mode, mu_supp, jobs, support_sets, progress: bool = False) -> SuppResult:
+def _supp(
+    scene, contacts, act, model, mode, mu_supp, jobs, support_sets, progress: bool = False, elastic_solver: str = "batch"
+) -> SuppResult:
     """SUPP of one scene in a model with a pre-load mode (the pile's equilibrium solved first where asked)."""
-    load = None
-    if mode == "equilibrium":
-        from relscene.solvers.assembly import pile_load
-
-        load = pile_load(scene, contacts, mu_supp)
-    problems = target_problems(scene, contacts, act, mode, load)
+    problems = _problems(scene, contacts, act, mode, mu_supp)
     if progress:
-        return _decide_with_bar(problems, model, mu_supp, jobs, support_sets)
-    return decide_supp(problems, model, mu_supp, jobs, support_sets)
+        return _decide_with_bar(problems, model, mu_supp, jobs, support_sets, elastic_solver)
+    return decide_supp(problems, model, mu_supp, jobs, support_sets, elastic_solver)
+
+
+def _pile_load(scene, contacts, mode, mu_supp):
+    """The pile's equilibrium load (solvers.assembly.pile_load) where mode asks for it, else None."""
+    if mode != "equilibrium":
+        return None
+    from relscene.solvers.assembly import pile_load
+
+    return pile_load(scene, contacts, mu_supp)
+
+
+# Pose samples with the equilibrium pre-load: "carried" takes the observed scene's pile load over to each sample
+# (solvers.carried), "own" solves each sample's (docs/perception.md compares them).
+SAMPLE_LOAD = "carried"
+
+
+def _problems(scene, contacts, act, mode, mu_supp, load=None):
+    """The scene's target problems with the pre-load of mode (the pile's equilibrium solved first where asked, unless given)."""
+    if load is None:
+        load = _pile_load(scene, contacts, mode, mu_supp)
+    return target_problems(scene, contacts, act, mode, load)
 
 
 def merge_supp(results) -> SuppResult:
@@ -177,7 +206,7 @@ def merge_supp(results) -> SuppResult:
     return SuppResult(supp, inconsistent, tuple(decisions), sum(r.ipopt_solves for r in results), sets)
 
 
-def _decide_with_bar(problems, model: str, mu_supp: float, jobs, support_sets: int) -> SuppResult:
+def _decide_with_bar(problems, model: str, mu_supp: float, jobs, support_sets: int, elastic_solver: str = "batch") -> SuppResult:
     """decide_supp in about 20 parts, with a bar over the targets decided (each target is decided on its own)."""
     from relscene.progress import bar
     from relscene.solvers.supp import default_jobs
@@ -189,6 +218,6 @@ def _decide_with_bar(problems, model: str, mu_supp: float, jobs, support_sets: i
     with bar(len(problems), "SUPP", "target", enabled=True) as b:
         for i in range(0, len(problems), size):
             chunk = problems[i : i + size]
-            parts.append(decide_supp(chunk, model, mu_supp, jobs, support_sets))
+            parts.append(decide_supp(chunk, model, mu_supp, jobs, support_sets, elastic_solver))
             b.update(len(chunk))
     return merge_supp(parts)

@@ -131,10 +131,18 @@ def _add_uncertain_poses(p: argparse.ArgumentParser) -> None:
         help="sampled scenes: the PDDL and plans take SUPP where P(SUPP) >= P (default 0.25, measured in docs/perception.md; "
         "the JSON's supp is always p >= 0.5)",
     )
+    p.add_argument(
+        "--elastic-solver",
+        choices=("batch", "minpack"),
+        default="batch",
+        help="how the elastic model's equations are solved: batch (every question of a scene in one vectorised solve) "
+        "or minpack (scipy per question, the solver before; docs/perception.md compares them) (default: batch)",
+    )
 
 
 def _uncertain_pose_options(args) -> dict:
     return {
+        "elastic_solver": args.elastic_solver,
         "preload": args.preload,
         "samples": max(0, args.samples),
         "sample_seed": args.sample_seed,
@@ -588,6 +596,9 @@ def cmd_show(args) -> int:
         return 2
     if not args.output.lower().endswith((".png", ".svg", ".pdf")):
         raise OutputError(args.output, "-o", "expected a .png, .svg or .pdf file name")
+    if args.graph and args.plan:  # the graph has no removal order to show
+        print(f"relscene: {args.output}: --plan: numbers the blocks of the scene picture; not with --graph", file=sys.stderr)
+        return 2
     check_output_file(args.output)
     a = _analysis(args)
     if args.graph:
@@ -606,7 +617,7 @@ def cmd_show(args) -> int:
 def _show_html(args) -> int:
     from relscene.viewer import page
 
-    check_output_file(args.html)
+    check_output_file(args.html, "--html")
     a = _analysis(args)
     plan_doc = None
     if args.plan:
@@ -678,7 +689,13 @@ def cmd_bench(args) -> int:
     elif args.what == "container":
         try:
             rows = bench.bench_container(
-                args.sizes or [100, 500, 2000], args.seed, args.shift, args.size, args.jobs or 1, plan=args.with_plan
+                args.sizes or [100, 500, 2000],
+                args.seed,
+                args.shift,
+                args.size,
+                args.jobs or 1,
+                plan=args.with_plan,
+                repeats=args.repeats,
             )
         except ValueError as exc:  # cartons that do not fit, a shift out of range
             print(f"relscene: bench container: {exc}", file=sys.stderr)
@@ -870,7 +887,12 @@ def build_parser() -> argparse.ArgumentParser:
         nargs="+",
         help="scene sizes in blocks (default: contacts, plan 100 500 2000; supp 20 50 100 200; fig6 5 10 ... 100)",
     )
-    p.add_argument("--repeats", type=_positive_int, default=5, help="contacts: timed repetitions per size, the best is kept (default: 5)")
+    p.add_argument(
+        "--repeats",
+        type=_positive_int,
+        default=5,
+        help="contacts: timed repetitions per size, the best is kept; container: analyses per size, the median kept (default: 5)",
+    )
     p.add_argument("--seed", type=int, default=0, help="agreement: seed of the first pile (default 0; pile i has seed + i)")
     p.add_argument("--jobs", type=_positive_int, help="worker processes (default: all cores; fig6 and agreement: 1)")
     p.add_argument(

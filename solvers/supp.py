@@ -19,8 +19,10 @@ yields no SUPP.
 
 ``cone`` model: the Coulomb-cone SOCP decides exactly (``certificate``).
 
-``elastic`` model: compliant contacts without pre-load (solvers.elastic), a
-local least-squares solve per decision (``elastic``).
+``elastic`` model: compliant contacts (solvers.elastic), a local
+least-squares solve per decision (``elastic``); by default all decisions of a
+scene (or of all its pose samples) in one vectorised solve
+(solvers.elastic_batch), with elastic_solver="minpack" one scipy call each.
 
 Support sets (``max_set`` >= 2): SUPP is pairwise, so a block held by
 redundant neighbours (wedged between two, resting on three) has no supporter,
@@ -148,6 +150,8 @@ class _PaperTarget:
 class _ProgramTarget:
     """A model answered by one program per removal: the cone SOCP (exact) or the elastic solve (local)."""
 
+    prefetch = None  # sets -> None: answer these removals together before they are asked (the elastic batch solver)
+
     def __init__(self, make_solve, label: str, decided_by: str, geometry: GeometryTarget | None = None):
         self.make_solve, self.label, self.decided_by, self.geometry = make_solve, label, decided_by, geometry
         self._solve = None  # removed -> ConicResult, built at the first question geometry leaves open
@@ -171,10 +175,11 @@ class _ProgramTarget:
         return res.status == Status.FEASIBLE, self.decided_by, f"{self.label}: {res.solver_status}", res.marginal
 
 
-def _model_target(model: str, problem: TargetProblem, mu_max: float, geometry: bool = True):
+def _model_target(model: str, problem: TargetProblem, mu_max: float, geometry: bool = True, batch=None):
     """The object that answers "can the target stay without these neighbours?" in a model.
 
     geometry=False leaves out solvers.geometry's rules (the tests compare them with the programs).
+    batch: the elastic model's answers for a chunk of targets (_ElasticAnswers), when its batch solver is used.
     """
     if model == "paper":
         return _PaperTarget(problem, mu_max, geometry)
@@ -182,6 +187,10 @@ def _model_target(model: str, problem: TargetProblem, mu_max: float, geometry: b
         rules = GeometryTarget(problem, mu_max, "cone") if geometry else None
         return _ProgramTarget(lambda: ConicProgram(problem, "cone", mu_max).decide, "cone SOCP", "certificate", rules)
     if model == "elastic":
+        if batch is not None:
+            target = _ProgramTarget(lambda: lambda removed: batch.answer(problem.target, removed), "elastic", "elastic")
+            target.prefetch = lambda sets: batch.prefetch(problem.target, sets)
+            return target
         from relscene.solvers.elastic import ElasticProgram
 
         return _ProgramTarget(lambda: ElasticProgram(problem, mu_max).solve, "elastic", "elastic")
@@ -198,19 +207,89 @@ def support_sets(target, supporters, singles, max_set: int) -> tuple[tuple[str, 
     found = []
     rest = [z for z in supporters if z not in singles]
     for size in range(2, min(max_set, len(rest)) + 1):
-        for combo in itertools.combinations(rest, size):
+        # a set of this size never contains another: the sets to test are known before the first is
+        combos = [c for c in itertools.combinations(rest, size) if not any(f <= frozenset(c) for f in falling)]
+        if getattr(target, "prefetch", None) is not None:
+            target.prefetch([frozenset(c) for c in combos])  # the elastic batch solver: all of them in one solve
+        for combo in combos:
             s = frozenset(combo)
-            if any(f <= s for f in falling):
-                continue
             if target.feasible(s)[0] is False:
                 falling.append(s)
                 found.append(combo)
     return tuple(found)
 
 
-def decide_target(problem: TargetProblem, model: str, mu_max: float, max_set: int = 1) -> TargetOutcome:
-    """Every SUPP decision for one target block, and its minimal support sets up to max_set neighbours."""
-    primary = _model_target(model, problem, mu_max)
+class _ElasticAnswers:
+    """The elastic model's questions of several scenes' targets, solved together (solvers.elastic_batch).
+
+    Every target as observed and every single removal in one vectorised
+    solve (speculate=True: the removals of targets that turn out not to stand
+    as observed are solved too, unused, which costs less than a second solve's
+    fixed number of numpy steps); with speculate=False the observed questions
+    first and then only the removals of the targets that stand, in two. Rows of
+    one solve do not interact (solvers.elastic_batch), so both give the same
+    answers. Any other question (support sets) is solved when asked.
+    problem_sets: one sequence of TargetProblems per scene (pose samples share
+    one batch).
+    """
+
+    def __init__(self, problem_sets, mu_max: float, speculate: bool = True):
+        from relscene.solvers.elastic_batch import ElasticBatch
+
+        flat = [p for ps in problem_sets for p in ps]
+        self.batch = ElasticBatch(flat, mu_max)
+        self.index = {}
+        for k, ps in enumerate(problem_sets):
+            for p in ps:
+                self.index[(k, p.target)] = len(self.index)
+        first = [(i, frozenset()) for i in range(len(flat))]
+        if speculate:
+            rest = [(i, frozenset([z])) for i, p in enumerate(flat) for z in p.removable]
+            self.known = dict(zip(first + rest, self.batch.solve(first + rest), strict=True))
+            return
+        self.known = dict(zip(first, self.batch.solve(first), strict=True))
+        rest = [
+            (i, frozenset([z])) for i, p in enumerate(flat) if self.known[(i, frozenset())].status == Status.FEASIBLE for z in p.removable
+        ]
+        self.known.update(zip(rest, self.batch.solve(rest), strict=True))
+
+    def answer(self, scene: int, target: str, removed: frozenset[str]):
+        key = (self.index[(scene, target)], frozenset(removed))
+        if key not in self.known:
+            self.known[key] = self.batch.solve([key])[0]
+        return self.known[key]
+
+    def prefetch(self, scene: int, target: str, sets) -> None:
+        """Solve the questions (target, removed) for each removed set in sets not answered yet, in one batch."""
+        keys = [k for k in dict.fromkeys((self.index[(scene, target)], frozenset(r)) for r in sets) if k not in self.known]
+        self.known.update(zip(keys, self.batch.solve(keys), strict=True))
+
+    def of_scene(self, scene: int):
+        """The answers of one scene's targets, as decide_target asks them."""
+        return _SceneAnswers(self, scene)
+
+
+@dataclass(frozen=True)
+class _SceneAnswers:
+    answers: _ElasticAnswers
+    scene: int
+
+    def answer(self, target: str, removed: frozenset[str]):
+        return self.answers.answer(self.scene, target, removed)
+
+    def prefetch(self, target: str, sets) -> None:
+        self.answers.prefetch(self.scene, target, sets)
+
+
+ELASTIC_SOLVERS = ("batch", "minpack")  # solvers.elastic_batch (default), solvers.elastic (scipy MINPACK per question)
+
+
+def decide_target(problem: TargetProblem, model: str, mu_max: float, max_set: int = 1, batch=None) -> TargetOutcome:
+    """Every SUPP decision for one target block, and its minimal support sets up to max_set neighbours.
+
+    batch: the elastic model's answers of the chunk the target is in (_ElasticAnswers), or None.
+    """
+    primary = _model_target(model, problem, mu_max, batch=batch)
     target, used = primary, model
     inconsistent = None
     sets: tuple[tuple[str, ...], ...] = ()
@@ -248,43 +327,71 @@ def decide_target(problem: TargetProblem, model: str, mu_max: float, max_set: in
 
 
 def _decide_chunk(args):
-    problems, model, mu_max, max_set = args
-    return [decide_target(p, model, mu_max, max_set) for p in problems]
+    problems, model, mu_max, max_set, solver = args
+    batch = _ElasticAnswers([problems], mu_max).of_scene(0) if model == "elastic" and solver == "batch" and problems else None
+    return [decide_target(p, model, mu_max, max_set, batch) for p in problems]
 
 
 def default_jobs() -> int:
     return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
 
 
-def default_supp_jobs(model: str, max_set: int) -> int:
+def default_supp_jobs(model: str, max_set: int, elastic_solver: str = "batch") -> int:
     """Worker processes for SUPP when none are asked for: one where the geometry rules leave little to solve.
 
     Measured (docs/speed.md): with the paper or cone model and pairwise SUPP a
     target costs about a millisecond, and two workers took longer than one on a
     2000-carton container (pickling 2000 targets and 25 000 decisions cost the
     main process 0.9 s of CPU); the elastic model and support sets cost ten
-    times more per target, and there every core pays.
+    times more per target, and there every core pays. The elastic model's
+    batch solver (solvers.elastic_batch) answers a whole scene's pairwise
+    questions in one vectorised solve, which worker chunks would split.
     """
-    return 1 if model in ("paper", "cone") and max_set <= 1 else default_jobs()
+    one = model in ("paper", "cone") or (model == "elastic" and elastic_solver == "batch")
+    return 1 if one and max_set <= 1 else default_jobs()
 
 
-def decide_supp(problems, model: str = "paper", mu_max: float = 0.5, jobs: int | None = None, max_set: int = 1) -> SuppResult:
+def decide_supp(
+    problems, model: str = "paper", mu_max: float = 0.5, jobs: int | None = None, max_set: int = 1, elastic_solver: str = "batch"
+) -> SuppResult:
     """SUPP relations of all targets, in worker processes when jobs > 1.
 
     max_set >= 2 also finds each target's minimal support sets of up to that
     many neighbours (module docstring). Results do not depend on jobs: each
-    target is decided on its own and the outputs are sorted.
+    target is decided on its own and the outputs are sorted. elastic_solver:
+    one of ELASTIC_SOLVERS, how the elastic model's equations are solved.
     """
+    if elastic_solver not in ELASTIC_SOLVERS:
+        raise ValueError(f"unknown elastic solver {elastic_solver!r}")
     problems = list(problems)
-    jobs = default_supp_jobs(model, max_set) if jobs is None else max(1, int(jobs))
+    jobs = default_supp_jobs(model, max_set, elastic_solver) if jobs is None else max(1, int(jobs))
     if jobs == 1 or len(problems) < 4:
-        outcomes = _decide_chunk((problems, model, mu_max, max_set))
+        outcomes = _decide_chunk((problems, model, mu_max, max_set, elastic_solver))
     else:
         # interleaved chunks balance heavy and light targets across workers
         n_chunks = min(len(problems), jobs * 4)
-        chunks = [(problems[i::n_chunks], model, mu_max, max_set) for i in range(n_chunks)]
+        chunks = [(problems[i::n_chunks], model, mu_max, max_set, elastic_solver) for i in range(n_chunks)]
         with ProcessPoolExecutor(max_workers=jobs) as pool:
             outcomes = [o for part in pool.map(_decide_chunk, chunks) for o in part]
+    return _result(outcomes)
+
+
+def decide_supp_scenes(problem_sets, model: str = "paper", mu_max: float = 0.5, max_set: int = 1, elastic_solver: str = "batch"):
+    """decide_supp (one process) of several scenes, e.g. pose samples: one SuppResult per scene.
+
+    With the elastic model's batch solver every scene's questions are solved
+    together, so a sample costs about as many numpy operations as one scene
+    (solvers.elastic_batch); other models decide the scenes one by one.
+    """
+    problem_sets = [list(ps) for ps in problem_sets]
+    if model != "elastic" or elastic_solver != "batch" or not any(problem_sets):
+        return [decide_supp(ps, model, mu_max, 1, max_set, elastic_solver) for ps in problem_sets]
+    answers = _ElasticAnswers(problem_sets, mu_max)
+    return [_result([decide_target(p, model, mu_max, max_set, answers.of_scene(k)) for p in ps]) for k, ps in enumerate(problem_sets)]
+
+
+def _result(outcomes) -> SuppResult:
+    """The SuppResult of targets' outcomes, sorted (results do not depend on how targets were grouped)."""
     decisions = sorted((d for o in outcomes for d in o.decisions), key=lambda d: (id_key(d.supporter), id_key(d.target)))
     supp = tuple((d.supporter, d.target) for d in decisions if d.supp)
     marginal = tuple((d.supporter, d.target) for d in decisions if d.marginal)

@@ -604,7 +604,7 @@ def cmd_show(args) -> int:
 
 
 def _show_html(args) -> int:
-    from relscene.viewer import page
+    from relscene.viewer_page import page
 
     check_output_file(args.html)
     a = _analysis(args)

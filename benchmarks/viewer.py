@@ -22,7 +22,7 @@ import os
 import statistics
 
 from relscene.browser import Chromium
-from relscene.viewer import DIV_ID
+from relscene.viewer_page import DIV_ID
 
 GD = f"document.getElementById('{DIV_ID}')"
 READY = f"(function (g) {{ return g && g._fullLayout && g.querySelector('canvas') && g.getAttribute('data-step'); }})({GD})"

@@ -14,7 +14,8 @@ from relscene.browser import Chromium, chromium_path
 from relscene.cli import main
 from relscene.planning import plan_document, plan_of
 from relscene.relations.loader import load_scene
-from relscene.viewer import DIV_ID, NEVER, figure, left_reasons, page, plan_steps, support_depth
+from relscene.viewer import NEVER, figure, left_reasons, plan_steps, support_depth
+from relscene.viewer_page import DIV_ID, page
 
 
 def _analysis(name, **kw):
@@ -56,7 +57,7 @@ def test_one_mesh_per_colour_with_eight_corners_and_twelve_triangles_per_box():
         area = 0.5 * np.linalg.norm(np.cross(T[:, 1] - T[:, 0], T[:, 2] - T[:, 0]), axis=1).sum()
         sx, sy, sz = b.size
         assert area == pytest.approx(2 * (sx * sy + sy * sz + sz * sx), rel=1e-5)
-    assert model["pools"] == []  # no plan: nothing changes with a step
+    assert {p["role"] for p in model["pools"]} == {"all"}  # no plan: every pool shows all its entries
 
 
 def test_a_wall_of_any_size_has_as_many_box_meshes_as_colours():
@@ -111,7 +112,7 @@ def test_the_plan_steps_tag_each_block_by_its_removal_step():
     assert [n.text for n in fig.layout.scene.annotations] == ["#1 2"]  # the block taken first, labelled at its top
     assert fig.layout.scene.annotations[0].z == pytest.approx(0.725 + 0.25 / 2)
     names = [t.name for t in fig.data]
-    pools = {names[p[0]]: (p[1], p[2]) for p in model["pools"]}
+    pools = {names[p["trace"]]: (p["role"], p["tags"]) for p in model["pools"] if p["kind"] == "boxes"}
     # block 0 (depth 0) goes at step 3, block 1 at step 2, block 2 at step 1
     assert pools["support depth 0"] == ("present", [3])
     assert pools["support depth 2"] == ("present", [1])
@@ -122,8 +123,9 @@ def test_the_plan_steps_tag_each_block_by_its_removal_step():
     assert set(meshes["removed (ghost)"].i) == {0} and len(meshes["removed (ghost)"].i) == 1  # one degenerate triangle
     assert set(meshes["support depth 2"].i) == {0} and len(meshes["support depth 2"].i) == 1
     # the SUPP line 1 -> 2 is there until one of its blocks is gone: its tag is min(2, 1) = 1
-    supp = next(p for p in model["pools"] if names[p[0]] == "SUPP (z supports x)" and p[3][0] == "x" and "hovertext" in p[3])
-    assert supp[2] == [2, 2, 2, 1, 1, 1]  # SUPP 0->1 (min(3, 2)) then 1->2 (min(2, 1)), three points per line
+    supp = next(p for p in model["pools"] if names[p["trace"]] == "SUPP (z supports x)" and p["kind"] == "paths")
+    assert supp["tags"] == [2, 1]  # SUPP 0->1 (min(3, 2)) then 1->2 (min(2, 1))
+    assert list(supp["data"]["counts"]) == [3, 3]  # tail, tip, NaN
 
 
 def test_corridors_are_drawn_only_where_the_plan_document_gives_them():

@@ -23,6 +23,7 @@ from relscene.viewer import annotations, figure
 from relscene.viewer_geometry import CUBE_EDGES, CUBE_TRIANGLES
 
 DIV_ID = "relscene-view"
+_RATIO = '"plotGlPixelRatio": 1'  # in the page's Plotly config, then made the screen's pixel ratio
 
 _SCRIPT = """
 (function () {
@@ -169,8 +170,12 @@ def html_of(fig: go.Figure, model: dict, name: str) -> str:
         full_html=True,
         div_id=DIV_ID,
         post_script=script,
-        config={"displaylogo": False, "responsive": True},
+        config={"displaylogo": False, "responsive": True, "plotGlPixelRatio": 1},
         default_width="100%",
         default_height="100vh",
     )
+    # WebGL at the screen's own resolution, not Plotly's default of twice it: a quarter of the pixels to shade on a
+    # plain screen, which is most of a frame's cost in software WebGL (docs/viewer.md)
+    assert html.count(_RATIO) == 1
+    html = html.replace(_RATIO, '"plotGlPixelRatio": (window.devicePixelRatio || 1)')
     return html.replace("<head>", f"<head>\n    <title>relscene: {escape(name)}</title>", 1)

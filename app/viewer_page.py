@@ -6,7 +6,8 @@ traces travel in a compact form: each array once, as little-endian float32 or
 int32 in base64 (a box is its 8 corners; its 12 triangles, its 12 edges and the
 hover text of each corner are made by the script), and the figure written into
 the page holds them empty. The script fills them at the slider's step and
-redraws once; a slider step changes only the arrays of the pools.
+redraws once; a slider step changes only the arrays of the pools, and of
+those only the traces switched on (a trace switched on later is filled then).
 """
 
 from __future__ import annotations
@@ -66,9 +67,13 @@ _SCRIPT = """
       }
     }
   });
+  var current = null;
   function show(k) {
+    current = k;
     model.pools.forEach(function (p) {
       var role = keep[p.role], tags = p.tags, tr = gd.data[p.trace], sel = [], n = 0, c, q, e, m, r;
+      p.step = k;
+      if (tr.visible === 'legendonly' || tr.visible === false) { p.step = null; return; }  // filled when it is switched on
       for (e = 0; e < tags.length; e++) if (role(tags[e], k)) sel.push(e);
       if (p.kind === 'boxes') {
         var I = new Int32Array(Math.max(12 * sel.length, 1)), J = new Int32Array(I.length), K = new Int32Array(I.length);
@@ -113,6 +118,13 @@ _SCRIPT = """
     return Plotly.redraw(gd).then(function () { gd.setAttribute('data-step', String(k)); });
   }
   gd.relsceneShow = show;  // show(k): draw step k (tests and other scripts)
+  gd.on('plotly_restyle', function () {  // a trace switched on in the legend: draw it at the current step
+    var stale = model.pools.some(function (p) {
+      var v = gd.data[p.trace].visible;
+      return p.step !== current && (v === true || v === undefined);
+    });
+    if (stale && current !== null) show(current);
+  });
   var s = gd.layout.sliders && gd.layout.sliders[0];
   if (s) {
     gd.on('plotly_sliderchange', function (e) { show(parseInt(e.step.value, 10)); });

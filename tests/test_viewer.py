@@ -1,5 +1,6 @@
 """The HTML viewer: the figure built from an analysis and a plan, its page, and the page in headless Chromium."""
 
+import base64
 import json
 import re
 
@@ -14,7 +15,7 @@ from relscene.browser import Chromium, chromium_path
 from relscene.cli import main
 from relscene.planning import plan_document, plan_of
 from relscene.relations.loader import load_scene
-from relscene.viewer import NEVER, figure, left_reasons, plan_steps, support_depth
+from relscene.viewer import EDGES_SHOWN, NEVER, figure, left_reasons, plan_steps, pool_view, support_depth
 from relscene.viewer_page import DIV_ID, page
 
 
@@ -267,3 +268,69 @@ def test_show_asks_for_one_output(tmp_path, capsys):
     assert capsys.readouterr().err == "relscene: show: give -o PICTURE (.png, .svg or .pdf) or --html PAGE.html\n"
     assert main(["show", scene, "--html", str(tmp_path / "a.html"), "-o", str(tmp_path / "a.png")]) == 2
     assert capsys.readouterr().err.count("\n") == 1 and list(tmp_path.iterdir()) == []
+
+
+def test_hover_is_on_the_blocks_only_and_box_edges_are_off_in_a_large_scene():
+    from relscene.container import container_scene
+    from relscene.wall import wall_scene
+
+    fig, _ = figure(analyze(wall_scene(12, 0), jobs=1))
+    hovered = {t.name for t in fig.data if t.hoverinfo != "skip"}
+    assert hovered == {f"support depth {d}" for d in set(support_depth(analyze(wall_scene(12, 0), jobs=1)).values())}
+    assert next(t for t in fig.data if t.name == "box edges").visible is True  # 12 blocks: on
+    a = analyze(container_scene(EDGES_SHOWN + 1, 0), jobs=1)
+    assert len(a.scene.movable_ids) == EDGES_SHOWN + 1
+    assert next(t for t in figure(a)[0].data if t.name == "box edges").visible == "legendonly"
+
+
+def test_the_page_writes_each_array_once_and_its_pooled_traces_empty():
+    a = _analysis("stack.yaml")
+    fig, model = figure(a, _plan_doc(a))
+    text = page(a, _plan_doc(a))
+    data = json.loads(re.search(r"var model = (\{.*?\}), tri = ", text).group(1))
+    names = [t.name for t in fig.data]
+    by_name = {names[p["trace"]]: p for p in data["pools"]}
+    # the ghosts and the block taken are the same three boxes: one array, referred to twice
+    assert by_name["removed (ghost)"]["data"]["corners"] == by_name["taken at this step"]["data"]["corners"]
+    kind, blob = data["arrays"][by_name["removed (ghost)"]["data"]["corners"]]
+    V = np.frombuffer(base64.b64decode(blob), dtype="<f4").reshape(-1, 8, 3)
+    # stack.yaml, axis-aligned: corners are centre -/+ half the size, in removal order 2, 1, 0
+    for m, bid in enumerate("210"):
+        b = yaml.safe_load((EXAMPLES / "stack.yaml").read_text())["blocks"][int(bid)]
+        assert kind == "f4" and str(b["id"]) == bid
+        np.testing.assert_allclose(V[m].min(axis=0), np.subtract(b["position"], np.divide(b["size"], 2)), atol=1e-6)
+    # the figure in the page holds the pooled traces empty: the script fills them
+    start = text.index("[", text.index("Plotly.newPlot("))  # Plotly.newPlot("relscene-view", [traces], {layout}, ...)
+    plotted = json.JSONDecoder().raw_decode(text[start:])[0]
+    assert all(len(plotted[p["trace"]].get("x", [])) == 0 for p in data["pools"])
+
+
+@needs_chromium
+def test_the_page_script_draws_each_step_as_the_figure_model_says(browser, tmp_path):
+    a = _analysis("two-on-one.yaml")
+    doc = _plan_doc(a)
+    fig, model = figure(a, doc)
+    out = tmp_path / "two-on-one.html"
+    out.write_text(page(a, doc))
+    browser.open(out)
+    browser.wait_for(READY)
+    names = [t.name for t in fig.data]
+    # a trace off at first (ACT) is filled only once it is switched on, then at every step
+    act = f"{GD}._fullData.filter(function (t) {{ return t.name.startsWith('ACT') && t.type === 'scatter3d'; }})[0].x.length"
+    assert browser.evaluate(act) == 0
+    browser.evaluate(f"Plotly.restyle({GD}, {{visible: true}}).then(function () {{ return 1; }})")
+    browser.wait_for(f"{act} > 0")
+    sizes = (
+        "(function (g) { var n = {}; g._fullData.forEach(function (t) {"
+        " n[t.name + ':' + t.type] = [t.x ? t.x.length : 0, t.i ? t.i.length : 0]; }); return n; })"
+    )
+    for k in range(1, len(doc["plan"]) + 1):
+        got = browser.evaluate(f"{GD}.relsceneShow({k}).then(function () {{ return {sizes}({GD}); }})")
+        for p in model["pools"]:  # the page's script and relscene.viewer.pool_view keep the same entries
+            want = pool_view(p, k)
+            key = f"{names[p['trace']]}:{fig.data[p['trace']].type}"
+            assert got[key] == [len(want.get("x", ())), len(want.get("i", ()))], (k, key)
+    # at the last step only box 0 is left (the bottom one): its 12 edges, each two points and a NaN row
+    assert doc["plan"][-1] == "0" and got["box edges:scatter3d"] == [36, 0]
+    # and no SUPP edge: every one of them has a removed block
+    assert got["SUPP (z supports x):scatter3d"] == [0, 0]

@@ -85,6 +85,8 @@ def pool_view(pool: dict, k: int) -> dict:
     entry), "data"}: boxes and edges have data["corners"] (m, 8, 3), boxes also
     data["hover"] (m texts or None); paths data["points"] (n, 3) and data["counts"]
     (rows per entry, NaN row included); points data["values"] (m, d) and data["keys"].
+    A pool of blocks also has data["blocks"]: their numbers in the model's block
+    table, which the page writes instead of their corners and texts.
     """
     keep = np.array([KEEP[pool["role"]](t, k) for t in pool["tags"]], dtype=bool)
     data = pool["data"]
@@ -125,7 +127,11 @@ def _f32(a) -> np.ndarray:
 
 
 def figure(a: Analysis, plan_doc: dict | None = None, *, profile: str | None = None) -> tuple[go.Figure, dict]:
-    """(the figure at step 1, its step model {"pools", "labels", "never"}) of an analysis and, optionally, a plan document."""
+    """(the figure at step 1, its step model) of an analysis and, optionally, a plan document.
+
+    The step model: {"pools", "labels" (of the blocks taken, by step), "never", "blocks"
+    (the block table: "ids", "corners" (n, 8, 3), "hover" (n texts))}.
+    """
     scene = a.scene
     steps = plan_steps(plan_doc)
     step_of = {b: k for k, s in enumerate(steps, 1) for b in s.remove}
@@ -146,10 +152,16 @@ def figure(a: Analysis, plan_doc: dict | None = None, *, profile: str | None = N
     out = _Traces()
     labels: list = []  # per block taken: where its "#k id" label goes, and its step
 
-    def boxes(bs, r, tags=None, hover=True):
-        V = _f32([b.vertices_W for b in bs]).reshape(-1, 8, 3)
+    # every block once: its corners and hover text; a pool of blocks names them by their number here
+    table = {"ids": [b.id for b in scene.blocks], "corners": _f32([b.vertices_W for b in scene.blocks]).reshape(-1, 8, 3)}
+    table["hover"] = [texts[b] for b in table["ids"]]
+    number = {b: n for n, b in enumerate(table["ids"])}
+
+    def boxes(bs, r, tags=None, hover=True, kind="boxes"):
+        rows = np.array([number[b.id] for b in bs], dtype=np.int32)
         tags = tags if tags is not None else [tag(b.id) for b in bs]
-        return {"kind": "boxes", "role": r, "tags": tags, "data": {"corners": V, "hover": [texts[b.id] for b in bs] if hover else None}}
+        data = {"blocks": rows, "corners": table["corners"][rows], "hover": [table["hover"][n] for n in rows] if hover else None}
+        return {"kind": kind, "role": r, "tags": tags, "data": data}
 
     if scene.ground_z is not None:
         g = np.array([[lo[0] - 0.3, lo[1] - 0.3], [hi[0] + 0.3, lo[1] - 0.3], [hi[0] + 0.3, hi[1] + 0.3], [lo[0] - 0.3, hi[1] + 0.3]])
@@ -177,7 +189,7 @@ def figure(a: Analysis, plan_doc: dict | None = None, *, profile: str | None = N
         known = set(scene.movable_ids)
         taken = [scene.block(b) for s in steps for b in s.remove if b in known]
         ghosts, nexts = boxes(taken, "gone", hover=False), boxes(taken, "next")
-        nexts["data"]["corners"] = ghosts["data"]["corners"]  # one array, written once in the page
+        nexts["data"]["blocks"] = ghosts["data"]["blocks"]  # one array, written once in the page
         out.add(_box_mesh(color=GONE_COLOUR, opacity=0.12, name="removed (ghost)", hoverinfo="skip", legendgroup="plan",
                           legendgrouptitle_text="plan"), ghosts)  # fmt: skip
         out.add(_box_mesh(color=NEXT_COLOUR, opacity=BOX_OPACITY, name="taken at this step", hoverinfo="text", legendgroup="plan"), nexts)
@@ -198,8 +210,7 @@ def figure(a: Analysis, plan_doc: dict | None = None, *, profile: str | None = N
         out.add(
             _lines(line={"color": "#222222", "width": 2}, name="box edges", visible=True if len(movable) <= EDGES_SHOWN else "legendonly",
                    legendgroup="blocks"),
-            {"kind": "edges", "role": role("there"), "tags": [tag(b.id) for b in movable],
-             "data": {"corners": _f32([b.vertices_W for b in movable])}},
+            boxes(movable, role("there"), hover=False, kind="edges"),
         )  # fmt: skip
     _relations(a, out, tag, role, typical)
     _contacts(a, out, tag, role)
@@ -218,7 +229,7 @@ def figure(a: Analysis, plan_doc: dict | None = None, *, profile: str | None = N
         )  # fmt: skip
     fig = go.Figure(out.traces)
     _layout(fig, a, plan_doc, profile, steps, labels, lo, hi)
-    return fig, {"pools": out.pools, "never": NEVER, "labels": labels}
+    return fig, {"pools": out.pools, "never": NEVER, "labels": labels, "blocks": table}
 
 
 def _relations(a: Analysis, out: _Traces, tag, role, typical: float) -> None:

@@ -47,9 +47,15 @@ _SCRIPT = """
     for (var r = 0; r < rows; r++) out[r] = A[r * width + c];
     return out;
   }
+  var table = arrays[model.blocks.corners];  // 24 numbers a block: its 8 corners
   model.pools.forEach(function (p) {
     var d = p.data, tr = gd.data[p.trace];
-    if (p.kind === 'boxes' || p.kind === 'edges') p.V = arrays[d.corners];
+    if (d.blocks !== undefined) {  // a pool of blocks: their corners and texts from the block table
+      var rows = arrays[d.blocks];
+      p.V = new Float32Array(24 * rows.length);
+      for (var b = 0; b < rows.length; b++) p.V.set(table.subarray(24 * rows[b], 24 * rows[b] + 24), 24 * b);
+      d.hover = d.hover ? Array.prototype.map.call(rows, function (n) { return model.blocks.hover[n]; }) : null;
+    } else if (p.kind === 'boxes') p.V = arrays[d.corners];
     if (p.kind === 'points') p.P = arrays[d.values];
     if (p.kind === 'paths') {
       var c = arrays[d.counts];
@@ -158,10 +164,14 @@ def compact(model: dict) -> dict:
 
     pools = []
     for p in model["pools"]:
-        data = {k: ref(v) if isinstance(v, np.ndarray) else v for k, v in p["data"].items()}
-        pools.append({**p, "data": data})
+        data = dict(p["data"])
+        if "blocks" in data:  # the block table's rows instead of corners and texts
+            data = {"blocks": data["blocks"], "hover": data["hover"] is not None}
+        pools.append({**p, "data": {k: ref(v) if isinstance(v, np.ndarray) else v for k, v in data.items()}})
     note = annotations([{"x": 0.0, "y": 0.0, "z": 0.0, "text": "", "step": 0}], 0)[0]
-    return {"pools": pools, "labels": model["labels"], "note": note, "never": model["never"], "arrays": arrays}
+    table = model["blocks"]
+    blocks = {"corners": ref(table["corners"]), "hover": table["hover"]}
+    return {"pools": pools, "blocks": blocks, "labels": model["labels"], "note": note, "never": model["never"], "arrays": arrays}
 
 
 def html_of(fig: go.Figure, model: dict, name: str) -> str:

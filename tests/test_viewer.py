@@ -290,15 +290,23 @@ def test_the_page_writes_each_array_once_and_its_pooled_traces_empty():
     data = json.loads(re.search(r"var model = (\{.*?\}), tri = ", text).group(1))
     names = [t.name for t in fig.data]
     by_name = {names[p["trace"]]: p for p in data["pools"]}
-    # the ghosts and the block taken are the same three boxes: one array, referred to twice
-    assert by_name["removed (ghost)"]["data"]["corners"] == by_name["taken at this step"]["data"]["corners"]
-    kind, blob = data["arrays"][by_name["removed (ghost)"]["data"]["corners"]]
-    V = np.frombuffer(base64.b64decode(blob), dtype="<f4").reshape(-1, 8, 3)
-    # stack.yaml, axis-aligned: corners are centre -/+ half the size, in removal order 2, 1, 0
-    for m, bid in enumerate("210"):
-        b = yaml.safe_load((EXAMPLES / "stack.yaml").read_text())["blocks"][int(bid)]
-        assert kind == "f4" and str(b["id"]) == bid
-        np.testing.assert_allclose(V[m].min(axis=0), np.subtract(b["position"], np.divide(b["size"], 2)), atol=1e-6)
+    # the ghosts and the block taken are the same three blocks: one array of block numbers, referred to twice
+    assert by_name["removed (ghost)"]["data"]["blocks"] == by_name["taken at this step"]["data"]["blocks"]
+
+    def decoded(n, dtype):
+        kind, blob = data["arrays"][n]
+        assert kind == dtype[1:]
+        return np.frombuffer(base64.b64decode(blob), dtype=dtype)
+
+    rows = decoded(by_name["removed (ghost)"]["data"]["blocks"], "<i4")
+    V = decoded(data["blocks"]["corners"], "<f4").reshape(-1, 8, 3)
+    # stack.yaml, axis-aligned: corners are centre -/+ half the size; the blocks taken in removal order 2, 1, 0
+    blocks = {str(b["id"]): b for b in yaml.safe_load((EXAMPLES / "stack.yaml").read_text())["blocks"]}
+    for row, bid in zip(rows, "210", strict=True):
+        b = blocks[bid]
+        np.testing.assert_allclose(V[row].min(axis=0), np.subtract(b["position"], np.divide(b["size"], 2)), atol=1e-6)
+        np.testing.assert_allclose(V[row].max(axis=0), np.add(b["position"], np.divide(b["size"], 2)), atol=1e-6)
+        assert data["blocks"]["hover"][row].startswith(f"<b>block {bid}</b>")  # each text once, in the block table
     # the figure in the page holds the pooled traces empty: the script fills them
     start = text.index("[", text.index("Plotly.newPlot("))  # Plotly.newPlot("relscene-view", [traces], {layout}, ...)
     plotted = json.JSONDecoder().raw_decode(text[start:])[0]
@@ -334,3 +342,26 @@ def test_the_page_script_draws_each_step_as_the_figure_model_says(browser, tmp_p
     assert doc["plan"][-1] == "0" and got["box edges:scatter3d"] == [36, 0]
     # and no SUPP edge: every one of them has a removed block
     assert got["SUPP (z supports x):scatter3d"] == [0, 0]
+
+
+@pytest.mark.slow
+@needs_chromium
+def test_a_2000_carton_container_page_holds_every_block_and_a_step_per_removal(browser, tmp_path):
+    from relscene.container import container_scene
+
+    a = analyze(container_scene(2000, 0), jobs=1)
+    doc = _plan_doc(a)
+    out = tmp_path / "container2000.html"
+    out.write_text(page(a, doc))
+    assert out.stat().st_size < 20e6  # the bound
+    browser.open(out)
+    browser.wait_for(READY)
+    texts = browser.evaluate(HOVER_TEXTS)
+    ids = {t.split("</b>")[0].removeprefix("<b>block ") for t in texts if t.startswith("<b>block ")}
+    assert ids == {b.id for b in a.scene.blocks} and len(ids) == 2000 + len(a.scene.static_ids - {"ground"})
+    n = browser.evaluate(f"{GD}._fullLayout.sliders[0].steps.length")
+    assert n == len(plan_steps(doc)) == len(doc["plan"]) == 2000  # the container generator's loads come out whole
+    meshes = browser.evaluate(f"{GD}._fullData.filter(function (t) {{ return t.type === 'mesh3d'; }}).length")
+    depth = support_depth(a)
+    # ground, static walls, one mesh per support depth, ghosts, the block taken, its corridor
+    assert meshes == 2 + len(set(depth.values())) + 3

@@ -106,6 +106,8 @@ def pool_view(pool: dict, k: int) -> dict:
     else:
         P = data["values"][keep]
         return {key: P[:, n] for n, key in enumerate(data["keys"])}
+    if len(P) == 0:
+        P = np.full((1, 3), np.nan)  # one NaN row: it draws nothing and keeps the trace (an empty one leaves the legend)
     return {"x": P[:, 0], "y": P[:, 1], "z": P[:, 2]}
 
 

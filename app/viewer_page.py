@@ -6,8 +6,8 @@ traces travel in a compact form: each array once, as little-endian float32 or
 int32 in base64 (a box is its 8 corners; its 12 triangles, its 12 edges and the
 hover text of each corner are made by the script), and the figure written into
 the page holds them empty. The script fills them at the slider's step and
-redraws once; a slider step changes only the arrays of the pools, and of
-those only the traces switched on (a trace switched on later is filled then).
+redraws once; a later slider step changes only the arrays of the pools, and
+of those only the traces switched on (a trace switched on later is filled then).
 """
 
 from __future__ import annotations
@@ -78,8 +78,8 @@ _SCRIPT = """
     current = k;
     model.pools.forEach(function (p) {
       var role = keep[p.role], tags = p.tags, tr = gd.data[p.trace], sel = [], n = 0, c, q, e, m, r;
+      if (p.step !== undefined && (tr.visible === 'legendonly' || tr.visible === false)) return;  // filled when switched on
       p.step = k;
-      if (tr.visible === 'legendonly' || tr.visible === false) { p.step = null; return; }  // filled when it is switched on
       for (e = 0; e < tags.length; e++) if (role(tags[e], k)) sel.push(e);
       if (p.kind === 'boxes') {
         var I = new Int32Array(Math.max(12 * sel.length, 1)), J = new Int32Array(I.length), K = new Int32Array(I.length);
@@ -100,7 +100,9 @@ _SCRIPT = """
       var rows = 0;
       if (p.kind === 'edges') rows = 36 * sel.length;
       else sel.forEach(function (e) { rows += p.off[e + 1] - p.off[e]; });
-      var X = new Float32Array(rows), Y = new Float32Array(rows), Z = new Float32Array(rows), out = [X, Y, Z];
+      // none kept: one NaN row, which draws nothing and keeps the trace (an empty one leaves the legend)
+      var X = new Float32Array(rows || 1).fill(NaN), Y = new Float32Array(X.length).fill(NaN), Z = new Float32Array(X.length).fill(NaN);
+      var out = [X, Y, Z];
       if (p.kind === 'edges') {  // 12 edges a box, each followed by a NaN row
         sel.forEach(function (m) {
           for (q = 0; q < 12; q++, n += 3) for (c = 0; c < 3; c++) {

@@ -157,8 +157,9 @@ def table(rows: list[dict]) -> str:
     for r in rows:
         loads = ", ".join(f"{x['drawn_ms'] / 1000:.1f} s" for x in r["loads"])
         slider = f"{r['slider_step_ms_median']} ms" if r["slider_step_ms_median"] is not None else "-"
+        show = f"{r['show_s']:.1f} s" if "show_s" in r else "-"
         lines.append(
-            f"| {r.get('cartons', '-')} | {r['bytes'] / 1e6:.1f} MB | {r.get('show_s', float('nan')):.1f} s | {loads} "
+            f"| {r.get('cartons', '-')} | {r['bytes'] / 1e6:.1f} MB | {show} | {loads} "
             f"| {r['camera_step_ms_median']} / {r['camera_step_ms_max']} ms ({r['camera_steps_drawn']}) "
             f"| {r['camera_step_cpu_ms']} ms | {slider} |"
         )

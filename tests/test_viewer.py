@@ -323,11 +323,16 @@ def test_the_page_script_draws_each_step_as_the_figure_model_says(browser, tmp_p
     browser.open(out)
     browser.wait_for(READY)
     names = [t.name for t in fig.data]
-    # a trace off at first (ACT) is filled only once it is switched on, then at every step
-    act = f"{GD}._fullData.filter(function (t) {{ return t.name.startsWith('ACT') && t.type === 'scatter3d'; }})[0].x.length"
-    assert browser.evaluate(act) == 0
+    # every line trace is in the legend at first, those off at first too (an empty trace would leave it)
+    legend = browser.evaluate(f"Array.prototype.map.call({GD}.querySelectorAll('.legendtext'), function (e) {{ return e.textContent; }})")
+    assert {"box edges", "ACT (a acts on b)", "SUPP (z supports x)", "contact polygons"} <= set(legend)
+    # a trace off while the slider moves is not refilled at each step, but when it is switched on
+    act = next(p for p in model["pools"] if names[p["trace"]].startswith("ACT") and p["kind"] == "paths")
+    act_rows = f"{GD}._fullData[{act['trace']}].x.length"
+    browser.evaluate(f"{GD}.relsceneShow(3).then(function () {{ return 1; }})")
+    assert browser.evaluate(act_rows) == len(pool_view(act, 1)["x"]) != len(pool_view(act, 3)["x"])
     browser.evaluate(f"Plotly.restyle({GD}, {{visible: true}}).then(function () {{ return 1; }})")
-    browser.wait_for(f"{act} > 0")
+    browser.wait_for(f"{act_rows} === {len(pool_view(act, 3)['x'])}")
     sizes = (
         "(function (g) { var n = {}; g._fullData.forEach(function (t) {"
         " n[t.name + ':' + t.type] = [t.x ? t.x.length : 0, t.i ? t.i.length : 0]; }); return n; })"
@@ -340,8 +345,8 @@ def test_the_page_script_draws_each_step_as_the_figure_model_says(browser, tmp_p
             assert got[key] == [len(want.get("x", ())), len(want.get("i", ()))], (k, key)
     # at the last step only box 0 is left (the bottom one): its 12 edges, each two points and a NaN row
     assert doc["plan"][-1] == "0" and got["box edges:scatter3d"] == [36, 0]
-    # and no SUPP edge: every one of them has a removed block
-    assert got["SUPP (z supports x):scatter3d"] == [0, 0]
+    # and no SUPP edge, every one of them has a removed block: one NaN row keeps the trace in the legend
+    assert got["SUPP (z supports x):scatter3d"] == [1, 0]
 
 
 @pytest.mark.slow

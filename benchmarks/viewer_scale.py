@@ -19,7 +19,7 @@ in Chromium (1200 x 800, WebGL in software: SwiftShader, --disable-gpu):
 - CPU per camera step: the CPU time of all Chromium processes over the turn,
   divided by its steps (less sensitive to the other work on the machine);
 - slider step: the slider's handler (the page's relsceneShow(k)) for three
-  steps, until Plotly has redrawn; median.
+  steps, until the scene has drawn the step as above; median.
 
 The 'smooth' criterion stated in docs/viewer.md: a camera step within 100 ms
 (10 frames a second while dragging). Software rendering on a shared 2-core
@@ -45,18 +45,20 @@ from relscene.viewer_page import DIV_ID
 
 GD = f"document.getElementById('{DIV_ID}')"
 READY = f"(function (g) {{ return g && g._fullLayout && g.querySelector('canvas') && g.getAttribute('data-step'); }})({GD})"
-TURN = """
-(function (g, n, degrees) {
-  var eye = g._fullLayout.scene.camera.eye, r = Math.hypot(eye.x, eye.y), z = eye.z, a0 = Math.atan2(eye.y, eye.x);
-  var gl = g._fullLayout.scene._scene.glplot.gl, px = new Uint8Array(4), out = [];
-  if (!gl.relsceneDraws) {
+# installed once per page: a count of the scene's WebGL draw calls, and window.relsceneDrawn(d0), which resolves when
+# an animation frame has drawn since the count was d0 (at most 30 frames) and the rasteriser has finished it
+DRAWN = """
+(function (g) {
+  var gl = g._fullLayout.scene._scene.glplot.gl, px = new Uint8Array(4);
+  if (gl.relsceneDraws === undefined) {
     gl.relsceneDraws = 0;
     ['drawArrays', 'drawElements'].forEach(function (f) {
       var own = gl[f].bind(gl);
       gl[f] = function () { gl.relsceneDraws++; return own.apply(null, arguments); };
     });
   }
-  function drawn(d0, frames) {  // frames until the scene drew (at most 30), then wait for the rasteriser
+  window.relsceneDraws = function () { return gl.relsceneDraws; };
+  window.relsceneDrawn = function (d0) {
     return new Promise(function (resolve) {
       (function next(left) {
         requestAnimationFrame(function () {
@@ -64,15 +66,21 @@ TURN = """
           gl.readPixels(0, 0, 1, 1, gl.RGBA, gl.UNSIGNED_BYTE, px);
           resolve(gl.relsceneDraws > d0);
         });
-      })(frames);
+      })(30);
     });
-  }
+  };
+  return 1;
+})
+"""
+TURN = """
+(function (g, n, degrees) {
+  var eye = g._fullLayout.scene.camera.eye, r = Math.hypot(eye.x, eye.y), z = eye.z, a0 = Math.atan2(eye.y, eye.x), out = [];
   var chain = Promise.resolve();
   for (var s = 1; s <= n; s++) (function (s) {
     chain = chain.then(function () {
-      var t0 = performance.now(), a = a0 + s * degrees * Math.PI / 180, d0 = gl.relsceneDraws;
+      var t0 = performance.now(), a = a0 + s * degrees * Math.PI / 180, d0 = relsceneDraws();
       return Plotly.relayout(g, {'scene.camera.eye': {x: r * Math.cos(a), y: r * Math.sin(a), z: z}})
-        .then(function () { return drawn(d0, 30); })
+        .then(function () { return relsceneDrawn(d0); })
         .then(function (ok) { out.push(ok ? performance.now() - t0 : null); });
     });
   })(s);
@@ -86,8 +94,8 @@ SLIDER = f"""
   var n = s.steps.length, ks = [Math.max(1, Math.floor(n / 4)), Math.ceil(n / 2), n], out = [], chain = Promise.resolve();
   ks.forEach(function (k) {{
     chain = chain.then(function () {{
-      var t0 = performance.now();
-      return g.relsceneShow(k).then(function () {{ out.push(performance.now() - t0); }});
+      var t0 = performance.now(), d0 = relsceneDraws();
+      return g.relsceneShow(k).then(function () {{ return relsceneDrawn(d0); }}).then(function () {{ out.push(performance.now() - t0); }});
     }});
   }});
   return chain.then(function () {{ return g.relsceneShow(1); }}).then(function () {{ return out; }});
@@ -127,6 +135,7 @@ def measure(path: str | Path, loads: int = 2, steps: int = 24) -> dict:
             c.open(path)
             drawn = c.wait_for(READY)
             out["loads"].append({"drawn_ms": round(drawn), "cpu_s": round(cpu_seconds(c._proc.pid) - c0, 1)})
+        c.evaluate(f"{DRAWN}({GD})")
         c0 = cpu_seconds(c._proc.pid)
         turn = c.evaluate(f"{TURN}({GD}, {steps}, 15)")
         out["camera_step_cpu_ms"] = round(1000 * (cpu_seconds(c._proc.pid) - c0) / steps)  # all Chromium processes, per step

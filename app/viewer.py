@@ -37,9 +37,21 @@ from relscene.report import support_depth
 from relscene.viewer_geometry import arrows, box_edges, box_faces, corridor, polylines
 from relscene.viewer_text import hover_texts, left_reasons, plan_steps, title_text
 
-__all__ = ["figure", "pool_view", "support_depth", "plan_steps", "left_reasons", "hover_texts", "NEVER", "EDGES_SHOWN"]
+__all__ = [
+    "figure",
+    "pool_view",
+    "step_labels",
+    "LONG_PLAN",
+    "support_depth",
+    "plan_steps",
+    "left_reasons",
+    "hover_texts",
+    "NEVER",
+    "EDGES_SHOWN",
+]
 
 NEVER = 1_000_000_000  # the tag of a block no step removes
+LONG_PLAN = 100  # past this many steps the slider is a plain range input: Plotly's slider redraws a mark per step at every step
 EDGES_SHOWN = 300  # box edges are on at first up to this many movable blocks; past it they cost most of a frame in software WebGL
 
 KEEP = {
@@ -132,7 +144,8 @@ def figure(a: Analysis, plan_doc: dict | None = None, *, profile: str | None = N
     """(the figure at step 1, its step model) of an analysis and, optionally, a plan document.
 
     The step model: {"pools", "labels" (of the blocks taken, by step), "never", "blocks"
-    (the block table: "ids", "corners" (n, 8, 3), "hover" (n texts))}.
+    (the block table: "ids", "corners" (n, 8, 3), "hover" (n texts)), "steps" (the label of
+    each step)}. A plan of more than LONG_PLAN steps gets no Plotly slider: the page makes one.
     """
     scene = a.scene
     steps = plan_steps(plan_doc)
@@ -231,7 +244,7 @@ def figure(a: Analysis, plan_doc: dict | None = None, *, profile: str | None = N
         )  # fmt: skip
     fig = go.Figure(out.traces)
     _layout(fig, a, plan_doc, profile, steps, labels, lo, hi)
-    return fig, {"pools": out.pools, "never": NEVER, "labels": labels, "blocks": table}
+    return fig, {"pools": out.pools, "never": NEVER, "labels": labels, "blocks": table, "steps": step_labels(steps)}
 
 
 def _relations(a: Analysis, out: _Traces, tag, role, typical: float) -> None:
@@ -324,14 +337,21 @@ def _layout(fig: go.Figure, a: Analysis, plan_doc, profile, steps, labels, lo, h
     )  # fmt: skip
     if not steps:
         return
+    fig.update_layout(margin={"b": 90}, scene_annotations=annotations(labels, 1))
+    if len(steps) > LONG_PLAN:
+        return  # the page's script puts a range input under the figure (relscene.viewer_page)
     slider = {
         "active": 0, "x": 0.03, "len": 0.94, "pad": {"t": 10, "b": 10},
         "currentvalue": {"prefix": "step ", "font": {"size": 15, "color": "#222222"}},
         "font": {"size": 11, "color": "#444444" if len(steps) <= 15 else "rgba(0,0,0,0)"},  # past 15, ticks only
-        "steps": [{"label": f"#{k}: " + ", ".join(s.remove) + (f" via {s.via}" if s.via else ""), "method": "skip", "value": str(k),
-                   "args": []} for k, s in enumerate(steps, 1)],
+        "steps": [{"label": label, "method": "skip", "value": str(k), "args": []} for k, label in enumerate(step_labels(steps), 1)],
     }  # fmt: skip
-    fig.update_layout(sliders=[slider], margin={"b": 90}, scene_annotations=annotations(labels, 1))
+    fig.update_layout(sliders=[slider])
+
+
+def step_labels(steps) -> list[str]:
+    """The slider's label of each step: "#k: ids" and the corridor, "#3: 12 via door"."""
+    return [f"#{k}: " + ", ".join(s.remove) + (f" via {s.via}" if s.via else "") for k, s in enumerate(steps, 1)]
 
 
 def annotations(labels: list, k: int) -> list[dict]:

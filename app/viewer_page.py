@@ -137,6 +137,27 @@ _SCRIPT = """
   if (s) {
     gd.on('plotly_sliderchange', function (e) { show(parseInt(e.step.value, 10)); });
     show(parseInt(s.steps[s.active || 0].value, 10));
+  } else if (model.steps.length) {  // a long plan: a range input under the figure (arrow keys step by one)
+    var bar = document.createElement('div'), text = document.createElement('div'), input = document.createElement('input');
+    bar.style.cssText = 'position:absolute; left:3%; right:3%; bottom:12px; font:15px sans-serif; color:#222222';
+    input.type = 'range'; input.min = 1; input.max = model.steps.length; input.step = 1; input.value = 1;
+    input.style.width = '100%';
+    bar.appendChild(text); bar.appendChild(input);
+    gd.style.position = 'relative';
+    gd.appendChild(bar);
+    var busy = false, wanted = null;
+    var go = function (k) {  // draw step k; steps asked for while one draws collapse into the last
+      text.textContent = 'step ' + model.steps[k - 1];
+      if (busy) { wanted = k; return Promise.resolve(); }
+      busy = true;
+      return show(k).then(function () {
+        busy = false;
+        if (wanted !== null) { var w = wanted; wanted = null; return go(w); }
+      });
+    };
+    input.addEventListener('input', function () { go(parseInt(input.value, 10)); });
+    gd.relsceneSlider = input;
+    go(1);
   } else {
     show(0).then(function () { gd.setAttribute('data-step', 'none'); });
   }
@@ -173,7 +194,8 @@ def compact(model: dict) -> dict:
     note = annotations([{"x": 0.0, "y": 0.0, "z": 0.0, "text": "", "step": 0}], 0)[0]
     table = model["blocks"]
     blocks = {"corners": ref(table["corners"]), "hover": table["hover"]}
-    return {"pools": pools, "blocks": blocks, "labels": model["labels"], "note": note, "never": model["never"], "arrays": arrays}
+    return {"pools": pools, "blocks": blocks, "labels": model["labels"], "steps": model["steps"], "note": note, "never": model["never"],
+            "arrays": arrays}  # fmt: skip
 
 
 def html_of(fig: go.Figure, model: dict, name: str) -> str:

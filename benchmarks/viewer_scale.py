@@ -90,8 +90,9 @@ TURN = """
 SLIDER = f"""
 (function (g) {{
   var s = g.layout.sliders && g.layout.sliders[0];
-  if (!s) return [];
-  var n = s.steps.length, ks = [Math.max(1, Math.floor(n / 4)), Math.ceil(n / 2), n], out = [], chain = Promise.resolve();
+  var n = s ? s.steps.length : g.relsceneSlider ? +g.relsceneSlider.max : 0;  // Plotly's slider, or a long plan's range input
+  if (!n) return [];
+  var ks = [Math.max(1, Math.floor(n / 4)), Math.ceil(n / 2), n], out = [], chain = Promise.resolve();
   ks.forEach(function (k) {{
     chain = chain.then(function () {{
       var t0 = performance.now(), d0 = relsceneDraws();

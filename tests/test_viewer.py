@@ -15,7 +15,7 @@ from relscene.browser import Chromium, chromium_path
 from relscene.cli import main
 from relscene.planning import plan_document, plan_of
 from relscene.relations.loader import load_scene
-from relscene.viewer import EDGES_SHOWN, NEVER, figure, left_reasons, plan_steps, pool_view, support_depth
+from relscene.viewer import EDGES_SHOWN, LONG_PLAN, NEVER, figure, left_reasons, plan_steps, pool_view, support_depth
 from relscene.viewer_page import DIV_ID, page
 
 
@@ -364,9 +364,29 @@ def test_a_2000_carton_container_page_holds_every_block_and_a_step_per_removal(b
     texts = browser.evaluate(HOVER_TEXTS)
     ids = {t.split("</b>")[0].removeprefix("<b>block ") for t in texts if t.startswith("<b>block ")}
     assert ids == {b.id for b in a.scene.blocks} and len(ids) == 2000 + len(a.scene.static_ids - {"ground"})
-    n = browser.evaluate(f"{GD}._fullLayout.sliders[0].steps.length")
-    assert n == len(plan_steps(doc)) == len(doc["plan"]) == 2000  # the container generator's loads come out whole
+    # past LONG_PLAN steps the slider is a range input from 1 to n, one step a plan step
+    assert browser.evaluate(f"({GD}._fullLayout.sliders || []).length") == 0
+    n = browser.evaluate(f"(function (r) {{ return [+r.min, +r.max, +r.step]; }})({GD}.relsceneSlider)")
+    assert n == [1, len(plan_steps(doc)), 1] and len(doc["plan"]) == 2000  # the container generator's loads come out whole
+    # moving it draws that step: the label of the block taken then, and the step's text above the input
+    browser.evaluate(f"(function (r) {{ r.value = 1500; r.dispatchEvent(new Event('input')); return 1; }})({GD}.relsceneSlider)")
+    browser.wait_for(f"{GD}.getAttribute('data-step') === '1500'")
+    notes = browser.evaluate(f"{GD}._fullLayout.scene.annotations.map(function (a) {{ return a.text; }})")
+    assert notes == [f"#1500 {plan_steps(doc)[1499].remove[0]}"]
+    assert browser.evaluate(f"{GD}.relsceneSlider.previousSibling.textContent").startswith("step #1500: ")
     meshes = browser.evaluate(f"{GD}._fullData.filter(function (t) {{ return t.type === 'mesh3d'; }}).length")
     depth = support_depth(a)
     # ground, static walls, one mesh per support depth, ghosts, the block taken, its corridor
     assert meshes == 2 + len(set(depth.values())) + 3
+
+
+def test_a_long_plan_gets_a_range_input_instead_of_plotlys_slider():
+    from relscene.wall import wall_scene
+
+    a = analyze(wall_scene(LONG_PLAN + 1, 0), jobs=1)
+    doc = {"scene": a.scene.name, "status": "solved", "plan": list(a.scene.movable_ids)}  # any order: the viewer draws it as given
+    fig, model = figure(a, doc)
+    assert not fig.layout.sliders  # the page's script makes the input, with one step per label
+    assert len(model["steps"]) == LONG_PLAN + 1 and model["steps"][0] == f"#1: {a.scene.movable_ids[0]}"
+    short = {**doc, "plan": doc["plan"][:LONG_PLAN]}
+    assert len(figure(a, short)[0].layout.sliders[0].steps) == LONG_PLAN

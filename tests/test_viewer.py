@@ -1,5 +1,6 @@
 """The HTML viewer: the figure built from an analysis and a plan, its page, and the page in headless Chromium."""
 
+import base64
 import json
 import re
 
@@ -14,7 +15,8 @@ from relscene.browser import Chromium, chromium_path
 from relscene.cli import main
 from relscene.planning import plan_document, plan_of
 from relscene.relations.loader import load_scene
-from relscene.viewer import DIV_ID, NEVER, figure, left_reasons, page, plan_steps, support_depth
+from relscene.viewer import EDGES_SHOWN, LONG_PLAN, NEVER, figure, left_reasons, plan_steps, pool_view, support_depth
+from relscene.viewer_page import DIV_ID, page
 
 
 def _analysis(name, **kw):
@@ -56,7 +58,7 @@ def test_one_mesh_per_colour_with_eight_corners_and_twelve_triangles_per_box():
         area = 0.5 * np.linalg.norm(np.cross(T[:, 1] - T[:, 0], T[:, 2] - T[:, 0]), axis=1).sum()
         sx, sy, sz = b.size
         assert area == pytest.approx(2 * (sx * sy + sy * sz + sz * sx), rel=1e-5)
-    assert model["pools"] == []  # no plan: nothing changes with a step
+    assert {p["role"] for p in model["pools"]} == {"all"}  # no plan: every pool shows all its entries
 
 
 def test_a_wall_of_any_size_has_as_many_box_meshes_as_colours():
@@ -111,7 +113,7 @@ def test_the_plan_steps_tag_each_block_by_its_removal_step():
     assert [n.text for n in fig.layout.scene.annotations] == ["#1 2"]  # the block taken first, labelled at its top
     assert fig.layout.scene.annotations[0].z == pytest.approx(0.725 + 0.25 / 2)
     names = [t.name for t in fig.data]
-    pools = {names[p[0]]: (p[1], p[2]) for p in model["pools"]}
+    pools = {names[p["trace"]]: (p["role"], p["tags"]) for p in model["pools"] if p["kind"] == "boxes"}
     # block 0 (depth 0) goes at step 3, block 1 at step 2, block 2 at step 1
     assert pools["support depth 0"] == ("present", [3])
     assert pools["support depth 2"] == ("present", [1])
@@ -122,8 +124,9 @@ def test_the_plan_steps_tag_each_block_by_its_removal_step():
     assert set(meshes["removed (ghost)"].i) == {0} and len(meshes["removed (ghost)"].i) == 1  # one degenerate triangle
     assert set(meshes["support depth 2"].i) == {0} and len(meshes["support depth 2"].i) == 1
     # the SUPP line 1 -> 2 is there until one of its blocks is gone: its tag is min(2, 1) = 1
-    supp = next(p for p in model["pools"] if names[p[0]] == "SUPP (z supports x)" and p[3][0] == "x" and "hovertext" in p[3])
-    assert supp[2] == [2, 2, 2, 1, 1, 1]  # SUPP 0->1 (min(3, 2)) then 1->2 (min(2, 1)), three points per line
+    supp = next(p for p in model["pools"] if names[p["trace"]] == "SUPP (z supports x)" and p["kind"] == "paths")
+    assert supp["tags"] == [2, 1]  # SUPP 0->1 (min(3, 2)) then 1->2 (min(2, 1))
+    assert list(supp["data"]["counts"]) == [3, 3]  # tail, tip, NaN
 
 
 def test_corridors_are_drawn_only_where_the_plan_document_gives_them():
@@ -265,3 +268,125 @@ def test_show_asks_for_one_output(tmp_path, capsys):
     assert capsys.readouterr().err == "relscene: show: give -o PICTURE (.png, .svg or .pdf) or --html PAGE.html\n"
     assert main(["show", scene, "--html", str(tmp_path / "a.html"), "-o", str(tmp_path / "a.png")]) == 2
     assert capsys.readouterr().err.count("\n") == 1 and list(tmp_path.iterdir()) == []
+
+
+def test_hover_is_on_the_blocks_only_and_box_edges_are_off_in_a_large_scene():
+    from relscene.container import container_scene
+    from relscene.wall import wall_scene
+
+    fig, _ = figure(analyze(wall_scene(12, 0), jobs=1))
+    hovered = {t.name for t in fig.data if t.hoverinfo != "skip"}
+    assert hovered == {f"support depth {d}" for d in set(support_depth(analyze(wall_scene(12, 0), jobs=1)).values())}
+    assert next(t for t in fig.data if t.name == "box edges").visible is True  # 12 blocks: on
+    a = analyze(container_scene(EDGES_SHOWN + 1, 0), jobs=1)
+    assert len(a.scene.movable_ids) == EDGES_SHOWN + 1
+    assert next(t for t in figure(a)[0].data if t.name == "box edges").visible == "legendonly"
+
+
+def test_the_page_writes_each_array_once_and_its_pooled_traces_empty():
+    a = _analysis("stack.yaml")
+    fig, model = figure(a, _plan_doc(a))
+    text = page(a, _plan_doc(a))
+    data = json.loads(re.search(r"var model = (\{.*?\}), tri = ", text).group(1))
+    names = [t.name for t in fig.data]
+    by_name = {names[p["trace"]]: p for p in data["pools"]}
+    # the ghosts and the block taken are the same three blocks: one array of block numbers, referred to twice
+    assert by_name["removed (ghost)"]["data"]["blocks"] == by_name["taken at this step"]["data"]["blocks"]
+
+    def decoded(n, dtype):
+        kind, blob = data["arrays"][n]
+        assert kind == dtype[1:]
+        return np.frombuffer(base64.b64decode(blob), dtype=dtype)
+
+    rows = decoded(by_name["removed (ghost)"]["data"]["blocks"], "<i4")
+    V = decoded(data["blocks"]["corners"], "<f4").reshape(-1, 8, 3)
+    # stack.yaml, axis-aligned: corners are centre -/+ half the size; the blocks taken in removal order 2, 1, 0
+    blocks = {str(b["id"]): b for b in yaml.safe_load((EXAMPLES / "stack.yaml").read_text())["blocks"]}
+    for row, bid in zip(rows, "210", strict=True):
+        b = blocks[bid]
+        np.testing.assert_allclose(V[row].min(axis=0), np.subtract(b["position"], np.divide(b["size"], 2)), atol=1e-6)
+        np.testing.assert_allclose(V[row].max(axis=0), np.add(b["position"], np.divide(b["size"], 2)), atol=1e-6)
+        assert data["blocks"]["hover"][row].startswith(f"<b>block {bid}</b>")  # each text once, in the block table
+    # the figure in the page holds the pooled traces empty: the script fills them
+    start = text.index("[", text.index("Plotly.newPlot("))  # Plotly.newPlot("relscene-view", [traces], {layout}, ...)
+    plotted = json.JSONDecoder().raw_decode(text[start:])[0]
+    assert all(len(plotted[p["trace"]].get("x", [])) == 0 for p in data["pools"])
+
+
+@needs_chromium
+def test_the_page_script_draws_each_step_as_the_figure_model_says(browser, tmp_path):
+    a = _analysis("two-on-one.yaml")
+    doc = _plan_doc(a)
+    fig, model = figure(a, doc)
+    out = tmp_path / "two-on-one.html"
+    out.write_text(page(a, doc))
+    browser.open(out)
+    browser.wait_for(READY)
+    names = [t.name for t in fig.data]
+    # every line trace is in the legend at first, those off at first too (an empty trace would leave it)
+    legend = browser.evaluate(f"Array.prototype.map.call({GD}.querySelectorAll('.legendtext'), function (e) {{ return e.textContent; }})")
+    assert {"box edges", "ACT (a acts on b)", "SUPP (z supports x)", "contact polygons"} <= set(legend)
+    # a trace off while the slider moves is not refilled at each step, but when it is switched on
+    act = next(p for p in model["pools"] if names[p["trace"]].startswith("ACT") and p["kind"] == "paths")
+    act_rows = f"{GD}._fullData[{act['trace']}].x.length"
+    browser.evaluate(f"{GD}.relsceneShow(3).then(function () {{ return 1; }})")
+    assert browser.evaluate(act_rows) == len(pool_view(act, 1)["x"]) != len(pool_view(act, 3)["x"])
+    browser.evaluate(f"Plotly.restyle({GD}, {{visible: true}}).then(function () {{ return 1; }})")
+    browser.wait_for(f"{act_rows} === {len(pool_view(act, 3)['x'])}")
+    sizes = (
+        "(function (g) { var n = {}; g._fullData.forEach(function (t) {"
+        " n[t.name + ':' + t.type] = [t.x ? t.x.length : 0, t.i ? t.i.length : 0]; }); return n; })"
+    )
+    for k in range(1, len(doc["plan"]) + 1):
+        got = browser.evaluate(f"{GD}.relsceneShow({k}).then(function () {{ return {sizes}({GD}); }})")
+        for p in model["pools"]:  # the page's script and relscene.viewer.pool_view keep the same entries
+            want = pool_view(p, k)
+            key = f"{names[p['trace']]}:{fig.data[p['trace']].type}"
+            assert got[key] == [len(want.get("x", ())), len(want.get("i", ()))], (k, key)
+    # at the last step only box 0 is left (the bottom one): its 12 edges, each two points and a NaN row
+    assert doc["plan"][-1] == "0" and got["box edges:scatter3d"] == [36, 0]
+    # and no SUPP edge, every one of them has a removed block: one NaN row keeps the trace in the legend
+    assert got["SUPP (z supports x):scatter3d"] == [1, 0]
+
+
+@pytest.mark.slow
+@needs_chromium
+def test_a_2000_carton_container_page_holds_every_block_and_a_step_per_removal(browser, tmp_path):
+    from relscene.container import container_scene
+
+    a = analyze(container_scene(2000, 0), jobs=1)
+    doc = _plan_doc(a)
+    out = tmp_path / "container2000.html"
+    out.write_text(page(a, doc))
+    assert out.stat().st_size < 20e6  # the issue's bound
+    browser.open(out)
+    browser.wait_for(READY)
+    texts = browser.evaluate(HOVER_TEXTS)
+    ids = {t.split("</b>")[0].removeprefix("<b>block ") for t in texts if t.startswith("<b>block ")}
+    assert ids == {b.id for b in a.scene.blocks} and len(ids) == 2000 + len(a.scene.static_ids - {"ground"})
+    # past LONG_PLAN steps the slider is a range input from 1 to n, one step a plan step
+    assert browser.evaluate(f"({GD}._fullLayout.sliders || []).length") == 0
+    n = browser.evaluate(f"(function (r) {{ return [+r.min, +r.max, +r.step]; }})({GD}.relsceneSlider)")
+    assert n == [1, len(plan_steps(doc)), 1] and len(doc["plan"]) == 2000  # the container generator's loads come out whole
+    # moving it draws that step: the label of the block taken then, and the step's text above the input
+    browser.evaluate(f"(function (r) {{ r.value = 1500; r.dispatchEvent(new Event('input')); return 1; }})({GD}.relsceneSlider)")
+    browser.wait_for(f"{GD}.getAttribute('data-step') === '1500'")
+    notes = browser.evaluate(f"{GD}._fullLayout.scene.annotations.map(function (a) {{ return a.text; }})")
+    assert notes == [f"#1500 {plan_steps(doc)[1499].remove[0]}"]
+    assert browser.evaluate(f"{GD}.relsceneSlider.previousSibling.textContent").startswith("step #1500: ")
+    meshes = browser.evaluate(f"{GD}._fullData.filter(function (t) {{ return t.type === 'mesh3d'; }}).length")
+    depth = support_depth(a)
+    # ground, static walls, one mesh per support depth, ghosts, the block taken, its corridor
+    assert meshes == 2 + len(set(depth.values())) + 3
+
+
+def test_a_long_plan_gets_a_range_input_instead_of_plotlys_slider():
+    from relscene.wall import wall_scene
+
+    a = analyze(wall_scene(LONG_PLAN + 1, 0), jobs=1)
+    doc = {"scene": a.scene.name, "status": "solved", "plan": list(a.scene.movable_ids)}  # any order: the viewer draws it as given
+    fig, model = figure(a, doc)
+    assert not fig.layout.sliders  # the page's script makes the input, with one step per label
+    assert len(model["steps"]) == LONG_PLAN + 1 and model["steps"][0] == f"#1: {a.scene.movable_ids[0]}"
+    short = {**doc, "plan": doc["plan"][:LONG_PLAN]}
+    assert len(figure(a, short)[0].layout.sliders[0].steps) == LONG_PLAN

@@ -79,6 +79,70 @@ def target_problems(scene: Scene, contacts: tuple[Contact, ...], act, preload: s
     preload: "overlap" (overlap / compliance, where the scene gives one), "none",
     or "equilibrium": the forces of load (solvers.assembly.PileLoad), the
     pile's own compliant equilibrium, normal and tangential.
+
+    The force points of all contacts are shifted to their targets' centroids in
+    one numpy operation per side; each group takes a slice (a view) of them
+    (target_problems_reference builds them one contact at a time).
+    """
+    if preload == "equilibrium" and load is None:
+        raise ValueError("the equilibrium pre-load needs the pile's load")
+    if preload == "equilibrium" or not contacts:
+        return target_problems_reference(scene, contacts, act, preload, load)
+    acts = set(act)
+    static = scene.static_ids
+    movable = scene.movable_ids
+    by_target: dict[str, list[ForceGroup]] = {bid: [] for bid in movable}
+    counts = np.fromiter((len(c.p_WC) for c in contacts), dtype=int, count=len(contacts))
+    ends = np.cumsum(counts)
+    starts = (ends - counts).tolist()
+    ends = ends.tolist()
+    P = np.concatenate([c.p_WC for c in contacts])  # (m, 3) every contact point
+    N = np.array([c.n_W for c in contacts], dtype=float).reshape(-1, 3)  # (n, 3)
+    zero = np.zeros(3)
+    at = {bid: scene.block(bid).p_WB for bid in movable}
+    compliance = scene.compliance if preload == "overlap" else None
+    if compliance:
+        push = np.maximum(np.concatenate([c.overlap for c in contacts]), 0.0) / compliance
+    else:
+        push = np.zeros(len(P))
+    sides = []
+    for x_of, sign in ((lambda c: c.a, -1.0), (lambda c: c.b, 1.0)):
+        xs = [x_of(c) for c in contacts]
+        R = P - np.repeat(np.array([at.get(x, zero) for x in xs]), counts, axis=0)  # points about x's centroid
+        sides.append((xs, R, sign * N, push.copy()))
+    (xa, Ra, Na, La), (xb, Rb, Nb, Lb) = sides
+    for k in range(len(contacts)):
+        s, e = starts[k], ends[k]
+        for x, y, R, Nx, L in ((xa[k], xb[k], Ra, Na, La), (xb[k], xa[k], Rb, Nb, Lb)):
+            if x not in by_target:
+                continue
+            if (x, y) in acts:
+                kind = GroupKind.X_ACTS
+            elif (y, x) in acts:
+                kind = GroupKind.Y_ACTS
+            else:
+                kind = GroupKind.NO_ACT
+            by_target[x].append(ForceGroup(y, kind, R[s:e], Nx[k], y not in static, L[s:e], None))
+    keys: dict[str, tuple] = {}
+    out = []
+    for x in movable:
+        groups = by_target[x]
+        for g in groups:
+            if g.other not in keys:
+                keys[g.other] = id_key(g.other)
+        groups.sort(key=lambda g: keys[g.other])
+        out.append(TargetProblem(x, tuple(groups), float(np.linalg.norm(scene.block(x).half))))
+    return tuple(out)
+
+
+def target_problems_reference(
+    scene: Scene, contacts: tuple[Contact, ...], act, preload: str = "overlap", load=None
+) -> tuple[TargetProblem, ...]:
+    """target_problems one contact at a time: the reference the tests compare the vectorised build with.
+
+    preload: "overlap" (overlap / compliance, where the scene gives one), "none",
+    or "equilibrium": the forces of load (solvers.assembly.PileLoad), the
+    pile's own compliant equilibrium, normal and tangential.
     """
     if preload == "equilibrium" and load is None:
         raise ValueError("the equilibrium pre-load needs the pile's load")

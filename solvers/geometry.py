@@ -128,24 +128,18 @@ def barycentric_weights(Q: np.ndarray, margin: float = HULL_MARGIN) -> np.ndarra
 class GeometryTarget:
     """The three rules for one target, in a model: "relaxation" (the paper's program and its relaxation) or "cone"."""
 
-    def __init__(self, problem: TargetProblem, mu_max: float, model: str):
-        self.problem = problem
+    def __init__(self, problem: TargetProblem, mu_max: float, model: str, flags=None, quick: bool = True):
+        """flags: this target's rows of geometry_targets' batch (up, bearing, pressing, extents), else computed here.
+
+        quick=False leaves out _surely_outside's refusal before rule 2's hull (the tests compare both ways).
+        """
+        self.problem, self.quick = problem, quick
         groups = problem.groups
-        coulomb = np.array([model == "cone" or g.kind == GroupKind.X_ACTS for g in groups], dtype=bool)
-        nz = np.array([g.n[2] for g in groups], dtype=float)
-        horizontal = np.sqrt(np.maximum(0.0, 1.0 - nz * nz))
-        no_act = np.array([g.kind == GroupKind.NO_ACT for g in groups], dtype=bool)
-        up = np.where(coulomb, nz + mu_max * horizontal > 0, no_act & (nz > 0))
-        bearing = coulomb & (nz > 0) & (horizontal <= mu_max * nz)
+        up, bearing, pressing, extents = _flags(groups, mu_max, model) if flags is None else flags
         self.up = frozenset(g.other for g, u in zip(groups, up, strict=True) if u)
         self.bearing = tuple((i, g.other) for i, (g, b) in enumerate(zip(groups, bearing, strict=True)) if b)
-        # groups that may push straight down: case (b) in the paper's model; in the cone model a plane facing down
-        # within the friction angle
-        if model == "cone":
-            pressing = (nz < 0) & (horizontal <= mu_max * -nz)
-        else:
-            pressing = np.array([g.kind == GroupKind.Y_ACTS for g in groups], dtype=bool)
         self.pressing = tuple((i, g.other) for i, (g, q) in enumerate(zip(groups, pressing, strict=True)) if q)
+        self._extents = extents  # per group (points, min x, max x, min y, max y) of its force points, plain floats
         self._memo: dict = {}
         self._lever_memo: dict = {}
 
@@ -168,7 +162,7 @@ class GeometryTarget:
 
     def _stands_on(self, groups: tuple[int, ...]) -> bool:
         """Rule 2 on these groups, with its certificate: the residual of the vertical forces it finds."""
-        if not groups:
+        if not groups or (self.quick and _surely_outside([self._extents[i] for i in groups])):
             return False
         r = np.concatenate([self.problem.groups[i].r for i in groups])
         lam = barycentric_weights(r[:, :2])
@@ -214,6 +208,68 @@ class GeometryTarget:
         wrench = np.array([F[0] - 1.0, F[2], -F[1]])  # tau_x = sum f r_y, tau_y = -sum f r_x (vertical forces)
         wrench[1:] /= self.problem.scale
         return float(np.abs(wrench).max()) <= MARGINAL_TOL  # an exact solution: not a stay by the tolerance
+
+
+def _flags(groups, mu_max: float, model: str) -> tuple:
+    """Per group: may push up (rule 1), bears (rule 2), may press down (rule 3), and its points' extents; one numpy pass.
+
+    groups may be the groups of many targets: geometry_targets computes every target's flags at once.
+    """
+    m = len(groups)
+    kind = [g.kind for g in groups]
+    x_acts = np.fromiter((k == GroupKind.X_ACTS for k in kind), dtype=bool, count=m)
+    coulomb = np.ones(m, dtype=bool) if model == "cone" else x_acts
+    nz = np.fromiter((g.n[2] for g in groups), dtype=float, count=m)
+    horizontal = np.sqrt(np.maximum(0.0, 1.0 - nz * nz))
+    no_act = np.fromiter((k == GroupKind.NO_ACT for k in kind), dtype=bool, count=m)
+    up = np.where(coulomb, nz + mu_max * horizontal > 0, no_act & (nz > 0))
+    bearing = coulomb & (nz > 0) & (horizontal <= mu_max * nz)
+    # groups that may push straight down: case (b) in the paper's model; in the cone model a plane facing down
+    # within the friction angle
+    if model == "cone":
+        pressing = (nz < 0) & (horizontal <= mu_max * -nz)
+    else:
+        pressing = np.fromiter((k == GroupKind.Y_ACTS for k in kind), dtype=bool, count=m)
+    counts = np.fromiter((len(g.r) for g in groups), dtype=int, count=m)
+    if m and counts.min() > 0:
+        xy = np.concatenate([g.r[:, :2] for g in groups])
+        at = np.concatenate([[0], np.cumsum(counts)[:-1]])
+        lo, hi = np.minimum.reduceat(xy, at, axis=0), np.maximum.reduceat(xy, at, axis=0)
+        extents = list(zip(counts.tolist(), lo[:, 0].tolist(), hi[:, 0].tolist(), lo[:, 1].tolist(), hi[:, 1].tolist(), strict=True))
+    else:
+        extents = [(0, math.inf, -math.inf, math.inf, -math.inf)] * m
+    return up.tolist(), bearing.tolist(), pressing.tolist(), extents
+
+
+def geometry_targets(problems, mu_max: float, model: str) -> list[GeometryTarget]:
+    """One GeometryTarget per problem, the groups' flags of all of them computed in one numpy pass (_flags)."""
+    problems = list(problems)
+    up, bearing, pressing, extents = _flags([g for p in problems for g in p.groups], mu_max, model)
+    out, k = [], 0
+    for p in problems:
+        e = k + len(p.groups)
+        out.append(GeometryTarget(p, mu_max, model, (up[k:e], bearing[k:e], pressing[k:e], extents[k:e])))
+        k = e
+    return out
+
+
+OUTSIDE_SLACK = 1e-9  # m: far above the rounding of the hull test's edge distances (1e-16 of coordinates of a few metres)
+
+
+def _surely_outside(extents) -> bool:
+    """True when barycentric_weights must refuse the groups' points: fewer than 3, or all of them, by OUTSIDE_SLACK
+    more than the hull margin, on one side of an axis line through the centroid (the hull's support in that
+    direction, so the distance of the centroid to some hull edge, is then below HULL_MARGIN)."""
+    n = sum(e[0] for e in extents)
+    if n < 3:
+        return True
+    edge = HULL_MARGIN - OUTSIDE_SLACK
+    return (
+        max(e[2] for e in extents) < edge
+        or min(e[1] for e in extents) > -edge
+        or max(e[4] for e in extents) < edge
+        or min(e[3] for e in extents) > -edge
+    )
 
 
 MAX_PUSH = 1000.0  # target weights: a lever that needs larger pushes is left to the solvers (ill-conditioned)

@@ -56,7 +56,7 @@ from dataclasses import dataclass
 
 from relscene.relations.scene import id_key
 from relscene.solvers.conic import RESIDUAL_TOL, ConicProgram, Status, coherent_friction, residual
-from relscene.solvers.geometry import GeometryTarget
+from relscene.solvers.geometry import GeometryTarget, geometry_targets
 from relscene.solvers.problem import TargetProblem
 
 MODELS = ("paper", "cone", "elastic")
@@ -101,9 +101,9 @@ class SuppResult:
 class _PaperTarget:
     """The paper model for one target: geometry first, then the relaxation, Ipopt (built lazily) where needed."""
 
-    def __init__(self, problem: TargetProblem, mu_max: float, geometry: bool = True):
+    def __init__(self, problem: TargetProblem, mu_max: float, geometry: bool | GeometryTarget = True):
         self.problem, self.mu_max = problem, mu_max
-        self.geometry = GeometryTarget(problem, mu_max, "relaxation") if geometry else None
+        self.geometry = _rules(geometry, problem, mu_max, "relaxation")
         self._relaxation = None
         self.program = None
         self.ipopt_solves = self.solves = self.geometry_decisions = 0
@@ -178,13 +178,14 @@ class _ProgramTarget:
 def _model_target(model: str, problem: TargetProblem, mu_max: float, geometry: bool = True, batch=None):
     """The object that answers "can the target stay without these neighbours?" in a model.
 
-    geometry=False leaves out solvers.geometry's rules (the tests compare them with the programs).
+    geometry=False leaves out solvers.geometry's rules (the tests compare them with the programs); a
+    GeometryTarget is used as the target's rules (geometry_targets builds a chunk's at once).
     batch: the elastic model's answers for a chunk of targets (_ElasticAnswers), when its batch solver is used.
     """
     if model == "paper":
         return _PaperTarget(problem, mu_max, geometry)
     if model == "cone":
-        rules = GeometryTarget(problem, mu_max, "cone") if geometry else None
+        rules = _rules(geometry, problem, mu_max, "cone")
         return _ProgramTarget(lambda: ConicProgram(problem, "cone", mu_max).decide, "cone SOCP", "certificate", rules)
     if model == "elastic":
         if batch is not None:
@@ -195,6 +196,12 @@ def _model_target(model: str, problem: TargetProblem, mu_max: float, geometry: b
 
         return _ProgramTarget(lambda: ElasticProgram(problem, mu_max).solve, "elastic", "elastic")
     raise ValueError(f"unknown model {model!r}")
+
+
+def _rules(geometry, problem: TargetProblem, mu_max: float, model: str) -> GeometryTarget | None:
+    if isinstance(geometry, GeometryTarget):
+        return geometry
+    return GeometryTarget(problem, mu_max, model) if geometry else None
 
 
 def support_sets(target, supporters, singles, max_set: int) -> tuple[tuple[str, ...], ...]:
@@ -275,12 +282,13 @@ class _SceneAnswers:
 ELASTIC_SOLVERS = ("batch", "minpack")  # solvers.elastic_batch (default), solvers.elastic (scipy MINPACK per question)
 
 
-def decide_target(problem: TargetProblem, model: str, mu_max: float, max_set: int = 1, batch=None) -> TargetOutcome:
+def decide_target(problem: TargetProblem, model: str, mu_max: float, max_set: int = 1, batch=None, rules=None) -> TargetOutcome:
     """Every SUPP decision for one target block, and its minimal support sets up to max_set neighbours.
 
     batch: the elastic model's answers of the chunk the target is in (_ElasticAnswers), or None.
+    rules: the target's GeometryTarget in the model (solvers.geometry.geometry_targets), or None to build it here.
     """
-    primary = _model_target(model, problem, mu_max, batch=batch)
+    primary = _model_target(model, problem, mu_max, True if rules is None else rules, batch=batch)
     target, used = primary, model
     inconsistent = None
     sets: tuple[tuple[str, ...], ...] = ()
@@ -320,6 +328,9 @@ def decide_target(problem: TargetProblem, model: str, mu_max: float, max_set: in
 def _decide_chunk(args):
     problems, model, mu_max, max_set, solver = args
     batch = _ElasticAnswers([problems], mu_max).of_scene(0) if model == "elastic" and solver == "batch" and problems else None
+    if model in ("paper", "cone"):  # the geometry rules' flags of the whole chunk in one numpy pass
+        rules = geometry_targets(problems, mu_max, "cone" if model == "cone" else "relaxation")
+        return [decide_target(p, model, mu_max, max_set, batch, r) for p, r in zip(problems, rules, strict=True)]
     return [decide_target(p, model, mu_max, max_set, batch) for p in problems]
 
 

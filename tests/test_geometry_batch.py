@@ -1,0 +1,129 @@
+"""The batched geometry fast paths (issue 20) decide exactly what the per-question reference decides.
+
+The reference: target_problems_reference (one contact at a time) and, per target,
+GeometryTarget(problem, mu, model, quick=False): its own flags, no quick refusal
+before rule 2's hull. The batched path: target_problems, decide_supp (flags of a
+chunk in one numpy pass, solvers.geometry.geometry_targets, and the quick
+refusal). Every supp pair, decided_by, detail and marginal flag must be equal.
+"""
+
+import dataclasses
+import glob
+
+import numpy as np
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from relscene.container import container_scene
+from relscene.relations.act import act_relations
+from relscene.relations.cpsn import contact_network
+from relscene.relations.loader import load_scene
+from relscene.solvers import geometry
+from relscene.solvers.geometry import GeometryTarget, _surely_outside
+from relscene.solvers.problem import target_problems, target_problems_reference
+from relscene.solvers.supp import _result, decide_supp, decide_target
+from relscene.wall import wall_scene
+
+
+def _same_problems(scene, mode: str = "none"):
+    contacts = contact_network(scene)
+    act = act_relations(contacts, scene.tolerances)
+    new, ref = target_problems(scene, contacts, act, mode), target_problems_reference(scene, contacts, act, mode)
+    assert [p.target for p in new] == [p.target for p in ref]
+    for a, b in zip(new, ref, strict=True):
+        assert a.scale == b.scale and len(a.groups) == len(b.groups)
+        for g, h in zip(a.groups, b.groups, strict=True):
+            assert (g.other, g.kind, g.removable) == (h.other, h.kind, h.removable)
+            assert np.array_equal(g.r, h.r) and np.array_equal(g.n, h.n) and np.array_equal(g.preload, h.preload)
+            assert g.preload_t is None and h.preload_t is None
+    return ref
+
+
+def _same_decisions(scene, model: str):
+    problems = _same_problems(scene)
+    mu = scene.mu_max
+    gm = "cone" if model == "cone" else "relaxation"
+    new = decide_supp(problems, model, mu, jobs=1)
+    ref = _result([decide_target(p, model, mu, 1, None, GeometryTarget(p, mu, gm, quick=False)) for p in problems])
+    assert new.supp == ref.supp and new.marginal == ref.marginal and new.inconsistent == ref.inconsistent
+    assert new.decisions == ref.decisions  # supporter, target, supp, decided_by, detail, marginal of every pair
+    assert (new.solves, new.geometry, new.ipopt_solves) == (ref.solves, ref.geometry, ref.ipopt_solves)
+    return new
+
+
+@settings(max_examples=10, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(
+    n=st.integers(4, 40),
+    seed=st.integers(0, 10**6),
+    jitter=st.sampled_from([0.0, 0.0002, 0.0004]),
+    model=st.sampled_from(["paper", "cone"]),
+)
+def test_batched_equals_reference_on_walls(n, seed, jitter, model):
+    _same_decisions(wall_scene(n, seed, jitter=jitter), model)
+
+
+@settings(max_examples=8, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(
+    n=st.integers(20, 150), seed=st.integers(0, 10**6), shift=st.sampled_from([0.0, 0.005, 0.015]), model=st.sampled_from(["paper", "cone"])
+)
+def test_batched_equals_reference_on_containers(n, seed, shift, model):
+    _same_decisions(container_scene(n, seed, shift=shift), model)
+
+
+@settings(max_examples=6, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(n=st.integers(3, 10), seed=st.integers(0, 10**6), model=st.sampled_from(["paper", "cone"]))
+def test_batched_equals_reference_on_piles(n, seed, model):
+    from relscene.physics.pile import pile_scene  # real MuJoCo piles: tilted contacts of every type
+
+    _same_decisions(pile_scene(n, seed), model)
+
+
+def test_batched_equals_reference_on_examples():
+    for path in sorted(glob.glob("examples/*.yaml")):  # levers, bridges, ramps, leaning blocks: every rule
+        for model in ("paper", "cone"):
+            _same_decisions(load_scene(path), model)
+
+
+def test_overlap_preload_built_the_same():
+    # a compliant scene (1 mm per target weight) with overlaps (a 2 mm shift presses cartons together): the
+    # overlap pre-load of every group equals the per-contact build's, and some of it is not zero
+    scene = dataclasses.replace(container_scene(30, 1, shift=0.002), compliance=0.001)
+    ref = _same_problems(scene, "overlap")
+    assert any(np.any(g.preload > 0) for p in ref for g in p.groups)
+
+
+def test_surely_outside_by_hand():
+    # extents (points, min x, max x, min y, max y). A 1 x 1 face centred on the centroid: inside, not refused.
+    assert not _surely_outside([(4, -0.5, 0.5, -0.5, 0.5)])
+    # the face wholly at x in [0.1, 1.1]: every point right of the centroid, so it is outside: refused
+    assert _surely_outside([(4, 0.1, 1.1, -0.5, 0.5)])
+    # an edge through the centroid (min x = 0): the centroid on the hull's edge, at distance 0 < HULL_MARGIN: refused
+    assert _surely_outside([(4, 0.0, 1.0, -0.5, 0.5)])
+    # two points only: no inside
+    assert _surely_outside([(2, -1.0, 1.0, -1.0, 1.0)])
+    # two faces on either side together cover the centroid: not refused
+    assert not _surely_outside([(4, -1.0, -0.1, -0.5, 0.5), (4, 0.1, 1.0, -0.5, 0.5)])
+
+
+def test_quick_refusal_saves_hulls_on_a_container(monkeypatch):
+    # count the hull computations of rule 2 with and without the quick refusal: the same decisions, fewer hulls
+    calls = {"n": 0}
+    hull = geometry._hull
+
+    def counted(pts):
+        calls["n"] += 1
+        return hull(pts)
+
+    monkeypatch.setattr(geometry, "_hull", counted)
+    scene = container_scene(200, 0)
+    contacts = contact_network(scene)
+    problems = target_problems(scene, contacts, act_relations(contacts, scene.tolerances))
+    mu = scene.mu_max
+    new = decide_supp(problems, "paper", mu, jobs=1)
+    quick = calls["n"]
+    calls["n"] = 0
+    ref = _result([decide_target(p, "paper", mu, 1, None, GeometryTarget(p, mu, "relaxation", quick=False)) for p in problems])
+    assert new.decisions == ref.decisions
+    assert quick < calls["n"]
+    # every target asks rule 2 at least once (as observed): at least one hull per target on the batched path
+    assert quick >= len(problems)

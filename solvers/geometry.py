@@ -184,30 +184,88 @@ class GeometryTarget:
         non-negative weights (and none above MAX_PUSH target weights) is the
         solution, its residual checked like every solver's.
         """
+        return _levers([self._lever_gens(up, down)], [self.problem.scale])[0]
+
+    def _lever_gens(self, up: tuple[int, ...], down: tuple[int, ...]) -> np.ndarray:
+        """Rule 3's generators (k, 3): (1, b) over the bearing hull's vertices b, (-1, -t) over the pressing hull's t."""
         G = self.problem.groups
         B = np.concatenate([G[i].r[:, :2] for i in up])
         T = np.concatenate([G[i].r[:, :2] for i in down])
         B = B[_hull(B.tolist())] if len(B) >= 3 else B
         T = T[_hull(T.tolist())] if len(T) >= 3 else T
-        gens = np.vstack([np.column_stack([np.ones(len(B)), B]), np.column_stack([-np.ones(len(T)), -T])])  # (k, 3)
-        k = len(gens)
-        if k < 3:
-            return False
+        return np.vstack([np.column_stack([np.ones(len(B)), B]), np.column_stack([-np.ones(len(T)), -T])])  # (k, 3)
+
+    def pairwise_questions(self) -> list[tuple[tuple[int, ...], tuple[int, ...]]]:
+        """Answer rule 2 of the pairwise questions (nothing removed, or one removable neighbour) that rule 1 leaves,
+        and return the (bearing, pressing) group sets of the levers (rule 3) they will ask, not answered yet.
+
+        Only removals of a bearing or pressing neighbour change the sets; any other removal asks what nothing removed asks.
+        """
+        removable = set(self.problem.removable)
+        others = dict.fromkeys(o for _, o in self.bearing + self.pressing if o in removable)
+        asked = []
+        for removed in [frozenset()] + [frozenset([z]) for z in others]:
+            if self.up <= removed:
+                continue
+            key = tuple(i for i, other in self.bearing if other not in removed)
+            if key not in self._memo:
+                self._memo[key] = self._stands_on(key)
+            if self._memo[key] or not key or not self.pressing:
+                continue
+            down = tuple(i for i, other in self.pressing if other not in removed)
+            if down and (key, down) not in self._lever_memo and (key, down) not in asked:
+                asked.append((key, down))
+        return asked
+
+
+def answer_pairwise(rules) -> None:
+    """Answer the pairwise questions' rule 2 and rule 3 of many targets ahead, all levers of k generators in one solve
+    (_levers); decide then finds them memoised. The answers are those decide would find itself."""
+    items = [(g, key, down) for g in rules for key, down in g.pairwise_questions()]
+    found = _levers([g._lever_gens(key, down) for g, key, down in items], [g.problem.scale for g, _, _ in items])
+    for (g, key, down), ok in zip(items, found, strict=True):
+        g._lever_memo[key, down] = ok
+
+
+E_Z = np.array([1.0, 0.0, 0.0])
+
+
+def _levers(gens_of: list[np.ndarray], scales: list[float]) -> list[bool]:
+    """Rule 3 of many questions, each given its generators (k, 3) and its target's scale (GeometryTarget._lever).
+
+    The questions with k generators share their triples: their (q, t, 3, 3) systems are factored and solved in
+    one numpy call each (numpy solves each 3 x 3 system on its own, as one question's call would), and the
+    first triple with weights in [0, MAX_PUSH] of each question has its residual checked on its own.
+    """
+    out = [False] * len(gens_of)
+    by_k: dict[int, list[int]] = {}
+    for q, gens in enumerate(gens_of):
+        if len(gens) >= 3:
+            by_k.setdefault(len(gens), []).append(q)
+    for k, qs in by_k.items():
         triples = _triples(k)
-        M = np.transpose(gens[triples], (0, 2, 1))  # (t, 3, 3), generators as columns
-        det = np.linalg.det(M)
-        ok = np.abs(det) > 1e-12
-        if not np.any(ok):
-            return False
-        x = np.linalg.solve(M[ok], np.broadcast_to(np.array([1.0, 0.0, 0.0]), (int(ok.sum()), 3))[..., None])[..., 0]
-        good = np.flatnonzero(np.all(x >= 0, axis=1) & np.all(x <= MAX_PUSH, axis=1))
-        if not len(good):
-            return False
-        w, cols = x[good[0]], triples[ok][good[0]]
-        F = gens[cols].T @ w  # (F_z, sum of moment arms): must be (1, 0, 0)
-        wrench = np.array([F[0] - 1.0, F[2], -F[1]])  # tau_x = sum f r_y, tau_y = -sum f r_x (vertical forces)
-        wrench[1:] /= self.problem.scale
-        return float(np.abs(wrench).max()) <= MARGINAL_TOL  # an exact solution: not a stay by the tolerance
+        for at in range(0, len(qs), LEVER_CHUNK):
+            part = qs[at : at + LEVER_CHUNK]
+            M = np.transpose(np.stack([gens_of[q] for q in part])[:, triples], (0, 1, 3, 2))  # (q, t, 3, 3), generators as columns
+            det = np.linalg.det(M)
+            ok = np.abs(det) > 1e-12
+            if not np.any(ok):
+                continue
+            x = np.full(M.shape[:2] + (3,), np.nan)
+            x[ok] = np.linalg.solve(M[ok], np.broadcast_to(E_Z, (int(ok.sum()), 3))[..., None])[..., 0]
+            good = ok & np.all(x >= 0, axis=2) & np.all(x <= MAX_PUSH, axis=2)
+            first = np.argmax(good, axis=1)
+            for row in np.flatnonzero(good[np.arange(len(part)), first]).tolist():
+                q, j = part[row], int(first[row])
+                w, cols = x[row, j], triples[j]
+                F = gens_of[q][cols].T @ w  # (F_z, sum of moment arms): must be (1, 0, 0)
+                wrench = np.array([F[0] - 1.0, F[2], -F[1]])  # tau_x = sum f r_y, tau_y = -sum f r_x (vertical forces)
+                wrench[1:] /= scales[q]
+                out[q] = float(np.abs(wrench).max()) <= MARGINAL_TOL  # an exact solution: not a stay by the tolerance
+    return out
+
+
+LEVER_CHUNK = 256  # lever questions per numpy call (bounds the (q, t, 3, 3) array: 256 x 560 x 9 floats at k = 16)
 
 
 def _flags(groups, mu_max: float, model: str) -> tuple:
@@ -241,8 +299,11 @@ def _flags(groups, mu_max: float, model: str) -> tuple:
     return up.tolist(), bearing.tolist(), pressing.tolist(), extents
 
 
-def geometry_targets(problems, mu_max: float, model: str) -> list[GeometryTarget]:
-    """One GeometryTarget per problem, the groups' flags of all of them computed in one numpy pass (_flags)."""
+def geometry_targets(problems, mu_max: float, model: str, pairwise: bool = True) -> list[GeometryTarget]:
+    """One GeometryTarget per problem, the groups' flags of all of them computed in one numpy pass (_flags).
+
+    pairwise: answer the pairwise questions' rules ahead (answer_pairwise), the levers in batches.
+    """
     problems = list(problems)
     up, bearing, pressing, extents = _flags([g for p in problems for g in p.groups], mu_max, model)
     out, k = [], 0
@@ -250,6 +311,8 @@ def geometry_targets(problems, mu_max: float, model: str) -> list[GeometryTarget
         e = k + len(p.groups)
         out.append(GeometryTarget(p, mu_max, model, (up[k:e], bearing[k:e], pressing[k:e], extents[k:e])))
         k = e
+    if pairwise:
+        answer_pairwise(out)
     return out
 
 

@@ -9,6 +9,7 @@ refusal). Every supp pair, decided_by, detail and marginal flag must be equal.
 
 import dataclasses
 import glob
+import itertools
 
 import numpy as np
 from hypothesis import HealthCheck, given, settings
@@ -22,6 +23,7 @@ from relscene.solvers import geometry
 from relscene.solvers.geometry import GeometryTarget, _surely_outside
 from relscene.solvers.problem import target_problems, target_problems_reference
 from relscene.solvers.supp import _result, decide_supp, decide_target
+from relscene.solvers.tolerances import MARGINAL_TOL
 from relscene.wall import wall_scene
 
 
@@ -127,3 +129,67 @@ def test_quick_refusal_saves_hulls_on_a_container(monkeypatch):
     assert quick < calls["n"]
     # every target asks rule 2 at least once (as observed): at least one hull per target on the batched path
     assert quick >= len(problems)
+
+
+def _lever_one(gens: np.ndarray, scale: float) -> bool:
+    """Rule 3 of one question as solvers.geometry solved it before the batch (an independent copy of that code)."""
+    k = len(gens)
+    if k < 3:
+        return False
+    triples = np.array(list(itertools.combinations(range(k), 3)), dtype=int).reshape(-1, 3)
+    M = np.transpose(gens[triples], (0, 2, 1))
+    det = np.linalg.det(M)
+    ok = np.abs(det) > 1e-12
+    if not np.any(ok):
+        return False
+    x = np.linalg.solve(M[ok], np.broadcast_to(np.array([1.0, 0.0, 0.0]), (int(ok.sum()), 3))[..., None])[..., 0]
+    good = np.flatnonzero(np.all(x >= 0, axis=1) & np.all(x <= geometry.MAX_PUSH, axis=1))
+    if not len(good):
+        return False
+    w, cols = x[good[0]], triples[ok][good[0]]
+    F = gens[cols].T @ w
+    wrench = np.array([F[0] - 1.0, F[2], -F[1]])
+    wrench[1:] /= scale
+    return float(np.abs(wrench).max()) <= MARGINAL_TOL
+
+
+@settings(max_examples=20, deadline=None)
+@given(seed=st.integers(0, 10**6), q=st.integers(1, 40))
+def test_batched_levers_equal_one_at_a_time(seed, q):
+    # random bearing points b and pressing points t about the centroid: generators (1, b) and (-1, -t), 3 to 8 of them;
+    # some questions share a generator count (one batch), some have a degenerate (collinear) set
+    rng = np.random.default_rng(seed)
+    gens = []
+    for _ in range(q):
+        nb, nt = int(rng.integers(1, 5)), int(rng.integers(0, 5))
+        B, T = rng.uniform(-0.5, 0.5, (nb, 2)), rng.uniform(-0.5, 0.5, (nt, 2))
+        if rng.random() < 0.2:
+            B[:, 1] = 0.0  # collinear bearing points
+        gens.append(np.vstack([np.column_stack([np.ones(nb), B]), np.column_stack([-np.ones(nt), -T])]))
+    scales = rng.uniform(0.1, 1.0, q).tolist()
+    assert geometry._levers(gens, scales) == [_lever_one(g, s) for g, s in zip(gens, scales, strict=True)]
+
+
+def test_levers_of_a_container_in_one_batch(monkeypatch):
+    # the default model on a 300-carton container: every lever question of the pairwise decisions is answered by one
+    # _levers call over all targets (none one at a time), and the decisions equal the per-question path's
+    calls, answers = [], []
+    batch = geometry._levers
+
+    def counted(gens, scales):
+        calls.append(len(gens))
+        answers.extend(batch(gens, scales))
+        return answers[-len(gens) :]
+
+    monkeypatch.setattr(geometry, "_levers", counted)
+    scene = container_scene(300, 0)
+    contacts = contact_network(scene)
+    problems = target_problems(scene, contacts, act_relations(contacts, scene.tolerances))
+    mu = scene.mu_max
+    new = decide_supp(problems, "paper", mu, jobs=1)
+    assert len(calls) == 1 and calls[0] > 0
+    assert True in answers  # some carton is held by a lever (a straddling carton with one support removed)
+    calls.clear()
+    ref = _result([decide_target(p, "paper", mu, 1, None, GeometryTarget(p, mu, "relaxation", quick=False)) for p in problems])
+    assert new.decisions == ref.decisions
+    assert len(calls) == sum(calls) > 1  # the reference: one question per call

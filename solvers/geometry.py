@@ -90,11 +90,21 @@ def convex_hull(Q: np.ndarray) -> np.ndarray:
 
 
 def barycentric_weights(Q: np.ndarray, margin: float = HULL_MARGIN) -> np.ndarray | None:
-    """Weights l (m,) >= 0, sum 1, with l @ Q = 0, when the origin lies margin inside the hull of Q (m, 2); else None.
+    """Weights l (m,) >= 0, sum 1, with l @ Q = 0, when the origin lies margin inside the hull of Q (m, 2); else None."""
+    found = _fan_weights(Q.tolist(), margin)
+    if found is None:
+        return None
+    lam = np.zeros(len(Q))
+    for i, w in found:
+        lam[i] += w
+    return lam
+
+
+def _fan_weights(pts: list, margin: float = HULL_MARGIN) -> list[tuple[int, float]] | None:
+    """barycentric_weights of points pts (list of (x, y)) as (index, weight) of the three corners of a hull triangle.
 
     Plain floats: the point sets are a few dozen points, where numpy's per-call cost is most of the work.
     """
-    pts = Q.tolist()
     if len(pts) < 3:
         return None
     H = _hull(pts)
@@ -117,11 +127,7 @@ def barycentric_weights(Q: np.ndarray, margin: float = HULL_MARGIN) -> np.ndarra
         u = (-ax * v1y + ay * v1x) / den
         v = (v0x * -ay - v0y * -ax) / den
         if u >= 0 and v >= 0 and u + v <= 1:
-            lam = np.zeros(len(pts))
-            lam[H[0]] += 1.0 - u - v
-            lam[H[k]] += u
-            lam[H[k + 1]] += v
-            return lam
+            return [(H[0], 1.0 - u - v), (H[k], u), (H[k + 1], v)]
     return None
 
 
@@ -131,7 +137,8 @@ class GeometryTarget:
     def __init__(self, problem: TargetProblem, mu_max: float, model: str, flags=None, quick: bool = True):
         """flags: this target's rows of geometry_targets' batch (up, bearing, pressing, extents), else computed here.
 
-        quick=False leaves out _surely_outside's refusal before rule 2's hull (the tests compare both ways).
+        quick=False leaves out _surely_outside's refusal before rule 2's hull and checks rule 2's certificate with numpy
+        (the per-question path as it was; the tests compare both ways).
         """
         self.problem, self.quick = problem, quick
         groups = problem.groups
@@ -139,7 +146,7 @@ class GeometryTarget:
         self.up = frozenset(g.other for g, u in zip(groups, up, strict=True) if u)
         self.bearing = tuple((i, g.other) for i, (g, b) in enumerate(zip(groups, bearing, strict=True)) if b)
         self.pressing = tuple((i, g.other) for i, (g, q) in enumerate(zip(groups, pressing, strict=True)) if q)
-        self._extents = extents  # per group (points, min x, max x, min y, max y) of its force points, plain floats
+        self._extents = extents  # per group (points, min x, max x, min y, max y, [(x, y)...]) of its force points, plain floats
         self._memo: dict = {}
         self._lever_memo: dict = {}
 
@@ -162,8 +169,22 @@ class GeometryTarget:
 
     def _stands_on(self, groups: tuple[int, ...]) -> bool:
         """Rule 2 on these groups, with its certificate: the residual of the vertical forces it finds."""
-        if not groups or (self.quick and _surely_outside([self._extents[i] for i in groups])):
+        if not groups:
             return False
+        if self.quick:
+            extents = [self._extents[i] for i in groups]
+            if _surely_outside(extents):
+                return False
+            pts = [p for e in extents for p in e[5]]
+            found = _fan_weights(pts)
+            if found is None:
+                return False
+            # the certificate in plain floats: force sum - weight and the moment sum r_i x l_i e_z = (l_i y_i, -l_i x_i, 0);
+            # exact barycentric weights leave rounding (1e-16), far below MARGINAL_TOL, in any order of summation
+            fz = sum(w for _, w in found) - 1.0
+            ty = sum(w * pts[i][1] for i, w in found) / self.problem.scale
+            tx = sum(w * pts[i][0] for i, w in found) / self.problem.scale
+            return max(abs(fz), abs(ty), abs(tx)) <= MARGINAL_TOL  # an exact solution: not a stay by the tolerance
         r = np.concatenate([self.problem.groups[i].r for i in groups])
         lam = barycentric_weights(r[:, :2])
         if lam is None:
@@ -293,10 +314,18 @@ def _flags(groups, mu_max: float, model: str) -> tuple:
         xy = np.concatenate([g.r[:, :2] for g in groups])
         at = np.concatenate([[0], np.cumsum(counts)[:-1]])
         lo, hi = np.minimum.reduceat(xy, at, axis=0), np.maximum.reduceat(xy, at, axis=0)
-        extents = list(zip(counts.tolist(), lo[:, 0].tolist(), hi[:, 0].tolist(), lo[:, 1].tolist(), hi[:, 1].tolist(), strict=True))
+        flat, ends = xy.tolist(), np.cumsum(counts).tolist()
+        pts = [flat[a:e] for a, e in zip(at.tolist(), ends, strict=True)]
+        extents = list(zip(counts.tolist(), lo[:, 0].tolist(), hi[:, 0].tolist(), lo[:, 1].tolist(), hi[:, 1].tolist(), pts, strict=True))
     else:
-        extents = [(0, math.inf, -math.inf, math.inf, -math.inf)] * m
+        extents = [_extent(g.r[:, :2].tolist()) for g in groups]  # a group without points: neutral extents
     return up.tolist(), bearing.tolist(), pressing.tolist(), extents
+
+
+def _extent(pts: list) -> tuple:
+    """(points, min x, max x, min y, max y, pts) of a list of (x, y); infinities (neutral in _surely_outside) if empty."""
+    xs, ys = [p[0] for p in pts], [p[1] for p in pts]
+    return (len(pts), min(xs, default=math.inf), max(xs, default=-math.inf), min(ys, default=math.inf), max(ys, default=-math.inf), pts)
 
 
 def geometry_targets(problems, mu_max: float, model: str, pairwise: bool = True) -> list[GeometryTarget]:

@@ -8,6 +8,7 @@ weight, lengths in metres, torques about X's centroid.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 from enum import StrEnum
 
@@ -61,8 +62,9 @@ class TargetProblem:
     groups: tuple[ForceGroup, ...]
     scale: float
 
-    @property
+    @functools.cached_property
     def removable(self) -> tuple[str, ...]:
+        """The movable neighbours, in group order (asked for every question of the target: computed once)."""
         return tuple(g.other for g in self.groups if g.removable)
 
 

@@ -72,7 +72,7 @@ def _cross2(o, a, b) -> float:
 
 def _hull(pts: list) -> list[int]:
     """Indices of the convex hull of points pts (list of (x, y)), counter-clockwise (Andrew's monotone chain)."""
-    order = sorted(range(len(pts)), key=lambda i: (pts[i][0], pts[i][1]))
+    order = sorted(range(len(pts)), key=pts.__getitem__)  # by (x, y): 2-sequences compare lexicographically
     chains = []
     for seq in (order, order[::-1]):
         chain: list[int] = []
@@ -295,12 +295,13 @@ def _flags(groups, mu_max: float, model: str) -> tuple:
     groups may be the groups of many targets: geometry_targets computes every target's flags at once.
     """
     m = len(groups)
-    kind = [g.kind for g in groups]
-    x_acts = np.fromiter((k == GroupKind.X_ACTS for k in kind), dtype=bool, count=m)
+    code = {GroupKind.X_ACTS: 0, GroupKind.Y_ACTS: 1, GroupKind.NO_ACT: 2}
+    kind = np.array([code[g.kind] for g in groups], dtype=int)
+    x_acts = kind == 0
     coulomb = np.ones(m, dtype=bool) if model == "cone" else x_acts
     nz = np.fromiter((g.n[2] for g in groups), dtype=float, count=m)
     horizontal = np.sqrt(np.maximum(0.0, 1.0 - nz * nz))
-    no_act = np.fromiter((k == GroupKind.NO_ACT for k in kind), dtype=bool, count=m)
+    no_act = kind == 2
     up = np.where(coulomb, nz + mu_max * horizontal > 0, no_act & (nz > 0))
     bearing = coulomb & (nz > 0) & (horizontal <= mu_max * nz)
     # groups that may push straight down: case (b) in the paper's model; in the cone model a plane facing down
@@ -308,7 +309,7 @@ def _flags(groups, mu_max: float, model: str) -> tuple:
     if model == "cone":
         pressing = (nz < 0) & (horizontal <= mu_max * -nz)
     else:
-        pressing = np.fromiter((k == GroupKind.Y_ACTS for k in kind), dtype=bool, count=m)
+        pressing = kind == 1
     counts = np.fromiter((len(g.r) for g in groups), dtype=int, count=m)
     if m and counts.min() > 0:
         xy = np.concatenate([g.r[:, :2] for g in groups])

@@ -63,6 +63,7 @@ import numpy as np
 from relscene.solvers.problem import GroupKind, TargetProblem
 from relscene.solvers.tolerances import MARGINAL_TOL
 
+RULE_1 = "geometry: no contact left can push the target up"
 HULL_MARGIN = 1e-7  # m: the centroid must lie this far inside every hull edge (a centroid on an edge is left to the solvers)
 
 
@@ -149,11 +150,23 @@ class GeometryTarget:
         self._extents = extents  # per group (points, min x, max x, min y, max y, [(x, y)...]) of its force points, plain floats
         self._memo: dict = {}
         self._lever_memo: dict = {}
+        self._asked: dict | None = None  # the pairwise answers, once answer_pairwise has found them
+        self._sets = frozenset(o for _, o in self.bearing + self.pressing)  # neighbours whose removal changes rule 2 or 3
 
     def decide(self, removed: frozenset[str]) -> tuple[bool | None, str]:
         """(False, why) by rule 1, (True, why) by rule 2 or 3, or (None, "") when none applies."""
         if self.up <= removed:
-            return False, "geometry: no contact left can push the target up"
+            return False, RULE_1
+        if self._asked is not None and len(removed) <= 1:
+            hit = self._asked.get(removed)
+            if hit is not None:
+                return hit
+            if not (removed & self._sets):  # the bearing and pressing sets of nothing removed: its rules 2 and 3
+                return self._asked[frozenset()]
+        return self._decide(removed)
+
+    def _decide(self, removed: frozenset[str]) -> tuple[bool | None, str]:
+        """decide's rules 2 and 3, rule 1 not applying."""
         key = tuple(i for i, other in self.bearing if other not in removed)
         if key not in self._memo:
             self._memo[key] = self._stands_on(key)
@@ -246,6 +259,10 @@ def answer_pairwise(rules) -> None:
     found = _levers([g._lever_gens(key, down) for g, key, down in items], [g.problem.scale for g, _, _ in items])
     for (g, key, down), ok in zip(items, found, strict=True):
         g._lever_memo[key, down] = ok
+    for g in rules:  # every pairwise answer of rules 2 and 3, now memoised: decide looks them up
+        removable = set(g.problem.removable)
+        asked = [frozenset()] + [frozenset([z]) for z in g._sets if z in removable]
+        g._asked = {r: g._decide(r) for r in asked if not g.up <= r}
 
 
 E_Z = np.array([1.0, 0.0, 0.0])

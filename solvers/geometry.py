@@ -147,7 +147,7 @@ class GeometryTarget:
         self.up = frozenset(g.other for g, u in zip(groups, up, strict=True) if u)
         self.bearing = tuple((i, g.other) for i, (g, b) in enumerate(zip(groups, bearing, strict=True)) if b)
         self.pressing = tuple((i, g.other) for i, (g, q) in enumerate(zip(groups, pressing, strict=True)) if q)
-        self._extents = extents  # per group (points, min x, max x, min y, max y, [(x, y)...]) of its force points, plain floats
+        self._extents = extents  # per group (points, min x, max x, min y, max y, [(x, y)...] or None) of its force points
         self._memo: dict = {}
         self._lever_memo: dict = {}
         self._asked: dict | None = None  # the pairwise answers, once answer_pairwise has found them
@@ -332,8 +332,12 @@ def _flags(groups, mu_max: float, model: str) -> tuple:
         xy = np.concatenate([g.r[:, :2] for g in groups])
         at = np.concatenate([[0], np.cumsum(counts)[:-1]])
         lo, hi = np.minimum.reduceat(xy, at, axis=0), np.maximum.reduceat(xy, at, axis=0)
-        flat, ends = xy.tolist(), np.cumsum(counts).tolist()
-        pts = [flat[a:e] for a, e in zip(at.tolist(), ends, strict=True)]
+        pts: list = [None] * m  # point lists of the bearing groups only: rule 2 looks at no other
+        keep = np.flatnonzero(bearing)
+        if len(keep):
+            flat, k = xy[np.repeat(bearing, counts)].tolist(), 0
+            for i, n in zip(keep.tolist(), counts[keep].tolist(), strict=True):
+                pts[i], k = flat[k : k + n], k + n
         extents = list(zip(counts.tolist(), lo[:, 0].tolist(), hi[:, 0].tolist(), lo[:, 1].tolist(), hi[:, 1].tolist(), pts, strict=True))
     else:
         extents = [_extent(g.r[:, :2].tolist()) for g in groups]  # a group without points: neutral extents

@@ -63,6 +63,7 @@ import numpy as np
 from relscene.solvers.problem import GroupKind, TargetProblem
 from relscene.solvers.tolerances import MARGINAL_TOL
 
+RULE_1 = "geometry: no contact left can push the target up"
 HULL_MARGIN = 1e-7  # m: the centroid must lie this far inside every hull edge (a centroid on an edge is left to the solvers)
 
 
@@ -72,7 +73,7 @@ def _cross2(o, a, b) -> float:
 
 def _hull(pts: list) -> list[int]:
     """Indices of the convex hull of points pts (list of (x, y)), counter-clockwise (Andrew's monotone chain)."""
-    order = sorted(range(len(pts)), key=lambda i: (pts[i][0], pts[i][1]))
+    order = sorted(range(len(pts)), key=pts.__getitem__)  # by (x, y): 2-sequences compare lexicographically
     chains = []
     for seq in (order, order[::-1]):
         chain: list[int] = []
@@ -90,11 +91,21 @@ def convex_hull(Q: np.ndarray) -> np.ndarray:
 
 
 def barycentric_weights(Q: np.ndarray, margin: float = HULL_MARGIN) -> np.ndarray | None:
-    """Weights l (m,) >= 0, sum 1, with l @ Q = 0, when the origin lies margin inside the hull of Q (m, 2); else None.
+    """Weights l (m,) >= 0, sum 1, with l @ Q = 0, when the origin lies margin inside the hull of Q (m, 2); else None."""
+    found = _fan_weights(Q.tolist(), margin)
+    if found is None:
+        return None
+    lam = np.zeros(len(Q))
+    for i, w in found:
+        lam[i] += w
+    return lam
+
+
+def _fan_weights(pts: list, margin: float = HULL_MARGIN) -> list[tuple[int, float]] | None:
+    """barycentric_weights of points pts (list of (x, y)) as (index, weight) of the three corners of a hull triangle.
 
     Plain floats: the point sets are a few dozen points, where numpy's per-call cost is most of the work.
     """
-    pts = Q.tolist()
     if len(pts) < 3:
         return None
     H = _hull(pts)
@@ -117,42 +128,45 @@ def barycentric_weights(Q: np.ndarray, margin: float = HULL_MARGIN) -> np.ndarra
         u = (-ax * v1y + ay * v1x) / den
         v = (v0x * -ay - v0y * -ax) / den
         if u >= 0 and v >= 0 and u + v <= 1:
-            lam = np.zeros(len(pts))
-            lam[H[0]] += 1.0 - u - v
-            lam[H[k]] += u
-            lam[H[k + 1]] += v
-            return lam
+            return [(H[0], 1.0 - u - v), (H[k], u), (H[k + 1], v)]
     return None
 
 
 class GeometryTarget:
     """The three rules for one target, in a model: "relaxation" (the paper's program and its relaxation) or "cone"."""
 
-    def __init__(self, problem: TargetProblem, mu_max: float, model: str):
-        self.problem = problem
+    def __init__(self, problem: TargetProblem, mu_max: float, model: str, flags=None, quick: bool = True):
+        """flags: this target's rows of geometry_targets' batch (up, bearing, pressing, extents), else computed here.
+
+        quick=False leaves out _surely_outside's refusal before rule 2's hull and checks rule 2's certificate with numpy
+        (the per-question path as it was; the tests compare both ways).
+        """
+        self.problem, self.quick = problem, quick
         groups = problem.groups
-        coulomb = np.array([model == "cone" or g.kind == GroupKind.X_ACTS for g in groups], dtype=bool)
-        nz = np.array([g.n[2] for g in groups], dtype=float)
-        horizontal = np.sqrt(np.maximum(0.0, 1.0 - nz * nz))
-        no_act = np.array([g.kind == GroupKind.NO_ACT for g in groups], dtype=bool)
-        up = np.where(coulomb, nz + mu_max * horizontal > 0, no_act & (nz > 0))
-        bearing = coulomb & (nz > 0) & (horizontal <= mu_max * nz)
+        up, bearing, pressing, extents = _flags(groups, mu_max, model) if flags is None else flags
         self.up = frozenset(g.other for g, u in zip(groups, up, strict=True) if u)
         self.bearing = tuple((i, g.other) for i, (g, b) in enumerate(zip(groups, bearing, strict=True)) if b)
-        # groups that may push straight down: case (b) in the paper's model; in the cone model a plane facing down
-        # within the friction angle
-        if model == "cone":
-            pressing = (nz < 0) & (horizontal <= mu_max * -nz)
-        else:
-            pressing = np.array([g.kind == GroupKind.Y_ACTS for g in groups], dtype=bool)
         self.pressing = tuple((i, g.other) for i, (g, q) in enumerate(zip(groups, pressing, strict=True)) if q)
+        self._extents = extents  # per group (points, min x, max x, min y, max y, [(x, y)...] or None) of its force points
         self._memo: dict = {}
         self._lever_memo: dict = {}
+        self._asked: dict | None = None  # the pairwise answers, once answer_pairwise has found them
+        self._sets = frozenset(o for _, o in self.bearing + self.pressing)  # neighbours whose removal changes rule 2 or 3
 
     def decide(self, removed: frozenset[str]) -> tuple[bool | None, str]:
         """(False, why) by rule 1, (True, why) by rule 2 or 3, or (None, "") when none applies."""
         if self.up <= removed:
-            return False, "geometry: no contact left can push the target up"
+            return False, RULE_1
+        if self._asked is not None and len(removed) <= 1:
+            hit = self._asked.get(removed)
+            if hit is not None:
+                return hit
+            if not (removed & self._sets):  # the bearing and pressing sets of nothing removed: its rules 2 and 3
+                return self._asked[frozenset()]
+        return self._decide(removed)
+
+    def _decide(self, removed: frozenset[str]) -> tuple[bool | None, str]:
+        """decide's rules 2 and 3, rule 1 not applying."""
         key = tuple(i for i, other in self.bearing if other not in removed)
         if key not in self._memo:
             self._memo[key] = self._stands_on(key)
@@ -170,6 +184,20 @@ class GeometryTarget:
         """Rule 2 on these groups, with its certificate: the residual of the vertical forces it finds."""
         if not groups:
             return False
+        if self.quick:
+            extents = [self._extents[i] for i in groups]
+            if _surely_outside(extents):
+                return False
+            pts = [p for e in extents for p in e[5]]
+            found = _fan_weights(pts)
+            if found is None:
+                return False
+            # the certificate in plain floats: force sum - weight and the moment sum r_i x l_i e_z = (l_i y_i, -l_i x_i, 0);
+            # exact barycentric weights leave rounding (1e-16), far below MARGINAL_TOL, in any order of summation
+            fz = sum(w for _, w in found) - 1.0
+            ty = sum(w * pts[i][1] for i, w in found) / self.problem.scale
+            tx = sum(w * pts[i][0] for i, w in found) / self.problem.scale
+            return max(abs(fz), abs(ty), abs(tx)) <= MARGINAL_TOL  # an exact solution: not a stay by the tolerance
         r = np.concatenate([self.problem.groups[i].r for i in groups])
         lam = barycentric_weights(r[:, :2])
         if lam is None:
@@ -190,30 +218,172 @@ class GeometryTarget:
         non-negative weights (and none above MAX_PUSH target weights) is the
         solution, its residual checked like every solver's.
         """
+        return _levers([self._lever_gens(up, down)], [self.problem.scale])[0]
+
+    def _lever_gens(self, up: tuple[int, ...], down: tuple[int, ...]) -> np.ndarray:
+        """Rule 3's generators (k, 3): (1, b) over the bearing hull's vertices b, (-1, -t) over the pressing hull's t."""
         G = self.problem.groups
         B = np.concatenate([G[i].r[:, :2] for i in up])
         T = np.concatenate([G[i].r[:, :2] for i in down])
         B = B[_hull(B.tolist())] if len(B) >= 3 else B
         T = T[_hull(T.tolist())] if len(T) >= 3 else T
-        gens = np.vstack([np.column_stack([np.ones(len(B)), B]), np.column_stack([-np.ones(len(T)), -T])])  # (k, 3)
-        k = len(gens)
-        if k < 3:
-            return False
+        return np.vstack([np.column_stack([np.ones(len(B)), B]), np.column_stack([-np.ones(len(T)), -T])])  # (k, 3)
+
+    def pairwise_questions(self) -> list[tuple[tuple[int, ...], tuple[int, ...]]]:
+        """Answer rule 2 of the pairwise questions (nothing removed, or one removable neighbour) that rule 1 leaves,
+        and return the (bearing, pressing) group sets of the levers (rule 3) they will ask, not answered yet.
+
+        Only removals of a bearing or pressing neighbour change the sets; any other removal asks what nothing removed asks.
+        """
+        removable = set(self.problem.removable)
+        others = dict.fromkeys(o for _, o in self.bearing + self.pressing if o in removable)
+        asked = []
+        for removed in [frozenset()] + [frozenset([z]) for z in others]:
+            if self.up <= removed:
+                continue
+            key = tuple(i for i, other in self.bearing if other not in removed)
+            if key not in self._memo:
+                self._memo[key] = self._stands_on(key)
+            if self._memo[key] or not key or not self.pressing:
+                continue
+            down = tuple(i for i, other in self.pressing if other not in removed)
+            if down and (key, down) not in self._lever_memo and (key, down) not in asked:
+                asked.append((key, down))
+        return asked
+
+
+def answer_pairwise(rules) -> None:
+    """Answer the pairwise questions' rule 2 and rule 3 of many targets ahead, all levers of k generators in one solve
+    (_levers); decide then finds them memoised. The answers are those decide would find itself."""
+    items = [(g, key, down) for g in rules for key, down in g.pairwise_questions()]
+    found = _levers([g._lever_gens(key, down) for g, key, down in items], [g.problem.scale for g, _, _ in items])
+    for (g, key, down), ok in zip(items, found, strict=True):
+        g._lever_memo[key, down] = ok
+    for g in rules:  # every pairwise answer of rules 2 and 3, now memoised: decide looks them up
+        removable = set(g.problem.removable)
+        asked = [frozenset()] + [frozenset([z]) for z in g._sets if z in removable]
+        g._asked = {r: g._decide(r) for r in asked if not g.up <= r}
+
+
+E_Z = np.array([1.0, 0.0, 0.0])
+
+
+def _levers(gens_of: list[np.ndarray], scales: list[float]) -> list[bool]:
+    """Rule 3 of many questions, each given its generators (k, 3) and its target's scale (GeometryTarget._lever).
+
+    The questions with k generators share their triples: their (q, t, 3, 3) systems are factored and solved in
+    one numpy call each (numpy solves each 3 x 3 system on its own, as one question's call would), and the
+    first triple with weights in [0, MAX_PUSH] of each question has its residual checked on its own.
+    """
+    out = [False] * len(gens_of)
+    by_k: dict[int, list[int]] = {}
+    for q, gens in enumerate(gens_of):
+        if len(gens) >= 3:
+            by_k.setdefault(len(gens), []).append(q)
+    for k, qs in by_k.items():
         triples = _triples(k)
-        M = np.transpose(gens[triples], (0, 2, 1))  # (t, 3, 3), generators as columns
-        det = np.linalg.det(M)
-        ok = np.abs(det) > 1e-12
-        if not np.any(ok):
-            return False
-        x = np.linalg.solve(M[ok], np.broadcast_to(np.array([1.0, 0.0, 0.0]), (int(ok.sum()), 3))[..., None])[..., 0]
-        good = np.flatnonzero(np.all(x >= 0, axis=1) & np.all(x <= MAX_PUSH, axis=1))
-        if not len(good):
-            return False
-        w, cols = x[good[0]], triples[ok][good[0]]
-        F = gens[cols].T @ w  # (F_z, sum of moment arms): must be (1, 0, 0)
-        wrench = np.array([F[0] - 1.0, F[2], -F[1]])  # tau_x = sum f r_y, tau_y = -sum f r_x (vertical forces)
-        wrench[1:] /= self.problem.scale
-        return float(np.abs(wrench).max()) <= MARGINAL_TOL  # an exact solution: not a stay by the tolerance
+        for at in range(0, len(qs), LEVER_CHUNK):
+            part = qs[at : at + LEVER_CHUNK]
+            M = np.transpose(np.stack([gens_of[q] for q in part])[:, triples], (0, 1, 3, 2))  # (q, t, 3, 3), generators as columns
+            det = np.linalg.det(M)
+            ok = np.abs(det) > 1e-12
+            if not np.any(ok):
+                continue
+            x = np.full(M.shape[:2] + (3,), np.nan)
+            x[ok] = np.linalg.solve(M[ok], np.broadcast_to(E_Z, (int(ok.sum()), 3))[..., None])[..., 0]
+            good = ok & np.all(x >= 0, axis=2) & np.all(x <= MAX_PUSH, axis=2)
+            first = np.argmax(good, axis=1)
+            for row in np.flatnonzero(good[np.arange(len(part)), first]).tolist():
+                q, j = part[row], int(first[row])
+                w, cols = x[row, j], triples[j]
+                F = gens_of[q][cols].T @ w  # (F_z, sum of moment arms): must be (1, 0, 0)
+                wrench = np.array([F[0] - 1.0, F[2], -F[1]])  # tau_x = sum f r_y, tau_y = -sum f r_x (vertical forces)
+                wrench[1:] /= scales[q]
+                out[q] = float(np.abs(wrench).max()) <= MARGINAL_TOL  # an exact solution: not a stay by the tolerance
+    return out
+
+
+LEVER_CHUNK = 256  # lever questions per numpy call (bounds the (q, t, 3, 3) array: 256 x 560 x 9 floats at k = 16)
+
+
+def _flags(groups, mu_max: float, model: str) -> tuple:
+    """Per group: may push up (rule 1), bears (rule 2), may press down (rule 3), and its points' extents; one numpy pass.
+
+    groups may be the groups of many targets: geometry_targets computes every target's flags at once.
+    """
+    m = len(groups)
+    code = {GroupKind.X_ACTS: 0, GroupKind.Y_ACTS: 1, GroupKind.NO_ACT: 2}
+    kind = np.array([code[g.kind] for g in groups], dtype=int)
+    x_acts = kind == 0
+    coulomb = np.ones(m, dtype=bool) if model == "cone" else x_acts
+    nz = np.fromiter((g.n[2] for g in groups), dtype=float, count=m)
+    horizontal = np.sqrt(np.maximum(0.0, 1.0 - nz * nz))
+    no_act = kind == 2
+    up = np.where(coulomb, nz + mu_max * horizontal > 0, no_act & (nz > 0))
+    bearing = coulomb & (nz > 0) & (horizontal <= mu_max * nz)
+    # groups that may push straight down: case (b) in the paper's model; in the cone model a plane facing down
+    # within the friction angle
+    if model == "cone":
+        pressing = (nz < 0) & (horizontal <= mu_max * -nz)
+    else:
+        pressing = kind == 1
+    counts = np.fromiter((len(g.r) for g in groups), dtype=int, count=m)
+    if m and counts.min() > 0:
+        xy = np.concatenate([g.r[:, :2] for g in groups])
+        at = np.concatenate([[0], np.cumsum(counts)[:-1]])
+        lo, hi = np.minimum.reduceat(xy, at, axis=0), np.maximum.reduceat(xy, at, axis=0)
+        pts: list = [None] * m  # point lists of the bearing groups only: rule 2 looks at no other
+        keep = np.flatnonzero(bearing)
+        if len(keep):
+            flat, k = xy[np.repeat(bearing, counts)].tolist(), 0
+            for i, n in zip(keep.tolist(), counts[keep].tolist(), strict=True):
+                pts[i], k = flat[k : k + n], k + n
+        extents = list(zip(counts.tolist(), lo[:, 0].tolist(), hi[:, 0].tolist(), lo[:, 1].tolist(), hi[:, 1].tolist(), pts, strict=True))
+    else:
+        extents = [_extent(g.r[:, :2].tolist()) for g in groups]  # a group without points: neutral extents
+    return up.tolist(), bearing.tolist(), pressing.tolist(), extents
+
+
+def _extent(pts: list) -> tuple:
+    """(points, min x, max x, min y, max y, pts) of a list of (x, y); infinities (neutral in _surely_outside) if empty."""
+    xs, ys = [p[0] for p in pts], [p[1] for p in pts]
+    return (len(pts), min(xs, default=math.inf), max(xs, default=-math.inf), min(ys, default=math.inf), max(ys, default=-math.inf), pts)
+
+
+def geometry_targets(problems, mu_max: float, model: str, pairwise: bool = True) -> list[GeometryTarget]:
+    """One GeometryTarget per problem, the groups' flags of all of them computed in one numpy pass (_flags).
+
+    pairwise: answer the pairwise questions' rules ahead (answer_pairwise), the levers in batches.
+    """
+    problems = list(problems)
+    up, bearing, pressing, extents = _flags([g for p in problems for g in p.groups], mu_max, model)
+    out, k = [], 0
+    for p in problems:
+        e = k + len(p.groups)
+        out.append(GeometryTarget(p, mu_max, model, (up[k:e], bearing[k:e], pressing[k:e], extents[k:e])))
+        k = e
+    if pairwise:
+        answer_pairwise(out)
+    return out
+
+
+OUTSIDE_SLACK = 1e-9  # m: far above the rounding of the hull test's edge distances (1e-16 of coordinates of a few metres)
+
+
+def _surely_outside(extents) -> bool:
+    """True when barycentric_weights must refuse the groups' points: fewer than 3, or all of them, by OUTSIDE_SLACK
+    more than the hull margin, on one side of an axis line through the centroid (the hull's support in that
+    direction, so the distance of the centroid to some hull edge, is then below HULL_MARGIN)."""
+    n = sum(e[0] for e in extents)
+    if n < 3:
+        return True
+    edge = HULL_MARGIN - OUTSIDE_SLACK
+    return (
+        max(e[2] for e in extents) < edge
+        or min(e[1] for e in extents) > -edge
+        or max(e[4] for e in extents) < edge
+        or min(e[3] for e in extents) > -edge
+    )
 
 
 MAX_PUSH = 1000.0  # target weights: a lever that needs larger pushes is left to the solvers (ill-conditioned)

@@ -75,6 +75,15 @@ def preload_of(c: Contact, compliance: float | None) -> np.ndarray:
     return np.maximum(c.overlap, 0.0) / compliance
 
 
+def _kind(x: str, y: str, acts: set) -> GroupKind:
+    """How the group of y's forces on target x is modelled: by who acts on whom (paper III-C, cases a-c)."""
+    if (x, y) in acts:
+        return GroupKind.X_ACTS
+    if (y, x) in acts:
+        return GroupKind.Y_ACTS
+    return GroupKind.NO_ACT
+
+
 def target_problems(scene: Scene, contacts: tuple[Contact, ...], act, preload: str = "overlap", load=None) -> tuple[TargetProblem, ...]:
     """One TargetProblem per movable block, groups sorted by neighbour id.
 
@@ -118,13 +127,7 @@ def target_problems(scene: Scene, contacts: tuple[Contact, ...], act, preload: s
         for x, y, R, Nx, L in ((xa[k], xb[k], Ra, Na, La), (xb[k], xa[k], Rb, Nb, Lb)):
             if x not in by_target:
                 continue
-            if (x, y) in acts:
-                kind = GroupKind.X_ACTS
-            elif (y, x) in acts:
-                kind = GroupKind.Y_ACTS
-            else:
-                kind = GroupKind.NO_ACT
-            by_target[x].append(ForceGroup(y, kind, R[s:e], Nx[k], y not in static, L[s:e], None))
+            by_target[x].append(ForceGroup(y, _kind(x, y, acts), R[s:e], Nx[k], y not in static, L[s:e], None))
     keys: dict[str, tuple] = {}
     out = []
     for x in movable:
@@ -162,12 +165,7 @@ def target_problems_reference(
                 push, tangential = np.maximum(normal, 0.0), f - normal[:, None] * into_x[None]
             else:
                 push = preload_of(c, scene.compliance if preload == "overlap" else None)
-            if (x, y) in acts:
-                kind = GroupKind.X_ACTS
-            elif (y, x) in acts:
-                kind = GroupKind.Y_ACTS
-            else:
-                kind = GroupKind.NO_ACT
+            kind = _kind(x, y, acts)
             p = scene.block(x).p_WB
             by_target[x].append(ForceGroup(y, kind, c.p_WC - p, into_x, y not in static, push, tangential))
     out = []

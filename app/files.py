@@ -13,6 +13,7 @@ tree). An output *folder* (export, batch) is created when its parent exists.
 from __future__ import annotations
 
 import os
+import stat
 import tempfile
 
 from relscene.relations.errors import OutputError
@@ -74,12 +75,22 @@ def write_atomic(path: str, data: str | bytes, option: str = "-o") -> None:
     """Write data to path through a temporary file in the same folder and a rename.
 
     The folder must exist. The file gets mode 0o666 & ~umask. OS errors become
-    OutputError (one line naming the path); nothing is left behind.
+    OutputError (one line naming the path); nothing is left behind. A symbolic
+    link is written through (its target replaced, the link kept); a device or a
+    named pipe (/dev/stdout, a FIFO) is written into, as a shell's > would.
     """
     path = os.fspath(path)
-    folder = os.path.dirname(os.path.abspath(path))
     if os.path.isdir(path):
         raise OutputError(path, option, "is a folder, expected a file name")
+    real = os.path.realpath(path)  # a symbolic link is written through, not replaced
+    if os.path.exists(real) and not stat.S_ISREG(os.stat(real).st_mode):  # a device or a pipe: written into, as a shell would
+        try:
+            with open(real, "wb") as f:
+                f.write(data.encode("utf-8") if isinstance(data, str) else data)
+        except OSError as exc:
+            raise OutputError(path, option, exc.strerror or str(exc)) from None
+        return
+    folder = os.path.dirname(real)
     try:
         fd, tmp = tempfile.mkstemp(dir=folder, prefix=".tmp-", suffix=os.path.basename(path))
     except OSError as exc:
@@ -94,7 +105,7 @@ def write_atomic(path: str, data: str | bytes, option: str = "-o") -> None:
             f.flush()
             os.fchmod(f.fileno(), file_mode())
             os.fsync(f.fileno())
-        os.replace(tmp, path)
+        os.replace(tmp, real)
     except BaseException as exc:
         if os.path.exists(tmp):
             os.unlink(tmp)

@@ -105,6 +105,7 @@ OUTPUT_CASES = {
     "analyze-o-unwritable": ({}, ["analyze", RAMP, "-o", "/proc/x.txt"], ["/proc/x.txt: -o: cannot create a file in '/proc'"]),
     "plan-o-folder": ({"sub/keep.txt": "x"}, ["plan", RAMP, "-o", "{d}/sub"], ["{d}/sub: -o: is a folder"]),
     "validate-o-missing-folder": ({}, ["validate", RAMP, "-o", "{d}/nope/v.txt"], ["{d}/nope/v.txt: -o:", "does not exist"]),
+    "samples-negative": ({}, ["analyze", RAMP, "--samples", "-3"], ["argument --samples", "'-3'"]),
     "show-graph-with-plan": ({}, ["show", RAMP, "--graph", "--plan", "-o", "{d}/g.png"], ["{d}/g.png: --plan:", "not with --graph"]),
     "show-html-missing-folder": ({}, ["show", RAMP, "--html", "{d}/nope/p.html"], ["{d}/nope/p.html: --html:", "does not exist"]),
     "export-o-file": ({"afile": "x"}, ["export", RAMP, "-o", "{d}/afile"], ["{d}/afile: -o: is a file, expected a folder"]),

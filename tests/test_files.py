@@ -92,3 +92,33 @@ def test_generate_help_gives_the_pile_generators_defaults():
 def test_bench_quick_says_how_long():
     quick = next(a for a in _subparsers()["bench"]._actions if "--quick" in a.option_strings)
     assert " s with --jobs 1" in quick.help
+
+
+def test_a_symbolic_link_is_written_through_not_replaced(tmp_path):
+    target, link = tmp_path / "target.json", tmp_path / "link.json"
+    target.write_text("old")
+    link.symlink_to(target)
+    write_atomic(str(link), "new")
+    assert link.is_symlink() and target.read_text() == "new"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["link.json", "target.json"]  # no temporary file left
+
+
+def test_a_named_pipe_is_written_into_not_replaced(tmp_path):
+    import threading
+
+    fifo = tmp_path / "pipe"
+    os.mkfifo(fifo)
+    got = []
+    reader = threading.Thread(target=lambda: got.append(fifo.read_text()), daemon=True)
+    reader.start()
+    write_atomic(str(fifo), "through the pipe")
+    assert stat.S_ISFIFO(os.stat(fifo).st_mode)  # still the pipe (else the reader would wait for ever)
+    reader.join(timeout=10)
+    assert got == ["through the pipe"]
+
+
+@pytest.mark.skipif(not os.path.exists("/dev/full"), reason="no /dev/full on this system")
+def test_a_full_device_is_an_output_error_and_stays_a_device():
+    with pytest.raises(OutputError, match="/dev/full: -o:"):
+        write_atomic("/dev/full", "x" * 10)
+    assert stat.S_ISCHR(os.stat("/dev/full").st_mode)

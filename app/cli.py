@@ -119,7 +119,11 @@ def _add_uncertain_poses(p: argparse.ArgumentParser) -> None:
         "auto: overlap for a scene with compliance and no uncertainty, equilibrium with uncertainty, else none (default: auto)",
     )
     p.add_argument(
-        "--samples", type=_nonnegative_int, default=32, metavar="N", help="scene with uncertainty: pose samples for P(SUPP) (default 32; 0: none)"
+        "--samples",
+        type=_nonnegative_int,
+        default=32,
+        metavar="N",
+        help="scene with uncertainty: pose samples for P(SUPP) (default 32; 0: none)",
     )
     p.add_argument("--sample-seed", type=int, default=0, metavar="S", help="seed of the pose samples (default 0)")
     p.add_argument(
@@ -878,7 +882,13 @@ def build_parser() -> argparse.ArgumentParser:
         action="store_true",
         help="agreement: rows for piles perceived +-1 mm/0.3 deg and +-3 mm/0.7 deg, every model and P(SUPP) (default: off)",
     )
-    p.add_argument("--samples", type=_nonnegative_int, default=32, metavar="N", help="agreement --noise: pose samples for P(SUPP) (default 32; 0: none)")
+    p.add_argument(
+        "--samples",
+        type=_nonnegative_int,
+        default=32,
+        metavar="N",
+        help="agreement --noise: pose samples for P(SUPP) (default 32; 0: none)",
+    )
     p.add_argument("--configs", type=_positive_int, help="fig6: configurations per N (default 20); agreement: piles (default 100)")
     p.add_argument(
         "--sizes",

@@ -185,16 +185,21 @@ class ConicProgram:
             cones += [clarabel.SecondOrderConeT(3)] * q
         return row
 
+    def _equations(self, removed: frozenset[str]):
+        """The force groups left with removed gone, and their six equilibrium equations A_eq x = b_eq (None if none left)."""
+        parts = [p for p in self.parts if p[0] not in removed]
+        if not parts:
+            return parts, None, None
+        return parts, np.hstack([p[4] for p in parts]), np.concatenate([-GRAVITY_W, np.zeros(3)])
+
     def solve(self, removed: frozenset[str] = frozenset()) -> ConicResult:
         """Whether the target can be in equilibrium with ``removed`` neighbours gone (equations met exactly)."""
         import clarabel
         from scipy import sparse
 
-        parts = [p for p in self.parts if p[0] not in removed]
+        parts, A_eq, b_eq = self._equations(removed)
         if not parts:
             return ConicResult(Status.INFEASIBLE, "no contacts left", {}, margin=math.inf)
-        A_eq = np.hstack([p[4] for p in parts])
-        b_eq = np.concatenate([-GRAVITY_W, np.zeros(3)])
         nvar = A_eq.shape[1]
 
         # The six equilibrium equations are often dependent (all force points on
@@ -267,11 +272,9 @@ class ConicProgram:
         import clarabel
         from scipy import sparse
 
-        parts = [p for p in self.parts if p[0] not in removed]
+        parts, A_eq, b_eq = self._equations(removed)
         if not parts:
             return ConicResult(Status.INFEASIBLE, "no contacts left", {}, margin=math.inf)
-        A_eq = np.hstack([p[4] for p in parts])
-        b_eq = np.concatenate([-GRAVITY_W, np.zeros(3)])
         nvar = A_eq.shape[1]
         starts, ray_cols, soc_cols = _columns(parts)
         n_soc = len(soc_cols) if self.min_friction else 0

@@ -147,7 +147,7 @@ def _uncertain_pose_options(args) -> dict:
     return {
         "elastic_solver": args.elastic_solver,
         "preload": args.preload,
-        "samples": max(0, args.samples),
+        "samples": args.samples,
         "sample_seed": args.sample_seed,
         "supp_threshold": args.supp_threshold,
     }

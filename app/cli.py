@@ -484,6 +484,13 @@ def cmd_generate(args) -> int:
     _emit(dump_scene(scene), args.output)
     if args.output:
         print(f"wrote {args.output} ({len(scene.movable_ids)} movable blocks)")
+    if args.noise:
+        u = scene.uncertainty
+        print(
+            f"  perceived: moved up to {args.noise[0]:g} m per axis and turned up to {args.noise[1]:g} deg; uncertainty "
+            f"{u.position:.3g} m, {u.angle_deg:.3g} deg (the uniform draws' standard deviations, a / sqrt 3); "
+            f"contact tolerance {scene.tolerances.distance:g} m; the clean pile: {_clean_path(args.output)}"
+        )
     return 0
 
 

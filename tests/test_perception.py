@@ -161,7 +161,9 @@ def test_generate_noise_keeps_the_clean_pile_and_validate_judges_in_it(tmp_path,
     moved = [np.abs(a.p_WB - b.p_WB).max() for a, b in zip(noisy.blocks, clean.blocks, strict=True) if not a.static]
     assert 0 < max(moved) <= 0.001
     assert (out.stat().st_mode & 0o777) == 0o644 or (out.stat().st_mode & 0o022) == 0  # the umask's modes
-    capsys.readouterr()
+    said = capsys.readouterr().out
+    # the user is told where the clean pile went and what the uncertainty is: 0.001 / sqrt 3 = 0.000577 m, 0.3 / sqrt 3 = 0.173 deg
+    assert "uncertainty 0.000577 m, 0.173 deg" in said and said.rstrip().endswith(f"the clean pile: {tmp_path / 'p.clean.yaml'}")
     assert main(["validate", str(out), "--truth", str(tmp_path / "p.clean.yaml"), "--json", "--model", "cone", "--samples", "0"]) == 0
     doc = json.loads(capsys.readouterr().out)
     assert doc["truth"] == clean.name and doc["scene"] == noisy.name

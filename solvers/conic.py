@@ -365,3 +365,100 @@ def coherent_friction(problem: TargetProblem, forces: dict) -> dict:
         u = tsum / norm
         out[g.other] = np.outer(fn, g.n) + np.outer(np.maximum(T @ u, 0.0), u)
     return out
+
+
+def aligned_forces(problem: TargetProblem, mu_max: float, forces: dict, removed: frozenset[str] = frozenset()) -> dict | None:
+    """Forces of the paper's program found by a convex program, or None: the relaxation with its friction directions fixed.
+
+    The relaxation (forces) gave a case-(a) group of several points friction in several directions, so it does not
+    solve the paper's program. Fix each such group's friction direction to the relaxation's resultant u (as
+    coherent_friction does) and let every magnitude free: per point fn n + ft u with 0 <= ft <= mu_max fn. What is
+    left is convex (single-point groups keep their Coulomb cone: one point, one direction; rays as in the relaxation),
+    and its feasible set lies inside the paper's, so a solution is one of the paper's program (mu = ft / fn per point)
+    and no Ipopt run is needed. Clarabel solves it; the forces are clipped onto their sets (fn >= 0, 0 <= ft <= mu_max
+    fn) and accepted when the largest equilibrium residual (see residual) is within RESIDUAL_TOL. An infeasible fixed
+    direction proves nothing: the caller runs Ipopt then.
+    """
+    import clarabel
+    from scipy import sparse
+
+    cols, kinds = [], []  # per group: (other, kind, M (3, m), k points)
+    for g in problem.groups:
+        if g.other in removed:
+            continue
+        if g.kind == GroupKind.X_ACTS:
+            e1, e2 = _basis(g.n)
+            F = forces.get(g.other)
+            if len(g.r) > 1 and F is not None:
+                T = F - np.outer(F @ g.n, g.n)
+                tsum = T.sum(axis=0)
+                norm = float(np.linalg.norm(tsum))
+                u = tsum / norm if norm > 1e-15 else e1
+                M, kind = np.column_stack([g.n, u]), "aligned"
+            else:
+                M, kind = np.column_stack([g.n, e1, e2]), "cone"
+        else:
+            M, kind = (GRAVITY_W if g.kind == GroupKind.Y_ACTS else g.n)[:, None], "ray"
+        k = len(g.r)
+        torque = cross(g.r[:, None, :], M.T[None, :, :])  # (k, m, 3)
+        block = np.empty((6, k * M.shape[1]))
+        block[:3] = np.tile(M, (1, k))
+        block[3:] = torque.reshape(-1, 3).T / problem.scale
+        cols.append(block)
+        kinds.append((g.other, kind, M, k))
+    if not cols:
+        return None
+    A_eq = np.hstack(cols)
+    b_eq = np.concatenate([-GRAVITY_W, np.zeros(3)])
+    nvar = A_eq.shape[1]
+    U, S, Vt = np.linalg.svd(A_eq, full_matrices=False)  # independent rows, as ConicProgram.solve keeps them
+    rank = int(np.sum(S > CONSISTENCY_CUT * S.max()))
+    rows = [S[:rank, None] * Vt[:rank]]
+    rhs = [U[:, :rank].T @ b_eq]
+    cones = [clarabel.ZeroConeT(rank)]
+    nonneg, socs, start = [], [], 0
+    for _, kind, M, k in kinds:
+        m = M.shape[1]
+        for j in range(k):
+            c = start + j * m
+            if kind == "ray":
+                nonneg.append({c: -1.0})
+            elif kind == "aligned":
+                nonneg += [{c + 1: -1.0}, {c: -mu_max, c + 1: 1.0}]  # ft >= 0, mu fn - ft >= 0
+            else:
+                socs.append(c)
+        start += k * m
+    if nonneg:
+        G = np.zeros((len(nonneg), nvar))
+        for i, row in enumerate(nonneg):
+            for c, v in row.items():
+                G[i, c] = v
+        rows.append(G)
+        rhs.append(np.zeros(len(nonneg)))
+        cones.append(clarabel.NonnegativeConeT(len(nonneg)))
+    for c in socs:  # (mu fn, t1, t2) in the second-order cone
+        G = np.zeros((3, nvar))
+        G[0, c], G[1, c + 1], G[2, c + 2] = -mu_max, -1.0, -1.0
+        rows.append(G)
+        rhs.append(np.zeros(3))
+        cones.append(clarabel.SecondOrderConeT(3))
+    A = sparse.csc_matrix(np.vstack(rows))
+    P = sparse.diags(np.full(nvar, 1e-6), format="csc")
+    sol = clarabel.DefaultSolver(P, np.zeros(nvar), A, np.concatenate(rhs), cones, _settings()).solve()
+    if sol.status not in (clarabel.SolverStatus.Solved, clarabel.SolverStatus.AlmostSolved):
+        return None
+    x = np.array(sol.x)
+    out, start = {}, 0
+    for other, kind, M, k in kinds:
+        m = M.shape[1]
+        v = x[start : start + k * m].reshape(k, m).copy()
+        v[:, 0] = np.maximum(v[:, 0], 0.0)
+        if kind == "aligned":
+            v[:, 1] = np.clip(v[:, 1], 0.0, mu_max * v[:, 0])
+        elif kind == "cone":
+            t = np.linalg.norm(v[:, 1:], axis=1)
+            over = t > mu_max * v[:, 0]
+            v[over, 1:] *= (mu_max * v[over, 0] / np.where(t[over] > 0, t[over], 1.0))[:, None]
+        out[other] = v @ M.T
+        start += k * m
+    return out if residual(problem, out) <= RESIDUAL_TOL else None

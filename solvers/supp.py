@@ -55,11 +55,15 @@ from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 
 from relscene.relations.scene import id_key
-from relscene.solvers.conic import RESIDUAL_TOL, ConicProgram, Status, coherent_friction, residual
+from relscene.solvers.conic import RESIDUAL_TOL, ConicProgram, Status, aligned_forces, coherent_friction, residual
 from relscene.solvers.geometry import GeometryTarget, geometry_targets
 from relscene.solvers.problem import TargetProblem
+from relscene.solvers.tolerances import MARGINAL_TOL
 
 MODELS = ("paper", "cone", "elastic")
+# The paper model certifies a stay by the relaxation with its friction directions fixed (conic.aligned_forces) before
+# Ipopt runs. False: Ipopt decides those questions, as before 2026-12-16 (docs/perception.md counts where they differ).
+FIXED_DIRECTIONS = True
 
 
 @dataclass(frozen=True)
@@ -107,6 +111,7 @@ class _PaperTarget:
         self._relaxation = None
         self.program = None
         self.ipopt_solves = self.solves = self.geometry_decisions = 0
+        self.aligned = 0  # questions certified by aligned_forces (Ipopt runs they saved)
 
     @property
     def relaxation(self) -> ConicProgram:
@@ -134,6 +139,12 @@ class _PaperTarget:
                 text = "relaxation solution solves the paper's program"
                 text += f", {rel.solver_status}" if rel.marginal else ""
                 return True, "certificate", text, rel.marginal
+            aligned = aligned_forces(self.problem, self.mu_max, rel.forces, removed) if FIXED_DIRECTIONS else None
+            if aligned is not None:  # the relaxation's friction directions fixed: a solution of the paper's program, no Ipopt
+                self.aligned += 1
+                r = residual(self.problem, aligned)
+                text = f"relaxation with its friction directions fixed solves the paper's program (residual {r:.1e})"
+                return True, "certificate", text, r > MARGINAL_TOL  # marginal as on Ipopt's path
         if self.program is None:
             from relscene.solvers.paper import PaperProgram  # casadi only where Ipopt is needed
 

@@ -19,7 +19,7 @@ from relscene.relations.act import act_relations
 from relscene.relations.cpsn import contact_network
 from relscene.relations.errors import SceneError
 from relscene.relations.loader import load_scene
-from relscene.solvers.conic import ConicProgram, Status, _basis, coherent_friction, residual
+from relscene.solvers.conic import ConicProgram, Status, _basis, aligned_forces, coherent_friction, residual
 from relscene.solvers.paper import PaperProgram
 from relscene.solvers.problem import GroupKind, target_problems
 from relscene.solvers.supp import decide_target
@@ -143,17 +143,52 @@ def _check_paper_witness(program: PaperProgram, x: np.ndarray, removed: frozense
     return float(np.abs(np.concatenate([F, tau / program.problem.scale])).max())
 
 
+def _check_paper_forces(problem, forces: dict, mu_max: float, removed: frozenset[str]) -> float:
+    """Verify per-point forces lie in the paper's sets, from the forces alone; returns the residual (independent sums).
+
+    Case (a): normal part >= 0, every point's tangential part a non-negative multiple of one unit vector per group,
+    its length at most mu_max times the normal part; (b): straight down; (c): along the normal, pushing.
+    """
+    F = np.array([0.0, 0.0, -1.0])
+    tau = np.zeros(3)
+    for g in problem.groups:
+        f = forces.get(g.other)
+        if f is None:
+            continue
+        assert g.other not in removed
+        fn = f @ g.n
+        assert (fn >= -1e-12).all()
+        if g.kind == GroupKind.X_ACTS:
+            t = f - np.outer(fn, g.n)
+            lengths = np.linalg.norm(t, axis=1)
+            assert (lengths <= mu_max * fn + 1e-12).all()
+            u = t[int(np.argmax(lengths))] / max(lengths.max(), 1e-300)
+            assert np.allclose(t, np.outer(t @ u, u), atol=1e-12) and (t @ u >= -1e-12).all()  # one direction per group
+        else:
+            d = np.array([0.0, 0.0, -1.0]) if g.kind == GroupKind.Y_ACTS else g.n
+            assert np.allclose(f, np.outer(f @ d, d), atol=1e-12) and (f @ d >= -1e-12).all()
+        F, tau = F + f.sum(axis=0), tau + np.cross(g.r, f).sum(axis=0)
+    return float(np.abs(np.concatenate([F, tau / problem.scale])).max())
+
+
 @pytest.mark.parametrize("name,target,supporter", [("ipopt-path-a", "9", "8"), ("ipopt-path-b", "13", "6")])
-def test_ipopt_decides_where_the_relaxation_is_not_coherent(name, target, supporter):
+def test_fixed_friction_directions_certify_where_the_relaxation_is_not_coherent(name, target, supporter):
+    """Where the relaxation balances the target with one group's friction in several directions, the relaxation with
+    each group's friction fixed to its resultant direction (conic.aligned_forces) has a solution, which lies in the
+    paper's sets (checked here from the forces): the pair is certified and Ipopt never runs. Before, these two
+    questions took Ipopt 1 run each (the second 251 iterations, 60-180 ms in bench fig6). Ipopt on the paper's
+    program, warm-started from the relaxation, reaches the same answer, and the independent outer LP agrees."""
     sc = load_scene(DATA / f"{name}.yaml")
     problem = problems(sc)[target]
     removed = frozenset([supporter])
     rel = ConicProgram(problem, "relaxation", sc.mu_max).solve(removed)
     assert rel.status == Status.FEASIBLE
-    assert residual(problem, coherent_friction(problem, rel.forces)) > RESIDUAL_TOL  # why the certificate cannot decide
+    assert residual(problem, coherent_friction(problem, rel.forces)) > RESIDUAL_TOL  # why the first certificate cannot decide
+    forces = aligned_forces(problem, sc.mu_max, rel.forces, removed)
+    assert forces is not None and _check_paper_forces(problem, forces, sc.mu_max, removed) <= RESIDUAL_TOL
     outcome = decide_target(problem, "paper", sc.mu_max)
     d = {d.supporter: d for d in outcome.decisions}[supporter]
-    assert (d.supp, d.decided_by, d.marginal) == (False, "ipopt", False) and outcome.ipopt_solves >= 1
+    assert (d.supp, d.decided_by, d.marginal) == (False, "certificate", False) and outcome.ipopt_solves == 0
     # Ipopt's answer is checked on its solution: one friction direction per group, bounds, equilibrium
     program = PaperProgram(problem, sc.mu_max)
     warm = program.solve(removed, program.from_forces(coherent_friction(problem, rel.forces)))
@@ -161,6 +196,20 @@ def test_ipopt_decides_where_the_relaxation_is_not_coherent(name, target, suppor
     assert _check_paper_witness(program, warm.solution, removed) <= RESIDUAL_TOL
     # and the independent outer LP agrees that forces exist
     assert polygonal_lp(problem, sc.mu_max, "relaxation", removed, outer=True, eps=2 * RESIDUAL_TOL)
+
+
+def test_ipopt_decides_where_fixed_friction_directions_do_not():
+    """Pile 15001's target 10 as observed: the relaxation balances it (friction of one group in two directions), the
+    directions fixed do not, so Ipopt runs on the paper's program, from the relaxation and two turned starts (3 runs),
+    and finds no equilibrium (a local answer: the decisions go to the cone model, labelled cone-fallback)."""
+    sc = load_scene(DATA / "ipopt-path-c.yaml")
+    problem = problems(sc)["10"]
+    rel = ConicProgram(problem, "relaxation", sc.mu_max).solve(frozenset())
+    assert rel.status == Status.FEASIBLE and residual(problem, coherent_friction(problem, rel.forces)) > RESIDUAL_TOL
+    assert aligned_forces(problem, sc.mu_max, rel.forces) is None
+    outcome = decide_target(problem, "paper", sc.mu_max)
+    assert outcome.ipopt_solves == 3 and outcome.inconsistent.startswith("paper model has no equilibrium as observed (Ipopt")
+    assert {d.decided_by for d in outcome.decisions} == {"cone-fallback"}
 
 
 # -- certificates against an independent polygonal-cone LP ---------------------------------------------

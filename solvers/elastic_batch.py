@@ -66,6 +66,9 @@ _STARTS = np.array(
     ]
 )
 _WEIGHT = np.array([0.0, 0.0, 1.0, 0.0, 0.0, 0.0])
+PROVEN = "no compliant equilibrium (proven: a downward motion opens every contact within its friction angle)"
+CHECK = 4  # falls() on each row's residual at steps 0 .. CHECK - 1, then every CHECK steps (each check costs a step's tenth)
+FORCE_CAP = 1e6  # falls(): the certificate holds for every total normal force below this many weights of the target
 
 
 @dataclass(frozen=True, eq=False)
@@ -167,6 +170,38 @@ def _jacobian(x, B, JT, p0, t0, mu):
     return out
 
 
+def falls(y, B, JT, mu) -> np.ndarray:
+    """(S,) True where the motion y (S, 6) proves that no forces in the friction cones balance the weight (Farkas).
+
+    Every spring force lies in its Coulomb cone (p >= 0, |ft| <= mu p), so a row's residual R = sum_i B_i^T p_i +
+    JT_i^T ft_i - W has y . R >= sum_i p_i (B_i y - mu |JT_i y|) - W . y. Where each point's term B_i y - mu |JT_i y|
+    is at least -eps (y moves the target down, W . y < 0, and opens every contact within its friction angle, to within
+    eps), y . R >= -W . y - eps sum_i p_i, so max |R| >= (-W . y - eps FORCE_CAP) / |y|_1 for every displacement whose
+    total normal force is below FORCE_CAP weights. Above RESIDUAL_TOL: no start can balance the question. (The cone
+    model's program would say so too; this is its dual certificate checked for one y, a few numpy operations.)
+    """
+    S, M = B.shape[:2]
+    vn = (B @ y[:, :, None])[..., 0]
+    vt = (JT.reshape(S, 2 * M, 6) @ y[:, :, None]).reshape(S, M, 2)
+    eps = np.maximum(mu * np.sqrt(vt[..., 0] ** 2 + vt[..., 1] ** 2) - vn, 0.0).max(axis=1)
+    size = np.abs(y).sum(axis=1)
+    return (size > 0) & (-y[:, 2] - FORCE_CAP * eps > RESIDUAL_TOL * size)
+
+
+def _unreachable(B, JT) -> np.ndarray:
+    """(S, 6) the part of the weight no combination of the rows' force directions reaches, negated: y = P W - W.
+
+    P projects on the span of the rows' normal and tangential rows (singular values above 1e-12 of the largest).
+    Where W is not in that span, y is orthogonal to every point's rows and W . y = -|W - P W|^2 < 0: falls() holds.
+    """
+    S, M = B.shape[:2]
+    rows = np.concatenate([B, JT.reshape(S, 2 * M, 6)], axis=1)
+    _, sv, Vt = np.linalg.svd(rows, full_matrices=False)
+    kept = sv > 1e-12 * np.maximum(sv[:, :1], 1e-300)
+    coef = np.where(kept, Vt @ _WEIGHT, 0.0)
+    return (coef[:, :, None] * Vt).sum(axis=1) - _WEIGHT
+
+
 def _levenberg_marquardt(x, B, JT, p0, t0, mu, question):
     """Vectorised LM from starts x (S, 6): the end points and their residuals (S, 6).
 
@@ -174,11 +209,17 @@ def _levenberg_marquardt(x, B, JT, p0, t0, mu, question):
     question balances, its other rows stop. A row also stops after MAX_ITER
     steps, when its last STALL accepted steps cut its squared residual by less
     than 1 %, or when its damping passes 1e10 (only steps too small to matter
-    are left). The arrays are compacted to the rows still running whenever
-    those are fewer than half of them (a stopped row in between costs flops,
-    a gather every step would cost more).
+    are left). A question whose row is proven unable to balance (falls(): the
+    part of the weight its force directions cannot reach, checked once, or the
+    row's own residual as the motion, at the first CHECK steps and then every CHECK) stops with all its
+    rows: their verdict cannot change, so only steps are saved. The arrays are
+    compacted to the rows still running whenever those are fewer than half of
+    them (a stopped row in between costs flops, a gather every step would cost
+    more). Returns the end points, their residuals and (S,) whether the row's
+    question was proven to fall, and the number of steps taken.
     """
     x_out = x.copy()
+    question_all = question
     r_out = _residual(x_out, B, JT, p0, t0, mu)
     ids = np.arange(len(x))  # the pool: original rows still in the arrays
     x, r = x_out.copy(), r_out.copy()
@@ -191,12 +232,24 @@ def _levenberg_marquardt(x, B, JT, p0, t0, mu, question):
     J = _jacobian(x, B, JT, p0, t0, mu)  # kept per row, recomputed only where a step was taken
     A = J.transpose(0, 2, 1) @ J
     live = np.ones(len(x), bool)
+    _, first = np.unique(question, return_index=True)  # rows of one question share B and JT
+    fell = question[first][falls(_unreachable(B[first], JT[first]), B[first], JT[first], mu)]
+    proven = np.isin(question, fell)
+    live &= ~proven
+    steps = 0
     for _ in range(MAX_ITER):
         done = live & (np.abs(r).max(axis=1) <= RESIDUAL_TOL)
         if done.any():
             live &= ~np.isin(question, question[done])
+        if live.any() and (steps < CHECK or steps % CHECK == 0):  # by the run's step count: the same steps in every route
+            proven = np.zeros(len(ids), bool)
+            proven[live] = falls(r[live], B[live], JT[live], mu)
+            if proven.any():
+                fell = np.union1d(fell, question[proven])
+                live &= ~np.isin(question, question[proven])
         if not live.any():
             break
+        steps += 1
         if live.sum() < len(ids) // 2:  # compact
             x_out[ids], r_out[ids] = x, r
             keep = np.flatnonzero(live)
@@ -226,7 +279,7 @@ def _levenberg_marquardt(x, B, JT, p0, t0, mu, question):
         stalled = np.isfinite(hist[:, 0]) & (cost > 0.99 * hist[:, 0])
         live &= ~stalled & (lam <= 1e10)
     x_out[ids], r_out[ids] = x, r
-    return x_out, r_out
+    return x_out, r_out, np.isin(question_all, fell), steps
 
 
 class ElasticBatch:
@@ -238,6 +291,8 @@ class ElasticBatch:
         self.solves = 0  # questions answered
         self.iterations = 0  # rows x LM starts run
         self.runs = 0  # vectorised Levenberg-Marquardt runs (each a fixed cost of numpy steps per iteration)
+        self.steps = 0  # Levenberg-Marquardt iterations, summed over runs (each a fixed cost of numpy operations)
+        self.proven = 0  # questions stopped by falls(): no forces in the friction cones balance them
 
     def solve(self, questions: Sequence[tuple[int, frozenset[str]]], together: bool | None = None) -> list[ConicResult]:
         """One result per (index of the target's problem, removed neighbours), as solvers.elastic.ElasticProgram.solve gives it.
@@ -283,6 +338,7 @@ class ElasticBatch:
         is_first = np.zeros(len(question), bool)
         is_first[np.lexsort((stage, question))[lead]] = True
         x, r = x0.copy(), np.full((len(question), 6), np.inf)
+        fell = np.zeros(len(question), bool)
         for rows in (np.arange(len(question)),) if together else (np.flatnonzero(is_first), None):
             if rows is None:
                 solved = question[np.flatnonzero(is_first)][np.abs(r[is_first]).max(axis=1) <= RESIDUAL_TOL]
@@ -292,7 +348,8 @@ class ElasticBatch:
             self.iterations += len(rows)
             self.runs += 1
             qr = question[rows]
-            x[rows], r[rows] = _levenberg_marquardt(x0[rows], B[qr], JT[qr], p0[qr], t0[qr], mu, qr)
+            x[rows], r[rows], fell[rows], steps = _levenberg_marquardt(x0[rows], B[qr], JT[qr], p0[qr], t0[qr], mu, qr)
+            self.steps += steps
         res = np.abs(r).max(axis=1) if len(question) else np.zeros(0)
         best_r = np.full(len(questions), np.inf)
         best_x = np.zeros((len(questions), 6))
@@ -307,10 +364,14 @@ class ElasticBatch:
         _, pn, _, _, _, _, _, ft = _forces(best_x[ok], B[ok], JT[ok], p0[ok], t0[ok], mu)
         f = pn[..., None] * tg.N[pi[ok]] + (tg.T[pi[ok]] @ ft[..., None])[..., 0]
         forces = dict(zip(ok.tolist(), f, strict=True))
+        proven = set(question[fell].tolist()) - set(ok.tolist())  # (a balanced question is never proven to fall)
+        self.proven += len(proven)
         out = []
         for q in range(len(questions)):
             if count[q] == 0:
                 out.append(ConicResult(Status.INFEASIBLE, "no contacts left", {}))
+            elif q in proven:
+                out.append(ConicResult(Status.INFEASIBLE, PROVEN, {}))
             elif best_r[q] > RESIDUAL_TOL:
                 out.append(ConicResult(Status.INFEASIBLE, f"no compliant equilibrium (residual {best_r[q]:.1e})", {}))
             else:

@@ -382,3 +382,82 @@ def test_every_start_together_gives_the_verdicts_of_the_first_starts_then_the_ot
         assert S.decide_supp(problems, "elastic", mu, 1).decisions == default.decisions
         monkeypatch.undo()
     assert compared > 50
+
+
+# -- questions proven to fall (elastic_batch.falls): steps saved, verdicts kept ---------------------------------------
+
+
+def _one_point(n, mu_rows=None):
+    """B (1, 1, 6) and JT (1, 1, 2, 6) of one force point at the centroid with normal n (no lever arm: rows [n, 0])."""
+    n = np.array(n, float)
+    e1, e2 = _basis(n)
+    B = np.concatenate([n, np.zeros(3)])[None, None]
+    JT = np.stack([np.concatenate([e, np.zeros(3)]) for e in (e1, e2)])[None, None]
+    return B, JT
+
+
+def test_falls_by_hand():
+    """One wall contact pushing +x (normal (1, 0, 0) into the target). The motion y = (a, 0, -1): the point moves a
+    along the normal (opening) and 1 along the wall (down), so it opens within its friction angle iff a >= mu. Gravity
+    works on it (W . y = -1 < 0). So (1, 0, -1) proves the fall at mu 0.5 and not at mu 1.5, (2, 0, -1) at 1.5; straight
+    down (0, 0, -1) slides along the wall (a = 0) and proves nothing; on a floor (normal +z) straight down presses
+    into it (B y = -1) and proves nothing either."""
+    from relscene.solvers.elastic_batch import falls
+
+    wall = _one_point([1.0, 0, 0])
+    ys = np.array([[1.0, 0, -1, 0, 0, 0], [2.0, 0, -1, 0, 0, 0], [0.0, 0, -1, 0, 0, 0]])
+    tile = [np.repeat(a, 3, axis=0) for a in wall]
+    assert falls(ys, *tile, 0.5).tolist() == [True, True, False]
+    assert falls(ys, *tile, 1.5).tolist() == [False, True, False]
+    floor = _one_point([0.0, 0, 1])
+    assert falls(np.array([[0.0, 0, -1, 0, 0, 0]]), *floor, 0.5).tolist() == [False]
+
+
+@settings(max_examples=30, deadline=None)
+@given(st.integers(0, 10**6), st.sampled_from([0.3, 0.6, 1.0]))
+def test_property_a_question_proven_to_fall_has_no_cone_equilibrium(seed, mu):
+    """Independent check of the certificate: every question the batch solver stops as proven to fall is infeasible in
+    the cone model's SOCP (Clarabel), whose forces include every spring force; and its verdict is the one the solver
+    reaches with the certificate off (falls never true: every row runs to its own end)."""
+    from relscene.solvers import elastic_batch as EB
+    from relscene.solvers.conic import ConicProgram
+
+    p = _random_problem(seed)
+    questions = [()] + [(z,) for z in p.removable]
+    fast = answers(p, questions, mu)
+    for q, res in fast.items():
+        if res.solver_status == EB.PROVEN:
+            assert ConicProgram(p, "cone", mu).decide(frozenset(q)).status == Status.INFEASIBLE, q
+    falls = EB.falls
+    try:
+        EB.falls = lambda y, B, JT, mu: np.zeros(len(y), bool)
+        full = answers(p, questions, mu)
+    finally:
+        EB.falls = falls
+    assert [r.status for r in fast.values()] == [r.status for r in full.values()]
+
+
+def test_fig6_piles_proven_falls_cut_steps_not_verdicts(monkeypatch):
+    """bench fig6 --quick's piles 5000 and 10000 (real MuJoCo piles): with the certificate the solve takes fewer
+    Levenberg-Marquardt steps (5000: 62 -> 22 when written; 10000: 100 -> 86, where a question with a cone
+    equilibrium but no compliant one runs to its stall), every verdict the same, and every text the same but for the
+    questions proven to fall (there: "residual ..." becomes PROVEN)."""
+    from relscene.physics.pile import pile_scene
+    from relscene.solvers import elastic_batch as EB
+
+    for n, seed, proven in ((5, 5000, 3), (10, 10000, 2)):
+        sc = pile_scene(n, seed)
+        cs = contact_network(sc)
+        problems = target_problems(sc, cs, act_relations(cs, sc.tolerances))
+        questions = [(i, frozenset(r)) for i, p in enumerate(problems) for r in [(), *[(z,) for z in p.removable]]]
+        fast_batch = ElasticBatch(problems, sc.mu_max)
+        fast = fast_batch.solve(questions)
+        with monkeypatch.context() as m:
+            m.setattr(EB, "falls", lambda y, B, JT, mu: np.zeros(len(y), bool))
+            full_batch = ElasticBatch(problems, sc.mu_max)
+            full = full_batch.solve(questions)
+        assert [a.status for a in fast] == [b.status for b in full]
+        changed = [(a.solver_status, b.solver_status) for a, b in zip(fast, full, strict=True) if a.solver_status != b.solver_status]
+        assert len(changed) == fast_batch.proven == proven
+        assert all(a == EB.PROVEN and b.startswith("no compliant equilibrium (residual") for a, b in changed)
+        assert fast_batch.steps < full_batch.steps

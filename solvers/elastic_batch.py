@@ -183,36 +183,59 @@ def _derivative(B, JT, mu, q, p, trial, norm, cap, slide, safe, ft):
     return out
 
 
-def falls(y, B, JT, mu) -> np.ndarray:
+def load_cap(B, mu) -> np.ndarray:
+    """(S,) an upper bound on the total normal force sum_i p_i of any forces in the rows' friction cones that balance
+    the weight to within RESIDUAL_TOL (FORCE_CAP where this bound does not apply).
+
+    d: the unit mean of the contact normals n_i (B's first three columns; pad rows are zero). A force in the cone at
+    point i has d . f_i >= p_i (n_i . d - mu |d - (n_i . d) n_i|) >= c p_i, c the least of those over the points. The
+    forces sum to the weight (0, 0, 1) to within RESIDUAL_TOL per component, so c sum_i p_i <= d_z + sqrt(3)
+    RESIDUAL_TOL. Where c > 0 (every normal within the friction angle's complement of d: a block on one face, or on
+    faces that do not oppose each other) that bounds the total; where the contacts oppose (wedges) it does not.
+    """
+    n = B[..., :3]
+    on = np.einsum("smj,smj->sm", n, n) > 0
+    total = n.sum(axis=1)
+    size = np.sqrt(np.einsum("sj,sj->s", total, total))
+    d = total / np.where(size > 0, size, 1.0)[:, None]
+    nd = np.einsum("smj,sj->sm", n, d)
+    c = np.where(on, nd - mu * np.sqrt(np.maximum(1.0 - nd**2, 0.0)), np.inf).min(axis=1)
+    bound = (d[:, 2] + np.sqrt(3.0) * RESIDUAL_TOL) / np.where(c > 1e-3, c, 1.0)
+    return np.where((size > 0) & (c > 1e-3), np.clip(bound, 0.0, FORCE_CAP), FORCE_CAP)
+
+
+def falls(y, B, JT, mu, cap=FORCE_CAP) -> np.ndarray:
     """(S,) True where the motion y (S, 6) proves that no forces in the friction cones balance the weight (Farkas).
 
     Every spring force lies in its Coulomb cone (p >= 0, |ft| <= mu p), so a row's residual R = sum_i B_i^T p_i +
     JT_i^T ft_i - W has y . R >= sum_i p_i (B_i y - mu |JT_i y|) - W . y. Where each point's term B_i y - mu |JT_i y|
     is at least -eps (y moves the target down, W . y < 0, and opens every contact within its friction angle, to within
-    eps), y . R >= -W . y - eps sum_i p_i, so max |R| >= (-W . y - eps FORCE_CAP) / |y|_1 for every displacement whose
-    total normal force is below FORCE_CAP weights. Above RESIDUAL_TOL: no start can balance the question. (The cone
-    model's program would say so too; this is its dual certificate checked for one y, a few numpy operations.)
+    eps), y . R >= -W . y - eps sum_i p_i, so max |R| >= (-W . y - eps cap) / |y|_1 for every displacement whose
+    total normal force is below cap weights (load_cap: a bound every balancing force set obeys, where one is known;
+    else FORCE_CAP). Above RESIDUAL_TOL: no start can balance the question. (The cone model's program would say so
+    too; this is its dual certificate checked for one y, a few numpy operations.)
     """
     S, M = B.shape[:2]
     vn = (B @ y[:, :, None])[..., 0]
     vt = (JT.reshape(S, 2 * M, 6) @ y[:, :, None]).reshape(S, M, 2)
     eps = np.maximum(mu * np.sqrt(vt[..., 0] ** 2 + vt[..., 1] ** 2) - vn, 0.0).max(axis=1)
     size = np.abs(y).sum(axis=1)
-    return (size > 0) & (-y[:, 2] - FORCE_CAP * eps > RESIDUAL_TOL * size)
+    return (size > 0) & (-y[:, 2] - cap * eps > RESIDUAL_TOL * size)
 
 
 def _unreachable(B, JT) -> np.ndarray:
     """(S, 6) the part of the weight no combination of the rows' force directions reaches, negated: y = P W - W.
 
-    P projects on the span of the rows' normal and tangential rows (singular values above 1e-12 of the largest).
-    Where W is not in that span, y is orthogonal to every point's rows and W . y = -|W - P W|^2 < 0: falls() holds.
+    P projects on the eigenvectors of the rows' Gram matrix (normal and tangential rows) whose eigenvalues exceed
+    1e-10 of the largest. Where W is not in that span, y is (nearly) orthogonal to every point's rows and W . y < 0.
+    Only a candidate: falls() checks it, with what it misses of orthogonality counted against it.
     """
     S, M = B.shape[:2]
-    rows = np.concatenate([B, JT.reshape(S, 2 * M, 6)], axis=1)
-    _, sv, Vt = np.linalg.svd(rows, full_matrices=False)
-    kept = sv > 1e-12 * np.maximum(sv[:, :1], 1e-300)
-    coef = np.where(kept, Vt @ _WEIGHT, 0.0)
-    return (coef[:, :, None] * Vt).sum(axis=1) - _WEIGHT
+    T2 = JT.reshape(S, 2 * M, 6)
+    w, V = np.linalg.eigh(B.transpose(0, 2, 1) @ B + T2.transpose(0, 2, 1) @ T2)
+    kept = w > 1e-10 * np.maximum(w[:, -1:], 1e-300)
+    coef = np.where(kept, V[:, 2, :], 0.0)  # V[:, :, k] . W = V[:, 2, k]
+    return (V * coef[:, None, :]).sum(axis=2) - _WEIGHT
 
 
 def _levenberg_marquardt(x, B, JT, p0, t0, mu, question):
@@ -247,6 +270,7 @@ def _levenberg_marquardt(x, B, JT, p0, t0, mu, question):
     live = np.ones(len(x), bool)
     _, first = np.unique(question, return_index=True)  # rows of one question share B and JT
     fell = question[first][falls(_unreachable(B[first], JT[first]), B[first], JT[first], mu)]
+    cap = load_cap(B, mu)
     proven = np.isin(question, fell)
     live &= ~proven
     steps = 0
@@ -256,7 +280,7 @@ def _levenberg_marquardt(x, B, JT, p0, t0, mu, question):
             live &= ~np.isin(question, question[done])
         if live.any() and (steps < CHECK or steps % CHECK == 0):  # by the run's step count: the same steps in every route
             proven = np.zeros(len(ids), bool)
-            proven[live] = falls(r[live], B[live], JT[live], mu)
+            proven[live] = falls(r[live], B[live], JT[live], mu, cap[live])
             if proven.any():
                 fell = np.union1d(fell, question[proven])
                 live &= ~np.isin(question, question[proven])
@@ -268,7 +292,7 @@ def _levenberg_marquardt(x, B, JT, p0, t0, mu, question):
             keep = np.flatnonzero(live)
             ids, question = ids[keep], question[keep]
             x, r, cost, lam, nu, hist, dmax, J, A = (v[keep] for v in (x, r, cost, lam, nu, hist, dmax, J, A))
-            B, JT, p0, t0 = B[keep], JT[keep], p0[keep], t0[keep]
+            B, JT, p0, t0, cap = B[keep], JT[keep], p0[keep], t0[keep], cap[keep]
             live = np.ones(len(ids), bool)
         g = np.einsum("ski,sk->si", J, r)
         d = np.maximum(dmax, np.einsum("sii->si", A))

@@ -430,7 +430,7 @@ def test_property_a_question_proven_to_fall_has_no_cone_equilibrium(seed, mu):
             assert ConicProgram(p, "cone", mu).decide(frozenset(q)).status == Status.INFEASIBLE, q
     falls = EB.falls
     try:
-        EB.falls = lambda y, B, JT, mu: np.zeros(len(y), bool)
+        EB.falls = lambda y, B, JT, mu, cap=None: np.zeros(len(y), bool)
         full = answers(p, questions, mu)
     finally:
         EB.falls = falls
@@ -439,7 +439,7 @@ def test_property_a_question_proven_to_fall_has_no_cone_equilibrium(seed, mu):
 
 def test_fig6_piles_proven_falls_cut_steps_not_verdicts(monkeypatch):
     """bench fig6 --quick's piles 5000 and 10000 (real MuJoCo piles): with the certificate the solve takes fewer
-    Levenberg-Marquardt steps (5000: 62 -> 22 when written; 10000: 100 -> 86, where a question with a cone
+    Levenberg-Marquardt steps (5000: 62 -> 5 when written; 10000: 100 -> 86, where a question with a cone
     equilibrium but no compliant one runs to its stall), every verdict the same, and every text the same but for the
     questions proven to fall (there: "residual ..." becomes PROVEN)."""
     from relscene.physics.pile import pile_scene
@@ -453,7 +453,7 @@ def test_fig6_piles_proven_falls_cut_steps_not_verdicts(monkeypatch):
         fast_batch = ElasticBatch(problems, sc.mu_max)
         fast = fast_batch.solve(questions)
         with monkeypatch.context() as m:
-            m.setattr(EB, "falls", lambda y, B, JT, mu: np.zeros(len(y), bool))
+            m.setattr(EB, "falls", lambda y, B, JT, mu, cap=None: np.zeros(len(y), bool))
             full_batch = ElasticBatch(problems, sc.mu_max)
             full = full_batch.solve(questions)
         assert [a.status for a in fast] == [b.status for b in full]
@@ -461,3 +461,20 @@ def test_fig6_piles_proven_falls_cut_steps_not_verdicts(monkeypatch):
         assert len(changed) == fast_batch.proven == proven
         assert all(a == EB.PROVEN and b.startswith("no compliant equilibrium (residual") for a, b in changed)
         assert fast_batch.steps < full_batch.steps
+
+
+def test_load_cap_by_hand():
+    """A block on one face (four points, normal +z): any forces in its cones that carry the weight have total normal
+    force n_z = 1 (d = +z, c = 1), plus the tolerance. Two opposing walls (normals +x and -x): the mean normal is zero,
+    no bound (FORCE_CAP). A floor and a wall (+z, +x), mu 0.5: d = (1, 0, 1) / sqrt 2, n . d = 1 / sqrt 2 for both,
+    |d - (n . d) n| = 1 / sqrt 2, so c = (1 - 0.5) / sqrt 2 and the bound d_z / c = (1 / sqrt 2) / (0.5 / sqrt 2) = 2."""
+    from relscene.solvers.elastic_batch import FORCE_CAP, load_cap
+    from relscene.solvers.tolerances import RESIDUAL_TOL
+
+    def rows(normals):
+        return np.array([[np.concatenate([n, np.zeros(3)]) for n in normals]], float)
+
+    tol = np.sqrt(3) * RESIDUAL_TOL
+    assert load_cap(rows([UP] * 4), 0.5)[0] == pytest.approx(1 + tol)
+    assert load_cap(rows([[1.0, 0, 0], [-1.0, 0, 0]]), 0.5)[0] == FORCE_CAP
+    assert load_cap(rows([UP, [1.0, 0, 0]]), 0.5)[0] == pytest.approx(2 + tol / (0.5 / np.sqrt(2)))

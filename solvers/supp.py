@@ -55,7 +55,8 @@ from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 
 from relscene.relations.scene import id_key
-from relscene.solvers.conic import RESIDUAL_TOL, ConicProgram, Status, aligned_forces, coherent_friction, residual
+from relscene.solvers.conic import RESIDUAL_TOL, ConicProgram, Status, coherent_friction, residual
+from relscene.solvers.directions import aligned_forces, sector_search
 from relscene.solvers.geometry import GeometryTarget, geometry_targets
 from relscene.solvers.problem import TargetProblem
 from relscene.solvers.tolerances import MARGINAL_TOL
@@ -112,6 +113,7 @@ class _PaperTarget:
         self.program = None
         self.ipopt_solves = self.solves = self.geometry_decisions = 0
         self.aligned = 0  # questions certified by aligned_forces (Ipopt runs they saved)
+        self.sectors = self.sector_programs = 0  # questions decided by sector_search, and its convex programs
 
     @property
     def relaxation(self) -> ConicProgram:
@@ -145,6 +147,17 @@ class _PaperTarget:
                 r = residual(self.problem, aligned)
                 text = f"relaxation with its friction directions fixed solves the paper's program (residual {r:.1e})"
                 return True, "certificate", text, r > MARGINAL_TOL  # marginal as on Ipopt's path
+            if FIXED_DIRECTIONS:  # one group's friction angle open: sectors of it (solvers.directions)
+                stays, found, programs = sector_search(self.problem, self.mu_max, removed)
+                self.sector_programs += programs
+                if stays is False:
+                    self.sectors += 1
+                    return False, "certificate", f"no friction direction solves the paper's program ({programs} sector programs)", False
+                if stays:
+                    self.sectors += 1
+                    r = residual(self.problem, found)
+                    text = f"a friction direction found by sectors solves the paper's program (residual {r:.1e})"
+                    return True, "certificate", text, r > MARGINAL_TOL
         if self.program is None:
             from relscene.solvers.paper import PaperProgram  # casadi only where Ipopt is needed
 

@@ -19,7 +19,8 @@ from relscene.relations.act import act_relations
 from relscene.relations.cpsn import contact_network
 from relscene.relations.errors import SceneError
 from relscene.relations.loader import load_scene
-from relscene.solvers.conic import ConicProgram, Status, _basis, aligned_forces, coherent_friction, residual
+from relscene.solvers.conic import ConicProgram, Status, _basis, coherent_friction, residual
+from relscene.solvers.directions import aligned_forces, sector_search
 from relscene.solvers.paper import PaperProgram
 from relscene.solvers.problem import GroupKind, target_problems
 from relscene.solvers.supp import decide_target
@@ -198,18 +199,86 @@ def test_fixed_friction_directions_certify_where_the_relaxation_is_not_coherent(
     assert polygonal_lp(problem, sc.mu_max, "relaxation", removed, outer=True, eps=2 * RESIDUAL_TOL)
 
 
-def test_ipopt_decides_where_fixed_friction_directions_do_not():
-    """Pile 15001's target 10 as observed: the relaxation balances it (friction of one group in two directions), the
-    directions fixed do not, so Ipopt runs on the paper's program, from the relaxation and two turned starts (3 runs),
-    and finds no equilibrium (a local answer: the decisions go to the cone model, labelled cone-fallback)."""
+def fixed_direction_lp(problem, mu, removed, other, alpha) -> float:
+    """The least largest residual of forces in the paper's sets with group `other`'s friction fixed at angle alpha
+    (in solvers.conic._basis's frame, which the paper's alpha uses), by scipy's HiGHS: per point fn n + ft u, 0 <= ft
+    <= mu fn; other case-(a) groups: inner pyramids of 16 edges (single points); rays as the paper has them."""
+    cols, rows = [], []  # rows: (column index of ft, column index of fn) for ft <= mu fn
+    for g in problem.groups:
+        if g.other in removed:
+            continue
+        if g.kind == GroupKind.X_ACTS and g.other == other:
+            e1, e2 = _basis(g.n)
+            u = math.cos(alpha) * e1 + math.sin(alpha) * e2
+            for r in g.r:
+                rows.append((len(cols) + 1, len(cols)))
+                cols += [np.concatenate([d, np.cross(r, d) / problem.scale]) for d in (g.n, u)]
+        elif g.kind == GroupKind.X_ACTS:
+            a, b = _frame(g.n)
+            th = 2 * math.pi * np.arange(16) / 16
+            for r in g.r:
+                for t in th:
+                    d = g.n + mu * (math.cos(t) * a + math.sin(t) * b)
+                    cols.append(np.concatenate([d, np.cross(r, d) / problem.scale]))
+        else:
+            d = np.array([0.0, 0.0, -1.0]) if g.kind == GroupKind.Y_ACTS else g.n
+            cols += [np.concatenate([d, np.cross(r, d) / problem.scale]) for r in g.r]
+    A = np.array(cols).T
+    k = A.shape[1]
+    b = np.array([0.0, 0.0, 1.0, 0.0, 0.0, 0.0])
+    ones = np.ones((6, 1))
+    friction = np.zeros((len(rows), k + 1))
+    for i, (ft, fn) in enumerate(rows):
+        friction[i, ft], friction[i, fn] = 1.0, -mu
+    res = linprog(
+        np.r_[np.zeros(k), 1.0],
+        A_ub=np.vstack([np.hstack([A, -ones]), np.hstack([-A, -ones]), friction]),
+        b_ub=np.r_[b, -b, np.zeros(len(rows))],
+        bounds=[(0, None)] * (k + 1),
+        method="highs",
+    )
+    assert res.status == 0, res.message
+    return float(res.fun)
+
+
+def test_sectors_prove_that_no_friction_direction_balances_it():
+    """Pile 15001's target 10 as observed: the relaxation balances it (friction of group 6's two points in two
+    directions), the resultant direction fixed does not, and every quarter turn of group 6's friction angle (a sector
+    program each) is infeasible: the paper's program has no solution, decided without Ipopt (before: 3 Ipopt runs,
+    the paper model's only ones on this pile besides target 9's). Independent evidence: HiGHS with group 6's friction
+    fixed at each of 360 angles leaves a residual of at least 1e-3; Ipopt from three starts finds no solution."""
     sc = load_scene(DATA / "ipopt-path-c.yaml")
     problem = problems(sc)["10"]
     rel = ConicProgram(problem, "relaxation", sc.mu_max).solve(frozenset())
     assert rel.status == Status.FEASIBLE and residual(problem, coherent_friction(problem, rel.forces)) > RESIDUAL_TOL
     assert aligned_forces(problem, sc.mu_max, rel.forces) is None
+    stays, _, programs = sector_search(problem, sc.mu_max)
+    assert stays is False and programs == 4
     outcome = decide_target(problem, "paper", sc.mu_max)
-    assert outcome.ipopt_solves == 3 and outcome.inconsistent.startswith("paper model has no equilibrium as observed (Ipopt")
+    assert outcome.ipopt_solves == 0 and outcome.inconsistent.startswith(
+        "paper model has no equilibrium as observed (no friction direction"
+    )
     assert {d.decided_by for d in outcome.decisions} == {"cone-fallback"}
+    assert min(fixed_direction_lp(problem, sc.mu_max, frozenset(), "6", a) for a in np.arange(360) * math.pi / 180) > 1e-3
+    assert PaperProgram(problem, sc.mu_max).solve(frozenset()).feasible is False
+
+
+def test_ipopt_decides_where_the_convex_programs_do_not():
+    """Pile 14/69's target 12 without 13: two multi-point groups keep their friction angles open, the resultant
+    directions fixed do not balance it and sectors apply to one open angle only, so Ipopt runs on the paper's program
+    and finds that it stays; its solution is checked from its variables."""
+    sc = load_scene(DATA / "ipopt-path-d.yaml")
+    problem = problems(sc)["12"]
+    removed = frozenset(["13"])
+    open_groups = [g for g in problem.groups if g.kind == GroupKind.X_ACTS and len(g.r) > 1 and g.other not in removed]
+    assert len(open_groups) >= 2 and sector_search(problem, sc.mu_max, removed)[0] is None
+    outcome = decide_target(problem, "paper", sc.mu_max)
+    d = {d.supporter: d for d in outcome.decisions}["13"]
+    assert (d.supp, d.decided_by) == (False, "ipopt") and outcome.ipopt_solves >= 1
+    program = PaperProgram(problem, sc.mu_max)
+    rel = ConicProgram(problem, "relaxation", sc.mu_max).solve(removed)
+    warm = program.solve(removed, program.from_forces(coherent_friction(problem, rel.forces)))
+    assert warm.feasible is True and _check_paper_witness(program, warm.solution, removed) <= RESIDUAL_TOL
 
 
 # -- certificates against an independent polygonal-cone LP ---------------------------------------------
@@ -268,7 +337,14 @@ def _check_certificates(sc, model):
         outcome = decide_target(problem, model, mu)
         convex = "relaxation" if model == "paper" else "cone"
         checks = [(frozenset(), outcome.inconsistent is None)] if model == "cone" or outcome.inconsistent is None else []
-        checks += [(frozenset([d.supporter]), not d.supp) for d in outcome.decisions if d.model == model and d.decided_by == "certificate"]
+        certified = [d for d in outcome.decisions if d.model == model and d.decided_by == "certificate"]
+        by_sectors = [d for d in certified if d.detail.startswith("no friction direction")]  # the relaxation holds it
+        checks += [(frozenset([d.supporter]), not d.supp) for d in certified if d not in by_sectors]
+        for d in by_sectors:  # no friction direction of the one open group balances it: HiGHS at 72 fixed angles agrees
+            removed = frozenset([d.supporter])
+            (g,) = [g for g in problem.groups if g.kind == GroupKind.X_ACTS and len(g.r) > 1 and g.other not in removed]
+            best = min(fixed_direction_lp(problem, mu, removed, g.other, a) for a in np.arange(72) * math.pi / 36)
+            assert best > RESIDUAL_TOL / 2, (problem.target, removed)
         for removed, stays in checks:
             if stays:  # certified feasible: the outer pyramids hold forces too
                 assert polygonal_lp(problem, mu, convex, removed, outer=True, eps=2 * RESIDUAL_TOL), (problem.target, removed)

@@ -1,6 +1,6 @@
 # A MuJoCo pile (relscene generate --kind pile; pile-015-15001 of bench fig6 --quick), whole. Target 10 as observed:
-# the relaxation balances it with friction of one group in two directions, the directions fixed (conic.aligned_forces)
-# do not, so Ipopt decides: no equilibrium in the paper's model from its starts, the cone model decides instead.
+# the relaxation balances it with friction of one group in two directions, the directions fixed do not, and no
+# sector of friction directions does (solvers.directions): the paper's program has no solution.
 name: pile-15-15001
 mu_max: 0.79158081
 tolerance: 0.004

@@ -403,3 +403,22 @@ def test_the_lp_tells_inner_from_outer_at_the_ramp_limit():
     removed = frozenset(["Z"])
     assert not polygonal_lp(X, TAN20 * 0.9, "relaxation", removed, outer=True, eps=RESIDUAL_TOL)  # too little friction
     assert polygonal_lp(X, TAN20 * 1.1, "relaxation", removed, outer=False, eps=RESIDUAL_TOL)  # enough, even inside
+
+
+@pytest.mark.parametrize("factor,stays", [(1.05, True), (0.95, False)])
+def test_sector_search_on_the_ramp_by_hand(factor, stays):
+    """The crate X alone on the 20 deg ramp (chock Z removed): its four bottom points (one case-(a) group) must carry
+    its weight straight up, which needs friction tan 20 deg times the normal force, uphill, at every point (one
+    direction: the paper's program). With mu_max 5 % above tan 20 a quarter-turn sector containing uphill is feasible
+    and its resultant direction fixed balances X (forces checked from their values: one direction, in the cones, the
+    weight carried); 5 % below, the best forces leave a residual of about sin 20 cos 20 * 0.05 = 0.016 weights
+    (test_near_the_friction_limit_both_paths_give_one_answer's derivation), far above FIRM_MARGIN, so each of the four
+    quarter turns is proven infeasible: no solution, after exactly 4 programs."""
+    X = ramp_crate()
+    mu = TAN20 * factor
+    found, forces, programs = sector_search(X, mu, frozenset(["Z"]))
+    assert found is stays
+    if stays:
+        assert _check_paper_forces(X, forces, mu, frozenset(["Z"])) <= RESIDUAL_TOL
+    else:
+        assert forces is None and programs == 4

@@ -13,7 +13,10 @@ a target's programs are built at its first question the rules leave open.
 infeasibility proves the paper's program infeasible (SUPP, decided by
 ``certificate``); a relaxation solution whose friction forces already share
 one direction per group is a solution of the paper's program (no SUPP,
-``certificate``). Otherwise Ipopt runs on the paper's program, warm-started from
+``certificate``). Otherwise solvers.directions tries convex programs with the
+friction directions fixed, or (one open group) swept by sectors: a solution is
+the paper's (no SUPP), every sector infeasible proves none (SUPP), both
+``certificate``. Otherwise Ipopt runs on the paper's program, warm-started from
 the relaxation (``ipopt``); a solve that does not converge is ``unknown`` and
 yields no SUPP.
 

@@ -66,6 +66,10 @@ _STARTS = np.array(
     ]
 )
 _WEIGHT = np.array([0.0, 0.0, 1.0, 0.0, 0.0, 0.0])
+_EYE = np.eye(6)
+PROVEN = "no compliant equilibrium (proven: a downward motion opens every contact within its friction angle)"
+CHECK = 4  # falls() on each row's residual at steps 0 .. CHECK - 1, then every CHECK steps (each check costs a step's tenth)
+FORCE_CAP = 1e6  # falls(): the certificate holds for every total normal force below this many weights of the target
 
 
 @dataclass(frozen=True, eq=False)
@@ -155,7 +159,19 @@ def _jacobian(x, B, JT, p0, t0, mu):
     Per point, pressed: -B^T B; sticking: -JT^T JT; sliding (ft = cap u, cap = mu p):
     mu (JT^T u) dp^T - cap / |trial| (JT^T JT - (JT^T u)(JT^T u)^T). Sums over points as batched matrix products.
     """
-    q, p, trial, norm, cap, slide, safe, ft = _forces(x, B, JT, p0, t0, mu)
+    return _derivative(B, JT, mu, *_forces(x, B, JT, p0, t0, mu))
+
+
+def _residual_jacobian(x, B, JT, p0, t0, mu):
+    """_residual and _jacobian at x from one evaluation of the spring forces (the same numbers as the two calls)."""
+    forces = _forces(x, B, JT, p0, t0, mu)
+    p, ft = forces[1], forces[7]
+    S, M = p.shape
+    r = (p[:, None, :] @ B)[:, 0] + (ft.reshape(S, 1, 2 * M) @ JT.reshape(S, 2 * M, 6))[:, 0] - _WEIGHT
+    return r, _derivative(B, JT, mu, *forces)
+
+
+def _derivative(B, JT, mu, q, p, trial, norm, cap, slide, safe, ft):
     S, M = q.shape
     dp = np.where((q > 0)[..., None], -B, 0.0)  # (S, M, 6)
     out = B.transpose(0, 2, 1) @ dp
@@ -167,6 +183,61 @@ def _jacobian(x, B, JT, p0, t0, mu):
     return out
 
 
+def load_cap(B, mu) -> np.ndarray:
+    """(S,) an upper bound on the total normal force sum_i p_i of any forces in the rows' friction cones that balance
+    the weight to within RESIDUAL_TOL (FORCE_CAP where this bound does not apply).
+
+    d: the unit mean of the contact normals n_i (B's first three columns; pad rows are zero). A force in the cone at
+    point i has d . f_i >= p_i (n_i . d - mu |d - (n_i . d) n_i|) >= c p_i, c the least of those over the points. The
+    forces sum to the weight (0, 0, 1) to within RESIDUAL_TOL per component, so c sum_i p_i <= d_z + sqrt(3)
+    RESIDUAL_TOL. Where c > 0 (every normal within the friction angle's complement of d: a block on one face, or on
+    faces that do not oppose each other) that bounds the total; where the contacts oppose (wedges) it does not.
+    """
+    n = B[..., :3]
+    on = np.einsum("smj,smj->sm", n, n) > 0
+    total = n.sum(axis=1)
+    size = np.sqrt(np.einsum("sj,sj->s", total, total))
+    d = total / np.where(size > 0, size, 1.0)[:, None]
+    nd = np.einsum("smj,sj->sm", n, d)
+    c = np.where(on, nd - mu * np.sqrt(np.maximum(1.0 - nd**2, 0.0)), np.inf).min(axis=1)
+    bound = (d[:, 2] + np.sqrt(3.0) * RESIDUAL_TOL) / np.where(c > 1e-3, c, 1.0)
+    return np.where((size > 0) & (c > 1e-3), np.clip(bound, 0.0, FORCE_CAP), FORCE_CAP)
+
+
+def falls(y, B, JT, mu, cap=FORCE_CAP) -> np.ndarray:
+    """(S,) True where the motion y (S, 6) proves that no forces in the friction cones balance the weight (Farkas).
+
+    Every spring force lies in its Coulomb cone (p >= 0, |ft| <= mu p), so a row's residual R = sum_i B_i^T p_i +
+    JT_i^T ft_i - W has y . R >= sum_i p_i (B_i y - mu |JT_i y|) - W . y. Where each point's term B_i y - mu |JT_i y|
+    is at least -eps (y moves the target down, W . y < 0, and opens every contact within its friction angle, to within
+    eps), y . R >= -W . y - eps sum_i p_i, so max |R| >= (-W . y - eps cap) / |y|_1 for every displacement whose
+    total normal force is below cap weights (load_cap: a bound every balancing force set obeys, where one is known;
+    else FORCE_CAP). Above RESIDUAL_TOL: no start can balance the question. (The cone model's program would say so
+    too; this is its dual certificate checked for one y, a few numpy operations.)
+    """
+    S, M = B.shape[:2]
+    vn = (B @ y[:, :, None])[..., 0]
+    vt = (JT.reshape(S, 2 * M, 6) @ y[:, :, None]).reshape(S, M, 2)
+    eps = np.maximum(mu * np.sqrt(vt[..., 0] ** 2 + vt[..., 1] ** 2) - vn, 0.0).max(axis=1)
+    size = np.abs(y).sum(axis=1)
+    return (size > 0) & (-y[:, 2] - cap * eps > RESIDUAL_TOL * size)
+
+
+def _unreachable(B, JT) -> np.ndarray:
+    """(S, 6) the part of the weight no combination of the rows' force directions reaches, negated: y = P W - W.
+
+    P projects on the eigenvectors of the rows' Gram matrix (normal and tangential rows) whose eigenvalues exceed
+    1e-10 of the largest. Where W is not in that span, y is (nearly) orthogonal to every point's rows and W . y < 0.
+    Only a candidate: falls() checks it, with what it misses of orthogonality counted against it.
+    """
+    S, M = B.shape[:2]
+    T2 = JT.reshape(S, 2 * M, 6)
+    w, V = np.linalg.eigh(B.transpose(0, 2, 1) @ B + T2.transpose(0, 2, 1) @ T2)
+    kept = w > 1e-10 * np.maximum(w[:, -1:], 1e-300)
+    coef = np.where(kept, V[:, 2, :], 0.0)  # V[:, :, k] . W = V[:, 2, k]
+    return (V * coef[:, None, :]).sum(axis=2) - _WEIGHT
+
+
 def _levenberg_marquardt(x, B, JT, p0, t0, mu, question):
     """Vectorised LM from starts x (S, 6): the end points and their residuals (S, 6).
 
@@ -174,11 +245,17 @@ def _levenberg_marquardt(x, B, JT, p0, t0, mu, question):
     question balances, its other rows stop. A row also stops after MAX_ITER
     steps, when its last STALL accepted steps cut its squared residual by less
     than 1 %, or when its damping passes 1e10 (only steps too small to matter
-    are left). The arrays are compacted to the rows still running whenever
-    those are fewer than half of them (a stopped row in between costs flops,
-    a gather every step would cost more).
+    are left). A question whose row is proven unable to balance (falls(): the
+    part of the weight its force directions cannot reach, checked once, or the
+    row's own residual as the motion, at the first CHECK steps and then every CHECK) stops with all its
+    rows: their verdict cannot change, so only steps are saved. The arrays are
+    compacted to the rows still running whenever those are fewer than half of
+    them (a stopped row in between costs flops, a gather every step would cost
+    more). Returns the end points, their residuals and (S,) whether the row's
+    question was proven to fall, and the number of steps taken.
     """
     x_out = x.copy()
+    question_all = question
     r_out = _residual(x_out, B, JT, p0, t0, mu)
     ids = np.arange(len(x))  # the pool: original rows still in the arrays
     x, r = x_out.copy(), r_out.copy()
@@ -191,42 +268,57 @@ def _levenberg_marquardt(x, B, JT, p0, t0, mu, question):
     J = _jacobian(x, B, JT, p0, t0, mu)  # kept per row, recomputed only where a step was taken
     A = J.transpose(0, 2, 1) @ J
     live = np.ones(len(x), bool)
+    _, first = np.unique(question, return_index=True)  # rows of one question share B and JT
+    fell = question[first][falls(_unreachable(B[first], JT[first]), B[first], JT[first], mu)]
+    cap = load_cap(B, mu)
+    proven = np.isin(question, fell)
+    live &= ~proven
+    steps = 0
     for _ in range(MAX_ITER):
         done = live & (np.abs(r).max(axis=1) <= RESIDUAL_TOL)
         if done.any():
             live &= ~np.isin(question, question[done])
+        if live.any() and (steps < CHECK or steps % CHECK == 0):  # by the run's step count: the same steps in every route
+            proven = np.zeros(len(ids), bool)
+            proven[live] = falls(r[live], B[live], JT[live], mu, cap[live])
+            if proven.any():
+                fell = np.union1d(fell, question[proven])
+                live &= ~np.isin(question, question[proven])
         if not live.any():
             break
+        steps += 1
         if live.sum() < len(ids) // 2:  # compact
             x_out[ids], r_out[ids] = x, r
             keep = np.flatnonzero(live)
             ids, question = ids[keep], question[keep]
             x, r, cost, lam, nu, hist, dmax, J, A = (v[keep] for v in (x, r, cost, lam, nu, hist, dmax, J, A))
-            B, JT, p0, t0 = B[keep], JT[keep], p0[keep], t0[keep]
+            B, JT, p0, t0, cap = B[keep], JT[keep], p0[keep], t0[keep], cap[keep]
             live = np.ones(len(ids), bool)
         g = np.einsum("ski,sk->si", J, r)
         d = np.maximum(dmax, np.einsum("sii->si", A))
         dmax = np.where(live[:, None], d, dmax)
         damp = np.maximum(lam, 1e-10)[:, None] * d  # never quite zero: A is singular where points have lifted off
-        dx = -np.linalg.solve(A + damp[:, :, None] * np.eye(6), g[..., None])[..., 0]
+        dx = -np.linalg.solve(A + damp[:, :, None] * _EYE, g[..., None])[..., 0]
         x_new = x + dx
-        r_new = _residual(x_new, B, JT, p0, t0, mu)
+        # the Jacobian at every trial point with its residual (one evaluation of the springs), kept where accepted:
+        # a rejected row's is wasted flops, fewer numpy calls than gathering the accepted rows for a second evaluation
+        r_new, J_new = _residual_jacobian(x_new, B, JT, p0, t0, mu)
         cost_new = np.einsum("sj,sj->s", r_new, r_new)
         ok = live & (cost_new < cost)
         bad = live & ~ok
-        x[ok], r[ok], cost[ok] = x_new[ok], r_new[ok], cost_new[ok]
-        lam[ok], nu[ok] = lam[ok] / 10.0, 2.0  # (/3 as in solvers.assembly stalled in sliding regimes that MINPACK crossed)
-        hist[ok, :-1] = hist[ok, 1:]
-        hist[ok, -1] = cost_new[ok]
-        if ok.any():
-            J[ok] = _jacobian(x[ok], B[ok], JT[ok], p0[ok], t0[ok], mu)
-            A[ok] = J[ok].transpose(0, 2, 1) @ J[ok]
-        lam[bad] = np.where(lam[bad] > 0, lam[bad] * nu[bad], 1e-3)  # relative to the scaling d
-        nu[bad] *= 2.0
+        ok1 = ok[:, None]
+        x, r, cost = np.where(ok1, x_new, x), np.where(ok1, r_new, r), np.where(ok, cost_new, cost)
+        J = np.where(ok1[..., None], J_new, J)
+        A = np.where(ok1[..., None], J_new.transpose(0, 2, 1) @ J_new, A)
+        hist = np.where(ok1, np.concatenate([hist[:, 1:], cost_new[:, None]], axis=1), hist)
+        # accepted: damping / 10, nu 2 (/3 as in solvers.assembly stalled in sliding regimes that MINPACK crossed);
+        # rejected: damping x nu (1e-3 relative to the scaling d after an undamped step), nu doubled
+        lam = np.where(ok, lam / 10.0, np.where(bad, np.where(lam > 0, lam * nu, 1e-3), lam))
+        nu = np.where(ok, 2.0, np.where(bad, nu * 2.0, nu))
         stalled = np.isfinite(hist[:, 0]) & (cost > 0.99 * hist[:, 0])
         live &= ~stalled & (lam <= 1e10)
     x_out[ids], r_out[ids] = x, r
-    return x_out, r_out
+    return x_out, r_out, np.isin(question_all, fell), steps
 
 
 class ElasticBatch:
@@ -238,6 +330,8 @@ class ElasticBatch:
         self.solves = 0  # questions answered
         self.iterations = 0  # rows x LM starts run
         self.runs = 0  # vectorised Levenberg-Marquardt runs (each a fixed cost of numpy steps per iteration)
+        self.steps = 0  # Levenberg-Marquardt iterations, summed over runs (each a fixed cost of numpy operations)
+        self.proven = 0  # questions stopped by falls(): no forces in the friction cones balance them
 
     def solve(self, questions: Sequence[tuple[int, frozenset[str]]], together: bool | None = None) -> list[ConicResult]:
         """One result per (index of the target's problem, removed neighbours), as solvers.elastic.ElasticProgram.solve gives it.
@@ -283,6 +377,7 @@ class ElasticBatch:
         is_first = np.zeros(len(question), bool)
         is_first[np.lexsort((stage, question))[lead]] = True
         x, r = x0.copy(), np.full((len(question), 6), np.inf)
+        fell = np.zeros(len(question), bool)
         for rows in (np.arange(len(question)),) if together else (np.flatnonzero(is_first), None):
             if rows is None:
                 solved = question[np.flatnonzero(is_first)][np.abs(r[is_first]).max(axis=1) <= RESIDUAL_TOL]
@@ -292,7 +387,8 @@ class ElasticBatch:
             self.iterations += len(rows)
             self.runs += 1
             qr = question[rows]
-            x[rows], r[rows] = _levenberg_marquardt(x0[rows], B[qr], JT[qr], p0[qr], t0[qr], mu, qr)
+            x[rows], r[rows], fell[rows], steps = _levenberg_marquardt(x0[rows], B[qr], JT[qr], p0[qr], t0[qr], mu, qr)
+            self.steps += steps
         res = np.abs(r).max(axis=1) if len(question) else np.zeros(0)
         best_r = np.full(len(questions), np.inf)
         best_x = np.zeros((len(questions), 6))
@@ -307,10 +403,14 @@ class ElasticBatch:
         _, pn, _, _, _, _, _, ft = _forces(best_x[ok], B[ok], JT[ok], p0[ok], t0[ok], mu)
         f = pn[..., None] * tg.N[pi[ok]] + (tg.T[pi[ok]] @ ft[..., None])[..., 0]
         forces = dict(zip(ok.tolist(), f, strict=True))
+        proven = set(question[fell].tolist()) - set(ok.tolist())  # (a balanced question is never proven to fall)
+        self.proven += len(proven)
         out = []
         for q in range(len(questions)):
             if count[q] == 0:
                 out.append(ConicResult(Status.INFEASIBLE, "no contacts left", {}))
+            elif q in proven:
+                out.append(ConicResult(Status.INFEASIBLE, PROVEN, {}))
             elif best_r[q] > RESIDUAL_TOL:
                 out.append(ConicResult(Status.INFEASIBLE, f"no compliant equilibrium (residual {best_r[q]:.1e})", {}))
             else:

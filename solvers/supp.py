@@ -13,7 +13,10 @@ a target's programs are built at its first question the rules leave open.
 infeasibility proves the paper's program infeasible (SUPP, decided by
 ``certificate``); a relaxation solution whose friction forces already share
 one direction per group is a solution of the paper's program (no SUPP,
-``certificate``). Otherwise Ipopt runs on the paper's program, warm-started from
+``certificate``). Otherwise solvers.directions tries convex programs with the
+friction directions fixed, or (one open group) swept by sectors: a solution is
+the paper's (no SUPP), every sector infeasible proves none (SUPP), both
+``certificate``. Otherwise Ipopt runs on the paper's program, warm-started from
 the relaxation (``ipopt``); a solve that does not converge is ``unknown`` and
 yields no SUPP.
 
@@ -56,10 +59,15 @@ from dataclasses import dataclass
 
 from relscene.relations.scene import id_key
 from relscene.solvers.conic import RESIDUAL_TOL, ConicProgram, Status, coherent_friction, residual
+from relscene.solvers.directions import aligned_forces, sector_search
 from relscene.solvers.geometry import GeometryTarget, geometry_targets
 from relscene.solvers.problem import TargetProblem
+from relscene.solvers.tolerances import MARGINAL_TOL
 
 MODELS = ("paper", "cone", "elastic")
+# The paper model certifies a stay by the relaxation with its friction directions fixed (conic.aligned_forces) before
+# Ipopt runs. False: Ipopt decides those questions, as before 2026-12-16 (docs/perception.md counts where they differ).
+FIXED_DIRECTIONS = True
 
 
 @dataclass(frozen=True)
@@ -107,6 +115,8 @@ class _PaperTarget:
         self._relaxation = None
         self.program = None
         self.ipopt_solves = self.solves = self.geometry_decisions = 0
+        self.aligned = 0  # questions certified by aligned_forces (Ipopt runs they saved)
+        self.sectors = self.sector_programs = 0  # questions decided by sector_search, and its convex programs
 
     @property
     def relaxation(self) -> ConicProgram:
@@ -134,6 +144,23 @@ class _PaperTarget:
                 text = "relaxation solution solves the paper's program"
                 text += f", {rel.solver_status}" if rel.marginal else ""
                 return True, "certificate", text, rel.marginal
+            aligned = aligned_forces(self.problem, self.mu_max, rel.forces, removed) if FIXED_DIRECTIONS else None
+            if aligned is not None:  # the relaxation's friction directions fixed: a solution of the paper's program, no Ipopt
+                self.aligned += 1
+                r = residual(self.problem, aligned)
+                text = f"relaxation with its friction directions fixed solves the paper's program (residual {r:.1e})"
+                return True, "certificate", text, r > MARGINAL_TOL  # marginal as on Ipopt's path
+            if FIXED_DIRECTIONS:  # one group's friction angle open: sectors of it (solvers.directions)
+                stays, found, programs = sector_search(self.problem, self.mu_max, removed)
+                self.sector_programs += programs
+                if stays is False:
+                    self.sectors += 1
+                    return False, "certificate", f"no friction direction solves the paper's program ({programs} sector programs)", False
+                if stays:
+                    self.sectors += 1
+                    r = residual(self.problem, found)
+                    text = f"a friction direction found by sectors solves the paper's program (residual {r:.1e})"
+                    return True, "certificate", text, r > MARGINAL_TOL
         if self.program is None:
             from relscene.solvers.paper import PaperProgram  # casadi only where Ipopt is needed
 

@@ -8,6 +8,7 @@ from functools import cached_property
 
 from relscene.collector import paused
 from relscene.profiles import Settings, resolve
+from relscene.progress import bar, stage
 from relscene.relations.act import act_relations
 from relscene.relations.contacts import Contact
 from relscene.relations.cpsn import contact_network
@@ -113,11 +114,12 @@ def analyze(
     model, support_sets, friction_margin = settings.model, settings.support_sets, settings.friction_margin
     mu = scene.mu_max if mu_max is None else float(mu_max)
     timing = {}
-    t0 = time.perf_counter()
-    contacts = contact_network(scene)
-    t1 = time.perf_counter()
-    act = act_relations(contacts, scene.tolerances)
-    t2 = time.perf_counter()
+    with stage("contacts, ACT", progress):
+        t0 = time.perf_counter()
+        contacts = contact_network(scene)
+        t1 = time.perf_counter()
+        act = act_relations(contacts, scene.tolerances)
+        t2 = time.perf_counter()
     timing["contacts_s"] = t1 - t0
     timing["act_s"] = t2 - t1
     result = None
@@ -130,15 +132,19 @@ def analyze(
         if samples and scene.uncertain:
             from relscene.sampling import supp_probability, thresholded
 
-            observed_load = _pile_load(scene, contacts, mode, mu_supp) if SAMPLE_LOAD == "carried" else None
+            with stage("pile equilibrium", progress and mode == "equilibrium" and SAMPLE_LOAD == "carried"):
+                observed_load = _pile_load(scene, contacts, mode, mu_supp) if SAMPLE_LOAD == "carried" else None
 
             def analyse(scenes):
                 sets = []
-                for s in scenes:
-                    cs = contact_network(s)
-                    load = None if observed_load is None else carried_load(observed_load, contacts, cs)
-                    sets.append(_problems(s, cs, act_relations(cs, s.tolerances), mode, mu_supp, load))
-                return decide_supp_scenes(sets, model, mu_supp, 1, elastic_solver)
+                with bar(len(scenes), "samples: contacts", "sample", progress) as b:
+                    for s in scenes:
+                        cs = contact_network(s)
+                        load = None if observed_load is None else carried_load(observed_load, contacts, cs)
+                        sets.append(_problems(s, cs, act_relations(cs, s.tolerances), mode, mu_supp, load))
+                        b.update(1)
+                with stage(f"samples: SUPP of {len(scenes)}", progress):
+                    return decide_supp_scenes(sets, model, mu_supp, 1, elastic_solver)
 
             t3 = time.perf_counter()
             prob, cost = supp_probability(result, scene, analyse, samples, sample_seed)
@@ -167,7 +173,9 @@ def _supp(
     scene, contacts, act, model, mode, mu_supp, jobs, support_sets, progress: bool = False, elastic_solver: str = "batch"
 ) -> SuppResult:
     """SUPP of one scene in a model with a pre-load mode (the pile's equilibrium solved first where asked)."""
-    problems = _problems(scene, contacts, act, mode, mu_supp)
+    with stage("pile equilibrium", progress and mode == "equilibrium"):
+        load = _pile_load(scene, contacts, mode, mu_supp)
+    problems = _problems(scene, contacts, act, mode, mu_supp, load)
     if progress:
         return _decide_with_bar(problems, model, mu_supp, jobs, support_sets, elastic_solver)
     return decide_supp(problems, model, mu_supp, jobs, support_sets, elastic_solver)
@@ -208,7 +216,6 @@ def merge_supp(results) -> SuppResult:
 
 def _decide_with_bar(problems, model: str, mu_supp: float, jobs, support_sets: int, elastic_solver: str = "batch") -> SuppResult:
     """decide_supp in about 20 parts, with a bar over the targets decided (each target is decided on its own)."""
-    from relscene.progress import bar
     from relscene.solvers.supp import default_jobs
 
     problems = list(problems)

@@ -154,8 +154,8 @@ def plan_of(
 
     search: checks per removal a physics-checked order may spend looking back (pddl.unloading.plan_unloading).
 
-    together: blocks a group step may take at once. reuse: see pddl.unloading.plan_unloading. progress: with removal
-    checks, a bar on stderr over the removals they let through (relscene.progress).
+    together: blocks a group step may take at once. reuse: see pddl.unloading.plan_unloading. progress: bars on stderr
+    (relscene.progress): the plan's stages by name, and with removal checks the longest order they let through.
     """
     from dataclasses import replace
 
@@ -164,34 +164,41 @@ def plan_of(
     pile_check = a.settings.pile_check if pile_check is None else pile_check
     physics_check = a.settings.physics_check if physics_check is None else physics_check
 
+    from relscene.progress import bar, stage
+
     task = task_of(a, goal, together)
     checks, times = RemovalChecks(), {}
     if pile_check:
         t0 = time.perf_counter()
-        checks.pile = PileCheck(a)
+        with stage("pile check: the pile as observed", progress):
+            checks.pile = PileCheck(a)
         times["observed_s"] = time.perf_counter() - t0
     if physics_check:
         from relscene.physics.check import PhysicsCheck
 
         checks.physics = PhysicsCheck(a.scene)
     accept = checks if checks else None
+    counter = []  # the bar of the removal checks, made at the first check (after the planner)
     if accept is not None and progress:
-        from relscene.progress import bar
+        everything, made = len(task.blocks), [0]
 
-        counter = bar(len(task.goal_blocks), "removals checked", "removal", enabled=True)
-
-        def accept(present, block, check=checks):
+        def accept(present, block, check=checks):  # the bar: the longest order accepted so far; its text: the checks made
+            if not counter:
+                counter.append(bar(None if task.goal else len(task.movable), "removals checked", "removal", True, delay=0))
             ok = check(present, block)
-            counter.update(ok)
+            made[0] += 1
+            depth = everything - len(present) + (1 if isinstance(block, str) else len(block)) * ok
+            counter[0].set_postfix_str(f"{made[0]} checks", refresh=False)
+            counter[0].update(max(0, depth - counter[0].n))
             return ok
 
         accept.partners, accept.order_dependent = checks.partners, checks.order_dependent  # what pddl.cell and pddl.search ask
-
-    try:
-        plan = plan_unloading(task, planner, encoding, accept=accept, reuse=reuse, search=search)
-    finally:
-        if accept is not None and progress:
-            counter.close()
+    with stage("plan", progress) as s:
+        try:
+            plan = plan_unloading(task, planner, encoding, accept=accept, reuse=reuse, search=search, progress=s.part if progress else None)
+        finally:
+            for c in counter:
+                c.close()
     if physics_check:
         times["physics_check_s"] = checks.physics.wall_s
     return replace(plan, time_s={**plan.time_s, **times}), checks

@@ -3,14 +3,23 @@
 A bar appears once its work has run DELAY_S seconds, so quick runs print
 nothing; RELSCENE_PROGRESS_DELAY (seconds) changes that delay. Library
 functions take ``progress: bool`` and never look at the terminal themselves.
+
+A bar's clock keeps running between its updates: a thread redraws it every
+TICK_S seconds, so a bar whose next step takes a minute (a planner, the pile's
+first equilibrium) still shows that the work goes on and for how long. stage()
+is a bar of one step for work whose length is not known in advance; its text
+can name the part under way (stage.part("planner")).
 """
 
 from __future__ import annotations
 
 import os
 import sys
+import threading
+from contextlib import contextmanager
 
 DELAY_S = 2.0
+TICK_S = 1.0
 
 
 def on_terminal() -> bool:
@@ -18,9 +27,51 @@ def on_terminal() -> bool:
     return sys.stderr.isatty()
 
 
-def bar(total: int, desc: str, unit: str = "block", enabled: bool = False):
-    """A tqdm bar on stderr (disabled: a no-op with the same methods)."""
+def _delay() -> float:
+    return float(os.environ.get("RELSCENE_PROGRESS_DELAY", DELAY_S))
+
+
+def bar(total: int | None, desc: str, unit: str = "block", enabled: bool = False, delay: float | None = None, leave: bool = False):
+    """A tqdm bar on stderr whose clock a thread keeps running (disabled: a no-op with the same methods)."""
     from tqdm import tqdm
 
-    delay = float(os.environ.get("RELSCENE_PROGRESS_DELAY", DELAY_S))
-    return tqdm(total=total, desc=desc, unit=unit, file=sys.stderr, delay=delay, disable=not enabled, leave=False, dynamic_ncols=True)
+    class Ticking(tqdm):
+        def close(self):
+            stop.set()
+            super().close()
+
+    delay = _delay() if delay is None else delay
+    stop = threading.Event()
+    b = Ticking(total=total, desc=desc, unit=unit, file=sys.stderr, delay=delay, disable=not enabled, leave=leave, dynamic_ncols=True)
+    if enabled:
+
+        def tick():
+            while not stop.wait(TICK_S):
+                if b._time() >= b.start_t + delay:
+                    b.refresh()
+
+        threading.Thread(target=tick, name="relscene-progress", daemon=True).start()
+    return b
+
+
+class _Stage:
+    """A one-step bar over work of unknown length; part(name) names the part under way."""
+
+    def __init__(self, desc: str, enabled: bool):
+        self.desc = desc
+        self.bar = bar(1, desc, "stage", enabled)
+        self.bar.bar_format = "{desc}: {percentage:3.0f}%|{bar}| {elapsed}"
+
+    def part(self, name: str) -> None:
+        self.bar.set_description_str(f"{self.desc}: {name}" if name else self.desc, refresh=False)
+
+
+@contextmanager
+def stage(desc: str, enabled: bool = False):
+    """A bar of one step around a block of work of unknown length, its elapsed time kept running; the step is done on exit."""
+    s = _Stage(desc, enabled)
+    try:
+        yield s
+        s.bar.update(1)
+    finally:
+        s.bar.close()

@@ -370,7 +370,13 @@ def _encode(task: UnloadingTask, names: dict[str, str], encoding: str):
 
 
 def plan_unloading(
-    task: UnloadingTask, planner: str | None = None, encoding: str = "grounded", accept=None, reuse=None, search: int | None = None
+    task: UnloadingTask,
+    planner: str | None = None,
+    encoding: str = "grounded",
+    accept=None,
+    reuse=None,
+    search: int | None = None,
+    progress=None,
 ) -> UnloadingPlan:
     """The safe unloading plan of a task (goal: task.goal, or every movable block).
 
@@ -398,15 +404,20 @@ def plan_unloading(
     the physics check) and corridors or group steps, an order the greedy one
     leaves short looks back (pddl.search) with at most this many checks per
     planned removal (None: SEARCH_CHECKS, 0: the greedy order of pddl.cell).
+
+    progress: None, or told the name of each part as it starts ("support cycles",
+    "planner", "removal checks", "search back", "validation"), for a progress bar.
     """
+    progress = progress or _quiet
     if encoding not in ENCODINGS:
         raise ValueError(f"unknown encoding {encoding!r}")
     if task.reach or task.groups:
-        return _plan_cell(task, planner, encoding, accept, reuse, SEARCH_CHECKS if search is None else search)
+        return _plan_cell(task, planner, encoding, accept, reuse, SEARCH_CHECKS if search is None else search, progress)
     explicit = bool(task.goal)
     planner = planner or (DEFAULT_OPTIMAL_PLANNER if explicit else DEFAULT_PLANNER)
     times = {}
     t0 = time.perf_counter()
+    progress("support cycles")
     cycles = support_cycles(task)
     blocked = blocked_by_sets(task) if task.sets else blocked_blocks(task, cycles)
     goal = task.goal_blocks
@@ -422,6 +433,7 @@ def plan_unloading(
     called = False
     if reachable:
         sub = task.with_goal(reachable)
+        progress(f"planner ({planner})")
         if reuse is not None and not explicit and not task.sets and set(reuse) & set(task.blocks) == set(reachable):
             chosen = list(reachable)
         elif planner in DIRECT_ENGINES and encoding == "grounded":
@@ -447,10 +459,12 @@ def plan_unloading(
             raise PlannerError(f"planner '{planner}' returned an unsafe plan: {exc}") from None
         t1 = time.perf_counter()
         if accept is not None:
+            progress("removal checks")
             order, refused = checked_order(task, chosen, accept)
             times["check_s"] = time.perf_counter() - t1
         if order:
             t1 = time.perf_counter()
+            progress("validation")
             checked = task.with_goal(order) if refused else sub  # an order that stops short is validated against its own goal
             valid = grounded_valid(checked, order)
             if valid and len(order) <= UP_VALIDATION_MAX:
@@ -525,21 +539,27 @@ def _encode_cell(task: UnloadingTask, names: dict[str, str], encoding: str):
     return problem, steps_of, actions_of
 
 
+def _quiet(part: str) -> None:
+    """plan_unloading's progress when none is asked for."""
+
+
 SEARCH_CHECKS = 20  # checks per planned removal the order's search may make (pddl.search; docs/reachability.md)
 
 
-def _plan_cell(task: UnloadingTask, planner, encoding: str, accept, reuse=None, search: int = 0) -> UnloadingPlan:
+def _plan_cell(task: UnloadingTask, planner, encoding: str, accept, reuse=None, search: int = 0, progress=None) -> UnloadingPlan:
     """plan_unloading with corridors or group steps (pddl.cell): steps through a free corridor, groups where allowed.
 
     What can go at all is what cell_order takes without a check (all any order
     can take, without support sets); the planner is asked for those goal blocks
     and its removals ordered by cell_order, with the check if given, then
-    validated against the encoding.
+    validated against the encoding. progress: as plan_unloading's.
     """
+    progress = progress or _quiet
     explicit = bool(task.goal)
     planner = planner or (DEFAULT_OPTIMAL_PLANNER if explicit else DEFAULT_PLANNER)
     times = {}
     t0 = time.perf_counter()
+    progress("support cycles")
     cycles = support_cycles(task)
     possible, _ = cell_order(task, task.movable)
     can_go = set(flat(possible))
@@ -553,6 +573,7 @@ def _plan_cell(task: UnloadingTask, planner, encoding: str, accept, reuse=None, 
     called = False
     if reachable:
         problem = None
+        progress(f"planner ({planner})")
         direct = planner in DIRECT_ENGINES and encoding == "grounded" and not task.groups
         if reuse is not None and not explicit and not task.sets and not task.groups and set(reuse) & set(task.blocks) == set(reachable):
             chosen = reachable  # as in plan_unloading: without sets or groups every full plan removes exactly these
@@ -579,11 +600,13 @@ def _plan_cell(task: UnloadingTask, planner, encoding: str, accept, reuse=None, 
             # preferred allowed removal, and a block it never took was never allowed (pddl.cell)
             steps, refused = possible, ()
         else:
+            progress("removal checks" if accept is not None else "order")
             steps, refused = cell_order(task, chosen, accept)
         looks_back = accept is not None and search and getattr(accept, "order_dependent", False)
         if looks_back and len(flat(steps)) < len(chosen):  # the greedy order stopped: look back (pddl.search)
             from relscene.pddl.search import search_order
 
+            progress("search back")
             found, _ = search_order(task, chosen, accept, search * len(chosen))
             if len(flat(found[0])) > len(flat(steps)):
                 steps, refused = found
@@ -599,6 +622,7 @@ def _plan_cell(task: UnloadingTask, planner, encoding: str, accept, reuse=None, 
 
                 task = replace(task, extra_groups=extra)
             t1 = time.perf_counter()
+            progress("validation")
             valid = not step_violations(task, steps)  # linear; unified-planning's validator too, up to UP_VALIDATION_MAX steps
             if valid and len(steps) <= UP_VALIDATION_MAX:
                 if problem is None or set(taken) != set(reachable) or extra:

@@ -5,6 +5,7 @@ from __future__ import annotations
 import statistics
 import time
 
+from relscene.progress import bar
 from relscene.relations.act import act_relations
 from relscene.relations.cpsn import contact_network
 from relscene.solvers.problem import target_problems
@@ -20,13 +21,15 @@ def _cpu() -> float:
     return own.ru_utime + own.ru_stime + workers.ru_utime + workers.ru_stime
 
 
-def bench_contacts(sizes=(100, 500, 2000), repeats: int = 5, seed: int = 0, jitter: float = 0.0004):
-    """Rows of (blocks, contacts, act, median seconds of CPSN + ACT)."""
+def bench_contacts(sizes=(100, 500, 2000), repeats: int = 5, seed: int = 0, jitter: float = 0.0004, progress: bool = False):
+    """Rows of (blocks, contacts, act, median seconds of CPSN + ACT); progress: a bar over the runs (relscene.progress)."""
     rows = []
+    runs = bar(len(sizes) * repeats, "bench contacts", "run", progress)
     for n in sizes:
         scene = wall_scene(n, seed, jitter=jitter)
         times, cpu = [], []
         for _ in range(repeats):
+            runs.update(1)
             t0, c0 = time.perf_counter(), time.process_time()
             contacts = contact_network(scene)
             act = act_relations(contacts, scene.tolerances)
@@ -35,14 +38,22 @@ def bench_contacts(sizes=(100, 500, 2000), repeats: int = 5, seed: int = 0, jitt
         row = {"blocks": n, "contacts": len(contacts), "act": len(act), "seconds": statistics.median(times)}
         row["cpu_s"] = statistics.median(cpu)  # this process's CPU time: what a loaded machine does not inflate as much
         rows.append(row)
+    runs.close()
     return rows
 
 
 def bench_supp(
-    sizes=(20, 50, 100, 200), models=("paper", "cone", "elastic"), jobs=None, seed: int = 0, jitter: float = 0.0004, support_sets: int = 1
+    sizes=(20, 50, 100, 200),
+    models=("paper", "cone", "elastic"),
+    jobs=None,
+    seed: int = 0,
+    jitter: float = 0.0004,
+    support_sets: int = 1,
+    progress: bool = False,
 ):
-    """Rows of (blocks, contacts, model, #SUPP, #support sets, Ipopt solves, seconds of the SUPP stage)."""
+    """Rows of (blocks, contacts, model, #SUPP, #support sets, Ipopt solves, seconds of the SUPP stage); progress: a bar over the rows."""
     rows = []
+    runs = bar(len(sizes) * len(models), "bench supp", "run", progress)
     for n in sizes:
         scene = wall_scene(n, seed, jitter=jitter)
         contacts = contact_network(scene)
@@ -66,11 +77,17 @@ def bench_supp(
                     "cpu_s": _cpu() - c0,
                 }
             )
+            runs.update(1)
+    runs.close()
     return rows
 
 
-def bench_plan(sizes=(100, 500, 2000), planner=None, seed: int = 0, jitter: float = 0.0004, jobs=None, support_sets: int = 1):
-    """Rows of (blocks, #SUPP, #support sets, planner seconds, validation seconds, networkx topological-order seconds)."""
+def bench_plan(
+    sizes=(100, 500, 2000), planner=None, seed: int = 0, jitter: float = 0.0004, jobs=None, support_sets: int = 1, progress: bool = False
+):
+    """Rows of (blocks, #SUPP, #support sets, planner seconds, validation seconds, networkx topological-order seconds).
+
+    progress: a bar over the sizes (relscene.progress)."""
     import networkx as nx
 
     from relscene.analysis import analyze
@@ -78,6 +95,7 @@ def bench_plan(sizes=(100, 500, 2000), planner=None, seed: int = 0, jitter: floa
     from relscene.planning import task_of
 
     rows = []
+    runs = bar(len(sizes), "bench plan", "size", progress)
     for n in sizes:
         a = analyze(wall_scene(n, seed, jitter=jitter), jobs=jobs, support_sets=support_sets)
         task = task_of(a)
@@ -104,6 +122,8 @@ def bench_plan(sizes=(100, 500, 2000), planner=None, seed: int = 0, jitter: floa
                 "topo_len": len(order),
             }
         )
+        runs.update(1)
+    runs.close()
     return rows
 
 
@@ -115,7 +135,14 @@ def _peak_rss_mb() -> float:
 
 
 def bench_container(
-    sizes=(100, 500, 2000), seed: int = 0, shift: float = 0.0, carton_size=None, jobs=1, plan: bool = False, repeats: int = 1
+    sizes=(100, 500, 2000),
+    seed: int = 0,
+    shift: float = 0.0,
+    carton_size=None,
+    jobs=1,
+    plan: bool = False,
+    repeats: int = 1,
+    progress: bool = False,
 ):
     """Rows per container size: contacts, SUPP, programs solved, geometry decisions, stage times (wall and CPU), peak memory.
 
@@ -135,6 +162,7 @@ def bench_container(
     sizes_of = CartonSizes() if carton_size is None else CartonSizes.uniform(*carton_size)
     analyze(container_scene(20, seed, shift=shift, sizes=sizes_of), jobs=jobs)  # warm-up: imports and first solves not in the rows
     rows = []
+    steps = bar(len(sizes) * (max(1, repeats) + plan), "bench container", "run", progress)  # progress: a bar over the runs
     for n in sorted(sizes):
         scene = container_scene(n, seed, shift=shift, sizes=sizes_of)
         runs, a = [], None
@@ -144,6 +172,7 @@ def bench_container(
             a = analyze(scene, jobs=jobs)
             w1, c1 = time.perf_counter(), time.process_time()
             runs.append({**{k: a.timing[k] for k in ("contacts_s", "act_s", "supp_s")}, "analyze_s": w1 - w0, "analyze_cpu_s": c1 - c0})
+            steps.update(1)
         median = {k: statistics.median(r[k] for r in runs) for k in runs[0]}
         row = {
             "blocks": n,
@@ -160,8 +189,10 @@ def bench_container(
             w2 = time.perf_counter()
             plan_of(a)
             row["plan_s"] = time.perf_counter() - w2
+            steps.update(1)
         row["peak_rss_mb"] = _peak_rss_mb()
         rows.append(row)
+    steps.close()
     return rows
 
 

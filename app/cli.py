@@ -611,7 +611,7 @@ def cmd_show(args) -> int:
         if args.plan:
             from relscene.planning import plan_of
 
-            steps = plan_of(a, together=args.together)[0].steps
+            steps = plan_of(a, together=args.together, progress=sys.stderr.isatty())[0].steps
         draw_scene(a, args.output, steps=steps)
     print(f"wrote {args.output}")
     return 0
@@ -626,7 +626,9 @@ def _show_html(args) -> int:
     if args.plan:
         from relscene.planning import plan_document, plan_of
 
-        plan, checks = plan_of(a, together=args.together)  # the checks of the profile, or of --pile-check / --physics-check
+        plan, checks = plan_of(
+            a, together=args.together, progress=sys.stderr.isatty()
+        )  # the checks of the profile, or of --pile-check / --physics-check
         plan_doc = plan_document(a, plan, checks)
     _emit(page(a, plan_doc, profile=a.profile), args.html)
     print(f"wrote {args.html}")
@@ -642,9 +644,11 @@ def cmd_bench(args) -> int:
         check_output_file(args.output)
     if args.what == "contacts":
         sizes = args.sizes or [100, 500, 2000]
-        rows = bench.bench_contacts(sizes, repeats=args.repeats)
+        rows = bench.bench_contacts(sizes, repeats=args.repeats, progress=sys.stderr.isatty())
     elif args.what == "plan":
-        rows = bench.bench_plan(args.sizes or [100, 500, 2000], jobs=args.jobs, support_sets=args.support_sets)
+        rows = bench.bench_plan(
+            args.sizes or [100, 500, 2000], jobs=args.jobs, support_sets=args.support_sets, progress=sys.stderr.isatty()
+        )
     elif args.what == "fig6":
         from relscene import fig6
 
@@ -699,6 +703,7 @@ def cmd_bench(args) -> int:
                 args.jobs or 1,
                 plan=args.with_plan,
                 repeats=args.repeats,
+                progress=sys.stderr.isatty(),
             )
         except ValueError as exc:  # cartons that do not fit, a shift out of range
             print(f"relscene: bench container: {exc}", file=sys.stderr)
@@ -707,7 +712,7 @@ def cmd_bench(args) -> int:
         return 0
     else:
         sizes = args.sizes or [20, 50, 100, 200]
-        rows = bench.bench_supp(sizes, jobs=args.jobs, support_sets=args.support_sets)
+        rows = bench.bench_supp(sizes, jobs=args.jobs, support_sets=args.support_sets, progress=sys.stderr.isatty())
     _emit(bench.table(rows), args.output)
     return 0
 

@@ -184,7 +184,7 @@ def plan_of(
 
         def accept(present, block, check=checks):  # the bar: the longest order accepted so far; its text: the checks made
             if not counter:
-                counter.append(bar(None if task.goal else len(task.movable), "removals checked", "removal", True, delay=0))
+                counter.append(bar(None if task.goal else len(task.movable), "removals checked", "removal", True))
             ok = check(present, block)
             made[0] += 1
             depth = everything - len(present) + (1 if isinstance(block, str) else len(block)) * ok

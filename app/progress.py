@@ -63,7 +63,10 @@ class _Stage:
         self.bar.bar_format = "{desc}: {percentage:3.0f}%|{bar}| {elapsed}"
 
     def part(self, name: str) -> None:
-        self.bar.set_description_str(f"{self.desc}: {name}" if name else self.desc, refresh=False)
+        b = self.bar
+        b.set_description_str(f"{self.desc}: {name}" if name else self.desc, refresh=False)
+        if not b.disable and b._time() >= b.start_t + b.delay:  # shown at once, once the bar's delay is over
+            b.refresh()
 
 
 @contextmanager

@@ -240,11 +240,11 @@ def runner(scheduler: str | None = None, jobs: int = 1, where: str = "--schedule
 
 
 def progress_bar(total: int, r, enabled: bool):
-    """One tqdm bar on stderr (None unless enabled), after a first line naming the cluster and its dashboard."""
+    """One tqdm bar on stderr, its clock running (None unless enabled), after a first line naming the cluster and its dashboard."""
     if not enabled:
         return None
-    from tqdm import tqdm
+    from relscene.progress import bar
 
     if r.where:
         print(f"relscene: {r.where}", file=sys.stderr)
-    return tqdm(total=total, unit="scene", file=sys.stderr)
+    return bar(total, "", "scene", True, delay=0, leave=True)

@@ -218,8 +218,11 @@ def cmd_export(args) -> int:
     from relscene.planning import export_files, task_of
 
     check_output_folder(args.output)
+    from relscene.progress import stage
+
     a = _analysis(args)
-    files = export_files(a, task_of(a, args.goal or (), args.together))
+    with stage("export: task and files", sys.stderr.isatty()):
+        files = export_files(a, task_of(a, args.goal or (), args.together))
     make_folder(args.output)
     for name, text in files.items():
         write_atomic(os.path.join(args.output, name), text)
@@ -630,7 +633,11 @@ def _show_html(args) -> int:
             a, together=args.together, progress=sys.stderr.isatty()
         )  # the checks of the profile, or of --pile-check / --physics-check
         plan_doc = plan_document(a, plan, checks)
-    _emit(page(a, plan_doc, profile=a.profile), args.html)
+    from relscene.progress import stage
+
+    with stage("page", sys.stderr.isatty()):
+        text = page(a, plan_doc, profile=a.profile)
+    _emit(text, args.html)
     print(f"wrote {args.html}")
     return 0
 

@@ -166,34 +166,35 @@ def plan_of(
 
     from relscene.progress import bar, stage
 
-    task = task_of(a, goal, together)
-    checks, times = RemovalChecks(), {}
-    if pile_check:
-        t0 = time.perf_counter()
-        with stage("pile check: the pile as observed", progress):
-            checks.pile = PileCheck(a)
-        times["observed_s"] = time.perf_counter() - t0
-    if physics_check:
-        from relscene.physics.check import PhysicsCheck
-
-        checks.physics = PhysicsCheck(a.scene)
-    accept = checks if checks else None
-    counter = []  # the bar of the removal checks, made at the first check (after the planner)
-    if accept is not None and progress:
-        everything, made = len(task.blocks), [0]
-
-        def accept(present, block, check=checks):  # the bar: the longest order accepted so far; its text: the checks made
-            if not counter:
-                counter.append(bar(None if task.goal else len(task.movable), "removals checked", "removal", True))
-            ok = check(present, block)
-            made[0] += 1
-            depth = everything - len(present) + (1 if isinstance(block, str) else len(block)) * ok
-            counter[0].set_postfix_str(f"{made[0]} checks", refresh=False)
-            counter[0].update(max(0, depth - counter[0].n))
-            return ok
-
-        accept.partners, accept.order_dependent = checks.partners, checks.order_dependent  # what pddl.cell and pddl.search ask
     with stage("plan", progress) as s:
+        s.part("task and corridors")
+        task = task_of(a, goal, together)
+        checks, times = RemovalChecks(), {}
+        if pile_check:
+            s.part("pile check: the pile as observed")
+            t0 = time.perf_counter()
+            checks.pile = PileCheck(a)
+            times["observed_s"] = time.perf_counter() - t0
+        if physics_check:
+            from relscene.physics.check import PhysicsCheck
+
+            checks.physics = PhysicsCheck(a.scene)
+        accept = checks if checks else None
+        counter = []  # the bar of the removal checks, made at the first check (after the planner)
+        if accept is not None and progress:
+            everything, made = len(task.blocks), [0]
+
+            def accept(present, block, check=checks):  # the bar: the longest order accepted so far; its text: the checks made
+                if not counter:
+                    counter.append(bar(None if task.goal else len(task.movable), "removals checked", "removal", True))
+                ok = check(present, block)
+                made[0] += 1
+                depth = everything - len(present) + (1 if isinstance(block, str) else len(block)) * ok
+                counter[0].set_postfix_str(f"{made[0]} checks", refresh=False)
+                counter[0].update(max(0, depth - counter[0].n))
+                return ok
+
+            accept.partners, accept.order_dependent = checks.partners, checks.order_dependent  # what pddl.cell and pddl.search ask
         try:
             plan = plan_unloading(task, planner, encoding, accept=accept, reuse=reuse, search=search, progress=s.part if progress else None)
         finally:

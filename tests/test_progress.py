@@ -57,7 +57,7 @@ CASES = {
     "plan, its parts": (["plan", str(EXAMPLES / "bridge.yaml")], "plan: planner (fast-downward)"),
     "plan, its validation": (["plan", str(EXAMPLES / "bridge.yaml")], "plan: validation"),
     "show --plan": (["show", str(EXAMPLES / "bridge.yaml"), "--html", "bridge.html", "--plan"], "plan: planner"),
-    "export": (["export", str(EXAMPLES / "bridge.yaml"), "-o", "out"], "SUPP"),
+    "export": (["export", str(EXAMPLES / "bridge.yaml"), "-o", "out"], "export: task and files"),
     "batch": (["batch", "batch.yaml", "-o", "out", "--jobs", "1"], "scene/s"),
 }
 SLOW_CASES = {

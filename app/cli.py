@@ -29,6 +29,9 @@ def _refuse(args, message: str):
 
 
 def _emit(text: str, out: str | None) -> None:
+    from relscene.progress import done
+
+    done()  # the command's bars are cleared before its output
     if out:
         write_atomic(out, text)
     else:
@@ -226,7 +229,7 @@ def cmd_export(args) -> int:
     make_folder(args.output)
     for name, text in files.items():
         write_atomic(os.path.join(args.output, name), text)
-    print(f"wrote {', '.join(os.path.join(args.output, n) for n in files)}")
+    _emit(f"wrote {', '.join(os.path.join(args.output, n) for n in files)}\n", None)
     return 0
 
 
@@ -365,7 +368,7 @@ def cmd_batch(args) -> int:
 
     check_output_folder(args.output)
     code = run_batch(args.batch, args.output, jobs=args.jobs, progress=sys.stderr.isatty(), scheduler=args.scheduler)
-    print(f"wrote {os.path.join(args.output, 'summary.csv')} and a folder per scene in {args.output}")
+    _emit(f"wrote {os.path.join(args.output, 'summary.csv')} and a folder per scene in {args.output}\n", None)
     return code
 
 
@@ -616,7 +619,7 @@ def cmd_show(args) -> int:
 
             steps = plan_of(a, together=args.together, progress=sys.stderr.isatty())[0].steps
         draw_scene(a, args.output, steps=steps)
-    print(f"wrote {args.output}")
+    _emit(f"wrote {args.output}\n", None)
     return 0
 
 
@@ -638,7 +641,7 @@ def _show_html(args) -> int:
     with stage("page", sys.stderr.isatty()):
         text = page(a, plan_doc, profile=a.profile)
     _emit(text, args.html)
-    print(f"wrote {args.html}")
+    _emit(f"wrote {args.html}\n", None)
     return 0
 
 
@@ -951,8 +954,11 @@ def main(argv=None) -> int:
     args, extra = build_parser().parse_known_args(argv)
     if extra:  # named by the command they were given to, not by the top-level parser
         _refuse(args, f"unrecognized arguments: {' '.join(extra)}")
+    from relscene.progress import stage
+
     try:
-        return args.func(args)
+        with stage(args.command, sys.stderr.isatty()):  # one bar for the whole command; its stages name their parts in it
+            return args.func(args)
     except PlannerError as exc:
         print(f"relscene: {exc}", file=sys.stderr)
         return 1

@@ -166,7 +166,7 @@ def plan_of(
 
     from relscene.progress import bar, stage
 
-    with stage("plan", progress) as s:
+    with stage("planning", progress) as s:
         s.part("task and corridors")
         task = task_of(a, goal, together)
         checks, times = RemovalChecks(), {}

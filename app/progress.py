@@ -58,23 +58,63 @@ class _Stage:
     """A one-step bar over work of unknown length; part(name) names the part under way."""
 
     def __init__(self, desc: str, enabled: bool):
-        self.desc = desc
+        self.desc, self.now = desc, ""
         self.bar = bar(1, desc, "stage", enabled)
         self.bar.bar_format = "{desc}: {percentage:3.0f}%|{bar}| {elapsed}"
 
     def part(self, name: str) -> None:
         b = self.bar
+        self.now = name
         b.set_description_str(f"{self.desc}: {name}" if name else self.desc, refresh=False)
         if not b.disable and b._time() >= b.start_t + b.delay:  # shown at once, once the bar's delay is over
             b.refresh()
 
 
+class _Part:
+    """A stage inside an open stage: it names the part of the open stage's bar instead of drawing a bar of its own."""
+
+    def __init__(self, outer: _Stage, desc: str):
+        self.outer, self.desc = outer, desc
+
+    def part(self, name: str) -> None:
+        self.outer.part(f"{self.desc}: {name}" if name else self.desc)
+
+
+_OPEN: list[_Stage] = []  # the stages drawn now, outermost first
+
+
 @contextmanager
 def stage(desc: str, enabled: bool = False):
-    """A bar of one step around a block of work of unknown length, its elapsed time kept running; the step is done on exit."""
+    """A bar of one step around a block of work of unknown length, its elapsed time kept running; the step is done on exit.
+
+    Inside an open stage (the command's, relscene.cli) it draws no bar of its own: it names the part of the open one.
+    """
+    if enabled and _OPEN:
+        outer = _OPEN[-1]
+        before = outer.now
+        outer.part(desc)
+        try:
+            yield _Part(outer, desc)
+        finally:
+            outer.part(before)
+        return
     s = _Stage(desc, enabled)
+    if enabled:
+        _OPEN.append(s)
     try:
         yield s
         s.bar.update(1)
     finally:
+        if s in _OPEN:
+            done(s)
+        else:  # disabled: never opened
+            s.bar.close()
+
+
+def done(upto: _Stage | None = None) -> None:
+    """Close the open stages' bars (down to upto; all of them by default), e.g. before a command writes its output."""
+    while _OPEN:
+        s = _OPEN.pop()
         s.bar.close()
+        if s is upto:
+            return

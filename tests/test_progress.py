@@ -53,10 +53,11 @@ CASES = {
     "analyze --samples": (["analyze", "seen.yaml", "--model", "elastic", "--samples", "4"], "samples: contacts"),
     "plan": (["plan", str(EXAMPLES / "board-on-light-box.yaml"), "--pile-check"], "removals checked"),
     "plan, the observed pile": (["plan", str(EXAMPLES / "board-on-light-box.yaml"), "--pile-check"], "pile check: the pile as observed"),
-    # each part of the plan is named as it starts (delay 0): the planner is Fast Downward here, since bridge has no support cycle
-    "plan, its parts": (["plan", str(EXAMPLES / "bridge.yaml")], "plan: planner (fast-downward)"),
-    "plan, its validation": (["plan", str(EXAMPLES / "bridge.yaml")], "plan: validation"),
-    "show --plan": (["show", str(EXAMPLES / "bridge.yaml"), "--html", "bridge.html", "--plan"], "plan: planner"),
+    # each part of the plan is named in the command's bar as it starts (delay 0): Fast Downward, bridge having no support cycle
+    "plan, the command's bar": (["plan", str(EXAMPLES / "bridge.yaml")], "plan: planning: planner (fast-downward)"),
+    "plan, its parts": (["plan", str(EXAMPLES / "bridge.yaml")], "planning: planner (fast-downward)"),
+    "plan, its validation": (["plan", str(EXAMPLES / "bridge.yaml")], "planning: validation"),
+    "show --plan": (["show", str(EXAMPLES / "bridge.yaml"), "--html", "bridge.html", "--plan"], "planning: planner"),
     "export": (["export", str(EXAMPLES / "bridge.yaml"), "-o", "out"], "export: task and files"),
     "batch": (["batch", "batch.yaml", "-o", "out", "--jobs", "1"], "scene/s"),
 }

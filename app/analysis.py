@@ -96,7 +96,8 @@ def analyze(
     friction_margin) * mu_max: a block then counts as staying only if it would
     stay with that share of its friction gone (a design margin; see
     docs/method.md). pile_check and physics_check are kept for plan_of.
-    progress: a bar over the SUPP targets on stderr (relscene.progress).
+    progress: bars on stderr (relscene.progress): the stages by name, the SUPP
+    targets, the pose samples.
     preload: the elastic model's pre-load, one of PRELOADS (preload_mode).
     samples > 0 on a scene with ``uncertainty``: P(SUPP) from that many pose
     samples (relscene.sampling, seeded with sample_seed), and SUPP is the

@@ -224,7 +224,7 @@ def cmd_export(args) -> int:
     from relscene.progress import stage
 
     a = _analysis(args)
-    with stage("export: task and files", sys.stderr.isatty()):
+    with stage("task and files", sys.stderr.isatty()):
         files = export_files(a, task_of(a, args.goal or (), args.together))
     make_folder(args.output)
     for name, text in files.items():
@@ -632,9 +632,8 @@ def _show_html(args) -> int:
     if args.plan:
         from relscene.planning import plan_document, plan_of
 
-        plan, checks = plan_of(
-            a, together=args.together, progress=sys.stderr.isatty()
-        )  # the checks of the profile, or of --pile-check / --physics-check
+        # the checks of the profile, or of --pile-check / --physics-check
+        plan, checks = plan_of(a, together=args.together, progress=sys.stderr.isatty())
         plan_doc = plan_document(a, plan, checks)
     from relscene.progress import stage
 

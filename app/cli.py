@@ -29,6 +29,9 @@ def _refuse(args, message: str):
 
 
 def _emit(text: str, out: str | None) -> None:
+    from relscene.progress import done
+
+    done()  # the command's bars are cleared before its output
     if out:
         write_atomic(out, text)
     else:
@@ -218,12 +221,15 @@ def cmd_export(args) -> int:
     from relscene.planning import export_files, task_of
 
     check_output_folder(args.output)
+    from relscene.progress import stage
+
     a = _analysis(args)
-    files = export_files(a, task_of(a, args.goal or (), args.together))
+    with stage("task and files", sys.stderr.isatty()):
+        files = export_files(a, task_of(a, args.goal or (), args.together))
     make_folder(args.output)
     for name, text in files.items():
         write_atomic(os.path.join(args.output, name), text)
-    print(f"wrote {', '.join(os.path.join(args.output, n) for n in files)}")
+    _emit(f"wrote {', '.join(os.path.join(args.output, n) for n in files)}\n", None)
     return 0
 
 
@@ -362,7 +368,7 @@ def cmd_batch(args) -> int:
 
     check_output_folder(args.output)
     code = run_batch(args.batch, args.output, jobs=args.jobs, progress=sys.stderr.isatty(), scheduler=args.scheduler)
-    print(f"wrote {os.path.join(args.output, 'summary.csv')} and a folder per scene in {args.output}")
+    _emit(f"wrote {os.path.join(args.output, 'summary.csv')} and a folder per scene in {args.output}\n", None)
     return code
 
 
@@ -618,9 +624,9 @@ def cmd_show(args) -> int:
         if args.plan:
             from relscene.planning import plan_of
 
-            steps = plan_of(a, together=args.together)[0].steps
+            steps = plan_of(a, together=args.together, progress=sys.stderr.isatty())[0].steps
         draw_scene(a, args.output, steps=steps)
-    print(f"wrote {args.output}")
+    _emit(f"wrote {args.output}\n", None)
     return 0
 
 
@@ -633,10 +639,15 @@ def _show_html(args) -> int:
     if args.plan:
         from relscene.planning import plan_document, plan_of
 
-        plan, checks = plan_of(a, together=args.together)  # the checks of the profile, or of --pile-check / --physics-check
+        # the checks of the profile, or of --pile-check / --physics-check
+        plan, checks = plan_of(a, together=args.together, progress=sys.stderr.isatty())
         plan_doc = plan_document(a, plan, checks)
-    _emit(page(a, plan_doc, profile=a.profile), args.html)
-    print(f"wrote {args.html}")
+    from relscene.progress import stage
+
+    with stage("page", sys.stderr.isatty()):
+        text = page(a, plan_doc, profile=a.profile)
+    _emit(text, args.html)
+    _emit(f"wrote {args.html}\n", None)
     return 0
 
 
@@ -649,9 +660,11 @@ def cmd_bench(args) -> int:
         check_output_file(args.output)
     if args.what == "contacts":
         sizes = args.sizes or [100, 500, 2000]
-        rows = bench.bench_contacts(sizes, repeats=args.repeats)
+        rows = bench.bench_contacts(sizes, repeats=args.repeats, progress=sys.stderr.isatty())
     elif args.what == "plan":
-        rows = bench.bench_plan(args.sizes or [100, 500, 2000], jobs=args.jobs, support_sets=args.support_sets)
+        rows = bench.bench_plan(
+            args.sizes or [100, 500, 2000], jobs=args.jobs, support_sets=args.support_sets, progress=sys.stderr.isatty()
+        )
     elif args.what == "fig6":
         from relscene import fig6
 
@@ -706,6 +719,7 @@ def cmd_bench(args) -> int:
                 args.jobs or 1,
                 plan=args.with_plan,
                 repeats=args.repeats,
+                progress=sys.stderr.isatty(),
             )
         except ValueError as exc:  # cartons that do not fit, a shift out of range
             print(f"relscene: bench container: {exc}", file=sys.stderr)
@@ -714,7 +728,7 @@ def cmd_bench(args) -> int:
         return 0
     else:
         sizes = args.sizes or [20, 50, 100, 200]
-        rows = bench.bench_supp(sizes, jobs=args.jobs, support_sets=args.support_sets)
+        rows = bench.bench_supp(sizes, jobs=args.jobs, support_sets=args.support_sets, progress=sys.stderr.isatty())
     _emit(bench.table(rows), args.output)
     return 0
 
@@ -946,8 +960,11 @@ def main(argv=None) -> int:
     args, extra = build_parser().parse_known_args(argv)
     if extra:  # named by the command they were given to, not by the top-level parser
         _refuse(args, f"unrecognized arguments: {' '.join(extra)}")
+    from relscene.progress import stage
+
     try:
-        return args.func(args)
+        with stage(args.command, sys.stderr.isatty()):  # one bar for the whole command; its stages name their parts in it
+            return args.func(args)
     except PlannerError as exc:
         print(f"relscene: {exc}", file=sys.stderr)
         return 1

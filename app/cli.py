@@ -685,7 +685,7 @@ def cmd_bench(args) -> int:
 
         out = args.output or "agreement"
         seeds = range(args.seed, args.seed + (args.configs or 100))
-        rows, totals = perception(os.path.join(out, "scenes"), seeds, samples=max(0, args.samples), jobs=args.jobs or 1)
+        rows, totals = perception(os.path.join(out, "scenes"), seeds, samples=args.samples, jobs=args.jobs or 1)
         text = perception_text(totals, seeds)
         write_atomic(os.path.join(out, "perception.jsonl"), "".join(json.dumps(r, sort_keys=True) + "\n" for r in rows))
         write_atomic(os.path.join(out, "perception.txt"), text)

@@ -401,9 +401,30 @@ def decide_supp_scenes(problem_sets, model: str = "paper", mu_max: float = 0.5, 
     return [_result([decide_target(p, model, mu_max, max_set, answers.of_scene(k)) for p in ps]) for k, ps in enumerate(problem_sets)]
 
 
+def _by_ids(decisions: list[Decision]) -> list[Decision]:
+    """Decisions sorted by (id_key(supporter), id_key(target)), stably, on integer ranks of the keys.
+
+    The same order as sorting on the id_key pairs (ids of equal keys share a
+    rank), but the 25 000 decisions of a 2000-carton container compare two
+    ints instead of two nested tuples: the sort took 40 ms there and grows as
+    n log n (docs/speed.md, "branch speed4").
+    """
+    keys: dict[str, tuple] = {}
+    for d in decisions:
+        if d.supporter not in keys:
+            keys[d.supporter] = id_key(d.supporter)
+        if d.target not in keys:
+            keys[d.target] = id_key(d.target)
+    distinct = sorted(set(keys.values()))
+    at = dict(zip(distinct, range(len(distinct)), strict=True))
+    rank = {i: at[k] for i, k in keys.items()}
+    n = len(distinct)
+    return sorted(decisions, key=lambda d: rank[d.supporter] * n + rank[d.target])
+
+
 def _result(outcomes) -> SuppResult:
     """The SuppResult of targets' outcomes, sorted (results do not depend on how targets were grouped)."""
-    decisions = sorted((d for o in outcomes for d in o.decisions), key=lambda d: (id_key(d.supporter), id_key(d.target)))
+    decisions = _by_ids([d for o in outcomes for d in o.decisions])
     supp = tuple((d.supporter, d.target) for d in decisions if d.supp)
     marginal = tuple((d.supporter, d.target) for d in decisions if d.marginal)
     inconsistent = tuple(sorted(((o.target, o.inconsistent) for o in outcomes if o.inconsistent), key=lambda t: id_key(t[0])))

@@ -24,6 +24,10 @@ def overlapping_pairs(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
     order = np.argsort(lo[:, axis], kind="stable")
     lo_s, hi_s = lo[order], hi[order]
     starts = lo_s[:, axis]
+    # the overlap test of every candidate, axis by axis on 1-D columns, survivors only: the sweep's own axis last (it
+    # holds for all of them unless a bound is NaN); the same pairs as testing all three axes of every candidate at once
+    sweep_last = [a for a in range(3) if a != axis] + [axis]
+    lo_c, hi_c = [np.ascontiguousarray(lo_s[:, a]) for a in range(3)], [np.ascontiguousarray(hi_s[:, a]) for a in range(3)]
     ends = np.searchsorted(starts, hi_s[:, axis], side="right")
     counts = np.maximum(ends - np.arange(1, n + 1), 0)  # boxes after i that start before i ends
     chunks = []
@@ -35,8 +39,10 @@ def overlapping_pairs(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
         i = np.repeat(np.arange(start, stop), c)
         first = np.cumsum(c) - c
         j = i + 1 + np.arange(len(i)) - np.repeat(first, c)
-        ok = np.all(lo_s[j] <= hi_s[i], axis=1) & np.all(hi_s[j] >= lo_s[i], axis=1)
-        chunks.append(np.stack([order[i[ok]], order[j[ok]]], axis=1))
+        for a in sweep_last:  # the other axes first, where most candidates fail; one contiguous column at a time
+            ok = (lo_c[a][j] <= hi_c[a][i]) & (hi_c[a][j] >= lo_c[a][i])
+            i, j = i[ok], j[ok]
+        chunks.append(np.stack([order[i], order[j]], axis=1))
         start = stop
     out = np.concatenate(chunks) if chunks else np.zeros((0, 2), dtype=int)
     if not len(out):

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import numpy as np
+
 from relscene.relations.contacts import Contact
 from relscene.relations.tolerances import Tolerances
 
@@ -20,5 +22,8 @@ def act_of(c: Contact, tol: Tolerances = Tolerances()) -> tuple[str, str] | None
 
 
 def act_relations(contacts, tol: Tolerances = Tolerances()) -> tuple[tuple[str, str], ...]:
-    """ACT(A, B) pairs of all contacts, in contact order."""
-    return tuple(r for r in (act_of(c, tol) for c in contacts) if r is not None)
+    """ACT(A, B) pairs of all contacts, in contact order: act_of of each, its tests done on all normals at once."""
+    contacts = list(contacts)
+    nz = np.array([c.n_W[2] for c in contacts], dtype=float)
+    acts, down = (np.abs(nz) > tol.sin_vertical).tolist(), (nz < 0).tolist()
+    return tuple([(c.a, c.b) if d else (c.b, c.a) for c, a, d in zip(contacts, acts, down, strict=True) if a])

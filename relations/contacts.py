@@ -282,27 +282,34 @@ def _along(A, B, VA, RA, pA, hA, VB, RB, pB, hB, n, close, tol: Tolerances) -> l
     Pb = np.einsum("mvj,mjk->mvk", VB[rows[:, None], idx_b], E)
     eps = max(tol.distance, 1e-9)
 
-    sets: dict[int, tuple[ContactType, np.ndarray]] = {}
+    # contact sets: face-on-face polygons of all such pairs at once (rows of poly, count[i] vertices each), the
+    # other feature pairs one at a time (none in a container without shift: their sets come from _point_contact)
+    kept, kept_poly, kept_count = np.zeros(0, dtype=int), np.zeros((0, 2)), np.zeros(0, dtype=int)
     ff = np.flatnonzero(usable & face_a & face_b)
     if len(ff):
         poly, count = clip_batch(ccw_order_batch(Pa[ff]), ccw_order_batch(Pb[ff]))
         poly, count = clean_batch(poly, count, 1e-9)
         wide = min_width_batch(poly, count) > eps  # thinner strips: parallel edges touching
-        for i, P, c, w in zip(ff, poly, count, wide, strict=True):
-            if w:
-                sets[int(i)] = (ContactType.FACE_ON_FACE, P[:c])
-    for i in np.flatnonzero(usable & ~(face_a & face_b)):
+        kept, kept_count = ff[wide], count[wide]
+        kept_poly = poly[wide][np.arange(poly.shape[1])[None, :] < kept_count[:, None]]  # each polygon's P[:c], in order
+    others: dict[int, tuple[ContactType, np.ndarray]] = {}
+    for i in np.flatnonzero(usable & ~(face_a & face_b)).tolist():
         found = _point_contact(kind_a[i], kind_b[i], Pa[i], Pb[i], eps)
         if found is not None:
-            sets[int(i)] = found
+            others[i] = found
 
     out: list[Contact | None] = [None] * m
-    if not sets:
+    if not len(kept) and not others:
         return out
-    idx = np.array(sorted(sets))
-    sizes = np.array([len(sets[i][1]) for i in idx])
+    single = sorted(others)
+    idx = np.concatenate([kept, np.array(single, dtype=int)])
+    sizes = np.concatenate([kept_count, np.array([len(others[i][1]) for i in single], dtype=int)])
+    pts = np.concatenate([kept_poly] + [others[i][1] for i in single])
+    if single:  # pairs in index order, each one's points together and in their order (a stable sort by pair)
+        by_pair = np.argsort(idx, kind="stable")
+        pts = pts[np.argsort(np.repeat(idx, sizes), kind="stable")]
+        idx, sizes = idx[by_pair], sizes[by_pair]
     owner = np.repeat(idx, sizes)  # the pair of each contact point
-    pts = np.concatenate([sets[i][1] for i in idx])
     p_WC = np.matmul(pts[:, None, :], np.ascontiguousarray(np.swapaxes(E, 1, 2))[owner])[:, 0, :] + offset[owner, None] * n[owner]
     gap = lo_b - hi_a
     _, hi_a_pt, hit_a = _slab(pA[owner], RA[owner], hA[owner], p_WC, n[owner])
@@ -310,9 +317,24 @@ def _along(A, B, VA, RA, pA, hA, VB, RB, pB, hB, n, close, tol: Tolerances) -> l
     overlap = np.where(hit_a & hit_b, hi_a_pt - lo_b_pt, -gap[owner])
     for arr in (p_WC, n, overlap):  # the contacts hold read-only views of these (no copy per contact)
         arr.setflags(write=False)
-    ends = np.cumsum(sizes)
-    for i, e, k in zip(idx.tolist(), ends.tolist(), sizes.tolist(), strict=True):
-        out[i] = Contact(A[i].id, B[i].id, sets[i][0], p_WC[e - k : e], n[i], float(gap[i]), overlap[e - k : e])
+    ends = np.cumsum(sizes).tolist()
+    gaps = gap[idx].tolist()
+    face = ContactType.FACE_ON_FACE
+    new = object.__new__
+    # the arrays are read-only float views already, which is all Contact.__post_init__ makes sure of: each contact
+    # is filled in directly (a constructor call per contact was 4 us of 12 000 in a 2000-carton container)
+    for i, e, k, g in zip(idx.tolist(), ends, sizes.tolist(), gaps, strict=True):
+        c = new(Contact)
+        c.__dict__.update(
+            a=A[i].id,
+            b=B[i].id,
+            type=others[i][0] if i in others else face,
+            p_WC=p_WC[e - k : e],
+            n_W=n[i],
+            gap=g,
+            overlap=overlap[e - k : e],
+        )
+        out[i] = c
     return out
 
 

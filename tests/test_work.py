@@ -8,6 +8,7 @@ import sys
 from collections import Counter
 
 from relscene.analysis import analyze
+from relscene.relations.act import act_relations
 from relscene.relations.cpsn import contact_network
 from relscene.wall import wall_scene
 
@@ -30,17 +31,19 @@ def _calls(fn):
     return result, counts
 
 
-def test_contact_network_calls_nothing_per_contact():
+def test_contact_network_and_act_call_nothing_per_contact():
     contacts, counts = _calls(lambda: contact_network(WALL))
     blocks = len(WALL.all_blocks())
     assert len(contacts) > 4 * blocks  # the wall has several contacts per carton, so per-contact work would show
-    # the one call per contact allowed: constructing it (the counter sees every such call); dataclass __init__s
-    # are generated code, shared by Contact and Box (one per block)
-    assert counts.pop("relscene.relations.contacts.Contact.__post_init__") == len(contacts)
-    assert counts.pop("relscene.relations.contacts.__create_fn__.<locals>.__init__") == len(contacts) + blocks
+    # no relscene function is called per contact, not even a constructor (the contact code fills each Contact in
+    # directly; before branch speed4 Contact.__init__ and __post_init__ ran once per contact); the generated dataclass
+    # __init__ still runs once per block (Box)
+    assert counts.pop("relscene.relations.contacts.__create_fn__.<locals>.__init__") == blocks
     # everything else at most twice per block (its half sizes, corners, id key), under ten calls per block in all
     assert max(counts.values()) <= 2 * blocks, counts.most_common(3)
     assert sum(counts.values()) <= 10 * blocks + 200, counts.most_common(5)
+    act, counts = _calls(lambda: act_relations(contacts, WALL.tolerances))
+    assert len(act) > blocks and sum(counts.values()) <= 5, counts  # act_of per contact was one call each
 
 
 def test_supp_solves_a_program_for_few_decisions():

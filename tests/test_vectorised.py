@@ -1,0 +1,58 @@
+"""What branch speed4 computes at once or on integer ranks equals the per-item code it replaced."""
+
+import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from relscene.relations.act import act_of, act_relations
+from relscene.relations.contacts import Contact, ContactType
+from relscene.relations.scene import id_key
+from relscene.relations.tolerances import Tolerances
+from relscene.solvers.supp import Decision, _by_ids
+
+# ids whose natural keys tie ("1", "01", "001" all give ((0, 1, ""),)), mix digits and letters, and repeat
+IDS = st.sampled_from(["1", "01", "001", "2", "10", "9", "a", "a1", "a01", "a10", "b", "box2", "box10", "ground", "wall-left"])
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.lists(st.tuples(IDS, IDS), max_size=60))
+def test_decisions_by_ids_equal_the_id_key_sort(pairs):
+    # detail numbers each decision: equal (supporter, target) keys must keep their input order (a stable sort)
+    decisions = [Decision(z, x, None, "paper", "unknown", str(k)) for k, (z, x) in enumerate(pairs)]
+    expected = sorted(decisions, key=lambda d: (id_key(d.supporter), id_key(d.target)))  # the sort _by_ids replaced
+    assert [d.detail for d in _by_ids(decisions)] == [d.detail for d in expected]
+
+
+def test_decisions_by_ids_by_hand():
+    # natural order: "2" < "10" < "a"; "01" ties with "1" as a supporter, so their targets order them ("2" < "a")
+    d = [
+        Decision(z, x, None, "paper", "unknown", "") for z, x in [("a", "2"), ("10", "2"), ("2", "10"), ("1", "a"), ("01", "2"), ("2", "2")]
+    ]
+    got = [(e.supporter, e.target) for e in _by_ids(d)]
+    assert got == [("01", "2"), ("1", "a"), ("2", "2"), ("2", "10"), ("10", "2"), ("a", "2")]
+
+
+SIN_V = Tolerances().sin_vertical
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.lists(st.tuples(IDS, IDS, st.one_of(st.floats(-1, 1), st.sampled_from([SIN_V, -SIN_V, 0.0, -0.0, 1.0, -1.0])))))
+def test_act_relations_equal_act_of_each_contact(rows):
+    # normals (sqrt(1 - z^2), 0, z): exactly at the vertical plane's bound, signed zeros, straight up and down
+    contacts = [
+        Contact(a, b, ContactType.FACE_ON_FACE, np.zeros((1, 3)), np.array([np.sqrt(1 - z * z), 0.0, z]), 0.0, np.zeros(1))
+        for a, b, z in rows
+    ]
+    expected = tuple(r for r in (act_of(c) for c in contacts) if r is not None)  # the per-contact code it replaced
+    assert act_relations(contacts) == expected
+    assert act_relations(iter(contacts)) == expected  # any iterable, as before
+
+
+def test_act_relations_by_hand():
+    # A over B (normal from A to B points down): A acts on B; C beside D (horizontal normal): no ACT; E under F: F acts
+    n = {"down": [0.0, 0.0, -1.0], "side": [1.0, 0.0, 0.0], "up": [0.0, 0.0, 1.0]}
+    cs = [
+        Contact(a, b, ContactType.FACE_ON_FACE, np.zeros((1, 3)), np.array(n[k]), 0.0, np.zeros(1))
+        for a, b, k in [("A", "B", "down"), ("C", "D", "side"), ("E", "F", "up")]
+    ]
+    assert act_relations(cs) == (("A", "B"), ("F", "E"))

@@ -77,11 +77,13 @@ def preload_of(c: Contact, compliance: float | None) -> np.ndarray:
 
 def _kind(x: str, y: str, acts: set) -> GroupKind:
     """How the group of y's forces on target x is modelled: by who acts on whom (paper III-C, cases a-c)."""
-    if (x, y) in acts:
-        return GroupKind.X_ACTS
-    if (y, x) in acts:
-        return GroupKind.Y_ACTS
-    return GroupKind.NO_ACT
+    return _kinds([x], [y], acts)[0]
+
+
+def _kinds(xs, ys, acts: set) -> list[GroupKind]:
+    """_kind of each (x, y) of xs and ys, in one comprehension (the vectorised build's groups, no call per group)."""
+    X, Y, NO = GroupKind.X_ACTS, GroupKind.Y_ACTS, GroupKind.NO_ACT
+    return [X if (x, y) in acts else (Y if (y, x) in acts else NO) for x, y in zip(xs, ys, strict=True)]
 
 
 def target_problems(scene: Scene, contacts: tuple[Contact, ...], act, preload: str = "overlap", load=None) -> tuple[TargetProblem, ...]:
@@ -93,7 +95,9 @@ def target_problems(scene: Scene, contacts: tuple[Contact, ...], act, preload: s
 
     The force points of all contacts are shifted to their targets' centroids in
     one numpy operation per side; each group takes a slice (a view) of them
-    (target_problems_reference builds them one contact at a time).
+    (target_problems_reference builds them one contact at a time). The groups
+    are ordered by one lexsort over integer ranks of the ids, not sorted per
+    target, and their kinds looked up once per contact.
     """
     if preload == "equilibrium" and load is None:
         raise ValueError("the equilibrium pre-load needs the pile's load")
@@ -102,41 +106,55 @@ def target_problems(scene: Scene, contacts: tuple[Contact, ...], act, preload: s
     acts = set(act)
     static = scene.static_ids
     movable = scene.movable_ids
-    by_target: dict[str, list[ForceGroup]] = {bid: [] for bid in movable}
-    counts = np.fromiter((len(c.p_WC) for c in contacts), dtype=int, count=len(contacts))
+    n = len(contacts)
+    A, B = [c.a for c in contacts], [c.b for c in contacts]
+    counts = np.array([len(c.p_WC) for c in contacts], dtype=int)
     ends = np.cumsum(counts)
-    starts = (ends - counts).tolist()
-    ends = ends.tolist()
     P = np.concatenate([c.p_WC for c in contacts])  # (m, 3) every contact point
     N = np.array([c.n_W for c in contacts], dtype=float).reshape(-1, 3)  # (n, 3)
+    m = len(P)
     zero = np.zeros(3)
     at = {bid: scene.block(bid).p_WB for bid in movable}
     compliance = scene.compliance if preload == "overlap" else None
     if compliance:
         push = np.maximum(np.concatenate([c.overlap for c in contacts]), 0.0) / compliance
     else:
-        push = np.zeros(len(P))
-    sides = []
-    for x_of, sign in ((lambda c: c.a, -1.0), (lambda c: c.b, 1.0)):
-        xs = [x_of(c) for c in contacts]
-        R = P - np.repeat(np.array([at.get(x, zero) for x in xs]), counts, axis=0)  # points about x's centroid
-        sides.append((xs, R, sign * N, push.copy()))
-    (xa, Ra, Na, La), (xb, Rb, Nb, Lb) = sides
-    for k in range(len(contacts)):
-        s, e = starts[k], ends[k]
-        for x, y, R, Nx, L in ((xa[k], xb[k], Ra, Na, La), (xb[k], xa[k], Rb, Nb, Lb)):
-            if x not in by_target:
-                continue
-            by_target[x].append(ForceGroup(y, _kind(x, y, acts), R[s:e], Nx[k], y not in static, L[s:e], None))
-    keys: dict[str, tuple] = {}
-    out = []
-    for x in movable:
-        groups = by_target[x]
-        for g in groups:
-            if g.other not in keys:
-                keys[g.other] = id_key(g.other)
-        groups.sort(key=lambda g: keys[g.other])
-        out.append(TargetProblem(x, tuple(groups), float(np.linalg.norm(scene.block(x).half))))
+        push = np.zeros(m)
+    # side 0: target a, neighbour b (normal into a: -n); side 1: target b, neighbour a (n); rows k and n + k of the sides
+    R = np.concatenate([P - np.repeat(np.array([at.get(x, zero) for x in xs]), counts, axis=0) for xs in (A, B)])
+    normals = list(np.concatenate([-N, N]))  # row views
+    L = np.concatenate([push, push])
+    starts2 = np.concatenate([ends - counts, ends - counts + m]).tolist()
+    ends2 = np.concatenate([ends, ends + m]).tolist()
+    target_of = {bid: i for i, bid in enumerate(movable)}
+    keys = {}
+    for i in A + B:
+        if i not in keys:
+            keys[i] = id_key(i)
+    distinct = sorted(set(keys.values()))
+    at_rank = dict(zip(distinct, range(len(distinct)), strict=True))
+    rank = {i: at_rank[k] for i, k in keys.items()}
+    others = B + A
+    target = np.array([target_of.get(x, -1) for x in A + B], dtype=int)
+    other_rank = np.array([rank[y] for y in others], dtype=int)
+    kinds = _kinds(A + B, others, acts)
+    removable = [y not in static for y in others]
+    # groups in (target, neighbour's id key, contact) order: each target's groups together, sorted by neighbour id
+    # as the reference's stable sort of the contact-ordered groups leaves them; ids of equal keys share a rank
+    keep = np.flatnonzero(target >= 0)
+    order = keep[np.lexsort((keep % n, other_rank[keep], target[keep]))].tolist()
+    per_target = np.bincount(target[keep], minlength=len(movable)).tolist()
+    new = object.__new__
+    groups = []  # each ForceGroup filled in directly: its fields are what the dataclass __init__ would set, no checks
+    for j in order:
+        g = new(ForceGroup)
+        s, e = starts2[j], ends2[j]
+        g.__dict__.update(other=others[j], kind=kinds[j], r=R[s:e], n=normals[j], removable=removable[j], preload=L[s:e], preload_t=None)
+        groups.append(g)
+    out, k = [], 0
+    for x, c in zip(movable, per_target, strict=True):
+        out.append(TargetProblem(x, tuple(groups[k : k + c]), float(np.linalg.norm(scene.block(x).half))))
+        k += c
     return tuple(out)
 
 

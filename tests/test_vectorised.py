@@ -56,3 +56,26 @@ def test_act_relations_by_hand():
         for a, b, k in [("A", "B", "down"), ("C", "D", "side"), ("E", "F", "up")]
     ]
     assert act_relations(cs) == (("A", "B"), ("F", "E"))
+
+
+def test_target_problems_with_ids_of_equal_keys_equal_the_reference():
+    # "01" and "1" (equal natural keys) stand side by side, touching, on "x", which stands on the ground: x's groups
+    # are 01, 1 (a tie: the reference's stable sort keeps them in contact order) and the ground
+    from relscene.relations.cpsn import contact_network
+    from relscene.relations.scene import Block, Scene
+    from relscene.solvers.problem import target_problems, target_problems_reference
+
+    def box(i, x, z, size):
+        return Block(i, np.array(size), np.eye(3), np.array([x, 0.0, z]))
+
+    scene = Scene((box("x", 0.0, 0.1, [0.4, 0.2, 0.2]), box("1", 0.1, 0.3, [0.2, 0.2, 0.2]), box("01", -0.1, 0.3, [0.2, 0.2, 0.2])))
+    contacts = contact_network(scene)
+    act = act_relations(contacts, scene.tolerances)
+    new, ref = target_problems(scene, contacts, act, "none"), target_problems_reference(scene, contacts, act, "none")
+    assert [p.target for p in new] == [p.target for p in ref] == ["1", "01", "x"]  # sorted stably: "1" comes before "01" in the blocks
+    assert [g.other for g in new[2].groups] == [g.other for g in ref[2].groups]
+    assert sorted(g.other for g in new[2].groups) == ["01", "1", "ground"]
+    for p, q in zip(new, ref, strict=True):
+        for g, h in zip(p.groups, q.groups, strict=True):
+            assert (g.other, g.kind, g.removable) == (h.other, h.kind, h.removable)
+            assert g.r.tobytes() == h.r.tobytes() and g.n.tobytes() == h.n.tobytes() and g.preload.tobytes() == h.preload.tobytes()

@@ -316,7 +316,7 @@ def _flags(groups, mu_max: float, model: str) -> tuple:
     kind = np.array([code[g.kind] for g in groups], dtype=int)
     x_acts = kind == 0
     coulomb = np.ones(m, dtype=bool) if model == "cone" else x_acts
-    nz = np.fromiter((g.n[2] for g in groups), dtype=float, count=m)
+    nz = np.array([g.n for g in groups], dtype=float).reshape(-1, 3)[:, 2]  # one list of the normals, no call per group
     horizontal = np.sqrt(np.maximum(0.0, 1.0 - nz * nz))
     no_act = kind == 2
     up = np.where(coulomb, nz + mu_max * horizontal > 0, no_act & (nz > 0))
@@ -327,9 +327,9 @@ def _flags(groups, mu_max: float, model: str) -> tuple:
         pressing = (nz < 0) & (horizontal <= mu_max * -nz)
     else:
         pressing = kind == 1
-    counts = np.fromiter((len(g.r) for g in groups), dtype=int, count=m)
+    counts = np.array([len(g.r) for g in groups], dtype=int)
     if m and counts.min() > 0:
-        xy = np.concatenate([g.r[:, :2] for g in groups])
+        xy = np.concatenate([g.r for g in groups])[:, :2]  # whole point arrays joined, then x, y (no slice per group)
         at = np.concatenate([[0], np.cumsum(counts)[:-1]])
         lo, hi = np.minimum.reduceat(xy, at, axis=0), np.maximum.reduceat(xy, at, axis=0)
         pts: list = [None] * m  # point lists of the bearing groups only: rule 2 looks at no other

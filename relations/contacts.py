@@ -38,6 +38,7 @@ from relscene.relations.polygon import (
     min_width_batch,
     point_in_polygon,
     segment_crossing,
+    surely_wider_batch,
 )
 from relscene.relations.scene import Block
 from relscene.relations.tolerances import Tolerances
@@ -289,7 +290,12 @@ def _along(A, B, VA, RA, pA, hA, VB, RB, pB, hB, n, close, tol: Tolerances) -> l
     if len(ff):
         poly, count = clip_batch(ccw_order_batch(Pa[ff]), ccw_order_batch(Pb[ff]))
         poly, count = clean_batch(poly, count, 1e-9)
-        wide = min_width_batch(poly, count) > eps  # thinner strips: parallel edges touching
+        # thinner strips: parallel edges touching; min_width_batch (an 8 x 8 table per polygon) only for the polygons
+        # a disk inside does not already show wide enough (none of a container's face-on-face contacts)
+        wide = surely_wider_batch(poly, count, eps)
+        unsure = np.flatnonzero(~wide & (count >= 3))
+        if len(unsure):
+            wide[unsure] = min_width_batch(poly[unsure], count[unsure]) > eps
         kept, kept_count = ff[wide], count[wide]
         kept_poly = poly[wide][np.arange(poly.shape[1])[None, :] < kept_count[:, None]]  # each polygon's P[:c], in order
     others: dict[int, tuple[ContactType, np.ndarray]] = {}

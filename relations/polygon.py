@@ -32,7 +32,9 @@ def ccw_order_batch(P: np.ndarray) -> np.ndarray:
 
 
 def _compact(P: np.ndarray, keep: np.ndarray, width: int):
-    order = np.argsort(~keep, axis=1, kind="stable")[:, :width]
+    # the kept vertices first, in order: a stable sort of ~keep, on int32 (numpy's radix sort of booleans costs a
+    # 256-bucket pass per row of 8 or 16; the permutation of a stable sort is the same whatever the key's type)
+    order = np.argsort((~keep).astype(np.int32), axis=1, kind="stable")[:, :width]
     return np.take_along_axis(P, order[..., None], axis=1), keep.sum(axis=1)
 
 
@@ -98,6 +100,27 @@ def min_width_batch(P: np.ndarray, count: np.ndarray) -> np.ndarray:
     lo = np.where(valid[:, None, :], d, np.inf).min(axis=2)
     extent = np.where(valid & (length > 0), hi - lo, np.inf)
     return np.where(count >= 3, extent.min(axis=1), 0.0)
+
+
+def surely_wider_batch(P: np.ndarray, count: np.ndarray, eps: float, slack: float = 1e-9) -> np.ndarray:
+    """(m,) bool: convex CCW polygons whose min_width_batch is surely above eps, found without it; False: not known.
+
+    The vertex mean c of a convex polygon lies inside it; if c is at least r
+    from every edge's line (inside), the polygon holds the disk of radius r
+    around c, so its extent along every edge normal, its width, is at least 2 r.
+    True where 2 r > eps + slack: slack (1e-9 m) is far above the rounding of
+    either computation (1e-15 m for coordinates of metres), so min_width_batch
+    would give more than eps. Polygons of fewer than 3 vertices are False.
+    """
+    m, K, _ = P.shape
+    valid = np.arange(K)[None, :] < count[:, None]
+    c = np.where(valid[..., None], P, 0.0).sum(axis=1) / np.maximum(count, 1)[:, None]
+    e = _next(P, count) - P
+    length = np.linalg.norm(e, axis=2)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        inside = _cross2(e, c[:, None, :] - P) / length  # distance of c to each edge's line, > 0 on the inner side
+    r = np.where(valid & (length > 0), inside, np.inf).min(axis=1)
+    return (count >= 3) & (2 * r > eps + slack)
 
 
 def clip_segment(p: np.ndarray, q: np.ndarray, poly: np.ndarray, margin: float = 0.0):

@@ -79,3 +79,42 @@ def test_target_problems_with_ids_of_equal_keys_equal_the_reference():
         for g, h in zip(p.groups, q.groups, strict=True):
             assert (g.other, g.kind, g.removable) == (h.other, h.kind, h.removable)
             assert g.r.tobytes() == h.r.tobytes() and g.n.tobytes() == h.n.tobytes() and g.preload.tobytes() == h.preload.tobytes()
+
+
+def _clipped(seed: int, m: int):
+    """m clipped pairs of random rectangles (turned, sized from 0.1 mm to 0.4 m, often barely overlapping), as the
+    contact code clips them: ccw order, clip, clean."""
+    from relscene.relations.polygon import ccw_order_batch, clean_batch, clip_batch
+
+    rng = np.random.default_rng(seed)
+
+    def rects():
+        half = np.exp(rng.uniform(np.log(5e-5), np.log(0.2), (m, 1, 2)))
+        th = rng.uniform(0, np.pi, m) * rng.integers(0, 2, m)  # half of them axis-aligned
+        rot = np.stack([np.cos(th), -np.sin(th), np.sin(th), np.cos(th)], axis=1).reshape(m, 2, 2)
+        sq = np.array([[-1, -1], [1, -1], [1, 1], [-1, 1]], float)[None] * half
+        return rng.uniform(-0.2, 0.2, (m, 1, 2)) + np.einsum("mij,mkj->mki", rot, sq)
+
+    return clean_batch(*clip_batch(ccw_order_batch(rects()), ccw_order_batch(rects())), 1e-9)
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.sampled_from([1e-9, 1e-4, 2e-3, 0.05]))
+def test_surely_wider_only_where_min_width_is_above_eps(seed, eps):
+    from relscene.relations.polygon import min_width_batch, surely_wider_batch
+
+    poly, count = _clipped(seed, 400)
+    sure = surely_wider_batch(poly, count, eps)
+    assert np.all(min_width_batch(poly, count)[sure] > eps)  # never a polygon the full test would call thin
+
+
+def test_surely_wider_by_hand():
+    from relscene.relations.polygon import surely_wider_batch
+
+    # a 2 x 1 rectangle: its vertex mean is 0.5 from the long edges, so it is surely wider than 0.9 (2 r = 1), not
+    # known for 1.0 (2 r = 1 is not above 1 + slack); a 1 mm strip and a segment (2 vertices) are never sure
+    rect = np.array([[[0, 0], [2, 0], [2, 1], [0, 1]], [[0, 0], [2, 0], [2, 0.001], [0, 0.001]], [[0, 0], [1, 0], [0, 0], [0, 0]]], float)
+    count = np.array([4, 4, 2])
+    assert surely_wider_batch(rect, count, 0.9).tolist() == [True, False, False]
+    assert surely_wider_batch(rect, count, 1.0).tolist() == [False, False, False]
+    assert surely_wider_batch(rect, count, 0.0005).tolist() == [True, True, False]  # 2 r = 0.001 > 0.0005

@@ -315,11 +315,24 @@ def decide_target(problem: TargetProblem, model: str, mu_max: float, max_set: in
         decisions = [Decision(z, problem.target, None, used, "unknown", "target inconsistent") for z in problem.removable]
     else:
         decisions = []
+        new, x = object.__new__, problem.target
         for z in problem.removable:
             ok, how, detail, marginal = target.feasible(frozenset([z]))
             if fallback and how in ("certificate", "geometry"):
                 how = "cone-fallback"  # the cone model's answer (its detail says how), for a model that could not balance the scene
-            decisions.append(Decision(z, problem.target, None if ok is None else not ok, used, how, detail, bool(marginal and ok)))
+            # Decision(z, x, ...) filled in directly: the frozen dataclass's __init__ (a call and seven
+            # object.__setattr__) was a third of the Python time per question, 25 000 questions at 2000 cartons
+            d = new(Decision)
+            d.__dict__.update(
+                supporter=z,
+                target=x,
+                supp=None if ok is None else not ok,
+                model=used,
+                decided_by=how,
+                detail=detail,
+                marginal=bool(marginal and ok),
+            )
+            decisions.append(d)
         if max_set > 1:
             sets = support_sets(target, problem.removable, {d.supporter for d in decisions if d.supp}, max_set)
     answered = {id(primary): primary, id(target): target}.values()
@@ -419,14 +432,15 @@ def _by_ids(decisions: list[Decision]) -> list[Decision]:
     at = dict(zip(distinct, range(len(distinct)), strict=True))
     rank = {i: at[k] for i, k in keys.items()}
     n = len(distinct)
-    return sorted(decisions, key=lambda d: rank[d.supporter] * n + rank[d.target])
+    key = [rank[d.supporter] * n + rank[d.target] for d in decisions]
+    return [decisions[i] for i in sorted(range(len(decisions)), key=key.__getitem__)]  # stable; no Python call per decision
 
 
 def _result(outcomes) -> SuppResult:
     """The SuppResult of targets' outcomes, sorted (results do not depend on how targets were grouped)."""
     decisions = _by_ids([d for o in outcomes for d in o.decisions])
-    supp = tuple((d.supporter, d.target) for d in decisions if d.supp)
-    marginal = tuple((d.supporter, d.target) for d in decisions if d.marginal)
+    supp = tuple([(d.supporter, d.target) for d in decisions if d.supp])  # comprehensions: no generator step per pair
+    marginal = tuple([(d.supporter, d.target) for d in decisions if d.marginal])
     inconsistent = tuple(sorted(((o.target, o.inconsistent) for o in outcomes if o.inconsistent), key=lambda t: id_key(t[0])))
     sets = tuple(
         sorted(
@@ -438,9 +452,9 @@ def _result(outcomes) -> SuppResult:
         supp,
         inconsistent,
         tuple(decisions),
-        sum(o.ipopt_solves for o in outcomes),
+        sum([o.ipopt_solves for o in outcomes]),
         sets,
         marginal,
-        sum(o.solves for o in outcomes),
-        sum(o.geometry for o in outcomes),
+        sum([o.solves for o in outcomes]),
+        sum([o.geometry for o in outcomes]),
     )

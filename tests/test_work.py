@@ -55,3 +55,20 @@ def test_supp_solves_a_program_for_few_decisions():
     # 6000) or per target (500) fails this bound
     assert a.supp.solves <= decisions // 15, (a.supp.solves, decisions)
     assert a.supp.ipopt_solves == 0
+
+
+def test_supp_calls_its_own_code_once_per_question():
+    from relscene.relations.act import act_relations
+    from relscene.solvers.problem import target_problems
+    from relscene.solvers.supp import decide_supp
+
+    contacts = contact_network(WALL)
+    problems = target_problems(WALL, contacts, act_relations(contacts, WALL.tolerances))
+    result, counts = _calls(lambda: decide_supp(problems, "paper", WALL.mu_max, jobs=1))
+    questions = len(result.decisions) + len(problems)  # every removal, and each target as observed
+    own = {k: v for k, v in counts.items() if k.startswith("relscene.solvers.supp.")}
+    # per question only the model's feasible(); Decision objects are filled in without a constructor call and the
+    # decisions sorted on precomputed keys (before branch speed4: Decision.__init__ and a sort-key lambda per decision,
+    # twice this bound); everything else of supp.py is per target (its outcome, model, rules, sums of counts)
+    assert own.get("relscene.solvers.supp._PaperTarget.feasible") == questions
+    assert sum(own.values()) <= questions + 10 * len(problems) + 100, sorted(own.items(), key=lambda kv: -kv[1])[:5]

@@ -144,14 +144,15 @@ class GeometryTarget:
         self.problem, self.quick = problem, quick
         groups = problem.groups
         up, bearing, pressing, extents = _flags(groups, mu_max, model) if flags is None else flags
-        self.up = frozenset(g.other for g, u in zip(groups, up, strict=True) if u)
-        self.bearing = tuple((i, g.other) for i, (g, b) in enumerate(zip(groups, bearing, strict=True)) if b)
-        self.pressing = tuple((i, g.other) for i, (g, q) in enumerate(zip(groups, pressing, strict=True)) if q)
+        # comprehensions, not generators: a generator step per group was most of this constructor's time
+        self.up = frozenset([g.other for g, u in zip(groups, up, strict=True) if u])
+        self.bearing = tuple([(i, g.other) for i, (g, b) in enumerate(zip(groups, bearing, strict=True)) if b])
+        self.pressing = tuple([(i, g.other) for i, (g, q) in enumerate(zip(groups, pressing, strict=True)) if q])
         self._extents = extents  # per group (points, min x, max x, min y, max y, [(x, y)...] or None) of its force points
         self._memo: dict = {}
         self._lever_memo: dict = {}
         self._asked: dict | None = None  # the pairwise answers, once answer_pairwise has found them
-        self._sets = frozenset(o for _, o in self.bearing + self.pressing)  # neighbours whose removal changes rule 2 or 3
+        self._sets = frozenset([o for _, o in self.bearing + self.pressing])  # neighbours whose removal changes rule 2 or 3
 
     def decide(self, removed: frozenset[str]) -> tuple[bool | None, str]:
         """(False, why) by rule 1, (True, why) by rule 2 or 3, or (None, "") when none applies."""
@@ -167,13 +168,13 @@ class GeometryTarget:
 
     def _decide(self, removed: frozenset[str]) -> tuple[bool | None, str]:
         """decide's rules 2 and 3, rule 1 not applying."""
-        key = tuple(i for i, other in self.bearing if other not in removed)
+        key = tuple([i for i, other in self.bearing if other not in removed])
         if key not in self._memo:
             self._memo[key] = self._stands_on(key)
         if self._memo[key]:
             return True, "geometry: centroid over the support polygon below; vertical forces there solve the program"
         if key and self.pressing:
-            down = tuple(i for i, other in self.pressing if other not in removed)
+            down = tuple([i for i, other in self.pressing if other not in removed])
             if down and (key, down) not in self._lever_memo:
                 self._lever_memo[key, down] = self._lever(key, down)
             if down and self._lever_memo[key, down]:
@@ -241,12 +242,12 @@ class GeometryTarget:
         for removed in [frozenset()] + [frozenset([z]) for z in others]:
             if self.up <= removed:
                 continue
-            key = tuple(i for i, other in self.bearing if other not in removed)
+            key = tuple([i for i, other in self.bearing if other not in removed])
             if key not in self._memo:
                 self._memo[key] = self._stands_on(key)
             if self._memo[key] or not key or not self.pressing:
                 continue
-            down = tuple(i for i, other in self.pressing if other not in removed)
+            down = tuple([i for i, other in self.pressing if other not in removed])
             if down and (key, down) not in self._lever_memo and (key, down) not in asked:
                 asked.append((key, down))
         return asked

@@ -65,7 +65,7 @@ class TargetProblem:
     @functools.cached_property
     def removable(self) -> tuple[str, ...]:
         """The movable neighbours, in group order (asked for every question of the target: computed once)."""
-        return tuple(g.other for g in self.groups if g.removable)
+        return tuple([g.other for g in self.groups if g.removable])
 
 
 def preload_of(c: Contact, compliance: float | None) -> np.ndarray:

@@ -49,26 +49,34 @@ def clip_batch(subject: np.ndarray, clip: np.ndarray):
 
     subject : (m, k, 2), clip : (m, c, 2), all vertices valid; k + c <= 2 * MAX_VERTICES.
     Returns vertices (m, MAX_VERTICES, 2) and counts (m,); vertex i of polygon j
-    is valid for i < counts[j].
+    is valid for i < counts[j] (the slots after them hold no meaning).
     """
     m, k, _ = subject.shape
     P = np.zeros((m, MAX_VERTICES, 2))
     P[:, :k] = subject
     count = np.full(m, k)
+    slots = np.arange(MAX_VERTICES)[None, :]
     for e in range(clip.shape[1]):
         a = clip[:, e][:, None, :]
         edge = clip[:, (e + 1) % clip.shape[1]][:, None, :] - a
-        valid = np.arange(MAX_VERTICES)[None, :] < count[:, None]
-        Q = _next(P, count)
-        dp, dq = _cross2(edge, P - a), _cross2(edge, Q - a)
-        keep = valid & (dp >= 0)
-        crossing = valid & ((dp >= 0) != (dq >= 0))
+        dp = _cross2(edge, P - a)
+        # only polygons with a vertex outside this edge change (no vertex outside: every one kept, in order, and
+        # no edge crosses): the others keep their vertices and count (60-73 % of a container's, at each edge)
+        rows = np.flatnonzero(((slots < count[:, None]) & ~(dp >= 0)).any(axis=1))
+        if not len(rows):
+            continue
+        Pr, cr, ar, er, dpr = P[rows], count[rows], a[rows], edge[rows], dp[rows]
+        valid = slots < cr[:, None]
+        Q = _next(Pr, cr)
+        dq = _cross2(er, Q - ar)
+        keep = valid & (dpr >= 0)
+        crossing = valid & ((dpr >= 0) != (dq >= 0))
         with np.errstate(divide="ignore", invalid="ignore"):
-            t = np.where(crossing, dp / np.where(crossing, dp - dq, 1.0), 0.0)
-        X = P + t[..., None] * (Q - P)
-        out = np.stack([P, X], axis=2).reshape(m, 2 * MAX_VERTICES, 2)
-        mask = np.stack([keep, crossing], axis=2).reshape(m, 2 * MAX_VERTICES)
-        P, count = _compact(out, mask, MAX_VERTICES)
+            t = np.where(crossing, dpr / np.where(crossing, dpr - dq, 1.0), 0.0)
+        X = Pr + t[..., None] * (Q - Pr)
+        out = np.stack([Pr, X], axis=2).reshape(len(rows), 2 * MAX_VERTICES, 2)
+        mask = np.stack([keep, crossing], axis=2).reshape(len(rows), 2 * MAX_VERTICES)
+        P[rows], count[rows] = _compact(out, mask, MAX_VERTICES)
     return P, count
 
 

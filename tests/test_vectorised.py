@@ -118,3 +118,52 @@ def test_surely_wider_by_hand():
     assert surely_wider_batch(rect, count, 0.9).tolist() == [True, False, False]
     assert surely_wider_batch(rect, count, 1.0).tolist() == [False, False, False]
     assert surely_wider_batch(rect, count, 0.0005).tolist() == [True, True, False]  # 2 r = 0.001 > 0.0005
+
+
+def _clip_every_row(subject, clip):
+    """clip_batch as it was before branch speed4: every polygon through every clip edge (the reference)."""
+    from relscene.relations.polygon import MAX_VERTICES, _compact, _cross2, _next
+
+    m, k, _ = subject.shape
+    P = np.zeros((m, MAX_VERTICES, 2))
+    P[:, :k] = subject
+    count = np.full(m, k)
+    for e in range(clip.shape[1]):
+        a = clip[:, e][:, None, :]
+        edge = clip[:, (e + 1) % clip.shape[1]][:, None, :] - a
+        valid = np.arange(MAX_VERTICES)[None, :] < count[:, None]
+        Q = _next(P, count)
+        dp, dq = _cross2(edge, P - a), _cross2(edge, Q - a)
+        keep = valid & (dp >= 0)
+        crossing = valid & ((dp >= 0) != (dq >= 0))
+        with np.errstate(divide="ignore", invalid="ignore"):
+            t = np.where(crossing, dp / np.where(crossing, dp - dq, 1.0), 0.0)
+        X = P + t[..., None] * (Q - P)
+        out = np.stack([P, X], axis=2).reshape(m, 2 * MAX_VERTICES, 2)
+        mask = np.stack([keep, crossing], axis=2).reshape(m, 2 * MAX_VERTICES)
+        P, count = _compact(out, mask, MAX_VERTICES)
+    return P, count
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.booleans())
+def test_clip_of_changed_rows_only_equals_clipping_every_row(seed, grid):
+    from relscene.relations.polygon import ccw_order_batch, clip_batch
+
+    rng = np.random.default_rng(seed)
+    m = 300
+
+    def polys(k):  # convex k-gons (points on an ellipse), on a 5 cm grid for shared edges and vertices when grid
+        th = np.sort(rng.uniform(0, 2 * np.pi, (m, k)), axis=1)
+        r = rng.uniform(0.01, 0.3, (m, 1, 2))
+        P = rng.uniform(-0.2, 0.2, (m, 1, 2)) + r * np.stack([np.cos(th), np.sin(th)], axis=2)
+        return ccw_order_batch(np.round(P * 20) / 20 if grid else P)
+
+    subject, clip = polys(4), polys(int(rng.integers(3, 5)))
+    if grid and clip.shape == subject.shape:
+        clip[: m // 4] = subject[: m // 4]  # identical polygons: every vertex on the clip edges
+    P, count = clip_batch(subject, clip)
+    Q, ref_count = _clip_every_row(subject, clip)
+    assert np.array_equal(count, ref_count)
+    valid = np.arange(P.shape[1])[None, :] < count[:, None]
+    assert np.array_equal(P[valid], Q[valid])  # the same vertices, bit for bit, in the same order

@@ -84,7 +84,7 @@ def clean_batch(P: np.ndarray, count: np.ndarray, eps: float):
     """Drop vertices within eps of the next one, then vertices on a straight line (batched)."""
     valid = np.arange(P.shape[1])[None, :] < count[:, None]
     close = np.linalg.norm(_next(P, count) - P, axis=2) <= eps
-    P, count = _compact(P, valid & ~close, P.shape[1])
+    P, count = _compact_rows(P, count, valid & ~close)
     valid = np.arange(P.shape[1])[None, :] < count[:, None]
     prev_idx = (np.arange(P.shape[1])[None, :] - 1) % np.maximum(count, 1)[:, None]
     prev = np.take_along_axis(P, prev_idx[..., None], axis=1)
@@ -92,7 +92,17 @@ def clean_batch(P: np.ndarray, count: np.ndarray, eps: float):
     span = nxt - prev
     off = np.abs(_cross2(span, P - prev))
     keep = valid & ((off > eps * np.maximum(np.linalg.norm(span, axis=2), eps)) | (count[:, None] < 3))
-    return _compact(P, keep, P.shape[1])
+    return _compact_rows(P, count, keep)
+
+
+def _compact_rows(P: np.ndarray, count: np.ndarray, keep: np.ndarray):
+    """_compact(P, keep, width) of the polygons that drop a valid vertex; the others as they are (a new array)."""
+    valid = np.arange(P.shape[1])[None, :] < count[:, None]
+    rows = np.flatnonzero((valid & ~keep).any(axis=1))
+    P, count = P.copy(), count.copy()
+    if len(rows):
+        P[rows], count[rows] = _compact(P[rows], keep[rows], P.shape[1])
+    return P, count
 
 
 def min_width_batch(P: np.ndarray, count: np.ndarray) -> np.ndarray:

@@ -167,3 +167,44 @@ def test_clip_of_changed_rows_only_equals_clipping_every_row(seed, grid):
     assert np.array_equal(count, ref_count)
     valid = np.arange(P.shape[1])[None, :] < count[:, None]
     assert np.array_equal(P[valid], Q[valid])  # the same vertices, bit for bit, in the same order
+
+
+def _clean_every_row(P, count, eps):
+    """clean_batch as it was before branch speed4: every polygon compacted twice (the reference)."""
+    from relscene.relations.polygon import _compact, _cross2, _next
+
+    valid = np.arange(P.shape[1])[None, :] < count[:, None]
+    close = np.linalg.norm(_next(P, count) - P, axis=2) <= eps
+    P, count = _compact(P, valid & ~close, P.shape[1])
+    valid = np.arange(P.shape[1])[None, :] < count[:, None]
+    prev_idx = (np.arange(P.shape[1])[None, :] - 1) % np.maximum(count, 1)[:, None]
+    prev = np.take_along_axis(P, prev_idx[..., None], axis=1)
+    nxt = _next(P, count)
+    span = nxt - prev
+    off = np.abs(_cross2(span, P - prev))
+    keep = valid & ((off > eps * np.maximum(np.linalg.norm(span, axis=2), eps)) | (count[:, None] < 3))
+    return _compact(P, keep, P.shape[1])
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.integers(0, 2**32 - 1))
+def test_clean_of_changed_rows_only_equals_cleaning_every_row(seed):
+    from relscene.relations.polygon import clean_batch
+
+    rng = np.random.default_rng(seed)
+    m, K = 300, 8
+    P = rng.uniform(-0.3, 0.3, (m, K, 2))
+    count = rng.integers(0, K + 1, m)
+    # near duplicates (within 1e-9 of the previous vertex) and vertices on the line between their neighbours
+    dup = rng.random((m, K)) < 0.15
+    P[:, 1:][dup[:, 1:]] = P[:, :-1][dup[:, 1:]] + rng.uniform(-4e-10, 4e-10, (int(dup[:, 1:].sum()), 2))
+    mid = rng.random(m) < 0.3
+    P[mid, 2] = (P[mid, 1] + P[mid, 3]) / 2
+    before = P.copy()
+    Q, c = clean_batch(P, count, 1e-9)
+    R, ref_count = _clean_every_row(P, count, 1e-9)
+    assert np.array_equal(P, before)  # the input is left as it was
+    assert np.array_equal(c, ref_count)
+    valid = np.arange(K)[None, :] < c[:, None]
+    assert np.array_equal(Q[valid], R[valid])
+    assert (c < count).any()  # some polygons did lose vertices

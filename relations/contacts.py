@@ -211,10 +211,19 @@ def contacts_of_pairs(boxes: list[Box], pairs: np.ndarray, tol: Tolerances = Tol
     """contacts_between for the pairs (boxes[i], boxes[j]), rows (i, j) of pairs (m, 2); each box's arrays stacked once."""
     if len(pairs) == 0:
         return []
-    ia, ib = pairs[:, 0], pairs[:, 1]
     p, R, h, V = (np.stack([getattr(b, f) for b in boxes]) for f in "pRhV")
-    A, B = [boxes[i] for i in ia.tolist()], [boxes[j] for j in ib.tolist()]
-    return _contacts(A, B, p[ia], R[ia], h[ia], V[ia], p[ib], R[ib], h[ib], V[ib], tol)
+    out: list[Contact | None] = []
+    for at in range(0, len(pairs), PAIR_CHUNK):  # every pair is computed on its own row: chunks change no value
+        ia, ib = pairs[at : at + PAIR_CHUNK, 0], pairs[at : at + PAIR_CHUNK, 1]
+        A, B = [boxes[i] for i in ia.tolist()], [boxes[j] for j in ib.tolist()]
+        out += _contacts(A, B, p[ia], R[ia], h[ia], V[ia], p[ib], R[ib], h[ib], V[ib], tol)
+    return out
+
+
+# pairs per batch of contacts_of_pairs: the arrays of a batch (15 axes and 8 corners per pair, 4-8 points per contact)
+# stay within the 2 MB L2 cache of a core, and no batch's temporaries are large enough to be mapped fresh from the
+# OS (10 000 page faults per 2000-carton container unbatched); a 100-carton container is one batch
+PAIR_CHUNK = 2048
 
 
 def _contacts(A, B, pA, RA, hA, VA, pB, RB, hB, VB, tol: Tolerances) -> list[Contact | None]:

@@ -208,3 +208,18 @@ def test_clean_of_changed_rows_only_equals_cleaning_every_row(seed):
     valid = np.arange(K)[None, :] < c[:, None]
     assert np.array_equal(Q[valid], R[valid])
     assert (c < count).any()  # some polygons did lose vertices
+
+
+def test_contacts_in_batches_equal_one_batch(monkeypatch):
+    import relscene.relations.contacts as contacts_module
+    from relscene.relations.cpsn import contact_network
+    from relscene.wall import wall_scene
+
+    scene = wall_scene(60, 3, jitter=0.0004)  # some 300 pairs: batches of 7 cut it into about 45
+    one = contact_network(scene)
+    monkeypatch.setattr(contacts_module, "PAIR_CHUNK", 7)
+    batched = contact_network(scene)
+    assert len(one) == len(batched) > 200
+    for c, d in zip(one, batched, strict=True):
+        assert (c.a, c.b, c.type, c.gap) == (d.a, d.b, d.type, d.gap)
+        assert c.p_WC.tobytes() == d.p_WC.tobytes() and c.n_W.tobytes() == d.n_W.tobytes() and c.overlap.tobytes() == d.overlap.tobytes()

@@ -32,7 +32,9 @@ def ccw_order_batch(P: np.ndarray) -> np.ndarray:
 
 
 def _compact(P: np.ndarray, keep: np.ndarray, width: int):
-    order = np.argsort(~keep, axis=1, kind="stable")[:, :width]
+    # the kept vertices first, in order: a stable sort of ~keep, on int32 (numpy's radix sort of booleans costs a
+    # 256-bucket pass per row of 8 or 16; the permutation of a stable sort is the same whatever the key's type)
+    order = np.argsort((~keep).astype(np.int32), axis=1, kind="stable")[:, :width]
     return np.take_along_axis(P, order[..., None], axis=1), keep.sum(axis=1)
 
 
@@ -47,26 +49,34 @@ def clip_batch(subject: np.ndarray, clip: np.ndarray):
 
     subject : (m, k, 2), clip : (m, c, 2), all vertices valid; k + c <= 2 * MAX_VERTICES.
     Returns vertices (m, MAX_VERTICES, 2) and counts (m,); vertex i of polygon j
-    is valid for i < counts[j].
+    is valid for i < counts[j] (the slots after them hold no meaning).
     """
     m, k, _ = subject.shape
     P = np.zeros((m, MAX_VERTICES, 2))
     P[:, :k] = subject
     count = np.full(m, k)
+    slots = np.arange(MAX_VERTICES)[None, :]
     for e in range(clip.shape[1]):
         a = clip[:, e][:, None, :]
         edge = clip[:, (e + 1) % clip.shape[1]][:, None, :] - a
-        valid = np.arange(MAX_VERTICES)[None, :] < count[:, None]
-        Q = _next(P, count)
-        dp, dq = _cross2(edge, P - a), _cross2(edge, Q - a)
-        keep = valid & (dp >= 0)
-        crossing = valid & ((dp >= 0) != (dq >= 0))
+        dp = _cross2(edge, P - a)
+        # only polygons with a vertex outside this edge change (no vertex outside: every one kept, in order, and
+        # no edge crosses): the others keep their vertices and count (60-73 % of a container's, at each edge)
+        rows = np.flatnonzero(((slots < count[:, None]) & ~(dp >= 0)).any(axis=1))
+        if not len(rows):
+            continue
+        Pr, cr, ar, er, dpr = P[rows], count[rows], a[rows], edge[rows], dp[rows]
+        valid = slots < cr[:, None]
+        Q = _next(Pr, cr)
+        dq = _cross2(er, Q - ar)
+        keep = valid & (dpr >= 0)
+        crossing = valid & ((dpr >= 0) != (dq >= 0))
         with np.errstate(divide="ignore", invalid="ignore"):
-            t = np.where(crossing, dp / np.where(crossing, dp - dq, 1.0), 0.0)
-        X = P + t[..., None] * (Q - P)
-        out = np.stack([P, X], axis=2).reshape(m, 2 * MAX_VERTICES, 2)
-        mask = np.stack([keep, crossing], axis=2).reshape(m, 2 * MAX_VERTICES)
-        P, count = _compact(out, mask, MAX_VERTICES)
+            t = np.where(crossing, dpr / np.where(crossing, dpr - dq, 1.0), 0.0)
+        X = Pr + t[..., None] * (Q - Pr)
+        out = np.stack([Pr, X], axis=2).reshape(len(rows), 2 * MAX_VERTICES, 2)
+        mask = np.stack([keep, crossing], axis=2).reshape(len(rows), 2 * MAX_VERTICES)
+        P[rows], count[rows] = _compact(out, mask, MAX_VERTICES)
     return P, count
 
 
@@ -74,7 +84,7 @@ def clean_batch(P: np.ndarray, count: np.ndarray, eps: float):
     """Drop vertices within eps of the next one, then vertices on a straight line (batched)."""
     valid = np.arange(P.shape[1])[None, :] < count[:, None]
     close = np.linalg.norm(_next(P, count) - P, axis=2) <= eps
-    P, count = _compact(P, valid & ~close, P.shape[1])
+    P, count = _compact_rows(P, count, valid & ~close)
     valid = np.arange(P.shape[1])[None, :] < count[:, None]
     prev_idx = (np.arange(P.shape[1])[None, :] - 1) % np.maximum(count, 1)[:, None]
     prev = np.take_along_axis(P, prev_idx[..., None], axis=1)
@@ -82,7 +92,17 @@ def clean_batch(P: np.ndarray, count: np.ndarray, eps: float):
     span = nxt - prev
     off = np.abs(_cross2(span, P - prev))
     keep = valid & ((off > eps * np.maximum(np.linalg.norm(span, axis=2), eps)) | (count[:, None] < 3))
-    return _compact(P, keep, P.shape[1])
+    return _compact_rows(P, count, keep)
+
+
+def _compact_rows(P: np.ndarray, count: np.ndarray, keep: np.ndarray):
+    """_compact(P, keep, width) of the polygons that drop a valid vertex; the others as they are (a new array)."""
+    valid = np.arange(P.shape[1])[None, :] < count[:, None]
+    rows = np.flatnonzero((valid & ~keep).any(axis=1))
+    P, count = P.copy(), count.copy()
+    if len(rows):
+        P[rows], count[rows] = _compact(P[rows], keep[rows], P.shape[1])
+    return P, count
 
 
 def min_width_batch(P: np.ndarray, count: np.ndarray) -> np.ndarray:
@@ -98,6 +118,27 @@ def min_width_batch(P: np.ndarray, count: np.ndarray) -> np.ndarray:
     lo = np.where(valid[:, None, :], d, np.inf).min(axis=2)
     extent = np.where(valid & (length > 0), hi - lo, np.inf)
     return np.where(count >= 3, extent.min(axis=1), 0.0)
+
+
+def surely_wider_batch(P: np.ndarray, count: np.ndarray, eps: float, slack: float = 1e-9) -> np.ndarray:
+    """(m,) bool: convex CCW polygons whose min_width_batch is surely above eps, found without it; False: not known.
+
+    The vertex mean c of a convex polygon lies inside it; if c is at least r
+    from every edge's line (inside), the polygon holds the disk of radius r
+    around c, so its extent along every edge normal, its width, is at least 2 r.
+    True where 2 r > eps + slack: slack (1e-9 m) is far above the rounding of
+    either computation (1e-15 m for coordinates of metres), so min_width_batch
+    would give more than eps. Polygons of fewer than 3 vertices are False.
+    """
+    m, K, _ = P.shape
+    valid = np.arange(K)[None, :] < count[:, None]
+    c = np.where(valid[..., None], P, 0.0).sum(axis=1) / np.maximum(count, 1)[:, None]
+    e = _next(P, count) - P
+    length = np.linalg.norm(e, axis=2)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        inside = _cross2(e, c[:, None, :] - P) / length  # distance of c to each edge's line, > 0 on the inner side
+    r = np.where(valid & (length > 0), inside, np.inf).min(axis=1)
+    return (count >= 3) & (2 * r > eps + slack)
 
 
 def clip_segment(p: np.ndarray, q: np.ndarray, poly: np.ndarray, margin: float = 0.0):

@@ -144,14 +144,15 @@ class GeometryTarget:
         self.problem, self.quick = problem, quick
         groups = problem.groups
         up, bearing, pressing, extents = _flags(groups, mu_max, model) if flags is None else flags
-        self.up = frozenset(g.other for g, u in zip(groups, up, strict=True) if u)
-        self.bearing = tuple((i, g.other) for i, (g, b) in enumerate(zip(groups, bearing, strict=True)) if b)
-        self.pressing = tuple((i, g.other) for i, (g, q) in enumerate(zip(groups, pressing, strict=True)) if q)
+        # comprehensions, not generators: a generator step per group was most of this constructor's time
+        self.up = frozenset([g.other for g, u in zip(groups, up, strict=True) if u])
+        self.bearing = tuple([(i, g.other) for i, (g, b) in enumerate(zip(groups, bearing, strict=True)) if b])
+        self.pressing = tuple([(i, g.other) for i, (g, q) in enumerate(zip(groups, pressing, strict=True)) if q])
         self._extents = extents  # per group (points, min x, max x, min y, max y, [(x, y)...] or None) of its force points
         self._memo: dict = {}
         self._lever_memo: dict = {}
         self._asked: dict | None = None  # the pairwise answers, once answer_pairwise has found them
-        self._sets = frozenset(o for _, o in self.bearing + self.pressing)  # neighbours whose removal changes rule 2 or 3
+        self._sets = frozenset([o for _, o in self.bearing + self.pressing])  # neighbours whose removal changes rule 2 or 3
 
     def decide(self, removed: frozenset[str]) -> tuple[bool | None, str]:
         """(False, why) by rule 1, (True, why) by rule 2 or 3, or (None, "") when none applies."""
@@ -167,13 +168,13 @@ class GeometryTarget:
 
     def _decide(self, removed: frozenset[str]) -> tuple[bool | None, str]:
         """decide's rules 2 and 3, rule 1 not applying."""
-        key = tuple(i for i, other in self.bearing if other not in removed)
+        key = tuple([i for i, other in self.bearing if other not in removed])
         if key not in self._memo:
             self._memo[key] = self._stands_on(key)
         if self._memo[key]:
             return True, "geometry: centroid over the support polygon below; vertical forces there solve the program"
         if key and self.pressing:
-            down = tuple(i for i, other in self.pressing if other not in removed)
+            down = tuple([i for i, other in self.pressing if other not in removed])
             if down and (key, down) not in self._lever_memo:
                 self._lever_memo[key, down] = self._lever(key, down)
             if down and self._lever_memo[key, down]:
@@ -241,12 +242,12 @@ class GeometryTarget:
         for removed in [frozenset()] + [frozenset([z]) for z in others]:
             if self.up <= removed:
                 continue
-            key = tuple(i for i, other in self.bearing if other not in removed)
+            key = tuple([i for i, other in self.bearing if other not in removed])
             if key not in self._memo:
                 self._memo[key] = self._stands_on(key)
             if self._memo[key] or not key or not self.pressing:
                 continue
-            down = tuple(i for i, other in self.pressing if other not in removed)
+            down = tuple([i for i, other in self.pressing if other not in removed])
             if down and (key, down) not in self._lever_memo and (key, down) not in asked:
                 asked.append((key, down))
         return asked
@@ -316,7 +317,7 @@ def _flags(groups, mu_max: float, model: str) -> tuple:
     kind = np.array([code[g.kind] for g in groups], dtype=int)
     x_acts = kind == 0
     coulomb = np.ones(m, dtype=bool) if model == "cone" else x_acts
-    nz = np.fromiter((g.n[2] for g in groups), dtype=float, count=m)
+    nz = np.array([g.n for g in groups], dtype=float).reshape(-1, 3)[:, 2]  # one list of the normals, no call per group
     horizontal = np.sqrt(np.maximum(0.0, 1.0 - nz * nz))
     no_act = kind == 2
     up = np.where(coulomb, nz + mu_max * horizontal > 0, no_act & (nz > 0))
@@ -327,9 +328,9 @@ def _flags(groups, mu_max: float, model: str) -> tuple:
         pressing = (nz < 0) & (horizontal <= mu_max * -nz)
     else:
         pressing = kind == 1
-    counts = np.fromiter((len(g.r) for g in groups), dtype=int, count=m)
+    counts = np.array([len(g.r) for g in groups], dtype=int)
     if m and counts.min() > 0:
-        xy = np.concatenate([g.r[:, :2] for g in groups])
+        xy = np.concatenate([g.r for g in groups])[:, :2]  # whole point arrays joined, then x, y (no slice per group)
         at = np.concatenate([[0], np.cumsum(counts)[:-1]])
         lo, hi = np.minimum.reduceat(xy, at, axis=0), np.maximum.reduceat(xy, at, axis=0)
         pts: list = [None] * m  # point lists of the bearing groups only: rule 2 looks at no other

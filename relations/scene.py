@@ -29,7 +29,6 @@ def _frozen(a) -> np.ndarray:
     return a
 
 
-@functools.lru_cache(maxsize=65536)
 @functools.lru_cache(maxsize=1 << 16)  # ids repeat: every contact, pair and decision is sorted by its two ids
 def id_key(block_id: str) -> tuple:
     """Natural sort key of an id: "2" before "10", "box2" before "box10"."""

@@ -151,21 +151,37 @@ def cell_order(task: UnloadingTask, removals, accept=None) -> tuple[tuple[Step, 
 
 
 def _try_groups(task: UnloadingTask, accept, present, removals, refused, take) -> bool:
-    """Take the first allowed group step accept passes; whether one was taken.
+    """Take the first allowed group step accept passes (group_steps' order); whether one was taken."""
+    for group, via in group_steps(task, present, removals, refused, getattr(accept, "partners", None)):
+        if accept is None or accept(frozenset(present), group):
+            take(group, via)
+            return True
+        refused.update(group)
+    return False
 
-    Tried in order: what a check suggests, a refused block with the blocks its
-    trial moved (accept.partners, the physics check's moved_by), grown by what
-    the group's own trial moves, up to task.together blocks: the group step
-    physics confirms; then task.groups (cycles, sets with their target, SUPP
-    pairs), smallest first.
+
+def group_steps(task: UnloadingTask, present, removals, refused, partners=None):
+    """The allowed group steps from present, as (group, via), in the order cell_order and pddl.search try them.
+
+    First what a check suggests: a refused block with the blocks its trial
+    moved (partners, the physics check's moved_by), and after a suggested
+    step is yielded (the caller asks for the next only when the step was
+    refused) the step grown by what its own trial moved, up to task.together
+    blocks: the group step physics confirms; then task.groups (cycles, sets
+    with their target, SUPP pairs), smallest first. A group is allowed when
+    its blocks are present removals, no present block outside it loses
+    support by it and a corridor is free for all of them. refused: the blocks
+    refused at this state so far (read when the first group is asked for).
     """
-    partners = getattr(accept, "partners", None) if task.together > 1 else None
-    queue = []
+    if task.together < 2:
+        return
+    key = task.preferred
+    queue: list[tuple[str, ...]] = []
     if partners is not None:
-        for b in sorted(refused, key=task.preferred):
+        for b in sorted(refused, key=key):
             queue.append(tuple(sorted({b, *partners((b,))}, key=id_key)))
     queue += list(task.groups)
-    tried = set()
+    tried: set[tuple[str, ...]] = set()
     while queue:
         group = queue.pop(0)
         if group in tried or len(group) < 2 or len(group) > task.together:
@@ -176,13 +192,9 @@ def _try_groups(task: UnloadingTask, accept, present, removals, refused, take) -
         via = task.via(group, present)
         if via is None:
             continue
-        if accept is None or accept(frozenset(present), group):
-            take(group, via)
-            return True
-        refused.update(group)
-        if partners is not None:
+        yield group, via
+        if partners is not None:  # the step was refused: grow it by what its trial moved
             queue.insert(0, tuple(sorted({*group, *partners(group)}, key=id_key)))
-    return False
 
 
 def flat(steps) -> tuple[str, ...]:

@@ -30,7 +30,7 @@ prefix of the current order).
 
 from __future__ import annotations
 
-from relscene.pddl.cell import Step
+from relscene.pddl.cell import Step, group_steps
 from relscene.pddl.task import UnloadingTask
 from relscene.relations.scene import id_key
 
@@ -45,28 +45,7 @@ def _children(task: UnloadingTask, removals: set[str], present: set[str], accept
         via = task.via((b,), present)
         if via is not None:
             yield (b,), via
-    if task.together < 2:
-        return
-    partners = getattr(accept, "partners", None)
-    tried: set[tuple[str, ...]] = set()
-    queue: list[tuple[str, ...]] = []
-    if partners is not None:
-        for b in sorted(refused, key=key):
-            queue.append(tuple(sorted({b, *partners((b,))}, key=id_key)))
-    queue += list(task.groups)
-    while queue:
-        group = queue.pop(0)
-        if group in tried or len(group) < 2 or len(group) > task.together:
-            continue
-        tried.add(group)
-        if not all(b in present and b in removals for b in group) or task.dropped_by_group(group, present):
-            continue
-        via = task.via(group, present)
-        if via is None:
-            continue
-        yield group, via
-        if partners is not None:  # reached only when the step was refused: grow it by what its trial moved
-            queue.insert(0, tuple(sorted({*group, *partners(group)}, key=id_key)))
+    yield from group_steps(task, present, removals, refused, getattr(accept, "partners", None))
 
 
 def search_order(task: UnloadingTask, removals, accept, budget: int) -> tuple[tuple[tuple[Step, ...], tuple[str, ...]], int]:

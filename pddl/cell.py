@@ -91,12 +91,14 @@ def _csr(rows: np.ndarray, values: np.ndarray, n: int) -> tuple[np.ndarray, np.n
     return ptr, values[order]
 
 
-def cell_order(task: UnloadingTask, removals, accept=None) -> tuple[tuple[Step, ...], tuple[str, ...]]:
+def cell_order(task: UnloadingTask, removals, accept=None, refused_steps: list | None = None) -> tuple[tuple[Step, ...], tuple[str, ...]]:
     """(steps, refused): the preferred allowed step that accept(present, block or group) passes, at each step.
 
     removals: the blocks the order may take. A group step is tried only when
     no single removal is allowed and accepted. refused: blocks the relations
     would let go at the end (alone or in a group) but the check refused.
+    refused_steps: a list given is filled with the steps (a block, or a group, as
+    a tuple of ids) the check refused at the end, in the order asked.
     """
     key = task.preferred
     removals = set(removals) - set(task.static)
@@ -108,6 +110,7 @@ def cell_order(task: UnloadingTask, removals, accept=None) -> tuple[tuple[Step, 
     aside: list = []  # ready, but dropping a set's target or refused: asked again after the next step
     steps: list[Step] = []
     refused: set[str] = set()
+    steps_refused: list[tuple[str, ...]] = []  # the steps refused at this state, in the order asked
 
     def take(group, via):
         steps.append((tuple(sorted(group, key=id_key)), via))
@@ -124,6 +127,7 @@ def cell_order(task: UnloadingTask, removals, accept=None) -> tuple[tuple[Step, 
                 heapq.heappush(heap, k)
         aside.clear()
         refused.clear()
+        steps_refused.clear()
 
     while True:
         picked = False
@@ -142,21 +146,25 @@ def cell_order(task: UnloadingTask, removals, accept=None) -> tuple[tuple[Step, 
                 picked = True
                 break
             refused.add(b)
+            steps_refused.append((b,))
         if picked:
             continue
-        if _try_groups(task, accept, present, removals, refused, take):
+        if _try_groups(task, accept, present, removals, refused, take, steps_refused):
             continue
         break
+    if refused_steps is not None:
+        refused_steps[:] = steps_refused
     return tuple(steps), tuple(sorted(refused, key=id_key))
 
 
-def _try_groups(task: UnloadingTask, accept, present, removals, refused, take) -> bool:
+def _try_groups(task: UnloadingTask, accept, present, removals, refused, take, steps_refused) -> bool:
     """Take the first allowed group step accept passes (group_steps' order); whether one was taken."""
     for group, via in group_steps(task, present, removals, refused, getattr(accept, "partners", None)):
         if accept is None or accept(frozenset(present), group):
             take(group, via)
             return True
         refused.update(group)
+        steps_refused.append(group)
     return False
 
 
@@ -268,12 +276,15 @@ def _corridor_held(task: UnloadingTask, steps) -> dict[tuple[int, str], list[str
     return {k: sorted(v, key=id_key) for k, v in out.items()}
 
 
-def left_reasons(task: UnloadingTask, steps, refused=()) -> dict[str, dict]:
+def left_reasons(task: UnloadingTask, steps, refused=(), refused_steps=None) -> dict[str, dict]:
     """Why each movable block the steps leave stays: refused by a check, a support cycle, a blocked corridor, or what it holds.
 
     id -> {"why": "refused" | "support-cycle" | "corridor" | "supports" | "support-set",
     "with": the blocks concerned, sorted}. A cycle larger than task.together
-    is "support-cycle"; "supports": it holds a block left behind.
+    is "support-cycle"; "supports": it holds a block left behind. "refused":
+    a check refused the block's own removal; given refused_steps (the steps
+    refused at the end, cell_order's), a block the check refused only as a
+    member of group steps has "with": the other members of those groups.
     """
     import networkx as nx
 
@@ -289,6 +300,8 @@ def left_reasons(task: UnloadingTask, steps, refused=()) -> dict[str, dict]:
         cycle = sorted(scc[b] - {b}, key=id_key)
         if b in refused:
             out[b] = {"why": "refused"}
+            if refused_steps is not None and (b,) not in refused_steps:  # refused only as a member of group steps
+                out[b]["with"] = sorted({m for g in refused_steps if b in g for m in g} - {b}, key=id_key)
         elif cycle:
             out[b] = {"why": "support-cycle", "with": cycle}
         elif any(x in present for z, x in task.supp if z == b):

@@ -48,10 +48,13 @@ def _children(task: UnloadingTask, removals: set[str], present: set[str], accept
     yield from group_steps(task, present, removals, refused, getattr(accept, "partners", None))
 
 
-def search_order(task: UnloadingTask, removals, accept, budget: int) -> tuple[tuple[tuple[Step, ...], tuple[str, ...]], int]:
+def search_order(
+    task: UnloadingTask, removals, accept, budget: int, refused_steps: list | None = None
+) -> tuple[tuple[tuple[Step, ...], tuple[str, ...]], int]:
     """((steps, refused), checks made): the longest order found within budget checks (module docstring).
 
-    refused: at the state the order ends in, the blocks the relations allow (alone or in a group) that the check refused.
+    refused: at the state the order ends in, the blocks the relations allow (alone or in a group) that the check refused;
+    refused_steps: a list given is filled with the steps refused there (tuples of ids, in the order asked).
     """
     removals = set(removals) - set(task.static)
     present = set(task.blocks)
@@ -60,6 +63,8 @@ def search_order(task: UnloadingTask, removals, accept, budget: int) -> tuple[tu
     asked = 0
     path: list[Step] = []
     refused: list[set[str]] = [set()]  # per state of the path: the blocks the check refused there
+    steps_refused: list[list[tuple[str, ...]]] = [[]]  # per state of the path: the steps refused there
+    best_refused: list[tuple[str, ...]] = []
     stack = [_children(task, removals, present, accept, refused[0])]  # per state of the path: its children still to try
     while stack:
         stop = asked >= budget or not removals & present
@@ -67,10 +72,12 @@ def search_order(task: UnloadingTask, removals, accept, budget: int) -> tuple[tu
         if step is None:  # the state is searched, or the search stops: the longest order so far
             if sum(len(g) for g, _ in path) > sum(len(g) for g, _ in best[0]):
                 best = (tuple(path), tuple(sorted(refused[-1], key=id_key)))
+                best_refused = list(steps_refused[-1])
             if stop:
                 break
             stack.pop()  # back one step
             refused.pop()
+            steps_refused.pop()
             if path:
                 present.update(path.pop()[0])
             continue
@@ -81,11 +88,13 @@ def search_order(task: UnloadingTask, removals, accept, budget: int) -> tuple[tu
         asked += 1
         if not accept(frozenset(present), group[0] if len(group) == 1 else group):
             refused[-1].update(group)
+            steps_refused[-1].append(group)
             continue
         seen.add(after)
         path.append((group, via))
         present.difference_update(group)
         refused.append(set())
+        steps_refused.append([])
         stack.append(_children(task, removals, present, accept, refused[-1]))
     if list(best[0]) != path:  # the search ended elsewhere: ask along the best order again, so the check ends in its state
         present = set(task.blocks)
@@ -93,4 +102,6 @@ def search_order(task: UnloadingTask, removals, accept, budget: int) -> tuple[tu
             if not accept(frozenset(present), group[0] if len(group) == 1 else group):
                 raise RuntimeError(f"the check refused {'+'.join(group)} on an order it had accepted (it is not deterministic)")
             present.difference_update(group)
+    if refused_steps is not None:
+        refused_steps[:] = best_refused
     return best, asked

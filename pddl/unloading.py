@@ -549,6 +549,7 @@ def _plan_cell(task: UnloadingTask, planner, encoding: str, accept, reuse=None, 
     names = pddl_names(task.blocks)
     steps: tuple = ()
     optimal, valid, refused = False, True, ()
+    refused_steps: list = []  # the steps the check refused where the order ends (pddl.cell.left_reasons)
     chosen: tuple[str, ...] = ()
     called = False
     if reachable:
@@ -579,14 +580,16 @@ def _plan_cell(task: UnloadingTask, planner, encoding: str, accept, reuse=None, 
             # preferred allowed removal, and a block it never took was never allowed (pddl.cell)
             steps, refused = possible, ()
         else:
-            steps, refused = cell_order(task, chosen, accept)
+            steps, refused = cell_order(task, chosen, accept, refused_steps)
         looks_back = accept is not None and search and getattr(accept, "order_dependent", False)
         if looks_back and len(flat(steps)) < len(chosen):  # the greedy order stopped: look back (pddl.search)
             from relscene.pddl.search import search_order
 
-            found, _ = search_order(task, chosen, accept, search * len(chosen))
+            found_refused: list = []
+            found, _ = search_order(task, chosen, accept, search * len(chosen), found_refused)
             if len(flat(found[0])) > len(flat(steps)):
                 steps, refused = found
+                refused_steps = found_refused
         if accept is not None:
             times["check_s"] = time.perf_counter() - t1
         taken = flat(steps)
@@ -610,7 +613,7 @@ def _plan_cell(task: UnloadingTask, planner, encoding: str, accept, reuse=None, 
     taken = set(flat(steps))
     missing = [b for b in goal if b not in taken]
     need = must_go_first(task, goal) if missing or not can_go >= set(task.movable) else set()
-    left = left_reasons(task, steps, refused) if missing else {}
+    left = left_reasons(task, steps, refused, refused_steps) if missing else {}
     return UnloadingPlan(
         status="solved" if not missing else "no-safe-sequence",
         plan=flat(steps),

@@ -346,3 +346,21 @@ def test_the_corridors_of_an_analysis_are_computed_once(monkeypatch, tmp_path):
     assert main(["export", str(wall), "-o", str(tmp_path / "out"), "--jobs", "1"]) == 0
     assert calls == ["wall-12-1"]
     assert "(blocks-top b-5 b-0)" in (tmp_path / "out" / "problem.pddl").read_text()  # carton 5 stands on 0
+
+
+def test_a_block_refused_only_within_a_group_names_its_partners():
+    from relscene.pddl.task import UnloadingTask
+
+    # a and b support each other (a cycle of 2, one group step at K = 2), c stands alone; the check refuses every step.
+    # Asked: c alone (the only single the relations allow), then the group a + b: c's own removal was refused, a and b
+    # were refused only together, so each names the other.
+    t = UnloadingTask("t", ("a", "b", "c"), frozenset(), (("a", "b"), ("b", "a")), corridors=("top",), together=2)
+    asked = []
+
+    def refuse(present, step):
+        asked.append(step)
+        return False
+
+    plan = plan_unloading(t, accept=refuse)
+    assert asked == ["c", ("a", "b")] and plan.plan == () and plan.refused == ("a", "b", "c")
+    assert plan.left == {"a": {"why": "refused", "with": ["b"]}, "b": {"why": "refused", "with": ["a"]}, "c": {"why": "refused"}}

@@ -54,8 +54,10 @@ def test_search_goes_back_and_takes_every_block():
 
 def test_search_stops_at_its_budget_with_the_longest_order_found():
     # 3 checks: A accepted, B and C refused; the budget is spent, the longest order is the greedy one
-    (steps, refused), asked = search_order(TASK, TASK.movable, order_dependent, budget=3)
+    out = []
+    (steps, refused), asked = search_order(TASK, TASK.movable, order_dependent, budget=3, refused_steps=out)
     assert flat(steps) == ("A",) and refused == ("B", "C") and asked == 3
+    assert out == [("B",), ("C",)]  # each refused alone, in the order asked (B preferred over C)
 
 
 def test_search_never_takes_what_the_relations_forbid():

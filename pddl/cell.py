@@ -276,15 +276,18 @@ def _corridor_held(task: UnloadingTask, steps) -> dict[tuple[int, str], list[str
     return {k: sorted(v, key=id_key) for k, v in out.items()}
 
 
-def left_reasons(task: UnloadingTask, steps, refused=(), refused_steps=None) -> dict[str, dict]:
+def left_reasons(task: UnloadingTask, steps, refused=(), refused_steps=None, budget_spent: bool = False) -> dict[str, dict]:
     """Why each movable block the steps leave stays: refused by a check, a support cycle, a blocked corridor, or what it holds.
 
-    id -> {"why": "refused" | "support-cycle" | "corridor" | "supports" | "support-set",
+    id -> {"why": "refused" | "support-cycle" | "corridor" | "supports" | "support-set" | "budget",
     "with": the blocks concerned, sorted}. A cycle larger than task.together
     is "support-cycle"; "supports": it holds a block left behind. "refused":
     a check refused the block's own removal; given refused_steps (the steps
     refused at the end, cell_order's), a block the check refused only as a
     member of group steps has "with": the other members of those groups.
+    budget_spent: the order is a search's that ran out of checks where it
+    ends; a block the relations allow there (alone or in a group) that the
+    check was not asked about is "budget".
     """
     import networkx as nx
 
@@ -296,9 +299,16 @@ def left_reasons(task: UnloadingTask, steps, refused=(), refused_steps=None) -> 
     scc = {b: c for c in nx.strongly_connected_components(g) for b in c}
     out: dict[str, dict] = {}
     refused = set(refused)
+    unasked: set[str] = set()
+    if budget_spent:
+        unasked = {b for b in left if not task.dropped_by(b, present) and task.via((b,), present) is not None}
+        unasked |= {m for g, _ in group_steps(task, present, set(left), set()) for m in g}
+        unasked -= refused
     for b in left:
         cycle = sorted(scc[b] - {b}, key=id_key)
-        if b in refused:
+        if b in unasked:
+            out[b] = {"why": "budget"}
+        elif b in refused:
             out[b] = {"why": "refused"}
             if refused_steps is not None and (b,) not in refused_steps:  # refused only as a member of group steps
                 out[b]["with"] = sorted({m for g in refused_steps if b in g for m in g} - {b}, key=id_key)

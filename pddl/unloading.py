@@ -550,6 +550,7 @@ def _plan_cell(task: UnloadingTask, planner, encoding: str, accept, reuse=None, 
     steps: tuple = ()
     optimal, valid, refused = False, True, ()
     refused_steps: list = []  # the steps the check refused where the order ends (pddl.cell.left_reasons)
+    budget_spent = False  # the order is a search's that ran out of checks where it ends
     chosen: tuple[str, ...] = ()
     called = False
     if reachable:
@@ -586,10 +587,10 @@ def _plan_cell(task: UnloadingTask, planner, encoding: str, accept, reuse=None, 
             from relscene.pddl.search import search_order
 
             found_refused: list = []
-            found, _ = search_order(task, chosen, accept, search * len(chosen), found_refused)
+            found, asked = search_order(task, chosen, accept, search * len(chosen), found_refused)
             if len(flat(found[0])) > len(flat(steps)):
                 steps, refused = found
-                refused_steps = found_refused
+                refused_steps, budget_spent = found_refused, asked >= search * len(chosen)
         if accept is not None:
             times["check_s"] = time.perf_counter() - t1
         taken = flat(steps)
@@ -613,7 +614,7 @@ def _plan_cell(task: UnloadingTask, planner, encoding: str, accept, reuse=None, 
     taken = set(flat(steps))
     missing = [b for b in goal if b not in taken]
     need = must_go_first(task, goal) if missing or not can_go >= set(task.movable) else set()
-    left = left_reasons(task, steps, refused, refused_steps) if missing else {}
+    left = left_reasons(task, steps, refused, refused_steps, budget_spent) if missing else {}
     return UnloadingPlan(
         status="solved" if not missing else "no-safe-sequence",
         plan=flat(steps),

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from conftest import EXAMPLES
 
-from relscene.pddl.cell import cell_order, flat, step_violations
+from relscene.pddl.cell import cell_order, flat, left_reasons, step_violations
 from relscene.pddl.search import search_order
 from relscene.pddl.task import UnloadingTask
 from relscene.pddl.unloading import plan_unloading
@@ -58,6 +58,19 @@ def test_search_stops_at_its_budget_with_the_longest_order_found():
     (steps, refused), asked = search_order(TASK, TASK.movable, order_dependent, budget=3, refused_steps=out)
     assert flat(steps) == ("A",) and refused == ("B", "C") and asked == 3
     assert out == [("B",), ("C",)]  # each refused alone, in the order asked (B preferred over C)
+
+
+def test_blocks_the_search_had_no_checks_left_for_are_said_so():
+    # 1 check: A accepted, then the budget is spent: B and C have a free corridor and hold nothing, and the check was
+    # never asked about them; neither a corridor (nothing lies in theirs) nor refused
+    out = []
+    (steps, refused), asked = search_order(TASK, TASK.movable, order_dependent, budget=1, refused_steps=out)
+    assert flat(steps) == ("A",) and refused == () and out == [] and asked == 1
+    assert left_reasons(TASK, steps, refused, out, budget_spent=True) == {"B": {"why": "budget"}, "C": {"why": "budget"}}
+    # through the planner, 1 check per removal of 3 blocks: the search spends its 3 on A, B refused, C refused and finds
+    # nothing longer than the greedy order, whose state was asked about in full: B and C refused
+    plan = plan_unloading(TASK, accept=order_dependent, search=1)
+    assert plan.plan == ("A",) and plan.left == {"B": {"why": "refused"}, "C": {"why": "refused"}}
 
 
 def test_search_never_takes_what_the_relations_forbid():

@@ -287,8 +287,11 @@ def _left_text(left: dict) -> str:
         "supports": "holds {}, left behind",
         "support-set": "last of a support set of {}",
         "corridor": "every corridor blocked by {}",
+        "budget": "allowed, but the search had no checks left to ask",
     }
-    return "left: " + "; ".join(f"{b}: {why[r['why']].format(', '.join(r.get('with', ())))}" for b, r in left.items())
+    refused_with = "refused by the removal checks, taken out with {}"  # refused only as a member of group steps
+    text = {b: (refused_with if r["why"] == "refused" and "with" in r else why[r["why"]]) for b, r in left.items()}
+    return "left: " + "; ".join(f"{b}: {text[b].format(', '.join(r.get('with', ())))}" for b, r in left.items())
 
 
 def cmd_plan(args) -> int:

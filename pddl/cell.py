@@ -175,7 +175,8 @@ def group_steps(task: UnloadingTask, present, removals, refused, partners=None):
     moved (partners, the physics check's moved_by), and after a suggested
     step is yielded (the caller asks for the next only when the step was
     refused) the step grown by what its own trial moved, up to task.together
-    blocks: the group step physics confirms; then task.groups (cycles, sets
+    blocks (with_partners: as many of them as fit, where all do not): the
+    group step physics confirms; then task.groups (cycles, sets
     with their target, SUPP pairs), smallest first. A group is allowed when
     its blocks are present removals, no present block outside it loses
     support by it and a corridor is free for all of them. refused: the blocks
@@ -187,7 +188,7 @@ def group_steps(task: UnloadingTask, present, removals, refused, partners=None):
     queue: list[tuple[str, ...]] = []
     if partners is not None:
         for b in sorted(refused, key=key):
-            queue.append(tuple(sorted({b, *partners((b,))}, key=id_key)))
+            queue += with_partners(task, (b,), partners((b,)))
     queue += list(task.groups)
     tried: set[tuple[str, ...]] = set()
     while queue:
@@ -202,7 +203,26 @@ def group_steps(task: UnloadingTask, present, removals, refused, partners=None):
             continue
         yield group, via
         if partners is not None:  # the step was refused: grow it by what its trial moved
-            queue.insert(0, tuple(sorted({*group, *partners(group)}, key=id_key)))
+            queue[:0] = with_partners(task, group, partners(group))
+
+
+def with_partners(task: UnloadingTask, group, moved) -> list[tuple[str, ...]]:
+    """The groups a refused step suggests: group with every block its trial moved, when that is at most task.together
+    blocks; otherwise group with each choice of as many of them as fit (the moved blocks taken in preference order).
+
+    On pile-020-0002 (docs/reachability.md) 18 alone moves 12 and 16, three blocks with 18, too many for K = 2; 12 and
+    18 taken at once (they do not touch: 18 lies in 12's top corridor) move nothing, and the pile empties.
+    """
+    grown = tuple(sorted({*group, *moved}, key=id_key))
+    if len(grown) <= task.together:
+        return [grown]
+    extra = sorted(set(moved) - set(group), key=task.preferred)
+    room = task.together - len(group)
+    if room <= 0:
+        return []
+    from itertools import combinations
+
+    return [tuple(sorted({*group, *c}, key=id_key)) for c in combinations(extra, room)]
 
 
 def flat(steps) -> tuple[str, ...]:

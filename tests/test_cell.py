@@ -364,3 +364,30 @@ def test_a_block_refused_only_within_a_group_names_its_partners():
     plan = plan_unloading(t, accept=refuse)
     assert asked == ["c", ("a", "b")] and plan.plan == () and plan.refused == ("a", "b", "c")
     assert plan.left == {"a": {"why": "refused", "with": ["b"]}, "b": {"why": "refused", "with": ["a"]}, "c": {"why": "refused"}}
+
+
+def test_a_refused_removal_that_moved_too_many_is_tried_with_each_that_fits():
+    from relscene.pddl.task import UnloadingTask
+
+    # b, c, d free, c in b's top corridor (b cannot go before c or with it). The check: c alone moves b and d, d alone
+    # moves b and c, b with c moves nothing, any other pair moves the third; d goes alone once b and c are out.
+    # c + everything it moved is 3 blocks, too many for K = 2; with each that fits (b preferred over d): b + c first,
+    # accepted; then d alone. Pile-020-0002 is this case (18 lies over 12; docs/reachability.md).
+    t = UnloadingTask(
+        "t", ("b", "c", "d"), frozenset(), (), preference={"b": (0,), "c": (1,), "d": (2,)}, corridors=("top",),
+        obstructs=(("top", "c", "b"),), together=2,
+    )  # fmt: skip
+    asked, last = [], {}
+
+    def check(present, step):
+        group = (step,) if isinstance(step, str) else step
+        asked.append(group)
+        moved = {("c",): ("b", "d"), ("d",): ("b", "c") if "c" in present else (), ("b", "c"): ()}.get(group)
+        moved = tuple(sorted(set(present) - set(group))) if moved is None else moved
+        last["+".join(group)] = moved
+        return not moved
+
+    check.partners = lambda group: last.get("+".join(group), ())
+    plan = plan_unloading(t, accept=check)
+    assert plan.status == "solved" and plan.steps == ((("b", "c"), "top"), (("d",), "top"))
+    assert asked == [("c",), ("d",), ("b", "c"), ("d",)]

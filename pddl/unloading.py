@@ -525,7 +525,7 @@ def _encode_cell(task: UnloadingTask, names: dict[str, str], encoding: str):
     return problem, steps_of, actions_of
 
 
-SEARCH_CHECKS = 20  # checks per planned removal the order's search may make (pddl.search; docs/reachability.md)
+SEARCH_CHECKS = 50  # checks per planned removal the search may make (pddl.search; docs/reachability.md: 20 too few on pile-020-0002)
 
 
 def _plan_cell(task: UnloadingTask, planner, encoding: str, accept, reuse=None, search: int = 0) -> UnloadingPlan:

@@ -190,3 +190,28 @@ def test_search_that_runs_out_asks_along_the_longest_order_again():
     assert flat(steps) == ("A", "B") and refused == ("C",) and asked == 7
     assert [s for s, _ in calls] == ["A", "B", "C", "C", "B", "C", "C", "A", "B"]
     assert calls[-2:] == [("A", 4), ("B", 3)]  # from every block present, then without A
+
+
+@pytest.mark.slow
+def test_a_mujoco_pile_that_needs_two_blocks_apart_taken_at_once(tmp_path):
+    """pile-020-0002 (the agreement benchmark's third pile), cone relations, physics check, group steps of 2.
+
+    An order MuJoCo lets through exists (benchmarks/physics_bound.py, independent of the planner's candidates:
+    17 14 19 5 9 7 15+6 12+18 13 8 16 11 4 10 1 2 3 0, each step accepted by the physics check, docs/reachability.md).
+    On the way 18 alone moves 12 and 16, three blocks with 18, more than K = 2; 12 (18 lies in its top corridor) and 18
+    at once move nothing. The planner that tried a refused step only with everything its trial moved took 11 of the
+    20; trying it with each block that fits, it takes all 20, and the replay moves nothing.
+    """
+    from relscene.analysis import analyze
+    from relscene.physics.pile import pile_scene
+    from relscene.physics.validate import replay
+    from relscene.planning import plan_of
+    from relscene.relations.loader import dump_scene
+
+    path = tmp_path / "pile-020-0002.yaml"
+    path.write_text(dump_scene(pile_scene(20, 2)))
+    a = analyze(load_scene(path), model="cone", jobs=1)
+    plan, _ = plan_of(a, physics_check=True, together=2)
+    assert plan.status == "solved" and plan.pddl_valid and set(plan.plan) == set(a.scene.movable_ids)
+    done = replay(a.scene, [g[0] if len(g) == 1 else g for g, _ in plan.steps])
+    assert done.moved == () and done.disturbing == ()

@@ -91,12 +91,14 @@ def _csr(rows: np.ndarray, values: np.ndarray, n: int) -> tuple[np.ndarray, np.n
     return ptr, values[order]
 
 
-def cell_order(task: UnloadingTask, removals, accept=None) -> tuple[tuple[Step, ...], tuple[str, ...]]:
+def cell_order(task: UnloadingTask, removals, accept=None, refused_steps: list | None = None) -> tuple[tuple[Step, ...], tuple[str, ...]]:
     """(steps, refused): the preferred allowed step that accept(present, block or group) passes, at each step.
 
     removals: the blocks the order may take. A group step is tried only when
     no single removal is allowed and accepted. refused: blocks the relations
     would let go at the end (alone or in a group) but the check refused.
+    refused_steps: a list given is filled with the steps (a block, or a group, as
+    a tuple of ids) the check refused at the end, in the order asked.
     """
     key = task.preferred
     removals = set(removals) - set(task.static)
@@ -108,6 +110,7 @@ def cell_order(task: UnloadingTask, removals, accept=None) -> tuple[tuple[Step, 
     aside: list = []  # ready, but dropping a set's target or refused: asked again after the next step
     steps: list[Step] = []
     refused: set[str] = set()
+    steps_refused: list[tuple[str, ...]] = []  # the steps refused at this state, in the order asked
 
     def take(group, via):
         steps.append((tuple(sorted(group, key=id_key)), via))
@@ -124,6 +127,7 @@ def cell_order(task: UnloadingTask, removals, accept=None) -> tuple[tuple[Step, 
                 heapq.heappush(heap, k)
         aside.clear()
         refused.clear()
+        steps_refused.clear()
 
     while True:
         picked = False
@@ -142,30 +146,51 @@ def cell_order(task: UnloadingTask, removals, accept=None) -> tuple[tuple[Step, 
                 picked = True
                 break
             refused.add(b)
+            steps_refused.append((b,))
         if picked:
             continue
-        if _try_groups(task, accept, present, removals, refused, take):
+        if _try_groups(task, accept, present, removals, refused, take, steps_refused):
             continue
         break
+    if refused_steps is not None:
+        refused_steps[:] = steps_refused
     return tuple(steps), tuple(sorted(refused, key=id_key))
 
 
-def _try_groups(task: UnloadingTask, accept, present, removals, refused, take) -> bool:
-    """Take the first allowed group step accept passes; whether one was taken.
+def _try_groups(task: UnloadingTask, accept, present, removals, refused, take, steps_refused) -> bool:
+    """Take the first allowed group step accept passes (group_steps' order); whether one was taken."""
+    for group, via in group_steps(task, present, removals, refused, getattr(accept, "partners", None)):
+        if accept is None or accept(frozenset(present), group):
+            take(group, via)
+            return True
+        refused.update(group)
+        steps_refused.append(group)
+    return False
 
-    Tried in order: what a check suggests, a refused block with the blocks its
-    trial moved (accept.partners, the physics check's moved_by), grown by what
-    the group's own trial moves, up to task.together blocks: the group step
-    physics confirms; then task.groups (cycles, sets with their target, SUPP
-    pairs), smallest first.
+
+def group_steps(task: UnloadingTask, present, removals, refused, partners=None):
+    """The allowed group steps from present, as (group, via), in the order cell_order and pddl.search try them.
+
+    First what a check suggests: a refused block with the blocks its trial
+    moved (partners, the physics check's moved_by), and after a suggested
+    step is yielded (the caller asks for the next only when the step was
+    refused) the step grown by what its own trial moved, up to task.together
+    blocks (with_partners: as many of them as fit, where all do not): the
+    group step physics confirms; then task.groups (cycles, sets
+    with their target, SUPP pairs), smallest first. A group is allowed when
+    its blocks are present removals, no present block outside it loses
+    support by it and a corridor is free for all of them. refused: the blocks
+    refused at this state so far (read when the first group is asked for).
     """
-    partners = getattr(accept, "partners", None) if task.together > 1 else None
-    queue = []
+    if task.together < 2:
+        return
+    key = task.preferred
+    queue: list[tuple[str, ...]] = []
     if partners is not None:
-        for b in sorted(refused, key=task.preferred):
-            queue.append(tuple(sorted({b, *partners((b,))}, key=id_key)))
+        for b in sorted(refused, key=key):
+            queue += with_partners(task, (b,), partners((b,)))
     queue += list(task.groups)
-    tried = set()
+    tried: set[tuple[str, ...]] = set()
     while queue:
         group = queue.pop(0)
         if group in tried or len(group) < 2 or len(group) > task.together:
@@ -176,13 +201,28 @@ def _try_groups(task: UnloadingTask, accept, present, removals, refused, take) -
         via = task.via(group, present)
         if via is None:
             continue
-        if accept is None or accept(frozenset(present), group):
-            take(group, via)
-            return True
-        refused.update(group)
-        if partners is not None:
-            queue.insert(0, tuple(sorted({*group, *partners(group)}, key=id_key)))
-    return False
+        yield group, via
+        if partners is not None:  # the step was refused: grow it by what its trial moved
+            queue[:0] = with_partners(task, group, partners(group))
+
+
+def with_partners(task: UnloadingTask, group, moved) -> list[tuple[str, ...]]:
+    """The groups a refused step suggests: group with every block its trial moved, when that is at most task.together
+    blocks; otherwise group with each choice of as many of them as fit (the moved blocks taken in preference order).
+
+    On pile-020-0002 (docs/reachability.md) 18 alone moves 12 and 16, three blocks with 18, too many for K = 2; 12 and
+    18 taken at once (they do not touch: 18 lies in 12's top corridor) move nothing, and the pile empties.
+    """
+    grown = tuple(sorted({*group, *moved}, key=id_key))
+    if len(grown) <= task.together:
+        return [grown]
+    extra = sorted(set(moved) - set(group), key=task.preferred)
+    room = task.together - len(group)
+    if room <= 0:
+        return []
+    from itertools import combinations
+
+    return [tuple(sorted({*group, *c}, key=id_key)) for c in combinations(extra, room)]
 
 
 def flat(steps) -> tuple[str, ...]:
@@ -256,12 +296,18 @@ def _corridor_held(task: UnloadingTask, steps) -> dict[tuple[int, str], list[str
     return {k: sorted(v, key=id_key) for k, v in out.items()}
 
 
-def left_reasons(task: UnloadingTask, steps, refused=()) -> dict[str, dict]:
+def left_reasons(task: UnloadingTask, steps, refused=(), refused_steps=None, budget_spent: bool = False) -> dict[str, dict]:
     """Why each movable block the steps leave stays: refused by a check, a support cycle, a blocked corridor, or what it holds.
 
-    id -> {"why": "refused" | "support-cycle" | "corridor" | "supports" | "support-set",
+    id -> {"why": "refused" | "support-cycle" | "corridor" | "supports" | "support-set" | "budget",
     "with": the blocks concerned, sorted}. A cycle larger than task.together
-    is "support-cycle"; "supports": it holds a block left behind.
+    is "support-cycle"; "supports": it holds a block left behind. "refused":
+    a check refused the block's own removal; given refused_steps (the steps
+    refused at the end, cell_order's), a block the check refused only as a
+    member of group steps has "with": the other members of those groups.
+    budget_spent: the order is a search's that ran out of checks where it
+    ends; a block the relations allow there (alone or in a group) that the
+    check was not asked about is "budget".
     """
     import networkx as nx
 
@@ -273,10 +319,19 @@ def left_reasons(task: UnloadingTask, steps, refused=()) -> dict[str, dict]:
     scc = {b: c for c in nx.strongly_connected_components(g) for b in c}
     out: dict[str, dict] = {}
     refused = set(refused)
+    unasked: set[str] = set()
+    if budget_spent:
+        unasked = {b for b in left if not task.dropped_by(b, present) and task.via((b,), present) is not None}
+        unasked |= {m for g, _ in group_steps(task, present, set(left), set()) for m in g}
+        unasked -= refused
     for b in left:
         cycle = sorted(scc[b] - {b}, key=id_key)
-        if b in refused:
+        if b in unasked:
+            out[b] = {"why": "budget"}
+        elif b in refused:
             out[b] = {"why": "refused"}
+            if refused_steps is not None and (b,) not in refused_steps:  # refused only as a member of group steps
+                out[b]["with"] = sorted({m for g in refused_steps if b in g for m in g} - {b}, key=id_key)
         elif cycle:
             out[b] = {"why": "support-cycle", "with": cycle}
         elif any(x in present for z, x in task.supp if z == b):

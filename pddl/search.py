@@ -30,7 +30,7 @@ prefix of the current order).
 
 from __future__ import annotations
 
-from relscene.pddl.cell import Step
+from relscene.pddl.cell import Step, group_steps
 from relscene.pddl.task import UnloadingTask
 from relscene.relations.scene import id_key
 
@@ -45,34 +45,16 @@ def _children(task: UnloadingTask, removals: set[str], present: set[str], accept
         via = task.via((b,), present)
         if via is not None:
             yield (b,), via
-    if task.together < 2:
-        return
-    partners = getattr(accept, "partners", None)
-    tried: set[tuple[str, ...]] = set()
-    queue: list[tuple[str, ...]] = []
-    if partners is not None:
-        for b in sorted(refused, key=key):
-            queue.append(tuple(sorted({b, *partners((b,))}, key=id_key)))
-    queue += list(task.groups)
-    while queue:
-        group = queue.pop(0)
-        if group in tried or len(group) < 2 or len(group) > task.together:
-            continue
-        tried.add(group)
-        if not all(b in present and b in removals for b in group) or task.dropped_by_group(group, present):
-            continue
-        via = task.via(group, present)
-        if via is None:
-            continue
-        yield group, via
-        if partners is not None:  # reached only when the step was refused: grow it by what its trial moved
-            queue.insert(0, tuple(sorted({*group, *partners(group)}, key=id_key)))
+    yield from group_steps(task, present, removals, refused, getattr(accept, "partners", None))
 
 
-def search_order(task: UnloadingTask, removals, accept, budget: int) -> tuple[tuple[tuple[Step, ...], tuple[str, ...]], int]:
+def search_order(
+    task: UnloadingTask, removals, accept, budget: int, refused_steps: list | None = None
+) -> tuple[tuple[tuple[Step, ...], tuple[str, ...]], int]:
     """((steps, refused), checks made): the longest order found within budget checks (module docstring).
 
-    refused: at the state the order ends in, the blocks the relations allow (alone or in a group) that the check refused.
+    refused: at the state the order ends in, the blocks the relations allow (alone or in a group) that the check refused;
+    refused_steps: a list given is filled with the steps refused there (tuples of ids, in the order asked).
     """
     removals = set(removals) - set(task.static)
     present = set(task.blocks)
@@ -81,6 +63,8 @@ def search_order(task: UnloadingTask, removals, accept, budget: int) -> tuple[tu
     asked = 0
     path: list[Step] = []
     refused: list[set[str]] = [set()]  # per state of the path: the blocks the check refused there
+    steps_refused: list[list[tuple[str, ...]]] = [[]]  # per state of the path: the steps refused there
+    best_refused: list[tuple[str, ...]] = []
     stack = [_children(task, removals, present, accept, refused[0])]  # per state of the path: its children still to try
     while stack:
         stop = asked >= budget or not removals & present
@@ -88,10 +72,12 @@ def search_order(task: UnloadingTask, removals, accept, budget: int) -> tuple[tu
         if step is None:  # the state is searched, or the search stops: the longest order so far
             if sum(len(g) for g, _ in path) > sum(len(g) for g, _ in best[0]):
                 best = (tuple(path), tuple(sorted(refused[-1], key=id_key)))
+                best_refused = list(steps_refused[-1])
             if stop:
                 break
             stack.pop()  # back one step
             refused.pop()
+            steps_refused.pop()
             if path:
                 present.update(path.pop()[0])
             continue
@@ -102,11 +88,13 @@ def search_order(task: UnloadingTask, removals, accept, budget: int) -> tuple[tu
         asked += 1
         if not accept(frozenset(present), group[0] if len(group) == 1 else group):
             refused[-1].update(group)
+            steps_refused[-1].append(group)
             continue
         seen.add(after)
         path.append((group, via))
         present.difference_update(group)
         refused.append(set())
+        steps_refused.append([])
         stack.append(_children(task, removals, present, accept, refused[-1]))
     if list(best[0]) != path:  # the search ended elsewhere: ask along the best order again, so the check ends in its state
         present = set(task.blocks)
@@ -114,4 +102,6 @@ def search_order(task: UnloadingTask, removals, accept, budget: int) -> tuple[tu
             if not accept(frozenset(present), group[0] if len(group) == 1 else group):
                 raise RuntimeError(f"the check refused {'+'.join(group)} on an order it had accepted (it is not deterministic)")
             present.difference_update(group)
+    if refused_steps is not None:
+        refused_steps[:] = best_refused
     return best, asked

@@ -543,7 +543,7 @@ def _quiet(part: str) -> None:
     """plan_unloading's progress when none is asked for."""
 
 
-SEARCH_CHECKS = 20  # checks per planned removal the order's search may make (pddl.search; docs/reachability.md)
+SEARCH_CHECKS = 50  # checks per planned removal the search may make (pddl.search; docs/reachability.md: 20 too few on pile-020-0002)
 
 
 def _plan_cell(task: UnloadingTask, planner, encoding: str, accept, reuse=None, search: int = 0, progress=None) -> UnloadingPlan:
@@ -569,6 +569,8 @@ def _plan_cell(task: UnloadingTask, planner, encoding: str, accept, reuse=None, 
     names = pddl_names(task.blocks)
     steps: tuple = ()
     optimal, valid, refused = False, True, ()
+    refused_steps: list = []  # the steps the check refused where the order ends (pddl.cell.left_reasons)
+    budget_spent = False  # the order is a search's that ran out of checks where it ends
     chosen: tuple[str, ...] = ()
     called = False
     if reachable:
@@ -601,15 +603,17 @@ def _plan_cell(task: UnloadingTask, planner, encoding: str, accept, reuse=None, 
             steps, refused = possible, ()
         else:
             progress("removal checks" if accept is not None else "order")
-            steps, refused = cell_order(task, chosen, accept)
+            steps, refused = cell_order(task, chosen, accept, refused_steps)
         looks_back = accept is not None and search and getattr(accept, "order_dependent", False)
         if looks_back and len(flat(steps)) < len(chosen):  # the greedy order stopped: look back (pddl.search)
             from relscene.pddl.search import search_order
 
             progress("search back")
-            found, _ = search_order(task, chosen, accept, search * len(chosen))
+            found_refused: list = []
+            found, asked = search_order(task, chosen, accept, search * len(chosen), found_refused)
             if len(flat(found[0])) > len(flat(steps)):
                 steps, refused = found
+                refused_steps, budget_spent = found_refused, asked >= search * len(chosen)
         if accept is not None:
             times["check_s"] = time.perf_counter() - t1
         taken = flat(steps)
@@ -634,7 +638,7 @@ def _plan_cell(task: UnloadingTask, planner, encoding: str, accept, reuse=None, 
     taken = set(flat(steps))
     missing = [b for b in goal if b not in taken]
     need = must_go_first(task, goal) if missing or not can_go >= set(task.movable) else set()
-    left = left_reasons(task, steps, refused) if missing else {}
+    left = left_reasons(task, steps, refused, refused_steps, budget_spent) if missing else {}
     return UnloadingPlan(
         status="solved" if not missing else "no-safe-sequence",
         plan=flat(steps),

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from conftest import EXAMPLES
 
-from relscene.pddl.cell import cell_order, flat, step_violations
+from relscene.pddl.cell import cell_order, flat, left_reasons, step_violations
 from relscene.pddl.search import search_order
 from relscene.pddl.task import UnloadingTask
 from relscene.pddl.unloading import plan_unloading
@@ -54,8 +54,23 @@ def test_search_goes_back_and_takes_every_block():
 
 def test_search_stops_at_its_budget_with_the_longest_order_found():
     # 3 checks: A accepted, B and C refused; the budget is spent, the longest order is the greedy one
-    (steps, refused), asked = search_order(TASK, TASK.movable, order_dependent, budget=3)
+    out = []
+    (steps, refused), asked = search_order(TASK, TASK.movable, order_dependent, budget=3, refused_steps=out)
     assert flat(steps) == ("A",) and refused == ("B", "C") and asked == 3
+    assert out == [("B",), ("C",)]  # each refused alone, in the order asked (B preferred over C)
+
+
+def test_blocks_the_search_had_no_checks_left_for_are_said_so():
+    # 1 check: A accepted, then the budget is spent: B and C have a free corridor and hold nothing, and the check was
+    # never asked about them; neither a corridor (nothing lies in theirs) nor refused
+    out = []
+    (steps, refused), asked = search_order(TASK, TASK.movable, order_dependent, budget=1, refused_steps=out)
+    assert flat(steps) == ("A",) and refused == () and out == [] and asked == 1
+    assert left_reasons(TASK, steps, refused, out, budget_spent=True) == {"B": {"why": "budget"}, "C": {"why": "budget"}}
+    # through the planner, 1 check per removal of 3 blocks: the search spends its 3 on A, B refused, C refused and finds
+    # nothing longer than the greedy order, whose state was asked about in full: B and C refused
+    plan = plan_unloading(TASK, accept=order_dependent, search=1)
+    assert plan.plan == ("A",) and plan.left == {"B": {"why": "refused"}, "C": {"why": "refused"}}
 
 
 def test_search_never_takes_what_the_relations_forbid():
@@ -175,3 +190,28 @@ def test_search_that_runs_out_asks_along_the_longest_order_again():
     assert flat(steps) == ("A", "B") and refused == ("C",) and asked == 7
     assert [s for s, _ in calls] == ["A", "B", "C", "C", "B", "C", "C", "A", "B"]
     assert calls[-2:] == [("A", 4), ("B", 3)]  # from every block present, then without A
+
+
+@pytest.mark.slow
+def test_a_mujoco_pile_that_needs_two_blocks_apart_taken_at_once(tmp_path):
+    """pile-020-0002 (the agreement benchmark's third pile), cone relations, physics check, group steps of 2.
+
+    An order MuJoCo lets through exists (benchmarks/physics_bound.py, independent of the planner's candidates:
+    17 14 19 5 9 7 15+6 12+18 13 8 16 11 4 10 1 2 3 0, each step accepted by the physics check, docs/reachability.md).
+    On the way 18 alone moves 12 and 16, three blocks with 18, more than K = 2; 12 (18 lies in its top corridor) and 18
+    at once move nothing. The planner that tried a refused step only with everything its trial moved took 11 of the
+    20; trying it with each block that fits, it takes all 20, and the replay moves nothing.
+    """
+    from relscene.analysis import analyze
+    from relscene.physics.pile import pile_scene
+    from relscene.physics.validate import replay
+    from relscene.planning import plan_of
+    from relscene.relations.loader import dump_scene
+
+    path = tmp_path / "pile-020-0002.yaml"
+    path.write_text(dump_scene(pile_scene(20, 2)))
+    a = analyze(load_scene(path), model="cone", jobs=1)
+    plan, _ = plan_of(a, physics_check=True, together=2)
+    assert plan.status == "solved" and plan.pddl_valid and set(plan.plan) == set(a.scene.movable_ids)
+    done = replay(a.scene, [g[0] if len(g) == 1 else g for g, _ in plan.steps])
+    assert done.moved == () and done.disturbing == ()

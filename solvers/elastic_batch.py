@@ -66,7 +66,6 @@ _STARTS = np.array(
     ]
 )
 _WEIGHT = np.array([0.0, 0.0, 1.0, 0.0, 0.0, 0.0])
-_EYE = np.eye(6)
 PROVEN = "no compliant equilibrium (proven: a downward motion opens every contact within its friction angle)"
 CHECK = 4  # falls() on each row's residual at steps 0 .. CHECK - 1, then every CHECK steps (each check costs a step's tenth)
 FORCE_CAP = 1e6  # falls(): the certificate holds for every total normal force below this many weights of the target
@@ -159,19 +158,7 @@ def _jacobian(x, B, JT, p0, t0, mu):
     Per point, pressed: -B^T B; sticking: -JT^T JT; sliding (ft = cap u, cap = mu p):
     mu (JT^T u) dp^T - cap / |trial| (JT^T JT - (JT^T u)(JT^T u)^T). Sums over points as batched matrix products.
     """
-    return _derivative(B, JT, mu, *_forces(x, B, JT, p0, t0, mu))
-
-
-def _residual_jacobian(x, B, JT, p0, t0, mu):
-    """_residual and _jacobian at x from one evaluation of the spring forces (the same numbers as the two calls)."""
-    forces = _forces(x, B, JT, p0, t0, mu)
-    p, ft = forces[1], forces[7]
-    S, M = p.shape
-    r = (p[:, None, :] @ B)[:, 0] + (ft.reshape(S, 1, 2 * M) @ JT.reshape(S, 2 * M, 6))[:, 0] - _WEIGHT
-    return r, _derivative(B, JT, mu, *forces)
-
-
-def _derivative(B, JT, mu, q, p, trial, norm, cap, slide, safe, ft):
+    q, p, trial, norm, cap, slide, safe, ft = _forces(x, B, JT, p0, t0, mu)
     S, M = q.shape
     dp = np.where((q > 0)[..., None], -B, 0.0)  # (S, M, 6)
     out = B.transpose(0, 2, 1) @ dp
@@ -298,23 +285,21 @@ def _levenberg_marquardt(x, B, JT, p0, t0, mu, question):
         d = np.maximum(dmax, np.einsum("sii->si", A))
         dmax = np.where(live[:, None], d, dmax)
         damp = np.maximum(lam, 1e-10)[:, None] * d  # never quite zero: A is singular where points have lifted off
-        dx = -np.linalg.solve(A + damp[:, :, None] * _EYE, g[..., None])[..., 0]
+        dx = -np.linalg.solve(A + damp[:, :, None] * np.eye(6), g[..., None])[..., 0]
         x_new = x + dx
-        # the Jacobian at every trial point with its residual (one evaluation of the springs), kept where accepted:
-        # a rejected row's is wasted flops, fewer numpy calls than gathering the accepted rows for a second evaluation
-        r_new, J_new = _residual_jacobian(x_new, B, JT, p0, t0, mu)
+        r_new = _residual(x_new, B, JT, p0, t0, mu)
         cost_new = np.einsum("sj,sj->s", r_new, r_new)
         ok = live & (cost_new < cost)
         bad = live & ~ok
-        ok1 = ok[:, None]
-        x, r, cost = np.where(ok1, x_new, x), np.where(ok1, r_new, r), np.where(ok, cost_new, cost)
-        J = np.where(ok1[..., None], J_new, J)
-        A = np.where(ok1[..., None], J_new.transpose(0, 2, 1) @ J_new, A)
-        hist = np.where(ok1, np.concatenate([hist[:, 1:], cost_new[:, None]], axis=1), hist)
-        # accepted: damping / 10, nu 2 (/3 as in solvers.assembly stalled in sliding regimes that MINPACK crossed);
-        # rejected: damping x nu (1e-3 relative to the scaling d after an undamped step), nu doubled
-        lam = np.where(ok, lam / 10.0, np.where(bad, np.where(lam > 0, lam * nu, 1e-3), lam))
-        nu = np.where(ok, 2.0, np.where(bad, nu * 2.0, nu))
+        x[ok], r[ok], cost[ok] = x_new[ok], r_new[ok], cost_new[ok]
+        lam[ok], nu[ok] = lam[ok] / 10.0, 2.0  # (/3 as in solvers.assembly stalled in sliding regimes that MINPACK crossed)
+        hist[ok, :-1] = hist[ok, 1:]
+        hist[ok, -1] = cost_new[ok]
+        if ok.any():
+            J[ok] = _jacobian(x[ok], B[ok], JT[ok], p0[ok], t0[ok], mu)
+            A[ok] = J[ok].transpose(0, 2, 1) @ J[ok]
+        lam[bad] = np.where(lam[bad] > 0, lam[bad] * nu[bad], 1e-3)  # relative to the scaling d
+        nu[bad] *= 2.0
         stalled = np.isfinite(hist[:, 0]) & (cost > 0.99 * hist[:, 0])
         live &= ~stalled & (lam <= 1e10)
     x_out[ids], r_out[ids] = x, r

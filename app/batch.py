@@ -22,9 +22,9 @@ import os
 import sys
 from dataclasses import dataclass, field
 
-from relscene.files import make_folder, write_atomic
+from relscene.files import make_folder, write_all, write_atomic
 from relscene.profiles import friction_margin_ok
-from relscene.relations.errors import PlannerError, RelsceneError, SceneError
+from relscene.relations.errors import OutputError, PlannerError, RelsceneError, SceneError
 from relscene.relations.loader import Checker, parse_yaml, read_text, scene_from_data
 from relscene.runners import SCHEDULER_EXPECTED, Lost, progress_bar, runner, scheduler_ok
 from relscene.solvers.supp import MODELS, default_jobs
@@ -310,10 +310,12 @@ def run_batch(batch_path: str, out_root: str, *, jobs: int | None = None, progre
                 row, files = {"scene": name, "status": "error", "message": f"{path}: its task was lost: {result.message}"}, {}
             else:
                 row, files = result
-            if files:
-                os.makedirs(os.path.join(out_root, name), exist_ok=True)  # the scene's own folder in out_root
-            for file_name, text in files.items():
-                write_atomic(os.path.join(out_root, name, file_name), text)
+            try:  # an output that cannot be written is the scene's row, not the end of the batch
+                if files:
+                    make_folder(os.path.join(out_root, name))  # the scene's own folder in out_root
+                write_all(os.path.join(out_root, name), files)  # plan.json last: marks the scene complete
+            except OutputError as exc:
+                row = {"scene": name, "status": "bad-output", "message": str(exc)}
             rows[name] = row
             _report(row, bar)
         if bar:
@@ -321,7 +323,7 @@ def run_batch(batch_path: str, out_root: str, *, jobs: int | None = None, progre
     ordered = [rows[stem(s)] for s in batch.scenes]
     write_atomic(os.path.join(out_root, "summary.csv"), summary_csv(sorted(ordered, key=lambda r: r["scene"])))
     statuses = {r["status"] for r in ordered}
-    return 2 if "bad-input" in statuses else 1 if statuses & {"planner-failed", "error"} else 0
+    return 2 if statuses & {"bad-input", "bad-output"} else 1 if statuses & {"planner-failed", "error"} else 0
 
 
 def _report(row: dict, bar) -> None:

@@ -8,7 +8,7 @@ import os
 import sys
 
 from relscene import __version__
-from relscene.files import check_output_file, check_output_folder, make_folder, write_atomic
+from relscene.files import check_output_file, check_output_folder, make_folder, write_all, write_atomic
 from relscene.profiles import friction_margin_ok
 from relscene.relations.errors import PlannerError, RelsceneError
 from relscene.relations.graph import graph_to_dot, graph_to_graphml
@@ -227,8 +227,7 @@ def cmd_export(args) -> int:
     with stage("task and files", sys.stderr.isatty()):
         files = export_files(a, task_of(a, args.goal or (), args.together))
     make_folder(args.output)
-    for name, text in files.items():
-        write_atomic(os.path.join(args.output, name), text)
+    write_all(args.output, files)  # every destination checked before the first is written
     _emit(f"wrote {', '.join(os.path.join(args.output, n) for n in files)}\n", None)
     return 0
 

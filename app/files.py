@@ -71,6 +71,20 @@ def make_folder(path: str, option: str = "-o") -> None:
         raise OutputError(path, option, exc.strerror or str(exc)) from None
 
 
+def write_all(folder: str, files: dict, option: str = "-o") -> None:
+    """Write files (name -> text) into folder, in their order, each atomically (write_atomic).
+
+    Every destination is checked first (check_output_file), so a path that cannot
+    take its file (a folder in its place, a folder without write permission)
+    stops the call before anything is written.
+    """
+    paths = {os.path.join(folder, name): text for name, text in files.items()}
+    for path in paths:
+        check_output_file(path, option)
+    for path, text in paths.items():
+        write_atomic(path, text, option)
+
+
 def write_atomic(path: str, data: str | bytes, option: str = "-o") -> None:
     """Write data to path through a temporary file in the same folder and a rename.
 

@@ -189,3 +189,24 @@ def test_batch_friction_margin_key(tmp_path, capsys):
     for bad in ("1", "-0.2", "some"):
         assert one_scene_batch(tmp_path / bad, "chocked-on-ramp.yaml", "ramp", f"friction_margin: {bad}\n") is None
         assert "batch.yaml: friction_margin: expected a number" in capsys.readouterr().err
+
+
+def test_an_output_that_cannot_be_written_is_the_scenes_row_and_the_batch_goes_on(tmp_path, capsys):
+    """A folder where a scene's plan.json would go: that scene gets a bad-output row and one stderr line, nothing of
+    it is written (its other files are checked before the first is), the next scene still runs, summary.csv is
+    written, exit 2; a second run, the folder removed, completes the scene."""
+    scenes = tmp_path / "scenes"
+    scenes.mkdir()
+    shutil.copy(EXAMPLES / "stack.yaml", scenes / "a-stack.yaml")
+    shutil.copy(EXAMPLES / "counterweight.yaml", scenes / "b-counterweight.yaml")
+    out = tmp_path / "out"
+    (out / "a-stack" / "plan.json").mkdir(parents=True)
+    assert main(["batch", str(scenes), "-o", str(out), "--jobs", "1"]) == 2
+    err = capsys.readouterr().err.splitlines()
+    assert len(err) == 1 and err[0].startswith(f"relscene: {out / 'a-stack' / 'plan.json'}: -o: is a folder")
+    r = rows(out)
+    assert r["a-stack"]["status"] == "bad-output" and r["b-counterweight"]["status"] == "no-safe-sequence"
+    assert sorted(os.listdir(out / "a-stack")) == ["plan.json"]  # the folder in the way, nothing else
+    (out / "a-stack" / "plan.json").rmdir()
+    assert main(["batch", str(scenes), "-o", str(out), "--jobs", "1"]) == 0
+    assert rows(out)["a-stack"]["status"] == "solved"

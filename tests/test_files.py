@@ -122,3 +122,14 @@ def test_a_full_device_is_an_output_error_and_stays_a_device():
     with pytest.raises(OutputError, match="/dev/full: -o:"):
         write_atomic("/dev/full", "x" * 10)
     assert stat.S_ISCHR(os.stat("/dev/full").st_mode)
+
+
+def test_export_writes_nothing_when_one_of_its_files_cannot_be_written(tmp_path, capsys):
+    """relations.json's place taken by a folder: export stops with one line naming it, exit 2, and neither
+    domain.pddl nor problem.pddl (which come first) is left behind."""
+    out = tmp_path / "exp"
+    (out / "relations.json").mkdir(parents=True)
+    assert main(["export", str(EXAMPLES / "stack.yaml"), "-o", str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == [f"relscene: {out / 'relations.json'}: -o: is a folder, expected a file name"]
+    assert sorted(os.listdir(out)) == ["relations.json"]

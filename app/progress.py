@@ -27,6 +27,17 @@ def on_terminal() -> bool:
     return sys.stderr.isatty()
 
 
+FALLBACK_SIZE = (80, 24)  # columns, rows where the terminal reports no size
+
+
+def _columns() -> int:
+    """stderr's terminal width; 0 where it reports none (a pseudo-terminal of size 0 x 0) or is no terminal."""
+    try:
+        return os.get_terminal_size(sys.stderr.fileno()).columns
+    except (OSError, ValueError, AttributeError):
+        return 0
+
+
 def _delay() -> float:
     return float(os.environ.get("RELSCENE_PROGRESS_DELAY", DELAY_S))
 
@@ -42,7 +53,9 @@ def bar(total: int | None, desc: str, unit: str = "block", enabled: bool = False
 
     delay = _delay() if delay is None else delay
     stop = threading.Event()
-    b = Ticking(total=total, desc=desc, unit=unit, file=sys.stderr, delay=delay, disable=not enabled, leave=leave, dynamic_ncols=True)
+    # a terminal of 0 x 0 (script(1), some CI runners): tqdm read -1 rows from it and drew nothing
+    width = {"dynamic_ncols": True} if _columns() > 0 else {"ncols": FALLBACK_SIZE[0], "nrows": FALLBACK_SIZE[1]}
+    b = Ticking(total=total, desc=desc, unit=unit, file=sys.stderr, delay=delay, disable=not enabled, leave=leave, **width)
     if enabled:
 
         def tick():

@@ -19,10 +19,10 @@ RUN = [sys.executable, "-m", "relscene.cli"]
 ENV = {**os.environ, "RELSCENE_PROGRESS_DELAY": "0"}  # show bars at once: these runs take less than the usual 2 s
 
 
-def _on_terminal(args, cwd) -> tuple[int, str, str]:
+def _on_terminal(args, cwd, rows: int = 24, columns: int = 100) -> tuple[int, str, str]:
     """(exit code, stdout, what the terminal showed on stderr) of the CLI with stderr on a pseudo-terminal."""
     master, slave = pty.openpty()
-    fcntl.ioctl(slave, termios.TIOCSWINSZ, struct.pack("HHHH", 24, 100, 0, 0))  # a terminal 100 columns wide
+    fcntl.ioctl(slave, termios.TIOCSWINSZ, struct.pack("HHHH", rows, columns, 0, 0))  # a terminal 100 columns wide
     proc = subprocess.Popen([*RUN, *args], stdout=subprocess.PIPE, stderr=slave, env=ENV, cwd=cwd)
     os.close(slave)
     seen = b""
@@ -87,6 +87,12 @@ def test_a_bar_on_a_terminal_and_nothing_in_a_pipe(name, tmp_path):
 @pytest.mark.parametrize("name", sorted(SLOW_CASES))
 def test_a_bar_on_a_terminal_and_nothing_in_a_pipe_physics(name, tmp_path):
     _check(*SLOW_CASES[name], tmp_path)
+
+
+def test_a_terminal_that_reports_no_size_still_gets_a_bar(tmp_path):
+    """script(1) and some CI runners give a pseudo-terminal of 0 x 0: tqdm drew an empty bar there; now 80 columns."""
+    code, _, seen = _on_terminal(["plan", str(EXAMPLES / "bridge.yaml")], tmp_path, rows=0, columns=0)
+    assert code == 0 and "planning: planner (fast-downward)" in seen and "%|" in seen, seen
 
 
 def test_bench_shows_a_bar_and_the_same_table(tmp_path):

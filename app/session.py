@@ -138,8 +138,12 @@ class Session:
         encoding: str = "grounded",
         pile_check: bool | None = None,
         physics_check: bool | None = None,
+        together: int = 1,
     ):
         from relscene.profiles import resolve
+
+        if isinstance(together, bool) or not isinstance(together, int) or together < 1:
+            raise ValueError(f"together: expected a positive integer, got {together!r}")
 
         self.profile = profile or "paper"
         self.settings = resolve(
@@ -156,6 +160,7 @@ class Session:
         self.support_sets, self.friction_margin = int(support_sets), float(friction_margin)
         self.goal, self.planner, self.encoding = tuple(goal), planner, encoding
         self.pile_check, self.physics_check = bool(pile_check), bool(physics_check)
+        self.together = together  # blocks a group step may take at once (plan --together)
         self.planner_calls = 0  # times .plan() ran the planner (the rest reused its answer)
         self.ipopt_solves = 0  # Ipopt solves of every decision this session made
         self._chosen: frozenset[str] | None = None  # the planner's last answer: the blocks it removes
@@ -399,7 +404,9 @@ class Session:
         a = self.analysis()
         if self._obstructs is None:
             self._obstructs = dict(a.obstructs)
-        plan, checks = plan_of(a, self.goal, self.planner, self.encoding, self.pile_check, self.physics_check, reuse=self._chosen)
+        plan, checks = plan_of(
+            a, self.goal, self.planner, self.encoding, self.pile_check, self.physics_check, self.together, reuse=self._chosen
+        )
         if plan.planner_called:
             self.planner_calls += 1
         self._chosen = frozenset(plan.chosen)

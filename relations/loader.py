@@ -19,7 +19,7 @@ from relscene.relations.errors import SceneError
 from relscene.relations.rotation import quat_wxyz_to_matrix, quat_xyzw_to_matrix, rpy_to_matrix
 from relscene.relations.scene import GROUND_ID, Block, Scene, Uncertainty
 from relscene.relations.tolerances import Tolerances
-from relscene.relations.units import MAX_ANGLE_RAD, MAX_POSITION_M, MAX_SIZE_M, angle_hint, length_hint
+from relscene.relations.units import MAX_ANGLE_RAD, MAX_POSITION_M, MAX_SIZE_M, MAX_TOLERANCE_M, angle_hint, length_hint
 
 MAX_FILE_BYTES = 64 * 2**20
 
@@ -180,6 +180,7 @@ def scene_from_data(data, path: str = "<scene>") -> Scene:
         c.fail("name", f"expected a string, got {_fmt(name)}")
     mu_max = c.number(data.get("mu_max", 0.5), "mu_max", positive=True)
     tolerance = c.number(data.get("tolerance", 0.002), "tolerance", nonnegative=True)
+    c.bounded(np.array([tolerance]), data.get("tolerance"), "tolerance", MAX_TOLERANCE_M, length_hint(MAX_TOLERANCE_M))
     compliance = data.get("compliance")
     if compliance is not None:
         compliance = c.number(compliance, "compliance", positive=True)

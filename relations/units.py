@@ -14,6 +14,12 @@ MAX_POSITION_M : float, metres
     1 km holds any warehouse (a generated wall of 2,000 cartons is about 40 m
     long); a centre written in millimetres beyond a metre is caught, as is
     every mistyped exponent.
+MAX_TOLERANCE_M : float, metres
+    Largest contact tolerance. Gaps up to the tolerance count as contact; a
+    camera good to a few millimetres needs one of a centimetre or two
+    (relations.noise: 3 mm and 0.7 deg give 11 mm). 5 cm is beyond any of
+    that, and ``tolerance: 2`` (millimetres) far beyond: read as metres it
+    makes every face look inside its neighbour.
 MAX_ANGLE_RAD : float, radians
     Largest absolute roll, pitch or yaw. Angles beyond a full turn (2 pi) are
     never needed; ``rpy: [0, 45, 0]`` is almost surely degrees.
@@ -25,6 +31,7 @@ import math
 
 MAX_SIZE_M = 20.0
 MAX_POSITION_M = 1000.0
+MAX_TOLERANCE_M = 0.05
 MAX_ANGLE_RAD = 2 * math.pi
 
 

@@ -169,6 +169,8 @@ BAD = [
     ),
     (blocks("{id: A, size: [0.4, 0.4, 0.4], position: [0, 0, 0.2], rpy: [0, 45, 0]}"), r": blocks\[0\]\.rpy: .*angles are in radians"),
     ("ground: {z: -5000}\n" + blocks(BLOCK), r": ground\.z: expected magnitudes up to 1000 \(lengths are in metres"),
+    # 2 mm written as 2: read as metres, every face would look inside its neighbour (it said "touches nothing")
+    ("tolerance: 2\n" + blocks(BLOCK), r": tolerance: expected magnitudes up to 0\.05 \(lengths are in metres"),
 ]
 
 

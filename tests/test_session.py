@@ -121,11 +121,21 @@ def test_plan_is_the_cli_document_and_options_pass_through(tmp_path, capsys):
         ("stack", {}, []),
         ("plank-on-three", {"support_sets": 2}, ["--support-sets", "2"]),
         ("two-on-one", {"model": "cone", "friction_margin": 0.3}, ["--model", "cone", "--friction-margin", "0.3"]),
+        ("counterweight", {"together": 2}, ["--together", "2"]),  # A and B hold each other: taken out together
     ]:
         path = EXAMPLES / f"{name}.yaml"
         assert main(["plan", str(path), "--json", "--jobs", "1", *argv]) in (0, 3)
         cli = json.loads(capsys.readouterr().out)
         assert _strip(Session(str(path), jobs=1, **options).plan()) == _strip(cli)
+
+
+def test_together_empties_the_counterweight_and_is_checked():
+    """Fig. 3: A and B support each other, D holds B; one at a time nothing goes, two at a time A + B, then D."""
+    assert Session(str(EXAMPLES / "counterweight.yaml"), jobs=1).plan()["status"] == "no-safe-sequence"
+    doc = Session(str(EXAMPLES / "counterweight.yaml"), jobs=1, together=2).plan()
+    assert doc["status"] == "solved" and doc["plan"] == ["A", "B", "D"] and doc["steps"][0]["remove"] == ["A", "B"]
+    with pytest.raises(ValueError, match="together"):
+        Session(str(EXAMPLES / "counterweight.yaml"), together=0)
 
 
 def test_a_changed_friction_analyses_again_and_a_bad_scene_keeps_the_last():

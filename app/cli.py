@@ -212,6 +212,8 @@ def cmd_analyze(args) -> int:
     else:
         text = summary(a)
     _emit(text, args.output)
+    if args.output:  # as every other command that writes a file says
+        print(f"wrote {args.output}")
     return 0
 
 

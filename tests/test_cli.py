@@ -105,8 +105,8 @@ def test_json_is_byte_identical_between_runs_and_hash_seeds(tmp_path):
 def test_graph_formats(tmp_path, capsys):
     gml = tmp_path / "g.graphml"
     dot = tmp_path / "g.dot"
-    assert run(capsys, "analyze", str(EXAMPLES / "stack.yaml"), "--format", "graphml", "-o", str(gml))[0] == 0
-    assert run(capsys, "analyze", str(EXAMPLES / "stack.yaml"), "--format", "dot", "-o", str(dot))[0] == 0
+    assert run(capsys, "analyze", str(EXAMPLES / "stack.yaml"), "--format", "graphml", "-o", str(gml))[:2] == (0, f"wrote {gml}\n")
+    assert run(capsys, "analyze", str(EXAMPLES / "stack.yaml"), "--format", "dot", "-o", str(dot))[:2] == (0, f"wrote {dot}\n")
     g = nx.read_graphml(gml)
     edges = {(u, v, d["relation"]) for u, v, d in g.edges(data=True)}
     assert ("1", "0", "act") in edges and ("0", "1", "supp") in edges and ("0", "ground", "act") in edges

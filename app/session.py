@@ -102,7 +102,15 @@ class Session:
     names: model ("paper", "cone", "elastic"), mu_max, jobs (worker processes
     for the first analysis; updates decide in this process), support_sets,
     friction_margin, goal (block ids), planner, encoding ("grounded",
-    "lifted"), pile_check, physics_check.
+    "lifted"), pile_check, physics_check, together, and the options for poses
+    from a camera with the CLI's defaults: preload ("auto"), samples (32),
+    sample_seed (0), supp_threshold (0.25), elastic_solver ("batch").
+
+    Where the relations depend on every pose at once, an update analyses the
+    whole new scene again (UpdateStats.full): when the scene carries
+    ``uncertainty`` and samples > 0 (P(SUPP) samples every block's pose), or
+    when the elastic model takes the pile's equilibrium as its pre-load (one
+    solve of the whole pile; preload "auto" chooses it for uncertain scenes).
 
     .plan() returns the document of ``relscene plan --json``.
     .update(new_scene) takes the next perceived scene (a path or a Scene) and
@@ -139,11 +147,28 @@ class Session:
         pile_check: bool | None = None,
         physics_check: bool | None = None,
         together: int = 1,
+        preload: str = "auto",
+        samples: int = 32,
+        sample_seed: int = 0,
+        supp_threshold: float = 0.25,
+        elastic_solver: str = "batch",
     ):
+        from relscene.analysis import PRELOADS
         from relscene.profiles import resolve
+        from relscene.solvers.supp import ELASTIC_SOLVERS
 
         if isinstance(together, bool) or not isinstance(together, int) or together < 1:
             raise ValueError(f"together: expected a positive integer, got {together!r}")
+        if isinstance(samples, bool) or not isinstance(samples, int) or samples < 0:
+            raise ValueError(f"samples: expected a non-negative integer, got {samples!r}")
+        if isinstance(sample_seed, bool) or not isinstance(sample_seed, int):
+            raise ValueError(f"sample_seed: expected an integer, got {sample_seed!r}")
+        if isinstance(supp_threshold, bool) or not isinstance(supp_threshold, (int, float)) or not 0 < supp_threshold <= 1:
+            raise ValueError(f"supp_threshold: expected a number in (0, 1], got {supp_threshold!r}")
+        if preload not in PRELOADS:
+            raise ValueError(f"preload: expected one of {', '.join(PRELOADS)}, got {preload!r}")
+        if elastic_solver not in ELASTIC_SOLVERS:
+            raise ValueError(f"elastic_solver: expected one of {', '.join(ELASTIC_SOLVERS)}, got {elastic_solver!r}")
 
         self.profile = profile or "paper"
         self.settings = resolve(
@@ -161,6 +186,14 @@ class Session:
         self.goal, self.planner, self.encoding = tuple(goal), planner, encoding
         self.pile_check, self.physics_check = bool(pile_check), bool(physics_check)
         self.together = together  # blocks a group step may take at once (plan --together)
+        self.poses = {  # the options for poses from a camera, as relscene.analysis.analyze takes them
+            "preload": preload,
+            "samples": samples,
+            "sample_seed": sample_seed,
+            "supp_threshold": float(supp_threshold),
+            "elastic_solver": elastic_solver,
+        }
+        self._whole: Analysis | None = None  # the analysis of the whole scene, where the relations depend on every pose
         self.planner_calls = 0  # times .plan() ran the planner (the rest reused its answer)
         self.ipopt_solves = 0  # Ipopt solves of every decision this session made
         self._chosen: frozenset[str] | None = None  # the planner's last answer: the blocks it removes
@@ -175,8 +208,19 @@ class Session:
     def _mu(self, scene: Scene) -> float:
         return scene.mu_max if self.mu_max is None else float(self.mu_max)
 
+    def _global(self, scene: Scene) -> bool:
+        """Whether the scene's relations depend on every pose at once (pose samples, the pile's equilibrium pre-load)."""
+        from relscene.analysis import preload_mode
+
+        if self.poses["samples"] and scene.uncertain:
+            return True
+        return self.model == "elastic" and preload_mode(scene, self.poses["preload"]) == "equilibrium"
+
     @paused()
     def _full(self, scene: Scene) -> UpdateStats:
+        if self._global(scene):
+            return self._whole_scene(scene)
+        self._whole = None
         t0 = time.perf_counter()
         contacts = contact_network(scene)
         t1 = time.perf_counter()
@@ -191,6 +235,41 @@ class Session:
         self._obstructs = None
         self._timing = {"contacts_s": t1 - t0, "act_s": t2 - t1, "supp_s": t3 - t2}
         return UpdateStats(True, targets=scene.movable_ids, pairs_checked=-1, time_s=dict(self._timing), corridor_pairs_checked=-1)
+
+    def _whole_scene(self, scene: Scene) -> UpdateStats:
+        """The whole analysis made again with relscene.analysis.analyze, as ``relscene plan`` makes it."""
+        from relscene.analysis import analyze
+
+        old = getattr(self, "_scene", None)
+        a = analyze(
+            scene,
+            model=self.model,
+            mu_max=self.mu_max,
+            jobs=self.jobs,
+            support_sets=self.support_sets,
+            friction_margin=self.friction_margin,
+            pile_check=self.pile_check,
+            physics_check=self.physics_check,
+            **self.poses,
+        )
+        self._whole, self._scene, self._act = a, scene, a.act
+        self._contacts = {(c.a, c.b): c for c in a.contacts}
+        self._outcomes = {}
+        self.ipopt_solves += a.supp.ipopt_solves
+        self._obstructs = None
+        self._timing = dict(a.timing)
+        ids = {b.id for b in scene.blocks}
+        removed = () if old is None else tuple(sorted({b.id for b in old.blocks} - ids, key=id_key))
+        added = () if old is None else tuple(sorted(ids - {b.id for b in old.blocks}, key=id_key))
+        return UpdateStats(
+            True,
+            added=added,
+            removed=removed,
+            targets=scene.movable_ids,
+            pairs_checked=-1,
+            time_s=dict(a.timing),
+            corridor_pairs_checked=-1,
+        )
 
     def _mu_supp(self, scene: Scene) -> float:
         return self._mu(scene) * (1.0 - self.friction_margin)
@@ -215,6 +294,11 @@ class Session:
 
     def analysis(self) -> Analysis:
         """The current analysis, as relscene.analysis.analyze makes it of Session.scene."""
+        if self._whole is not None:
+            a = self._whole
+            if self._obstructs is not None:
+                vars(a)["obstructs"] = dict(self._obstructs)
+            return a
         contacts = tuple(sorted(self._contacts.values(), key=lambda c: (id_key(c.a), id_key(c.b))))
         a = Analysis(
             self._scene,
@@ -269,7 +353,7 @@ class Session:
 
     def _update(self, scene) -> UpdateStats:
         new = _load(scene)
-        if not _same_setting(self._scene, new):
+        if self._whole is not None or self._global(new) or not _same_setting(self._scene, new):
             self.last_update = self._full(new)
             return self.last_update
         t0 = time.perf_counter()

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -160,3 +161,47 @@ def test_a_session_takes_a_profile_and_refuses_what_is_not_a_scene():
     assert doc["profile"] == "perceived" and doc["settings"]["friction_margin"] == 0.3 and doc["settings"]["pile_check"]
     with pytest.raises(TypeError, match="a scene is a scene file's path"):
         Session({"blocks": []})
+
+
+@pytest.mark.parametrize(("name", "model"), [("noisy-pile-12-0", "paper"), ("noisy-pile-12-1", "elastic")])
+def test_a_scene_from_a_camera_plans_as_the_cli_does_before_and_after_a_pick(name, model, tmp_path, capsys):
+    """A scene with ``uncertainty``: the session samples poses (the CLI's --samples 32) and, in the elastic model, takes the
+    pile's equilibrium pre-load, as ``relscene plan`` does; an update then analyses the whole scene again.
+
+    Before the session took the sampling options it planned such a scene from its observed poses alone and the overlap
+    pre-load: on these two piles its plan differed from the CLI's (blocks left, cycles).
+    """
+    from relscene.relations.loader import dump_scene, load_scene
+
+    path = EXAMPLES.parent / "tests" / "data" / f"{name}.yaml"
+    session = Session(str(path), jobs=1, model=model)
+    assert main(["plan", str(path), "--json", "--jobs", "1", "--model", model]) in (0, 3)
+    assert _strip(session.plan()) == _strip(json.loads(capsys.readouterr().out))
+    assert main(["analyze", str(path), "--json", "--jobs", "1", "--model", model]) == 0
+    cli = json.loads(capsys.readouterr().out)
+    assert cli["supp_probability"] and document(session.analysis(), timing=False) == {k: v for k, v in cli.items() if k != "timing"}
+
+    scene = load_scene(path)
+    picked = session.plan()["plan"][0]
+    after = tmp_path / "after.yaml"
+    after.write_text(dump_scene(replace(scene, blocks=tuple(b for b in scene.blocks if b.id != picked))))
+    next_scene = load_scene(after)
+    stats = session.update(next_scene)
+    assert stats.full and stats.removed == (picked,)
+    assert main(["plan", str(after), "--json", "--jobs", "1", "--model", model]) in (0, 3)
+    assert _strip(session.plan()) == _strip(json.loads(capsys.readouterr().out))
+
+
+def test_the_sampling_options_are_checked():
+    path = str(EXAMPLES / "stack.yaml")
+    for bad, match in [
+        ({"samples": -1}, "samples"),
+        ({"samples": 2.5}, "samples"),
+        ({"supp_threshold": 0}, "supp_threshold"),
+        ({"supp_threshold": 1.5}, "supp_threshold"),
+        ({"preload": "overlaps"}, "preload"),
+        ({"elastic_solver": "newton"}, "elastic_solver"),
+        ({"sample_seed": "0"}, "sample_seed"),
+    ]:
+        with pytest.raises(ValueError, match=match):
+            Session(path, **bad)

@@ -30,7 +30,7 @@ from __future__ import annotations
 
 import heapq
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import networkx as nx
 
@@ -140,6 +140,37 @@ def _fall_sets(task: UnloadingTask) -> dict[str, list[frozenset[str]]]:
     for members, x in task.sets:
         falls[x].append(frozenset(members))
     return falls
+
+
+def with_keepers(task: UnloadingTask, witness) -> UnloadingTask | None:
+    """The task with each support set replaced by one SUPP pair: its keeper supports its target (None if witness is no safe order).
+
+    A support set S of target x allows an order exactly when x goes before the
+    last member of S (or x and a member stay). Naming that last member, the
+    keeper, turns the set into the pair SUPP(keeper, x) and frees the others:
+    with the keeper present while x is, another member is always present when
+    one goes. The keepers here are those of witness, a safe order relscene found
+    (the members it removes last, or one it keeps), so the restricted task is
+    solvable, and every plan of it is a plan of the task (a stronger condition
+    per set). What the restriction removes is the dead ends: without sets every
+    removal keeps every goal reachable, while with them a planner that takes a
+    wrong member first must search back, and Fast Downward's heuristics do not
+    see it. lama-first took over 5 minutes on the task of a 200-carton container
+    with support sets of up to 3 (eager greedy search with FF: 0.3 s at 200, over
+    2 minutes at 300); the restricted task needs no translator and is planned
+    like one without sets (docs/method.md, "Support sets and the planner").
+    """
+    pos = {b: i for i, b in enumerate(witness)}
+    never = len(pos)  # a block the witness keeps goes after every removal
+    pairs = set(task.supp)
+    for members, x in task.sets:
+        keeper = max(members, key=lambda w: (pos.get(w, never), id_key(w)))
+        at_keeper, at_x = pos.get(keeper, never), pos.get(x, never)
+        if at_keeper < never and at_x >= at_keeper:  # the witness takes the last member while x is present: not safe
+            return None
+        pairs.add((keeper, x))
+    supp = tuple(sorted(pairs, key=lambda p: (id_key(p[0]), id_key(p[1]))))
+    return replace(task, supp=supp, sets=())
 
 
 def _placeable(task: UnloadingTask, falls, base) -> set[str]:
@@ -439,7 +470,13 @@ def plan_unloading(
         elif planner in DIRECT_ENGINES and encoding == "grounded":
             from relscene.pddl.fastdownward import solve_grounded
 
-            status, chosen, times["planner_s"] = solve_grounded(sub, names, planner)
+            planned = sub
+            if task.sets and not explicit:  # a full unloading: the keepers of relscene's own order (with_keepers)
+                try:
+                    planned = with_keepers(sub, _order_with_sets(task, reachable)) or sub
+                except ValueError:  # no order of relscene's own: the planner gets the sets as they are
+                    planned = sub
+            status, chosen, times["planner_s"] = solve_grounded(planned, names, planner)
             chosen, called, optimal = list(chosen), True, planner == "fast-downward-opt"
             if status != "solved":
                 raise PlannerError(f"planner '{planner}' found no plan for blocks that no support cycle holds (a bug)")
@@ -582,7 +619,10 @@ def _plan_cell(task: UnloadingTask, planner, encoding: str, accept, reuse=None, 
         elif direct:  # relscene's own grounded text, one action per block and corridor (pddl.fastdownward)
             from relscene.pddl.fastdownward import solve_grounded
 
-            status, chosen, times["planner_s"] = solve_grounded(task.with_goal(reachable), names, planner)
+            planned = task.with_goal(reachable)
+            if task.sets and not explicit:  # a full unloading: the keepers of cell_order's order (with_keepers)
+                planned = with_keepers(planned, flat(possible)) or planned
+            status, chosen, times["planner_s"] = solve_grounded(planned, names, planner)
             called, optimal = True, planner == "fast-downward-opt"
             if status != "solved":
                 raise PlannerError(f"planner '{planner}' found no plan for blocks that an order can take (a bug)")
@@ -622,8 +662,6 @@ def _plan_cell(task: UnloadingTask, planner, encoding: str, accept, reuse=None, 
         if steps:
             extra = tuple(g for g, _ in steps if len(g) > 1 and g not in task.groups)
             if extra:  # group steps the check suggested and confirmed: validated with their actions
-                from dataclasses import replace
-
                 task = replace(task, extra_groups=extra)
             t1 = time.perf_counter()
             progress("validation")

@@ -11,7 +11,7 @@ from relscene.pddl.model import build_grounded, build_problem
 from relscene.pddl.names import pddl_names
 from relscene.pddl.planners import lifted_actions, solve, validate
 from relscene.pddl.task import UnloadingTask
-from relscene.pddl.unloading import grounded_valid, order_removals, plan_unloading
+from relscene.pddl.unloading import blocked_by_sets, grounded_valid, order_removals, plan_unloading, with_keepers
 
 
 @st.composite
@@ -111,3 +111,80 @@ def test_a_planners_answer_is_reused_only_where_it_is_the_whole_answer():
     again = plan_unloading(cyclic, reuse=first.chosen)
     assert again.planner_called and again.status == "no-safe-sequence"
     assert plan_unloading(after.with_goal(("4",)), reuse=first.chosen).planner_called  # an extraction always plans
+
+
+# Taking the preferred c first leaves b the last of {b, c} under x while x waits for y and y for b (tests/test_plan.py):
+# a dead end. The safe order built backwards is b, y, x, c.
+DEAD_END = UnloadingTask(
+    "t",
+    ("b", "c", "x", "y"),
+    frozenset(),
+    (("y", "b"), ("x", "y")),
+    preference={"c": (0,), "b": (1,), "y": (2,), "x": (3,)},
+    sets=((("b", "c"), "x"),),
+)
+
+
+def test_keepers_turn_each_set_into_the_pair_of_its_last_member():
+    """In b, y, x, c the last of {b, c} is c, after x: SUPP(c, x), and the set is gone; c first is then not allowed."""
+    kept = with_keepers(DEAD_END, ("b", "y", "x", "c"))
+    assert kept.sets == () and set(kept.supp) == {("y", "b"), ("x", "y"), ("c", "x")}
+    assert not grounded_valid(kept.with_goal(("c",)), ("c",)) and grounded_valid(DEAD_END.with_goal(("c",)), ("c",))
+    assert grounded_valid(kept, ("b", "y", "x", "c"))
+    # c, b, ...: b is the last member and goes while x is present, so that order is no witness
+    assert with_keepers(DEAD_END, ("c", "b", "y", "x")) is None
+    # x stays: the member the order keeps is the keeper, and it is kept too
+    assert set(with_keepers(DEAD_END.with_goal(("b", "y")), ("b", "y")).supp) == {("y", "b"), ("x", "y"), ("c", "x")}
+
+
+@settings(max_examples=40, deadline=None)
+@given(tasks_and_orders())
+def test_a_plan_of_the_keepers_task_is_a_plan_of_the_task(case):
+    """Random tasks with sets: relscene's order is a plan of the restricted task, and whatever the restricted task
+    accepts the task accepts (its conditions are stronger, set by set)."""
+    task, orders = case
+    reachable = tuple(b for b in task.movable if b not in blocked_by_sets(task))
+    if not reachable:  # (an empty goal is every movable block)
+        return
+    witness = order_removals(task, reachable)
+    kept = with_keepers(task.with_goal(reachable), witness)
+    assert kept is not None and not kept.sets and grounded_valid(kept, witness)
+    for order in orders:
+        if _applicable(kept, order):
+            assert _applicable(task, order), order
+
+
+def _applicable(task: UnloadingTask, order) -> bool:
+    """Whether each removal of order is allowed where it comes (the goal aside): present, movable, dropping nothing."""
+    present = set(task.blocks)
+    for b in order:
+        if b not in present or b in task.static or task.dropped_by(b, present):
+            return False
+        present.discard(b)
+    return True
+
+
+def test_a_container_with_support_sets_is_planned_on_the_keepers_task(monkeypatch):
+    """200 cartons, support sets of up to 3: lama-first ran over 5 minutes on the task with the sets' disjunctions (a
+    dead end after a wrong member, which its heuristics do not see). Fast Downward now gets the keepers' task: no
+    sets, so no translator; the plan removes every carton and passes the linear check against the task with its sets."""
+    import relscene.pddl.fastdownward as fd
+    from relscene.analysis import analyze
+    from relscene.container import container_scene
+    from relscene.planning import plan_of, task_of
+
+    given_tasks = []
+    real = fd.solve_grounded
+
+    def recording(task, *args, **kwargs):
+        given_tasks.append(task)
+        assert not task.sets, "Fast Downward got the task with its sets' disjunctions"  # at once: that search ran minutes
+        return real(task, *args, **kwargs)
+
+    monkeypatch.setattr(fd, "solve_grounded", recording)
+    a = analyze(container_scene(200, 0), support_sets=3, jobs=1)
+    task = task_of(a)
+    assert task.sets and task.reach
+    plan, _ = plan_of(a)
+    assert len(given_tasks) == 1
+    assert plan.status == "solved" and len(plan.plan) == 200 and grounded_valid(task, plan.plan) and plan.pddl_valid

@@ -148,7 +148,8 @@ def bench_container(
 
     repeats: analyses per size; the stage and analysis times are the medians
     (a 100-carton analysis takes some 0.04 s, so one run's time(2000) /
-    time(100) moved with the machine's load by a third).
+    time(100) moved with the machine's load by a third), and
+    analyze_cpu_min_s the least CPU time of the repeats.
 
     Sizes run in increasing order in this process, so peak_rss_mb is the peak
     over this size and the smaller ones before it. carton_size (min, max)
@@ -174,6 +175,9 @@ def bench_container(
             runs.append({**{k: a.timing[k] for k in ("contacts_s", "act_s", "supp_s")}, "analyze_s": w1 - w0, "analyze_cpu_s": c1 - c0})
             steps.update(1)
         median = {k: statistics.median(r[k] for r in runs) for k in runs[0]}
+        # the least CPU time of the repeats: what the analysis costs when nothing else on the machine slows it (other
+        # processes only add to a run's time; timeit's advice), where the median still moves with a shared machine's load
+        median["analyze_cpu_min_s"] = min(r["analyze_cpu_s"] for r in runs)
         row = {
             "blocks": n,
             "contacts": len(a.contacts),

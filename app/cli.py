@@ -728,7 +728,14 @@ def cmd_bench(args) -> int:
         except ValueError as exc:  # cartons that do not fit, a shift out of range
             print(f"relscene: bench container: {exc}", file=sys.stderr)
             return 2
-        _emit(bench.table(rows) + "\n" + bench.ratio_text(rows) + bench.ratio_text(rows, "analyze_cpu_s"), args.output)
+        _emit(
+            bench.table(rows)
+            + "\n"
+            + bench.ratio_text(rows)
+            + bench.ratio_text(rows, "analyze_cpu_s")
+            + bench.ratio_text(rows, "analyze_cpu_min_s"),
+            args.output,
+        )
         return 0
     else:
         sizes = args.sizes or [20, 50, 100, 200]

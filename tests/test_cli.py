@@ -133,7 +133,12 @@ def test_bench_container_runs_small(capsys):
     lines = out.splitlines()
     assert code == 0 and lines[0].split()[:6] == ["blocks", "contacts", "supp", "inconsistent", "programs", "geometry"]
     assert [line.split()[0] for line in lines[1:3]] == ["20", "40"]  # increasing sizes
-    assert lines[-2].startswith("analyze_s(40) / analyze_s(20) = ")
+    assert lines[-3].startswith("analyze_s(40) / analyze_s(20) = ")
+    assert lines[-1].startswith("analyze_cpu_min_s(40) / analyze_cpu_min_s(20) = ")
+    code, out, _ = run(capsys, "bench", "container", "--sizes", "20", "--repeats", "3")
+    head, row = out.splitlines()[:2]
+    cells = dict(zip(head.split(), row.split(), strict=True))
+    assert code == 0 and float(cells["analyze_cpu_min_s"]) <= float(cells["analyze_cpu_s"])  # the least of 3 <= their median
 
 
 def test_bench_container_that_does_not_fit_exits_2(capsys):

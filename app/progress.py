@@ -42,20 +42,34 @@ def _delay() -> float:
     return float(os.environ.get("RELSCENE_PROGRESS_DELAY", DELAY_S))
 
 
+_TICKING = None  # the tqdm subclass of bar(), made at its first call (tqdm is imported only where a bar is made)
+
+
+def _ticking():
+    """A tqdm whose close() also stops the thread that keeps its clock running (self.stop, an Event)."""
+    global _TICKING
+    if _TICKING is None:
+        from tqdm import tqdm
+
+        class Ticking(tqdm):
+            def close(self):
+                stop = getattr(self, "stop", None)  # None where __init__ did not get as far
+                if stop is not None:
+                    stop.set()
+                super().close()
+
+        _TICKING = Ticking
+    return _TICKING
+
+
 def bar(total: int | None, desc: str, unit: str = "block", enabled: bool = False, delay: float | None = None, leave: bool = False):
     """A tqdm bar on stderr whose clock a thread keeps running (disabled: a no-op with the same methods)."""
-    from tqdm import tqdm
-
-    class Ticking(tqdm):
-        def close(self):
-            stop.set()
-            super().close()
-
     delay = _delay() if delay is None else delay
     stop = threading.Event()
     # a terminal of 0 x 0 (script(1), some CI runners): tqdm read -1 rows from it and drew nothing
     width = {"dynamic_ncols": True} if _columns() > 0 else {"ncols": FALLBACK_SIZE[0], "nrows": FALLBACK_SIZE[1]}
-    b = Ticking(total=total, desc=desc, unit=unit, file=sys.stderr, delay=delay, disable=not enabled, leave=leave, **width)
+    b = _ticking()(total=total, desc=desc, unit=unit, file=sys.stderr, delay=delay, disable=not enabled, leave=leave, **width)
+    b.stop = stop
     if enabled:
 
         def tick():

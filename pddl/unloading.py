@@ -150,27 +150,33 @@ def with_keepers(task: UnloadingTask, witness) -> UnloadingTask | None:
     keeper, turns the set into the pair SUPP(keeper, x) and frees the others:
     with the keeper present while x is, another member is always present when
     one goes. The keepers here are those of witness, a safe order relscene found
-    (the members it removes last, or one it keeps), so the restricted task is
-    solvable, and every plan of it is a plan of the task (a stronger condition
-    per set). What the restriction removes is the dead ends: without sets every
-    removal keeps every goal reachable, while with them a planner that takes a
-    wrong member first must search back, and Fast Downward's heuristics do not
-    see it. lama-first took over 5 minutes on the task of a 200-carton container
-    with support sets of up to 3 (eager greedy search with FF: 0.3 s at 200, over
-    2 minutes at 300); the restricted task needs no translator and is planned
-    like one without sets (docs/method.md, "Support sets and the planner").
+    (a sequence of block ids, or of steps: tuples of ids taken at once; the
+    member it removes last, or one it keeps), so the restricted task is
+    solvable (its group steps of two or more blocks are added to the task's
+    extra_groups), and every plan of it is a plan of the task (a stronger
+    condition per set). What the restriction removes is the dead ends: without
+    sets every removal keeps every goal reachable, while with them a planner
+    that takes a wrong member first must search back, and Fast Downward's
+    heuristics do not see it. lama-first took over 5 minutes on the task of a
+    200-carton container with support sets of up to 3 (eager greedy search with
+    FF: 0.3 s at 200, over 2 minutes at 300); the restricted task needs no
+    translator and is planned like one without sets (docs/method.md, "Support
+    sets and the planner").
     """
-    pos = {b: i for i, b in enumerate(witness)}
-    never = len(pos)  # a block the witness keeps goes after every removal
+    steps = [(s,) if isinstance(s, str) else tuple(s) for s in witness]
+    pos = {b: i for i, step in enumerate(steps) for b in step}
+    never = len(steps)  # a block the witness keeps goes after every step
     pairs = set(task.supp)
     for members, x in task.sets:
         keeper = max(members, key=lambda w: (pos.get(w, never), id_key(w)))
         at_keeper, at_x = pos.get(keeper, never), pos.get(x, never)
-        if at_keeper < never and at_x >= at_keeper:  # the witness takes the last member while x is present: not safe
+        if at_keeper < never and at_x > at_keeper:  # the witness takes the last member while x is present: not safe
             return None
         pairs.add((keeper, x))
     supp = tuple(sorted(pairs, key=lambda p: (id_key(p[0]), id_key(p[1]))))
-    return replace(task, supp=supp, sets=())
+    groups = [tuple(sorted(step, key=id_key)) for step in steps if len(step) > 1]
+    extra = tuple(dict.fromkeys([*task.extra_groups, *groups]))
+    return replace(task, supp=supp, sets=(), extra_groups=extra)
 
 
 def _placeable(task: UnloadingTask, falls, base) -> set[str]:
@@ -613,24 +619,26 @@ def _plan_cell(task: UnloadingTask, planner, encoding: str, accept, reuse=None, 
     if reachable:
         problem = None
         progress(f"planner ({planner})")
-        direct = planner in DIRECT_ENGINES and encoding == "grounded" and not task.groups
+        planned = task.with_goal(reachable)
+        if task.sets and not explicit and encoding == "grounded":  # a full unloading: the keepers of cell_order's steps
+            planned = with_keepers(planned, [g for g, _ in possible]) or planned
+        direct = planner in DIRECT_ENGINES and encoding == "grounded" and not task.groups and not planned.groups
         if reuse is not None and not explicit and not task.sets and not task.groups and set(reuse) & set(task.blocks) == set(reachable):
             chosen = reachable  # as in plan_unloading: without sets or groups every full plan removes exactly these
         elif direct:  # relscene's own grounded text, one action per block and corridor (pddl.fastdownward)
             from relscene.pddl.fastdownward import solve_grounded
 
-            planned = task.with_goal(reachable)
-            if task.sets and not explicit:  # a full unloading: the keepers of cell_order's order (with_keepers)
-                planned = with_keepers(planned, flat(possible)) or planned
             status, chosen, times["planner_s"] = solve_grounded(planned, names, planner)
             called, optimal = True, planner == "fast-downward-opt"
             if status != "solved":
                 raise PlannerError(f"planner '{planner}' found no plan for blocks that an order can take (a bug)")
         else:
-            problem, steps_of, actions_of = _encode_cell(task.with_goal(reachable), names, encoding)
+            problem, steps_of, actions_of = _encode_cell(planned, names, encoding)
             from relscene.pddl.planners import solve
 
             outcome = solve(problem, planner, optimal=explicit)
+            if planned.sets != task.sets:
+                problem = None  # the order is validated against the task with its sets, not the restricted one
             times["planner_s"] = outcome.time_s
             if outcome.status != "solved":
                 raise PlannerError(f"planner '{planner}' found no plan for blocks that an order can take (a bug)")

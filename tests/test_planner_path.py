@@ -188,3 +188,36 @@ def test_a_container_with_support_sets_is_planned_on_the_keepers_task(monkeypatc
     plan, _ = plan_of(a)
     assert len(given_tasks) == 1
     assert plan.status == "solved" and len(plan.plan) == 200 and grounded_valid(task, plan.plan) and plan.pddl_valid
+
+
+def test_keepers_of_a_witness_with_group_steps():
+    """{b, c} holds x; c goes alone, then b and x together: b, the last member, goes with x (one step), so SUPP(b, x),
+    and the group step joins the task's groups, so the restricted task still takes it."""
+    t = UnloadingTask("t", ("b", "c", "x"), frozenset(), (), sets=((("b", "c"), "x"),), together=2)
+    kept = with_keepers(t, [("c",), ("b", "x")])
+    assert kept.sets == () and kept.supp == (("b", "x"),) and kept.extra_groups == (("b", "x"),)
+    assert with_keepers(t, [("b",), ("c",), ("x",)]) is None  # c, the last member, goes while x is present
+
+
+def test_group_steps_with_support_sets_are_planned_on_the_keepers_task(monkeypatch):
+    """100 cartons, support sets of up to 3, --together 2: the planner (through unified-planning) got the task with the
+    sets' disjunctions and ran over 2 minutes; it now gets the keepers' task, and the order is validated against the
+    task with its sets."""
+    import relscene.pddl.unloading as unloading
+    from relscene.analysis import analyze
+    from relscene.container import container_scene
+    from relscene.planning import plan_of
+
+    encoded = []
+    real = unloading._encode_cell
+
+    def recording(task, *args, **kwargs):
+        encoded.append(task)
+        assert encoded[0].sets == (), "the planner got the task with its sets' disjunctions"  # at once: that ran minutes
+        return real(task, *args, **kwargs)
+
+    monkeypatch.setattr(unloading, "_encode_cell", recording)
+    a = analyze(container_scene(100, 0), support_sets=3, jobs=1)
+    plan, _ = plan_of(a, together=2)
+    assert len(encoded) == 2 and encoded[1].sets  # the planner's task, then the validation's: with the sets
+    assert plan.status == "solved" and len(plan.plan) == 100 and plan.pddl_valid

@@ -78,19 +78,20 @@ def view_W(elev: float, azim: float) -> np.ndarray:
 _ARROWS = {"top": "\u2191", "door": "\u2192"}  # the corridor a step takes: lifted up, out through the door
 
 
-def draw_scene(a: Analysis, path: str, order=None, steps=None) -> None:
+def draw_scene(a: Analysis, path: str, order=None, steps=None) -> tuple:
     """3-D boxes coloured by support depth (an integer legend), labelled by id, or by unloading step ("#1" first removed).
 
     steps: the plan's ((blocks, corridor), ...): labelled by step (a group's blocks share a number), each with its
     corridor's arrow (up: top, right: door). Labels sit on a face the viewer sees; a block hidden behind others is
-    labelled in a column beside the scene with a leader line to it. 800 x 600 pixels.
+    labelled in a column beside the scene with a leader line to it. 800 x 600 pixels. Returns the extent of the
+    box with its ticks and axis labels, (x0, y0, x1, y1) in figure fractions (_fit_box).
     """
     via = {}
     if steps is not None:
         order = [b for g, _ in steps for b in g]
         via = {b: (k + 1, _ARROWS.get(c, "")) for k, (g, c) in enumerate(steps) for b in g}
     fig = plt.figure(figsize=FIGSIZE, dpi=DPI)
-    ax = fig.add_axes((0.08, 0.0, 0.74, 0.88), projection="3d", computed_zorder=True)
+    ax = fig.add_axes((0.08, 0.05, 0.74, 0.83), projection="3d", computed_zorder=True)
     ax.set_proj_type("ortho")
     ax.view_init(ELEV, AZIM)
     depth = support_depth(a)
@@ -114,13 +115,13 @@ def draw_scene(a: Analysis, path: str, order=None, steps=None) -> None:
     ax.set_xlim(lo[0], lo[0] + ext[0])
     ax.set_ylim(lo[1], lo[1] + ext[1])
     ax.set_zlim(lo[2], lo[2] + ext[2])
-    ax.set_box_aspect(ext, zoom=1.1)
     for axis in (ax.xaxis, ax.yaxis, ax.zaxis):
         axis.set_major_locator(MaxNLocator(4))
     ax.set_xlabel("x (m)", labelpad=6)
     ax.set_ylabel("y (m)", labelpad=6)
     ax.set_zlabel("z (m)", labelpad=6)
     ax.tick_params(labelsize=8)
+    extent = _fit_box(fig, ax, ext)
 
     labels = {b: (f"#{rank[b]}" if b in rank else "left") if order is not None else b for b in a.scene.movable_ids}
     labels.update({b: f"#{k}{arrow}" for b, (k, arrow) in via.items()})
@@ -171,6 +172,28 @@ def draw_scene(a: Analysis, path: str, order=None, steps=None) -> None:
         fig.text(0.01, 0.935, "labels beside the scene: blocks hidden behind others", fontsize=8, color="#555555", va="top")
     fig.savefig(path, dpi=DPI)
     plt.close(fig)
+    return extent
+
+
+BOX_TOP = 0.93  # figure fraction: the title and the note under it are above this
+ZOOMS = (1.1, 1.0, 0.9, 0.8, 0.7, 0.6)
+
+
+def _fit_box(fig, ax, ext) -> tuple[float, float, float, float]:
+    """Zoom the 3-D box in as far as its ticks and axis labels stay in the figure, below the title; their extent.
+
+    A fixed zoom put a tall wall's x ticks and a wide scene's y label off the
+    picture's edge. Returns (x0, y0, x1, y1) in figure fractions.
+    """
+    width, height = fig.get_size_inches() * fig.dpi
+    for zoom in ZOOMS:
+        ax.set_box_aspect(ext, zoom=zoom)
+        fig.canvas.draw()
+        bb = ax.get_tightbbox(fig.canvas.get_renderer())
+        extent = (float(bb.x0 / width), float(bb.y0 / height), float(bb.x1 / width), float(bb.y1 / height))
+        if extent[0] >= 0 and extent[1] >= 0 and extent[2] <= 1 and extent[3] <= BOX_TOP:
+            break
+    return extent
 
 
 def draw_graph(a: Analysis, path: str) -> None:

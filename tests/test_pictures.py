@@ -47,3 +47,22 @@ def test_a_wall_and_a_plan_are_drawn_at_800_by_600(tmp_path):
         out = tmp_path / "wall.png"
         draw_scene(a, str(out), order)
         assert Image.open(out).size == (800, 600)
+
+
+@pytest.mark.parametrize("scene", ["counterweight", "wall", "container"])
+def test_ticks_and_axis_labels_stay_in_the_picture(scene, tmp_path, monkeypatch):
+    """The box is zoomed so that its ticks and axis labels lie inside the 800 x 600 picture and below the title
+    (a fixed zoom cut the counterweight's y label and a tall wall's x ticks at the bottom edge)."""
+    from relscene import pictures
+    from relscene.container import container_scene
+    from relscene.pictures import BOX_TOP
+    from relscene.wall import wall_scene
+
+    made = {"counterweight": lambda: load_scene(str(EXAMPLES / "counterweight.yaml")), "wall": lambda: wall_scene(40, 1)}
+    made["container"] = lambda: container_scene(60, 0)
+    a = analyze(made[scene](), jobs=1)
+    x0, y0, x1, y1 = draw_scene(a, str(tmp_path / "p.png"))
+    assert 0 <= x0 < x1 <= 1 and 0 <= y0 < y1 <= BOX_TOP
+    if scene == "wall":  # the zoom of before, kept whatever the scene: the tall wall's x ticks below the bottom edge
+        monkeypatch.setattr(pictures, "ZOOMS", (1.1,))
+        assert draw_scene(a, str(tmp_path / "p.png"))[1] < 0

@@ -36,7 +36,7 @@ from relscene.analysis import Analysis, merge_supp
 from relscene.collector import paused
 from relscene.relations.act import act_relations
 from relscene.relations.contacts import Box, Contact, Interpenetration, contacts_between
-from relscene.relations.cpsn import contact_network
+from relscene.relations.cpsn import check_grounded, contact_network
 from relscene.relations.errors import SceneError
 from relscene.relations.scene import Block, Scene, id_key
 from relscene.solvers.problem import target_problems
@@ -446,6 +446,8 @@ class Session:
                     scene.source, _block_key(scene, x), f"block '{x}' touches nothing: a movable block in the air cannot be static"
                 )
         ordered = tuple(sorted(contacts.values(), key=lambda c: (id_key(c.a), id_key(c.b))))
+        if changed or removed:  # a pick can leave a group of blocks that touch only each other: refused as the CLI does
+            check_grounded(scene, scene.all_blocks(), ordered)
         act = act_relations(ordered, scene.tolerances)
         t2 = time.perf_counter()
         target_set = set(targets)

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from operator import attrgetter
+
 import numpy as np
 
 from relscene.relations.broadphase import aabbs, overlapping_pairs
@@ -62,4 +64,32 @@ def contact_network(scene: Scene, *, require_support: bool = True) -> tuple[Cont
                 )
                 err.blocks = (b.id,)
                 raise err
+        check_grounded(scene, blocks, contacts)
     return tuple(contacts)
+
+
+def check_grounded(scene: Scene, blocks, contacts) -> None:
+    """Raise SceneError for movable blocks that touch one another but, through contacts, nothing static (the ground
+    included): a group in the air cannot be at rest either. Components of the contact graph, by scipy."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    index = {b.id: i for i, b in enumerate(blocks)}
+    a = np.fromiter(map(index.__getitem__, map(attrgetter("a"), contacts)), dtype=np.int64, count=len(contacts))  # C-level maps
+    b = np.fromiter(map(index.__getitem__, map(attrgetter("b"), contacts)), dtype=np.int64, count=len(contacts))
+    n = len(blocks)
+    _, label = connected_components(coo_matrix((np.ones(len(a)), (a, b)), shape=(n, n)), directed=False)
+    static = np.array([blk.static for blk in blocks], dtype=bool)
+    held = np.zeros(n, dtype=bool)
+    held[np.unique(label[static])] = True
+    floating = np.flatnonzero(~held[label] & ~static)
+    if len(floating):
+        group = [blocks[i].id for i in np.flatnonzero(label == label[floating[0]])]
+        names = ", ".join(f"'{g}'" for g in sorted(group, key=id_key))
+        err = SceneError(
+            scene.source,
+            _block_key(scene, min(group, key=id_key)),
+            f"blocks {names} touch only each other, nothing static: movable blocks in the air cannot be static",
+        )
+        err.blocks = tuple(sorted(group, key=id_key))
+        raise err

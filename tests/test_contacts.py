@@ -219,6 +219,22 @@ def test_block_in_the_air_is_named():
         contact_network(sc)
 
 
+def test_a_group_in_the_air_is_named():
+    """F and G (0.4 m cubes at x = 2, z 0.6-1.0 and 1.0-1.4) touch each other only: no chain of contacts to the ground
+    or a static block, so they cannot be at rest, though each touches something. A stack with no ground is the same."""
+    sc = scene(box("A", [0.4] * 3, [0, 0, 0.2]), box("F", [0.4] * 3, [2, 0, 0.8]), box("G", [0.4] * 3, [2, 0, 1.2]))
+    with pytest.raises(SceneError, match=r"blocks\[1\]: blocks 'F', 'G' touch only each other, nothing static"):
+        contact_network(sc)
+    floating = scene(box("A", [0.4] * 3, [0, 0, 0.2]), box("B", [0.4] * 3, [0, 0, 0.6]), ground_z=None)
+    with pytest.raises(SceneError, match=r"blocks\[0\]: blocks 'A', 'B' touch only each other"):
+        contact_network(floating)
+    # B rests on A, A on the static W, no ground: B reaches something static through A, so the scene is accepted
+    held = scene(
+        box("W", [0.4] * 3, [0, 0, 0.2], static=True), box("A", [0.4] * 3, [0, 0, 0.6]), box("B", [0.4] * 3, [0, 0, 1.0]), ground_z=None
+    )
+    assert {(c.a, c.b) for c in contact_network(held)} == {("A", "B"), ("A", "W")}
+
+
 def test_no_ground():
     sc = scene(box("W", [0.4] * 3, [0, 0, 0.2], static=True), box("A", [0.4] * 3, [0, 0, 0.6]), ground_z=None)
     found = by_pair(sc)

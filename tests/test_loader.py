@@ -154,6 +154,10 @@ BAD = [
         r": blocks\[0\], blocks\[1\]: blocks 'A' and 'B' interpenetrate by 10\.0 mm \(tolerance 2\.0 mm\)",
     ),
     (blocks(BLOCK, "{id: F, size: [0.4, 0.4, 0.4], position: [0, 0, 2]}"), r": blocks\[1\]: block 'F' touches nothing"),
+    (
+        blocks(BLOCK, "{id: F, size: [0.4, 0.4, 0.4], position: [2, 0, 0.8]}", "{id: G, size: [0.4, 0.4, 0.4], position: [2, 0, 1.2]}"),
+        r": blocks\[1\]: blocks 'F', 'G' touch only each other, nothing static: movable blocks in the air cannot be static",
+    ),
     ("name: [a, b]\n" + blocks(BLOCK), r": name: expected a string, got \['a', 'b'\]"),
     ("open_side: front\n" + blocks(BLOCK), r": open_side: expected one of \+x, -x, \+y, -y, got 'front'"),
     ("access: [side]\n" + blocks(BLOCK), r": access: expected a non-empty list of distinct corridors from door, top, got \['side'\]"),

@@ -205,3 +205,15 @@ def test_the_sampling_options_are_checked():
     ]:
         with pytest.raises(ValueError, match=match):
             Session(path, **bad)
+
+
+def test_an_update_that_leaves_a_group_in_the_air_is_refused():
+    """The stack without its bottom block 0: 1 and 2 still touch each other but nothing under them; the CLI refuses such a
+    scene, and so does the update, keeping the last scene."""
+    from relscene.relations.loader import load_scene
+
+    scene = load_scene(EXAMPLES / "stack.yaml")
+    session = Session(scene, jobs=1)
+    with pytest.raises(SceneError, match="blocks '1', '2' touch only each other, nothing static"):
+        session.update(replace(scene, blocks=tuple(b for b in scene.blocks if b.id != "0")))
+    assert session.scene is scene

@@ -66,6 +66,11 @@ _STARTS = np.array(
     ]
 )
 _WEIGHT = np.array([0.0, 0.0, 1.0, 0.0, 0.0, 0.0])
+_EYE = np.eye(6)
+# Up to this many rows in a Levenberg-Marquardt run's arrays, a step evaluates every row's Jacobian (numpy calls are
+# the cost); above, only the accepted rows' (flops are: commit 1604a2f did it at every size and made P(SUPP) of a
+# 30-block pile with 32 samples, 600-2300 rows, slower). Both give the same numbers (tests/test_elastic_batch.py).
+FUSED = 64
 PROVEN = "no compliant equilibrium (proven: a downward motion opens every contact within its friction angle)"
 CHECK = 4  # falls() on each row's residual at steps 0 .. CHECK - 1, then every CHECK steps (each check costs a step's tenth)
 FORCE_CAP = 1e6  # falls(): the certificate holds for every total normal force below this many weights of the target
@@ -138,16 +143,22 @@ def _forces(x, B, JT, p0, t0, mu):
     q = p0 - (B @ x[:, :, None])[..., 0]
     p = np.maximum(q, 0.0)
     trial = t0 - (JT.reshape(S, 2 * M, 6) @ x[:, :, None]).reshape(S, M, 2)
-    norm = np.sqrt(trial[..., 0] ** 2 + trial[..., 1] ** 2)
+    norm = np.sqrt((trial * trial).sum(axis=2))  # (the sum of two squares: one addition, as t1 ** 2 + t2 ** 2)
     cap = mu * p
     slide = norm > cap
     safe = np.where(norm > 0, norm, 1.0)
-    ft = np.where(slide[..., None], trial * (cap / safe)[..., None], trial)
-    return q, p, trial, norm, cap, slide, safe, ft
+    ratio = cap / safe
+    ft = np.where(slide[..., None], trial * ratio[..., None], trial)
+    return q, p, trial, norm, cap, slide, safe, ft, ratio
 
 
 def _residual(x, B, JT, p0, t0, mu):
-    _, p, _, _, _, _, _, ft = _forces(x, B, JT, p0, t0, mu)
+    return _balance(_forces(x, B, JT, p0, t0, mu), B, JT)
+
+
+def _balance(forces, B, JT):
+    """The residual (S, 6) of _forces's output: what the springs push, less the weight."""
+    p, ft = forces[1], forces[7]  # _forces: q, p, trial, norm, cap, slide, safe, ft, ratio
     S, M = p.shape
     return (p[:, None, :] @ B)[:, 0] + (ft.reshape(S, 1, 2 * M) @ JT.reshape(S, 2 * M, 6))[:, 0] - _WEIGHT
 
@@ -158,11 +169,16 @@ def _jacobian(x, B, JT, p0, t0, mu):
     Per point, pressed: -B^T B; sticking: -JT^T JT; sliding (ft = cap u, cap = mu p):
     mu (JT^T u) dp^T - cap / |trial| (JT^T JT - (JT^T u)(JT^T u)^T). Sums over points as batched matrix products.
     """
-    q, p, trial, norm, cap, slide, safe, ft = _forces(x, B, JT, p0, t0, mu)
+    return _derivative(B, JT, mu, _forces(x, B, JT, p0, t0, mu))
+
+
+def _derivative(B, JT, mu, forces):
+    """_jacobian from _forces's output at the point (the rows of B and JT the forces are of)."""
+    q, _, trial, _, _, slide, safe, _, ratio = forces
     S, M = q.shape
     dp = np.where((q > 0)[..., None], -B, 0.0)  # (S, M, 6)
     out = B.transpose(0, 2, 1) @ dp
-    c = np.where(slide, cap / safe, 1.0)  # a sticking point's elastic term has weight 1
+    c = np.where(slide, ratio, 1.0)  # cap / |trial|; a sticking point's elastic term has weight 1
     T2 = JT.reshape(S, 2 * M, 6)
     out -= (T2 * np.repeat(c, 2, axis=1)[..., None]).transpose(0, 2, 1) @ T2
     v = np.einsum("smk,smkj->smj", trial / safe[..., None], JT) * slide[..., None]  # JT^T u, sliding points only
@@ -265,16 +281,21 @@ def _levenberg_marquardt(x, B, JT, p0, t0, mu, question):
         done = live & (np.abs(r).max(axis=1) <= RESIDUAL_TOL)
         if done.any():
             live &= ~np.isin(question, question[done])
-        if live.any() and (steps < CHECK or steps % CHECK == 0):  # by the run's step count: the same steps in every route
-            proven = np.zeros(len(ids), bool)
-            proven[live] = falls(r[live], B[live], JT[live], mu, cap[live])
+        running = np.count_nonzero(live)
+        if running and (steps < CHECK or steps % CHECK == 0):  # by the run's step count: the same steps in every route
+            if len(ids) <= FUSED:  # every row's certificate, the stopped rows' unused (fewer numpy calls than a gather)
+                proven = live & falls(r, B, JT, mu, cap)
+            else:
+                proven = np.zeros(len(ids), bool)
+                proven[live] = falls(r[live], B[live], JT[live], mu, cap[live])
             if proven.any():
                 fell = np.union1d(fell, question[proven])
                 live &= ~np.isin(question, question[proven])
-        if not live.any():
+                running = np.count_nonzero(live)
+        if not running:
             break
         steps += 1
-        if live.sum() < len(ids) // 2:  # compact
+        if running < len(ids) // 2:  # compact
             x_out[ids], r_out[ids] = x, r
             keep = np.flatnonzero(live)
             ids, question = ids[keep], question[keep]
@@ -282,25 +303,40 @@ def _levenberg_marquardt(x, B, JT, p0, t0, mu, question):
             B, JT, p0, t0, cap = B[keep], JT[keep], p0[keep], t0[keep], cap[keep]
             live = np.ones(len(ids), bool)
         g = np.einsum("ski,sk->si", J, r)
-        d = np.maximum(dmax, np.einsum("sii->si", A))
+        d = np.maximum(dmax, A.diagonal(axis1=1, axis2=2))
         dmax = np.where(live[:, None], d, dmax)
         damp = np.maximum(lam, 1e-10)[:, None] * d  # never quite zero: A is singular where points have lifted off
-        dx = -np.linalg.solve(A + damp[:, :, None] * np.eye(6), g[..., None])[..., 0]
+        dx = -np.linalg.solve(A + damp[:, :, None] * _EYE, g[..., None])[..., 0]
         x_new = x + dx
-        r_new = _residual(x_new, B, JT, p0, t0, mu)
+        forces = _forces(x_new, B, JT, p0, t0, mu)  # kept: the Jacobian of the rows that take their step is made of them
+        r_new = _balance(forces, B, JT)
         cost_new = np.einsum("sj,sj->s", r_new, r_new)
         ok = live & (cost_new < cost)
         bad = live & ~ok
-        x[ok], r[ok], cost[ok] = x_new[ok], r_new[ok], cost_new[ok]
-        lam[ok], nu[ok] = lam[ok] / 10.0, 2.0  # (/3 as in solvers.assembly stalled in sliding regimes that MINPACK crossed)
-        hist[ok, :-1] = hist[ok, 1:]
-        hist[ok, -1] = cost_new[ok]
-        if ok.any():
-            J[ok] = _jacobian(x[ok], B[ok], JT[ok], p0[ok], t0[ok], mu)
-            A[ok] = J[ok].transpose(0, 2, 1) @ J[ok]
-        lam[bad] = np.where(lam[bad] > 0, lam[bad] * nu[bad], 1e-3)  # relative to the scaling d
-        nu[bad] *= 2.0
-        stalled = np.isfinite(hist[:, 0]) & (cost > 0.99 * hist[:, 0])
+        if len(ids) <= FUSED:
+            # few rows: the numpy calls are the cost, not the flops. Every row's Jacobian at its trial point (rejected
+            # and stopped rows' wasted), kept by np.where, instead of gathering the accepted rows and scattering back
+            if ok.any():
+                J_new = _derivative(B, JT, mu, forces)
+                ok1 = ok[:, None]
+                x, r, cost = np.where(ok1, x_new, x), np.where(ok1, r_new, r), np.where(ok, cost_new, cost)
+                J = np.where(ok1[..., None], J_new, J)
+                A = np.where(ok1[..., None], J_new.transpose(0, 2, 1) @ J_new, A)
+                hist = np.where(ok1, np.concatenate([hist[:, 1:], cost_new[:, None]], axis=1), hist)
+            # accepted: damping / 10, nu 2; rejected: damping x nu (1e-3 relative to the scaling d after an undamped step)
+            lam = np.where(ok, lam / 10.0, np.where(bad, np.where(lam > 0, lam * nu, 1e-3), lam))
+            nu = np.where(ok, 2.0, np.where(bad, nu * 2.0, nu))
+        else:
+            x[ok], r[ok], cost[ok] = x_new[ok], r_new[ok], cost_new[ok]
+            lam[ok], nu[ok] = lam[ok] / 10.0, 2.0  # (/3 as in solvers.assembly stalled in sliding regimes that MINPACK crossed)
+            hist[ok, :-1] = hist[ok, 1:]
+            hist[ok, -1] = cost_new[ok]
+            if ok.any():  # the Jacobian only where the step was taken, from the forces already evaluated there
+                J[ok] = _derivative(B[ok], JT[ok], mu, [f[ok] for f in forces])
+                A[ok] = J[ok].transpose(0, 2, 1) @ J[ok]
+            lam[bad] = np.where(lam[bad] > 0, lam[bad] * nu[bad], 1e-3)  # relative to the scaling d
+            nu[bad] *= 2.0
+        stalled = cost > 0.99 * hist[:, 0]  # (never where fewer than STALL steps were accepted: inf there)
         live &= ~stalled & (lam <= 1e10)
     x_out[ids], r_out[ids] = x, r
     return x_out, r_out, np.isin(question_all, fell), steps
@@ -312,6 +348,11 @@ class ElasticBatch:
     def __init__(self, problems: Sequence[TargetProblem], mu_max: float):
         self.problems, self.mu = list(problems), float(mu_max)
         self.tg = _targets(self.problems)
+        # per problem, (neighbour, first, end) of each group's slots: _targets lays a problem's points out group by group
+        self.spans = []
+        for pr in self.problems:
+            ends = np.cumsum([len(g.preload) for g in pr.groups]).tolist()
+            self.spans.append([(g.other, e - len(g.preload), e) for g, e in zip(pr.groups, ends, strict=True) if len(g.preload)])
         self.solves = 0  # questions answered
         self.iterations = 0  # rows x LM starts run
         self.runs = 0  # vectorised Levenberg-Marquardt runs (each a fixed cost of numpy steps per iteration)
@@ -338,10 +379,11 @@ class ElasticBatch:
         self.solves += len(questions)
         pi = np.array([i for i, _ in questions], dtype=int).reshape(-1)
         keep = tg.group[pi] >= 0  # (Q, M) points present: real rows of neighbours not removed
-        for q, (_, removed) in enumerate(questions):
-            if removed:
-                gone = [k for k, g in enumerate(self.problems[pi[q]].groups) if g.other in removed]
-                keep[q] &= ~np.isin(tg.group[pi[q]], gone)
+        for q, (i, removed) in enumerate(questions):
+            if removed:  # the removed neighbours' slots (a slice per group, not an np.isin per question)
+                for other, a, b in self.spans[i]:
+                    if other in removed:
+                        keep[q, a:b] = False
         B = np.where(keep[..., None], tg.B[pi], 0.0)
         JT = np.where(keep[..., None, None], tg.JT[pi], 0.0)
         p0 = np.where(keep, tg.p0[pi], 0.0)
@@ -385,7 +427,7 @@ class ElasticBatch:
         best_r[question[pick]], best_x[question[pick]] = res[pick], x[pick]
         ok = np.flatnonzero((count > 0) & (best_r <= RESIDUAL_TOL))
         # the forces of every balanced question at once: (Q', M, 3) on the target, zero on pad and removed rows
-        _, pn, _, _, _, _, _, ft = _forces(best_x[ok], B[ok], JT[ok], p0[ok], t0[ok], mu)
+        _, pn, _, _, _, _, _, ft, _ = _forces(best_x[ok], B[ok], JT[ok], p0[ok], t0[ok], mu)
         f = pn[..., None] * tg.N[pi[ok]] + (tg.T[pi[ok]] @ ft[..., None])[..., 0]
         forces = dict(zip(ok.tolist(), f, strict=True))
         proven = set(question[fell].tolist()) - set(ok.tolist())  # (a balanced question is never proven to fall)
@@ -398,10 +440,8 @@ class ElasticBatch:
                 out.append(ConicResult(Status.INFEASIBLE, PROVEN, {}))
             elif best_r[q] > RESIDUAL_TOL:
                 out.append(ConicResult(Status.INFEASIBLE, f"no compliant equilibrium (residual {best_r[q]:.1e})", {}))
-            else:
-                group = tg.group[pi[q]]
-                on = keep[q]
-                groups = self.problems[pi[q]].groups
-                by = {groups[k].other: forces[q][on & (group == k)] for k in np.unique(group[on])}
+            else:  # each neighbour's points, group by group (a removed group's slots are all off)
+                fq, on = forces[q], keep[q]
+                by = {other: fq[a:b].copy() for other, a, b in self.spans[pi[q]] if on[a]}
                 out.append(ConicResult(Status.FEASIBLE, "compliant equilibrium", by))
         return out

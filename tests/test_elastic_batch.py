@@ -478,3 +478,33 @@ def test_load_cap_by_hand():
     assert load_cap(rows([UP] * 4), 0.5)[0] == pytest.approx(1 + tol)
     assert load_cap(rows([[1.0, 0, 0], [-1.0, 0, 0]]), 0.5)[0] == FORCE_CAP
     assert load_cap(rows([UP, [1.0, 0, 0]]), 0.5)[0] == pytest.approx(2 + tol / (0.5 / np.sqrt(2)))
+
+
+def test_few_row_steps_give_the_numbers_of_the_gathered_steps(monkeypatch):
+    """Up to FUSED rows a Levenberg-Marquardt step evaluates every row's Jacobian and keeps the accepted rows' by
+    np.where; above, it gathers the accepted rows. Rows do not interact and both evaluate the same expressions per row,
+    so every answer (verdict, text, and each neighbour's forces, to the bit) and the number of steps must be the same
+    with FUSED 0 (always gathered) and FUSED 10**9 (never), on the examples, four MuJoCo piles and fig6's pile 10000,
+    where one question's six starts run 80 of the 86 steps on pools of 12 and then 4 rows."""
+    from relscene.physics.pile import pile_scene
+    from relscene.solvers import elastic_batch as EB
+
+    sc = pile_scene(10, 10000)
+    cs = contact_network(sc)
+    cases = [*_pile_problems(), (sc.mu_max, target_problems(sc, cs, act_relations(cs, sc.tolerances)))]
+    compared = fused_steps = 0
+    for mu, problems in cases:
+        questions = [(i, frozenset(r)) for i, p in enumerate(problems) for r in [(), *[(z,) for z in p.removable]]]
+        runs = {}
+        for fused in (0, 10**9):
+            monkeypatch.setattr(EB, "FUSED", fused)
+            batch = ElasticBatch(problems, mu)
+            runs[fused] = (batch.solve(questions), batch.steps)
+        (gathered, steps), (every, steps_every) = runs[0], runs[10**9]
+        assert steps == steps_every
+        for a, b in zip(gathered, every, strict=True):
+            assert (a.status, a.solver_status, list(a.forces)) == (b.status, b.solver_status, list(b.forces))
+            assert all(a.forces[k].tobytes() == b.forces[k].tobytes() for k in a.forces)
+            compared += 1
+        fused_steps += steps
+    assert compared > 60 and fused_steps > 100

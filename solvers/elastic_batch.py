@@ -91,17 +91,18 @@ class _Targets:
 
 def _targets(problems: Sequence[TargetProblem]) -> _Targets:
     """Every problem's force points, stacked and padded; rows per point: B = [n, s (r x n)], JT = [e_k, s (r x e_k)]."""
-    r, n, p0, t0w, prob, grp, scale = [], [], [], [], [], [], []
-    for i, pr in enumerate(problems):
+    r, normals, p0, t0w, prob, grp, scale, ms = [], [], [], [], [], [], [], []
+    for i, pr in enumerate(problems):  # per group only list appends; the per-point arrays by np.repeat below
         for k, g in enumerate(pr.groups):
             m = len(g.preload)
             r.append(np.asarray(g.r, float).reshape(-1, 3))
-            n.append(np.broadcast_to(np.asarray(g.n, float), (m, 3)))
-            p0.append(np.asarray(g.preload, float))
+            normals.append(g.n)
+            p0.append(g.preload)
             t0w.append(np.zeros((m, 3)) if g.preload_t is None else np.asarray(g.preload_t, float).reshape(-1, 3))
-            prob.append(np.full(m, i))
-            grp.append(np.full(m, k))
-            scale.append(np.full(m, pr.scale))
+            prob.append(i)
+            grp.append(k)
+            scale.append(pr.scale)
+            ms.append(m)
     P = len(problems)
     if not r:
         z = np.zeros((P, 1))
@@ -114,8 +115,9 @@ def _targets(problems: Sequence[TargetProblem]) -> _Targets:
             np.zeros((P, 1, 2)),
             np.full((P, 1), -1),
         )
-    r, n, p0, t0w = np.concatenate(r), np.concatenate(n), np.concatenate(p0), np.concatenate(t0w)
-    prob, grp, scale = np.concatenate(prob), np.concatenate(grp), np.concatenate(scale)
+    r, p0, t0w = np.concatenate(r), np.concatenate(p0).astype(float), np.concatenate(t0w)
+    n = np.repeat(np.array(normals, float).reshape(-1, 3), ms, axis=0)
+    prob, grp, scale = np.repeat(prob, ms), np.repeat(grp, ms), np.repeat(np.array(scale, float), ms)
     e1, e2 = plane_basis(n)  # the frame solvers.conic._basis gives each group's normal
     T = np.stack([e1, e2], axis=2)  # (m, 3, 2)
     B = np.concatenate([n, scale[:, None] * np.cross(r, n)], axis=1)
@@ -272,15 +274,18 @@ def _levenberg_marquardt(x, B, JT, p0, t0, mu, question):
     A = J.transpose(0, 2, 1) @ J
     live = np.ones(len(x), bool)
     _, first = np.unique(question, return_index=True)  # rows of one question share B and JT
-    fell = question[first][falls(_unreachable(B[first], JT[first]), B[first], JT[first], mu)]
+    # questions are small non-negative ints: sets of them as boolean tables indexed by question (np.isin cost 20-80 us)
+    fell = np.zeros(int(question.max()) + 1 if len(question) else 0, bool)  # questions proven to fall
+    fell[question[first][falls(_unreachable(B[first], JT[first]), B[first], JT[first], mu)]] = True
     cap = load_cap(B, mu)
-    proven = np.isin(question, fell)
-    live &= ~proven
+    live &= ~fell[question]
     steps = 0
     for _ in range(MAX_ITER):
         done = live & (np.abs(r).max(axis=1) <= RESIDUAL_TOL)
         if done.any():
-            live &= ~np.isin(question, question[done])
+            balanced = np.zeros(len(fell), bool)
+            balanced[question[done]] = True
+            live &= ~balanced[question]
         running = np.count_nonzero(live)
         if running and (steps < CHECK or steps % CHECK == 0):  # by the run's step count: the same steps in every route
             if len(ids) <= FUSED:  # every row's certificate, the stopped rows' unused (fewer numpy calls than a gather)
@@ -289,8 +294,8 @@ def _levenberg_marquardt(x, B, JT, p0, t0, mu, question):
                 proven = np.zeros(len(ids), bool)
                 proven[live] = falls(r[live], B[live], JT[live], mu, cap[live])
             if proven.any():
-                fell = np.union1d(fell, question[proven])
-                live &= ~np.isin(question, question[proven])
+                fell[question[proven]] = True
+                live &= ~fell[question]  # (rows of questions proven before are stopped already)
                 running = np.count_nonzero(live)
         if not running:
             break
@@ -339,7 +344,7 @@ def _levenberg_marquardt(x, B, JT, p0, t0, mu, question):
         stalled = cost > 0.99 * hist[:, 0]  # (never where fewer than STALL steps were accepted: inf there)
         live &= ~stalled & (lam <= 1e10)
     x_out[ids], r_out[ids] = x, r
-    return x_out, r_out, np.isin(question_all, fell), steps
+    return x_out, r_out, fell[question_all], steps
 
 
 class ElasticBatch:

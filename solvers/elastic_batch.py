@@ -308,16 +308,15 @@ def _levenberg_marquardt(x, B, JT, p0, t0, mu, question):
             B, JT, p0, t0, cap = B[keep], JT[keep], p0[keep], t0[keep], cap[keep]
             live = np.ones(len(ids), bool)
         g = np.einsum("ski,sk->si", J, r)
-        d = np.maximum(dmax, A.diagonal(axis1=1, axis2=2))
-        dmax = np.where(live[:, None], d, dmax)
+        # (a stopped row's A no longer changes, so neither does its scaling: no np.where on live needed)
+        dmax = d = np.maximum(dmax, A.diagonal(axis1=1, axis2=2))
         damp = np.maximum(lam, 1e-10)[:, None] * d  # never quite zero: A is singular where points have lifted off
-        dx = -np.linalg.solve(A + damp[:, :, None] * _EYE, g[..., None])[..., 0]
-        x_new = x + dx
+        x_new = x - np.linalg.solve(A + damp[:, :, None] * _EYE, g[..., None])[..., 0]  # (x + (-dx), the same bits)
         forces = _forces(x_new, B, JT, p0, t0, mu)  # kept: the Jacobian of the rows that take their step is made of them
         r_new = _balance(forces, B, JT)
         cost_new = np.einsum("sj,sj->s", r_new, r_new)
         ok = live & (cost_new < cost)
-        bad = live & ~ok
+        bad = live ^ ok  # live & ~ok (ok lies in live)
         if len(ids) <= FUSED:
             # few rows: the numpy calls are the cost, not the flops. Every row's Jacobian at its trial point (rejected
             # and stopped rows' wasted), kept by np.where, instead of gathering the accepted rows and scattering back

@@ -256,7 +256,7 @@ def _levenberg_marquardt(x, B, JT, p0, t0, mu, question):
     rows: their verdict cannot change, so only steps are saved. The arrays are
     compacted to the rows still running whenever those are fewer than half of
     them (a stopped row in between costs flops, a gather every step would cost
-    more). Returns the end points, their residuals and (S,) whether the row's
+    more), and in a pool of at most FUSED rows whenever one has stopped. Returns the end points, their residuals and (S,) whether the row's
     question was proven to fall, and the number of steps taken.
     """
     x_out = x.copy()
@@ -300,7 +300,9 @@ def _levenberg_marquardt(x, B, JT, p0, t0, mu, question):
         if not running:
             break
         steps += 1
-        if running < len(ids) // 2:  # compact
+        # compact: to the rows still running when those are fewer than half; in a small pool whenever one stopped (a
+        # batched matmul costs a BLAS call per row, and fig6 pile 10000 ran 52 steps on 12 rows of which 6 were done)
+        if running < len(ids) // 2 or running < len(ids) <= FUSED:
             x_out[ids], r_out[ids] = x, r
             keep = np.flatnonzero(live)
             ids, question = ids[keep], question[keep]

@@ -145,7 +145,7 @@ def _forces(x, B, JT, p0, t0, mu):
     q = p0 - (B @ x[:, :, None])[..., 0]
     p = np.maximum(q, 0.0)
     trial = t0 - (JT.reshape(S, 2 * M, 6) @ x[:, :, None]).reshape(S, M, 2)
-    norm = np.sqrt((trial * trial).sum(axis=2))  # (the sum of two squares: one addition, as t1 ** 2 + t2 ** 2)
+    norm = np.sqrt(np.add.reduce(trial * trial, axis=2))  # (two squares, one addition: as t1 ** 2 + t2 ** 2)
     cap = mu * p
     slide = norm > cap
     safe = np.where(norm > 0, norm, 1.0)
@@ -182,7 +182,7 @@ def _derivative(B, JT, mu, forces):
     out = B.transpose(0, 2, 1) @ dp
     c = np.where(slide, ratio, 1.0)  # cap / |trial|; a sticking point's elastic term has weight 1
     T2 = JT.reshape(S, 2 * M, 6)
-    out -= (T2 * np.repeat(c, 2, axis=1)[..., None]).transpose(0, 2, 1) @ T2
+    out -= (JT * c[..., None, None]).reshape(S, 2 * M, 6).transpose(0, 2, 1) @ T2  # (each point's c on both its rows)
     v = np.einsum("smk,smkj->smj", trial / safe[..., None], JT) * slide[..., None]  # JT^T u, sliding points only
     out += mu * (v.transpose(0, 2, 1) @ dp) + (v * c[..., None]).transpose(0, 2, 1) @ v
     return out
@@ -281,7 +281,7 @@ def _levenberg_marquardt(x, B, JT, p0, t0, mu, question):
     live &= ~fell[question]
     steps = 0
     for _ in range(MAX_ITER):
-        done = live & (np.abs(r).max(axis=1) <= RESIDUAL_TOL)
+        done = live & (np.maximum.reduce(np.abs(r), axis=1) <= RESIDUAL_TOL)  # (r.max's ufunc, without its wrapper)
         if done.any():
             balanced = np.zeros(len(fell), bool)
             balanced[question[done]] = True

@@ -485,7 +485,7 @@ def test_few_row_steps_give_the_numbers_of_the_gathered_steps(monkeypatch):
     np.where; above, it gathers the accepted rows. Rows do not interact and both evaluate the same expressions per row,
     so every answer (verdict, text, and each neighbour's forces, to the bit) and the number of steps must be the same
     with FUSED 0 (always gathered) and FUSED 10**9 (never), on the examples, four MuJoCo piles and fig6's pile 10000,
-    where one question's six starts run 80 of the 86 steps on pools of 12 and then 4 rows."""
+    where one question's six starts run 80 of the 86 steps on pools of a few rows (compacted only with FUSED > 0)."""
     from relscene.physics.pile import pile_scene
     from relscene.solvers import elastic_batch as EB
 

@@ -145,7 +145,7 @@ def _forces(x, B, JT, p0, t0, mu):
     q = p0 - (B @ x[:, :, None])[..., 0]
     p = np.maximum(q, 0.0)
     trial = t0 - (JT.reshape(S, 2 * M, 6) @ x[:, :, None]).reshape(S, M, 2)
-    norm = np.sqrt(np.add.reduce(trial * trial, axis=2))  # (two squares, one addition: as t1 ** 2 + t2 ** 2)
+    norm = np.sqrt(trial[..., 0] ** 2 + trial[..., 1] ** 2)
     cap = mu * p
     slide = norm > cap
     safe = np.where(norm > 0, norm, 1.0)
@@ -172,6 +172,12 @@ def _jacobian(x, B, JT, p0, t0, mu):
     mu (JT^T u) dp^T - cap / |trial| (JT^T JT - (JT^T u)(JT^T u)^T). Sums over points as batched matrix products.
     """
     return _derivative(B, JT, mu, _forces(x, B, JT, p0, t0, mu))
+
+
+def _used(forces):
+    """_forces's output with what _derivative does not read set to None (the rows to gather: q, trial, slide, safe, ratio)."""
+    q, _, trial, _, _, slide, safe, _, ratio = forces
+    return q, None, trial, None, None, slide, safe, None, ratio
 
 
 def _derivative(B, JT, mu, forces):
@@ -338,7 +344,7 @@ def _levenberg_marquardt(x, B, JT, p0, t0, mu, question):
             hist[ok, :-1] = hist[ok, 1:]
             hist[ok, -1] = cost_new[ok]
             if ok.any():  # the Jacobian only where the step was taken, from the forces already evaluated there
-                J[ok] = _derivative(B[ok], JT[ok], mu, [f[ok] for f in forces])
+                J[ok] = _derivative(B[ok], JT[ok], mu, [None if f is None else f[ok] for f in _used(forces)])
                 A[ok] = J[ok].transpose(0, 2, 1) @ J[ok]
             lam[bad] = np.where(lam[bad] > 0, lam[bad] * nu[bad], 1e-3)  # relative to the scaling d
             nu[bad] *= 2.0

@@ -262,8 +262,9 @@ def _levenberg_marquardt(x, B, JT, p0, t0, mu, question):
     rows: their verdict cannot change, so only steps are saved. The arrays are
     compacted to the rows still running whenever those are fewer than half of
     them (a stopped row in between costs flops, a gather every step would cost
-    more), and in a pool of at most FUSED rows whenever one has stopped. Returns the end points, their residuals and (S,) whether the row's
-    question was proven to fall, and the number of steps taken.
+    more), and in a pool of at most FUSED rows whenever one has stopped. Returns
+    the end points, their residuals and (S,) whether the row's question was
+    proven to fall, and the number of steps taken.
     """
     x_out = x.copy()
     question_all = question

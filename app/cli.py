@@ -28,12 +28,15 @@ def _refuse(args, message: str):
     OneLineParser(prog=f"relscene {args.command}").error(message)
 
 
-def _emit(text: str, out: str | None) -> None:
+def _emit(text: str, out: str | None, say: bool = True) -> None:
+    """The command's output on stdout, or written to out (then 'wrote OUT' on stdout, unless say is False)."""
     from relscene.progress import done
 
     done()  # the command's bars are cleared before its output
     if out:
         write_atomic(out, text)
+        if say:  # every command that writes a file says so
+            print(f"wrote {out}")
     else:
         sys.stdout.write(text)
 
@@ -212,8 +215,6 @@ def cmd_analyze(args) -> int:
     else:
         text = summary(a)
     _emit(text, args.output)
-    if args.output:  # as every other command that writes a file says
-        print(f"wrote {args.output}")
     return 0
 
 
@@ -491,7 +492,7 @@ def cmd_generate(args) -> int:
             clean = _clean_path(args.output)
             write_atomic(clean, dump_scene(scene))
             scene = perceived(replace(scene, source=clean), *args.noise, args.seed)
-    _emit(dump_scene(scene), args.output)
+    _emit(dump_scene(scene), args.output, say=False)
     if args.output:
         print(f"wrote {args.output} ({len(scene.movable_ids)} movable blocks)")
     if args.noise:
@@ -556,7 +557,8 @@ def cmd_validate(args) -> int:
         text = dumps(doc)
     else:
         lines = [
-            f"scene {doc['scene']}: {doc['pairs']} movable pairs in contact, physics SUPP: "
+            f"scene {doc['scene']}: {doc['pairs'] // 2} pairs of movable blocks in contact ({doc['pairs']} (Z, X) questions), "
+            + "physics SUPP: "
             + (", ".join(f"{z}->{x}" for z, x in doc["physics_supp"]) or "none")
         ]
         if "truth" in doc:
@@ -651,7 +653,6 @@ def _show_html(args) -> int:
     with stage("page", sys.stderr.isatty()):
         text = page(a, plan_doc, profile=a.profile)
     _emit(text, args.html)
-    _emit(f"wrote {args.html}\n", None)
     return 0
 
 

@@ -196,3 +196,19 @@ def test_bench_supp_counts_support_sets(capsys):
     assert code == 0 and rows[0][:5] == ["blocks", "contacts", "model", "supp", "support_sets"]
     # a wall in running bond: a carton across two below it stands on either one, not on neither
     assert [r[2] for r in rows[1:]] == ["paper", "cone", "elastic"] and all(int(r[4]) > 0 for r in rows[1:])
+
+
+def test_every_command_that_writes_a_file_says_so(tmp_path, capsys):
+    """plan -o, validate -o and bench -o wrote their files silently where analyze, export, show and generate say 'wrote'."""
+    stack = str(EXAMPLES / "stack.yaml")
+    for argv, name in [
+        (["plan", stack, "--json"], "plan.json"),
+        (["validate", stack], "validate.txt"),
+        (["bench", "contacts", "--sizes", "5", "--repeats", "1"], "bench.txt"),
+    ]:
+        out = tmp_path / name
+        code, printed, err = run(capsys, *argv, "-o", str(out))
+        assert code == 0 and printed == f"wrote {out}\n" and out.read_text(), argv
+    code, printed, _ = run(capsys, "validate", str(EXAMPLES / "counterweight.yaml"))
+    # A-B and B-D touch (the ground is static): 2 pairs, each asked both ways
+    assert "counterweight: 2 pairs of movable blocks in contact (4 (Z, X) questions)" in printed

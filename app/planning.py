@@ -149,12 +149,13 @@ def plan_of(
     reuse=None,
     progress: bool = False,
     search: int | None = None,
+    up_validation: bool = True,
 ) -> tuple:
     """(the unloading plan of an analysis, its RemovalChecks); a check left None is the analysis's setting (its profile's).
 
     search: checks per removal a physics-checked order may spend looking back (pddl.unloading.plan_unloading).
 
-    together: blocks a group step may take at once. reuse: see pddl.unloading.plan_unloading. progress: bars on stderr
+    together: blocks a group step may take at once. reuse, up_validation: see pddl.unloading.plan_unloading. progress: bars on stderr
     (relscene.progress): the plan's stages by name, and with removal checks the longest order they let through.
     """
     from dataclasses import replace
@@ -196,7 +197,16 @@ def plan_of(
 
             accept.partners, accept.order_dependent = checks.partners, checks.order_dependent  # what pddl.cell and pddl.search ask
         try:
-            plan = plan_unloading(task, planner, encoding, accept=accept, reuse=reuse, search=search, progress=s.part if progress else None)
+            plan = plan_unloading(
+                task,
+                planner,
+                encoding,
+                accept=accept,
+                reuse=reuse,
+                search=search,
+                progress=s.part if progress else None,
+                up_validation=up_validation,
+            )
         finally:
             for c in counter:
                 c.close()

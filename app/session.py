@@ -491,7 +491,15 @@ class Session:
         if self._obstructs is None:
             self._obstructs = dict(a.obstructs)
         plan, checks = plan_of(
-            a, self.goal, self.planner, self.encoding, self.pile_check, self.physics_check, self.together, reuse=self._chosen
+            a,
+            self.goal,
+            self.planner,
+            self.encoding,
+            self.pile_check,
+            self.physics_check,
+            self.together,
+            reuse=self._chosen,
+            up_validation=False,  # the linear check alone: it accepts what unified-planning's validator accepts (tests)
         )
         if plan.planner_called:
             self.planner_calls += 1

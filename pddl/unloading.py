@@ -414,6 +414,7 @@ def plan_unloading(
     reuse=None,
     search: int | None = None,
     progress=None,
+    up_validation: bool = True,
 ) -> UnloadingPlan:
     """The safe unloading plan of a task (goal: task.goal, or every movable block).
 
@@ -444,12 +445,16 @@ def plan_unloading(
 
     progress: None, or told the name of each part as it starts ("support cycles",
     "planner", "removal checks", "search back", "validation"), for a progress bar.
+
+    up_validation: False validates by the linear check alone (grounded_valid,
+    step_violations; tests show they accept exactly what unified-planning's
+    validator accepts): a robot cell's session, re-planning after every pick.
     """
     progress = progress or _quiet
     if encoding not in ENCODINGS:
         raise ValueError(f"unknown encoding {encoding!r}")
     if task.reach or task.groups:
-        return _plan_cell(task, planner, encoding, accept, reuse, SEARCH_CHECKS if search is None else search, progress)
+        return _plan_cell(task, planner, encoding, accept, reuse, SEARCH_CHECKS if search is None else search, progress, up_validation)
     explicit = bool(task.goal)
     planner = planner or (DEFAULT_OPTIMAL_PLANNER if explicit else DEFAULT_PLANNER)
     times = {}
@@ -510,7 +515,7 @@ def plan_unloading(
             progress("validation")
             checked = task.with_goal(order) if refused else sub  # an order that stops short is validated against its own goal
             valid = grounded_valid(checked, order)
-            if valid and len(order) <= UP_VALIDATION_MAX:
+            if valid and up_validation and len(order) <= UP_VALIDATION_MAX:
                 problem, _, actions_of = _encode(checked, names, encoding)
                 from relscene.pddl.planners import validate
 
@@ -589,7 +594,9 @@ def _quiet(part: str) -> None:
 SEARCH_CHECKS = 50  # checks per planned removal the search may make (pddl.search; docs/reachability.md: 20 too few on pile-020-0002)
 
 
-def _plan_cell(task: UnloadingTask, planner, encoding: str, accept, reuse=None, search: int = 0, progress=None) -> UnloadingPlan:
+def _plan_cell(
+    task: UnloadingTask, planner, encoding: str, accept, reuse=None, search: int = 0, progress=None, up_validation: bool = True
+) -> UnloadingPlan:
     """plan_unloading with corridors or group steps (pddl.cell): steps through a free corridor, groups where allowed.
 
     What can go at all is what cell_order takes without a check (all any order
@@ -674,7 +681,7 @@ def _plan_cell(task: UnloadingTask, planner, encoding: str, accept, reuse=None, 
             t1 = time.perf_counter()
             progress("validation")
             valid = not step_violations(task, steps)  # linear; unified-planning's validator too, up to UP_VALIDATION_MAX steps
-            if valid and len(steps) <= UP_VALIDATION_MAX:
+            if valid and up_validation and len(steps) <= UP_VALIDATION_MAX:
                 if problem is None or set(taken) != set(reachable) or extra:
                     problem, steps_of, actions_of = _encode_cell(task.with_goal(taken), names, encoding)
                 from relscene.pddl.planners import validate

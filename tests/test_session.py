@@ -217,3 +217,19 @@ def test_an_update_that_leaves_a_group_in_the_air_is_refused():
     with pytest.raises(SceneError, match="blocks '1', '2' touch only each other, nothing static"):
         session.update(replace(scene, blocks=tuple(b for b in scene.blocks if b.id != "0")))
     assert session.scene is scene
+
+
+def test_a_session_validates_by_the_linear_check_alone(monkeypatch):
+    """unified-planning's validator took 0.7 s of each re-plan of a 200-carton container; a session's plans are checked
+    by the linear check, which accepts exactly what it accepts (tests/test_planner_path.py), so the document is the same."""
+    import relscene.pddl.planners as planners
+    from relscene.planning import plan_document, plan_of
+
+    calls = []
+    real = planners.validate
+    monkeypatch.setattr(planners, "validate", lambda *args: calls.append(1) or real(*args))
+    a = analyze(container_scene(30, 1), jobs=1)
+    cli = plan_document(a, *plan_of(a))
+    assert len(calls) == 1  # the CLI's plan: the linear check and unified-planning's validator
+    doc = Session(container_scene(30, 1), jobs=1).plan()
+    assert len(calls) == 1 and _strip(doc) == _strip(cli) and doc["pddl_valid"]

@@ -168,7 +168,7 @@ def _try_groups(task: UnloadingTask, accept, present, removals, refused, take, s
     return False
 
 
-def group_steps(task: UnloadingTask, present, removals, refused, partners=None):
+def group_steps(task: UnloadingTask, present, removals, refused, partners=None, after=()):
     """The allowed group steps from present, as (group, via), in the order cell_order and pddl.search try them.
 
     First what a check suggests: a refused block with the blocks its trial
@@ -177,10 +177,14 @@ def group_steps(task: UnloadingTask, present, removals, refused, partners=None):
     refused) the step grown by what its own trial moved, up to task.together
     blocks (with_partners: as many of them as fit, where all do not): the
     group step physics confirms; then task.groups (cycles, sets
-    with their target, SUPP pairs), smallest first. A group is allowed when
-    its blocks are present removals, no present block outside it loses
-    support by it and a corridor is free for all of them. refused: the blocks
-    refused at this state so far (read when the first group is asked for).
+    with their target, SUPP pairs), smallest first; then after: the groups
+    the states after this one suggest (pddl.search: a step taken from here
+    with a block refused right after it that went alone from here, the two
+    blocks that each go alone but not one after the other). A group is
+    allowed when its blocks are present removals, no present block outside
+    it loses support by it and a corridor is free for all of them. refused:
+    the blocks refused at this state so far, after: a list (both read when
+    the first group is asked for).
     """
     if task.together < 2:
         return
@@ -190,6 +194,7 @@ def group_steps(task: UnloadingTask, present, removals, refused, partners=None):
         for b in sorted(refused, key=key):
             queue += with_partners(task, (b,), partners((b,)))
     queue += list(task.groups)
+    queue += list(after)
     tried: set[tuple[str, ...]] = set()
     while queue:
         group = queue.pop(0)

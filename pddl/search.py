@@ -12,7 +12,11 @@ order of the same first removals goes on (docs/reachability.md: pile-027-0003,
 search_order goes depth first. At each state its children are the steps
 pddl.cell's greedy order would try, in the same order: the allowed single
 removals, preferred first, then the group steps (what the check suggests for a
-refused removal, its partners, then the task's groups), smallest first. The first
+refused removal, its partners, then the task's groups, smallest first, then what
+the states after it suggest: a step taken from the state with a block refused
+right after it that went alone from the state; on pile-017-0073, 7 and 10 each
+go alone after 8, whichever goes second moves 12, both at once move nothing).
+Only the search has these: the greedy order never goes back. The first
 child the check accepts is entered, so the first descent is the greedy order;
 where a state has no accepted child, the search goes back to the latest state
 with a child not yet tried. A set of removed blocks reached a second time (in
@@ -35,8 +39,9 @@ from relscene.pddl.task import UnloadingTask
 from relscene.relations.scene import id_key
 
 
-def _children(task: UnloadingTask, removals: set[str], present: set[str], accept, refused: set[str]):
-    """(group, via) steps the relations allow from present, in the greedy order's order; refused collects the blocks refused."""
+def _children(task: UnloadingTask, removals: set[str], present: set[str], accept, refused: set[str], after: list):
+    """(group, via) steps the relations allow from present, in the greedy order's order; refused collects the blocks refused,
+    after the groups the states after this one suggest (both read by group_steps when the first group is asked for)."""
     key = task.preferred
     singles = sorted((b for b in removals if b in present), key=key)
     for b in singles:
@@ -45,7 +50,13 @@ def _children(task: UnloadingTask, removals: set[str], present: set[str], accept
         via = task.via((b,), present)
         if via is not None:
             yield (b,), via
-    yield from group_steps(task, present, removals, refused, getattr(accept, "partners", None))
+    yield from group_steps(task, present, removals, refused, getattr(accept, "partners", None), after)
+
+
+def _went_alone(block: str, alone: set[str], after: list, waiting: dict) -> None:
+    """Record that block went alone from a state: the groups waiting for that become its children's suggestions."""
+    alone.add(block)
+    after += waiting.pop(block, [])
 
 
 def search_order(
@@ -65,7 +76,13 @@ def search_order(
     refused: list[set[str]] = [set()]  # per state of the path: the blocks the check refused there
     steps_refused: list[list[tuple[str, ...]]] = [[]]  # per state of the path: the steps refused there
     best_refused: list[tuple[str, ...]] = []
-    stack = [_children(task, removals, present, accept, refused[0])]  # per state of the path: its children still to try
+    # per state of the path: the single blocks that went alone from it (or whose state after was searched before), the
+    # groups its children suggest (a step taken from it with a block refused right after it that went alone from it),
+    # and those waiting for a block not yet tried alone there
+    alone: list[set[str]] = [set()]
+    after: list[list[tuple[str, ...]]] = [[]]
+    waiting: list[dict[str, list[tuple[str, ...]]]] = [{}]
+    stack = [_children(task, removals, present, accept, refused[0], after[0])]  # per state of the path: its children still to try
     while stack:
         stop = asked >= budget or not removals & present
         step = None if stop else next(stack[-1], None)
@@ -76,26 +93,39 @@ def search_order(
             if stop:
                 break
             stack.pop()  # back one step
-            refused.pop()
-            steps_refused.pop()
+            for per_state in (refused, steps_refused, alone, after, waiting):
+                per_state.pop()
             if path:
                 present.update(path.pop()[0])
             continue
         group, via = step
-        after = frozenset(present - set(group))
-        if after in seen:
+        left = frozenset(present - set(group))
+        if left in seen:
+            if len(group) == 1:
+                _went_alone(group[0], alone[-1], after[-1], waiting[-1])
             continue
         asked += 1
         if not accept(frozenset(present), group[0] if len(group) == 1 else group):
             refused[-1].update(group)
             steps_refused[-1].append(group)
+            if len(group) == 1 and path and len(path[-1][0]) < task.together:  # suggest the last step with it, from before it
+                pair = tuple(sorted({*path[-1][0], group[0]}, key=id_key))
+                if group[0] in alone[-2]:
+                    after[-2].append(pair)
+                else:
+                    waiting[-2].setdefault(group[0], []).append(pair)
             continue
-        seen.add(after)
+        if len(group) == 1:
+            _went_alone(group[0], alone[-1], after[-1], waiting[-1])
+        seen.add(left)
         path.append((group, via))
         present.difference_update(group)
         refused.append(set())
         steps_refused.append([])
-        stack.append(_children(task, removals, present, accept, refused[-1]))
+        alone.append(set())
+        after.append([])
+        waiting.append({})
+        stack.append(_children(task, removals, present, accept, refused[-1], after[-1]))
     if list(best[0]) != path:  # the search ended elsewhere: ask along the best order again, so the check ends in its state
         present = set(task.blocks)
         for group, _ in best[0]:

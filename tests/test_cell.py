@@ -391,3 +391,31 @@ def test_a_refused_removal_that_moved_too_many_is_tried_with_each_that_fits():
     plan = plan_unloading(t, accept=check)
     assert plan.status == "solved" and plan.steps == ((("b", "c"), "top"), (("d",), "top"))
     assert asked == [("c",), ("d",), ("b", "c"), ("d",)]
+
+
+def test_two_blocks_that_each_go_alone_but_not_one_after_the_other_go_together():
+    from relscene.pddl.task import UnloadingTask
+
+    # a, b, c free (the static wall W in a's top corridor keeps it a reach task without constraining anyone), a
+    # preferred over b over c. The check: a goes alone only while b is there, b only while a is there, c never, a + b at
+    # once is accepted, every other group refused. Pile-017-0073 is this case (7 and 10 after 8; docs/reachability.md).
+    # Greedy: a; then b and c refused, no group candidate (no SUPP, no partners): 1 block. The search: a, then b and c
+    # refused after it (suggesting a + b and a + c to the start, once b and c went alone from there); back: b (went
+    # alone: a + b suggested), then a and c refused after it (b + a again, b + c); back: c refused (it never went alone:
+    # a + c and b + c are not asked); the start's groups: a + b, accepted, then c refused; the search ends on another
+    # order than a + b, so the check is asked along it once more.
+    t = UnloadingTask(
+        "t", ("a", "b", "c", "W"), frozenset({"W"}), (), preference={"a": (0,), "b": (1,), "c": (2,)}, corridors=("top",),
+        obstructs=(("top", "a", "W"),), together=2,
+    )  # fmt: skip
+    asked = []
+
+    def check(present, step):
+        asked.append(step)
+        return {"a": "b" in present, "b": "a" in present, ("a", "b"): True}.get(step, False)
+
+    check.order_dependent = True
+    plan = plan_unloading(t, accept=check)
+    greedy, search = ["a", "b", "c"], ["a", "b", "c", "b", "a", "c", "c", ("a", "b"), "c"]
+    assert asked == greedy + search + [("a", "b")]
+    assert plan.steps == ((("a", "b"), "top"),) and plan.left == {"c": {"why": "refused"}}

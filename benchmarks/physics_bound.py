@@ -1,7 +1,7 @@
 """How far MuJoCo alone lets a pile be taken apart: depth first over orders, ignoring SUPP, corridors kept.
 
 Usage: python benchmarks/physics_bound.py SCENE.yaml [--together 2] [--budget 400] [--no-corridors]
-       [--pairs touching|near|all] [--merge removed|pose|none] [--merge-mm 1] [--merge-deg 0.5] [--json]
+       [--pairs touching|near|all] [--merge removed|pose|none] [--merge-mm 1] [--merge-deg 0.5] [--seconds S] [--json]
 
 Children of a state: every present movable block with a free corridor (preferred first, as the planner orders them),
 then (with --together 2) the pairs of present movable blocks with a corridor free for both: --pairs touching (the
@@ -16,11 +16,12 @@ when a state is not searched again: removed (the first figures of docs/reachabil
 reached before, whatever the poses; pose when it was reached before with every present block within --merge-mm and
 --merge-deg of that state's pose; none never (every order is searched: exhaustive, and exponential). Prints the
 longest order found, the trials made and whether the search ran out (every order searched, under the merge rule) or
-hit the budget; --json prints one JSON line instead.
+hit the budget (or --seconds of wall time: "time spent"); --json prints one JSON line instead.
 """
 
 import argparse
 import json
+import time
 
 import numpy as np
 
@@ -63,6 +64,7 @@ def main():
     ap.add_argument("--merge", choices=("removed", "pose", "none"), default="removed")
     ap.add_argument("--merge-mm", type=float, default=1.0)
     ap.add_argument("--merge-deg", type=float, default=0.5)
+    ap.add_argument("--seconds", type=float, default=None, help="stop after this much wall time, with the longest order found")
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args()
     scene = load_scene(args.scene)
@@ -73,6 +75,10 @@ def main():
     pairs = pair_candidates(movable, contacts, args.pairs) if args.together >= 2 else []
     world = World(specs_of(scene), scene.ground_z, scene.mu_max)
     trials = 0
+    t0 = time.perf_counter()
+
+    def spent() -> bool:
+        return trials > args.budget or (args.seconds is not None and time.perf_counter() - t0 > args.seconds)
 
     def step(state, removed, group):
         nonlocal trials
@@ -124,7 +130,7 @@ def main():
     def dfs(state, removed, path):
         if sum(map(len, path)) > sum(map(len, best[0])):
             best[0] = path
-        if trials > args.budget or len(removed) == len(movable) or known(state, removed):
+        if spent() or len(removed) == len(movable) or known(state, removed):
             return
         present = set(task.blocks) - removed
         kids = [(b,) for b in sorted((b for b in movable if b in present), key=task.preferred)]
@@ -135,18 +141,22 @@ def main():
             s = step(state, removed, g)
             if s is not None:
                 dfs(s, removed | set(g), path + (g,))
-                if trials > args.budget or sum(map(len, best[0])) == len(movable):
+                if spent() or sum(map(len, best[0])) == len(movable):
                     return
 
     dfs(world.snapshot(), frozenset(), ())
     taken = sum(map(len, best[0]))
-    spent = "budget spent" if trials > args.budget else ("emptied" if taken == len(movable) else "searched out")
+    if taken == len(movable):
+        end = "emptied"
+    else:
+        end = "budget spent" if trials > args.budget else ("time spent" if spent() else "searched out")
     if args.json:
-        doc = {"scene": scene.name, "movable": len(movable), "taken": taken, "trials": trials, "end": spent, "merged": merged[0],
-               "pairs": args.pairs, "merge": args.merge, "budget": args.budget, "order": ["+".join(g) for g in best[0]]}  # fmt: skip
+        doc = {"scene": scene.name, "movable": len(movable), "taken": taken, "trials": trials, "end": end, "merged": merged[0],
+               "pairs": args.pairs, "merge": args.merge, "budget": args.budget, "order": ["+".join(g) for g in best[0]],
+               "seconds": round(time.perf_counter() - t0, 1)}  # fmt: skip
         print(json.dumps(doc, sort_keys=True))
         return
-    print(f"{scene.name}: {taken} of {len(movable)} taken, {trials} trials, {spent} (merged {merged[0]}, pairs {args.pairs})")
+    print(f"{scene.name}: {taken} of {len(movable)} taken, {trials} trials, {end} (merged {merged[0]}, pairs {args.pairs})")
     print("order:", " ".join("+".join(g) for g in best[0]))
 
 

@@ -215,3 +215,30 @@ def test_a_mujoco_pile_that_needs_two_blocks_apart_taken_at_once(tmp_path):
     assert plan.status == "solved" and plan.pddl_valid and set(plan.plan) == set(a.scene.movable_ids)
     done = replay(a.scene, [g[0] if len(g) == 1 else g for g, _ in plan.steps])
     assert done.moved == () and done.disturbing == ()
+
+
+@pytest.mark.slow
+def test_a_mujoco_pile_where_two_blocks_each_go_alone_but_not_one_after_the_other(tmp_path):
+    """pile-017-0073 (seed 73, 17 blocks), cone relations, physics check, group steps of 2.
+
+    MuJoCo alone (benchmarks/physics_bound.py --pairs all --merge pose, independent of the planner's candidates:
+    searched out after 135 trials, docs/reachability.md) lets at most 3 of the 17 go: 8, then 10 and 7 at once. 7 and
+    10 each go alone after 8, but whichever goes second moves 12; no candidate of the check's partners or the relations'
+    groups proposes the pair (neither is refused where both are present), so the planner took 2. With the step just
+    taken tried together with a block refused right after it that went alone before it, it takes the 3 physics allows,
+    and the replay moves nothing.
+    """
+    from relscene.analysis import analyze
+    from relscene.physics.pile import pile_scene
+    from relscene.physics.validate import replay
+    from relscene.planning import plan_of
+    from relscene.relations.loader import dump_scene
+
+    path = tmp_path / "pile-017-0073.yaml"
+    path.write_text(dump_scene(pile_scene(17, 73)))
+    a = analyze(load_scene(path), model="cone", jobs=1)
+    plan, _ = plan_of(a, physics_check=True, together=2)
+    assert plan.status == "no-safe-sequence" and plan.pddl_valid
+    assert [g for g, _ in plan.steps] == [("8",), ("7", "10")]
+    done = replay(a.scene, [g[0] if len(g) == 1 else g for g, _ in plan.steps])
+    assert done.moved == () and done.disturbing == ()

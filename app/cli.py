@@ -5,7 +5,9 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import signal
 import sys
+import threading
 
 from relscene import __version__
 from relscene.files import check_output_file, check_output_folder, make_folder, write_all, write_atomic
@@ -968,7 +970,25 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def exit_on_sigterm():
+    """Turn SIGTERM (kill, timeout(1), a cell's supervisor) into SystemExit(143), so that cleanup runs: the planner's
+    processes are killed and temporary files removed (pddl.fastdownward._run). Only from the main thread; returns the
+    handler it replaced (None where it installed nothing)."""
+    if threading.current_thread() is not threading.main_thread():
+        return None
+    return signal.signal(signal.SIGTERM, lambda signum, frame: sys.exit(128 + signum))
+
+
 def main(argv=None) -> int:
+    before = exit_on_sigterm()
+    try:
+        return _main(argv)
+    finally:
+        if before is not None:
+            signal.signal(signal.SIGTERM, before)
+
+
+def _main(argv=None) -> int:
     args, extra = build_parser().parse_known_args(argv)
     if extra:  # named by the command they were given to, not by the top-level parser
         _refuse(args, f"unrecognized arguments: {' '.join(extra)}")

@@ -32,8 +32,10 @@ splits) still goes through the translator. Tests compare both paths' plans.
 
 from __future__ import annotations
 
+import contextlib
 import importlib.util
 import os
+import signal
 import subprocess
 import sys
 import tempfile
@@ -184,6 +186,24 @@ def _driver() -> str:
     return os.path.join(list(spec.submodule_search_locations)[0], "downward", "fast-downward.py")
 
 
+def _run(cmd: list[str], cwd: str) -> subprocess.CompletedProcess:
+    """Run Fast Downward's driver in a process group of its own, and kill the whole group if relscene is interrupted.
+
+    The driver is a Python process that starts the search binary; subprocess.run
+    kills only the driver on Ctrl-C, and the search went on, with its memory
+    (a stopped `relscene plan` left searches of 2 and 7 GB running for an hour).
+    """
+    proc = subprocess.Popen(cmd, cwd=cwd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
+    try:
+        out, err = proc.communicate()
+    except BaseException:  # Ctrl-C, or SystemExit from relscene's SIGTERM handler (relscene.cli)
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(proc.pid, signal.SIGKILL)
+        proc.wait()
+        raise
+    return subprocess.CompletedProcess(cmd, proc.returncode, out, err)
+
+
 def solve_grounded(task: UnloadingTask, names: dict[str, str], planner: str, translate: bool = False) -> tuple[str, tuple[str, ...], float]:
     """(status "solved" or "unsolvable", the removed block ids in plan order, seconds) from Fast Downward.
 
@@ -216,7 +236,7 @@ def solve_grounded(task: UnloadingTask, names: dict[str, str], planner: str, tra
             cmd += [*args, *files]
         else:
             cmd += [*files, *args]
-        done = subprocess.run(cmd, cwd=tmp, capture_output=True, text=True)
+        done = _run(cmd, tmp)
         elapsed = time.perf_counter() - t0
         if done.returncode in (SEARCH_UNSOLVABLE, TRANSLATE_UNSOLVABLE):
             return "unsolvable", (), elapsed

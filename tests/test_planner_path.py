@@ -3,6 +3,7 @@ own PDDL text against the same engine through unified-planning, and the reuse of
 
 from __future__ import annotations
 
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -221,3 +222,62 @@ def test_group_steps_with_support_sets_are_planned_on_the_keepers_task(monkeypat
     plan, _ = plan_of(a, together=2)
     assert len(encoded) == 2 and encoded[1].sets  # the planner's task, then the validation's: with the sets
     assert plan.status == "solved" and len(plan.plan) == 100 and plan.pddl_valid
+
+
+SEARCHING = """
+import sys
+from relscene.cli import exit_on_sigterm
+from relscene.analysis import analyze
+from relscene.container import container_scene
+from relscene.pddl.fastdownward import solve_grounded
+from relscene.pddl.names import pddl_names
+from relscene.planning import task_of
+
+exit_on_sigterm()
+task = task_of(analyze(container_scene(200, 0), support_sets=3, jobs=1))
+print("planning", flush=True)
+solve_grounded(task, pddl_names(task.blocks), "fast-downward")  # the sets as they are: a search of minutes
+"""
+
+
+def _processes_mentioning(text: str) -> list[int]:
+    import os
+
+    found = []
+    for pid in filter(str.isdigit, os.listdir("/proc")):
+        try:
+            with open(f"/proc/{pid}/cmdline", "rb") as f:
+                if text.encode() in f.read():
+                    found.append(int(pid))
+        except OSError:
+            continue
+    return found
+
+
+@pytest.mark.parametrize("how", ["SIGTERM", "SIGINT"])
+def test_a_stopped_plan_leaves_no_search_running(how, tmp_path):
+    """Stopped while Fast Downward searches (kill, timeout(1), Ctrl-C), relscene kills the driver and the search binary
+    it started, and removes its temporary folder; before, the search went on (7 GB for an hour)."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    env = {**os.environ, "TMPDIR": str(tmp_path)}  # the planner's folder, so its processes are told by their command lines
+    proc = subprocess.Popen([sys.executable, "-c", SEARCHING], stdout=subprocess.PIPE, text=True, env=env)
+    assert proc.stdout.readline().strip() == "planning"
+    for _ in range(300):  # the driver and then the search binary start; their command lines name the folder
+        if len(_processes_mentioning(str(tmp_path))) >= 2:
+            break
+        time.sleep(0.1)
+    assert _processes_mentioning(str(tmp_path)), "Fast Downward did not start"
+    proc.send_signal(getattr(signal, how))
+    proc.wait(timeout=60)
+    assert proc.returncode != 0
+    for _ in range(50):
+        if not _processes_mentioning(str(tmp_path)):
+            break
+        time.sleep(0.1)
+    assert _processes_mentioning(str(tmp_path)) == []
+    assert not [p for p in os.listdir(tmp_path) if p.startswith("relscene-planner-")]

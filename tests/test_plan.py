@@ -209,17 +209,21 @@ def test_blocked_by_sets_is_cycles_and_their_supporters_for_pairwise_supp(name, 
     assert blocked_by_sets(topped) == blocked_blocks(topped, support_cycles(topped))
 
 
+# Taking the preferred c first leaves b the last of {b, c} under x, while x waits for y and y for b: a dead end.
+DEAD_END = UnloadingTask(
+    "t",
+    ("b", "c", "x", "y"),
+    frozenset(),
+    (("y", "b"), ("x", "y")),
+    preference={"c": (0,), "b": (1,), "y": (2,), "x": (3,)},
+    sets=((("b", "c"), "x"),),
+)
+
+
 def test_order_with_sets_backs_out_of_a_dead_end():
     """Taking the preferred c first leaves b the last of {b, c} under x, while x waits for y and y for b.
     Built backwards, the order exists: b, y, x, c."""
-    t = UnloadingTask(
-        "t",
-        ("b", "c", "x", "y"),
-        frozenset(),
-        (("y", "b"), ("x", "y")),
-        preference={"c": (0,), "b": (1,), "y": (2,), "x": (3,)},
-        sets=((("b", "c"), "x"),),
-    )
+    t = DEAD_END
     assert t.dropped_by("c", set(t.blocks)) == []  # allowed, and a dead end after it
     assert t.dropped_by("c", {"c", "x", "y"}) == [(("b",), "x")]  # b gone: c is the last of {b, c} under x
     assert order_removals(t, {"b", "c", "x", "y"}) == ("b", "y", "x", "c")

@@ -6,6 +6,7 @@ from __future__ import annotations
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from test_plan import DEAD_END  # the dead end of support sets: b, y, x, c is its safe order
 
 from relscene.pddl.fastdownward import grounded_text, solve_grounded
 from relscene.pddl.model import build_grounded, build_problem
@@ -112,18 +113,6 @@ def test_a_planners_answer_is_reused_only_where_it_is_the_whole_answer():
     again = plan_unloading(cyclic, reuse=first.chosen)
     assert again.planner_called and again.status == "no-safe-sequence"
     assert plan_unloading(after.with_goal(("4",)), reuse=first.chosen).planner_called  # an extraction always plans
-
-
-# Taking the preferred c first leaves b the last of {b, c} under x while x waits for y and y for b (tests/test_plan.py):
-# a dead end. The safe order built backwards is b, y, x, c.
-DEAD_END = UnloadingTask(
-    "t",
-    ("b", "c", "x", "y"),
-    frozenset(),
-    (("y", "b"), ("x", "y")),
-    preference={"c": (0,), "b": (1,), "y": (2,), "x": (3,)},
-    sets=((("b", "c"), "x"),),
-)
 
 
 def test_keepers_turn_each_set_into_the_pair_of_its_last_member():

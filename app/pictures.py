@@ -135,8 +135,8 @@ def draw_scene(a: Analysis, path: str, order=None, steps=None) -> tuple:
             ax.text(*q, labels[b], fontsize=size, ha="center", va="center", zorder=10_000, bbox=box)
         else:
             hidden.append(b)
-    # hidden blocks: labels in a column on the side they are nearest, leader lines to their centroids
-    fig.canvas.draw()
+    # hidden blocks: labels in a column on the side they are nearest, leader lines to their centroids (the projection
+    # is of _fit_box's last draw: the labels since do not move the box)
     M = ax.get_proj()
     to_fig = ax.transData + fig.transFigure.inverted()
     sides = {"left": [], "right": []}

@@ -65,7 +65,7 @@ from relscene.solvers.problem import TargetProblem
 from relscene.solvers.tolerances import MARGINAL_TOL
 
 MODELS = ("paper", "cone", "elastic")
-# The paper model certifies a stay by the relaxation with its friction directions fixed (conic.aligned_forces) before
+# The paper model certifies a stay by the relaxation with its friction directions fixed (directions.aligned_forces) before
 # Ipopt runs. False: Ipopt decides those questions, as before 2026-12-16 (docs/perception.md counts where they differ).
 FIXED_DIRECTIONS = True
 
@@ -144,13 +144,14 @@ class _PaperTarget:
                 text = "relaxation solution solves the paper's program"
                 text += f", {rel.solver_status}" if rel.marginal else ""
                 return True, "certificate", text, rel.marginal
-            aligned = aligned_forces(self.problem, self.mu_max, rel.forces, removed) if FIXED_DIRECTIONS else None
-            if aligned is not None:  # the relaxation's friction directions fixed: a solution of the paper's program, no Ipopt
-                self.aligned += 1
-                r = residual(self.problem, aligned)
-                text = f"relaxation with its friction directions fixed solves the paper's program (residual {r:.1e})"
-                return True, "certificate", text, r > MARGINAL_TOL  # marginal as on Ipopt's path
-            if FIXED_DIRECTIONS:  # one group's friction angle open: sectors of it (solvers.directions)
+            if FIXED_DIRECTIONS:
+                aligned = aligned_forces(self.problem, self.mu_max, rel.forces, removed)
+                if aligned is not None:  # the relaxation's friction directions fixed: a solution of the paper's program, no Ipopt
+                    self.aligned += 1
+                    r = residual(self.problem, aligned)
+                    text = f"relaxation with its friction directions fixed solves the paper's program (residual {r:.1e})"
+                    return True, "certificate", text, r > MARGINAL_TOL  # marginal as on Ipopt's path
+                # one group's friction angle open: sectors of it (solvers.directions)
                 stays, found, programs = sector_search(self.problem, self.mu_max, removed)
                 self.sector_programs += programs
                 if stays is False:

@@ -294,11 +294,8 @@ class Session:
 
     def analysis(self) -> Analysis:
         """The current analysis, as relscene.analysis.analyze makes it of Session.scene."""
-        if self._whole is not None:
-            a = self._whole
-            if self._obstructs is not None:
-                vars(a)["obstructs"] = dict(self._obstructs)
-            return a
+        if self._whole is not None:  # its obstructs are its own (cached): updates of it analyse the whole scene again
+            return self._whole
         contacts = tuple(sorted(self._contacts.values(), key=lambda c: (id_key(c.a), id_key(c.b))))
         a = Analysis(
             self._scene,

@@ -143,13 +143,19 @@ def bench_container(
     plan: bool = False,
     repeats: int = 1,
     progress: bool = False,
+    min_seconds: float = 0.0,
 ):
     """Rows per container size: contacts, SUPP, programs solved, geometry decisions, stage times (wall and CPU), peak memory.
 
     repeats: analyses per size; the stage and analysis times are the medians
     (a 100-carton analysis takes some 0.04 s, so one run's time(2000) /
     time(100) moved with the machine's load by a third), and
-    analyze_cpu_min_s the least CPU time of the repeats.
+    analyze_cpu_min_s the least CPU time of the repeats. min_seconds: a size
+    is analysed again, past repeats, until its analyses have taken that many
+    CPU seconds in all ("runs" says how many there were), so that a small
+    container's least time is taken over as long a stretch of the machine as
+    a large one's (7 analyses of 100 cartons last 0.2 s, where one context
+    switch of another process spoils the least of them).
 
     Sizes run in increasing order in this process, so peak_rss_mb is the peak
     over this size and the smaller ones before it. carton_size (min, max)
@@ -167,13 +173,14 @@ def bench_container(
     for n in sorted(sizes):
         scene = container_scene(n, seed, shift=shift, sizes=sizes_of)
         runs, a = [], None
-        for _ in range(max(1, repeats)):
+        while len(runs) < max(1, repeats) or sum(r["analyze_cpu_s"] for r in runs) < min_seconds:
             a = None  # the last analysis freed first: peak_rss_mb is of one analysis at a time
             w0, c0 = time.perf_counter(), time.process_time()
             a = analyze(scene, jobs=jobs)
             w1, c1 = time.perf_counter(), time.process_time()
             runs.append({**{k: a.timing[k] for k in ("contacts_s", "act_s", "supp_s")}, "analyze_s": w1 - w0, "analyze_cpu_s": c1 - c0})
-            steps.update(1)
+            if len(runs) <= max(1, repeats):
+                steps.update(1)
         median = {k: statistics.median(r[k] for r in runs) for k in runs[0]}
         # the least CPU time of the repeats: what the analysis costs when nothing else on the machine slows it (other
         # processes only add to a run's time; timeit's advice), where the median still moves with a shared machine's load
@@ -185,6 +192,7 @@ def bench_container(
             "inconsistent": len(a.supp.inconsistent),
             "programs": a.supp.solves,
             "geometry": a.supp.geometry,
+            "runs": len(runs),
             **median,
         }
         if plan:

@@ -727,6 +727,7 @@ def cmd_bench(args) -> int:
                 plan=args.with_plan,
                 repeats=args.repeats,
                 progress=sys.stderr.isatty(),
+                min_seconds=args.min_seconds,
             )
         except ValueError as exc:  # cartons that do not fit, a shift out of range
             print(f"relscene: bench container: {exc}", file=sys.stderr)
@@ -936,6 +937,12 @@ def build_parser() -> argparse.ArgumentParser:
         type=_positive_int,
         default=5,
         help="contacts: timed repetitions per size, the best is kept; container: analyses per size, the median kept (default: 5)",
+    )
+    p.add_argument(
+        "--min-seconds",
+        type=_nonnegative_float,
+        default=1.0,
+        help="container: analyse each size again, past --repeats, until its analyses took this many CPU seconds (default 1)",
     )
     p.add_argument("--seed", type=int, default=0, help="agreement: seed of the first pile (default 0; pile i has seed + i)")
     p.add_argument("--jobs", type=_positive_int, help="worker processes (default: all cores; fig6 and agreement: 1)")

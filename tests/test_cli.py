@@ -129,16 +129,30 @@ def test_bench_runs_small(capsys):
 
 
 def test_bench_container_runs_small(capsys):
-    code, out, _ = run(capsys, "bench", "container", "--sizes", "40", "20")
+    code, out, _ = run(capsys, "bench", "container", "--sizes", "40", "20", "--min-seconds", "0")
     lines = out.splitlines()
     assert code == 0 and lines[0].split()[:6] == ["blocks", "contacts", "supp", "inconsistent", "programs", "geometry"]
     assert [line.split()[0] for line in lines[1:3]] == ["20", "40"]  # increasing sizes
     assert lines[-3].startswith("analyze_s(40) / analyze_s(20) = ")
     assert lines[-1].startswith("analyze_cpu_min_s(40) / analyze_cpu_min_s(20) = ")
-    code, out, _ = run(capsys, "bench", "container", "--sizes", "20", "--repeats", "3")
+    code, out, _ = run(capsys, "bench", "container", "--sizes", "20", "--repeats", "3", "--min-seconds", "0")
     head, row = out.splitlines()[:2]
     cells = dict(zip(head.split(), row.split(), strict=True))
     assert code == 0 and float(cells["analyze_cpu_min_s"]) <= float(cells["analyze_cpu_s"])  # the least of 3 <= their median
+    assert cells["runs"] == "3"
+
+
+def test_bench_container_repeats_small_sizes_for_min_seconds(capsys):
+    # a 20-carton analysis takes milliseconds of CPU, so 0.3 CPU seconds in all take more than the 2 repeats asked
+    code, out, _ = run(capsys, "bench", "container", "--sizes", "20", "--repeats", "2", "--min-seconds", "0.3")
+    head, row = out.splitlines()[:2]
+    cells = dict(zip(head.split(), row.split(), strict=True))
+    assert code == 0 and int(cells["runs"]) > 2
+    assert int(cells["runs"]) * float(cells["analyze_cpu_s"]) >= 0.3 * 0.5  # runs x median: the runs did last about that long
+    with pytest.raises(SystemExit) as info:
+        main(["bench", "container", "--sizes", "20", "--min-seconds", "-1"])
+    out, err = capsys.readouterr()
+    assert info.value.code == 2 and out == "" and "--min-seconds" in err and len(err.strip().splitlines()) == 1
 
 
 def test_bench_container_that_does_not_fit_exits_2(capsys):

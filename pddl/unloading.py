@@ -481,18 +481,12 @@ def plan_unloading(
         elif planner in DIRECT_ENGINES and encoding == "grounded":
             from relscene.pddl.fastdownward import solve_grounded
 
-            planned = sub
-            if task.sets and not explicit:  # a full unloading: the keepers of relscene's own order (with_keepers)
-                try:
-                    planned = with_keepers(sub, _order_with_sets(task, reachable)) or sub
-                except ValueError:  # no order of relscene's own: the planner gets the sets as they are
-                    planned = sub
-            status, chosen, times["planner_s"] = solve_grounded(planned, names, planner)
+            status, chosen, times["planner_s"] = solve_grounded(_keepers_task(task, sub, reachable, explicit), names, planner)
             chosen, called, optimal = list(chosen), True, planner == "fast-downward-opt"
             if status != "solved":
                 raise PlannerError(f"planner '{planner}' found no plan for blocks that no support cycle holds (a bug)")
         else:
-            problem, block_of, actions_of = _encode(sub, names, encoding)
+            problem, block_of, actions_of = _encode(_keepers_task(task, sub, reachable, explicit), names, encoding)
             from relscene.pddl.planners import solve
 
             outcome = solve(problem, planner, optimal=explicit)
@@ -542,6 +536,22 @@ def plan_unloading(
         chosen=tuple(sorted(chosen, key=id_key)),
         planner_called=called,
     )
+
+
+def _keepers_task(task: UnloadingTask, sub: UnloadingTask, reachable, explicit: bool) -> UnloadingTask:
+    """The task the planner gets for sub (task with the goal reachable): with support sets and a full unloading, the
+    keepers of relscene's own order (with_keepers), whose plans are all plans of sub; else sub itself.
+
+    A planner given the sets' disjunctions can take a wrong member into a dead end its heuristics do not see (lama-first
+    ran over 5 minutes on a 200-carton container, docs/method.md); every planner, direct or through unified-planning,
+    gets the keepers' task, and the order it returns is validated against the task with its sets.
+    """
+    if not task.sets or explicit:
+        return sub
+    try:
+        return with_keepers(sub, _order_with_sets(task, reachable)) or sub
+    except ValueError:  # no order of relscene's own: the planner gets the sets as they are
+        return sub
 
 
 def _encode_cell(task: UnloadingTask, names: dict[str, str], encoding: str):

@@ -270,3 +270,29 @@ def test_a_stopped_plan_leaves_no_search_running(how, tmp_path):
         time.sleep(0.1)
     assert _processes_mentioning(str(tmp_path)) == []
     assert not [p for p in os.listdir(tmp_path) if p.startswith("relscene-planner-")]
+
+
+def test_the_papers_task_with_support_sets_goes_to_unified_planning_as_the_keepers_task(monkeypatch):
+    """No corridors (the paper's task) and the lifted encoding: the planner runs through unified-planning. With the
+    sets' disjunctions Fast Downward did not finish 200 cartons with support sets of up to 3 in 100 s; it gets the
+    keepers' task as the direct path does (3.5 s), and the order passes the linear check against the task with its sets."""
+    import relscene.pddl.unloading as unloading
+    from relscene.analysis import analyze
+    from relscene.container import container_scene
+    from relscene.planning import task_of
+
+    encoded = []
+    real = unloading._encode
+
+    def recording(task, *args, **kwargs):
+        encoded.append(task)
+        assert not task.sets, "the planner got the task with its sets' disjunctions"  # at once: that search ran minutes
+        return real(task, *args, **kwargs)
+
+    monkeypatch.setattr(unloading, "_encode", recording)
+    a = analyze(container_scene(100, 0), support_sets=3, jobs=1)
+    task = task_of(a, reach=False)
+    assert task.sets and not task.reach and not task.groups
+    plan = plan_unloading(task, "fast-downward", encoding="lifted", up_validation=False)
+    assert len(encoded) == 1
+    assert plan.status == "solved" and len(plan.plan) == 100 and grounded_valid(task, plan.plan) and plan.pddl_valid

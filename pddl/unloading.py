@@ -375,6 +375,23 @@ def grounded_valid(task: UnloadingTask, order) -> bool:
 
 
 UP_VALIDATION_MAX = 200  # removals up to which plans are also validated by unified-planning's validator (it grows superlinearly)
+# The lifted encoding's quantified preconditions are evaluated by unified-planning's simulator at every step: some
+# 60 us per (step, block, set, block) of forall ?s ?y ... exists ?w, and four times that per (step, block) of the
+# corridors' foralls (2026-12-16: 2.3 s for 100 cartons without sets, 12.7 s for 20 with support sets of up to 3,
+# 189 s for 40). Above this many of those units (some 3 s) the lifted plan is validated by the linear check alone.
+LIFTED_VALIDATION_MAX = 50_000
+
+
+def up_validates(task: UnloadingTask, encoding: str, steps: int) -> bool:
+    """Whether a plan of this many steps is also validated by unified-planning's validator (else by the linear check alone)."""
+    if steps > UP_VALIDATION_MAX:
+        return False
+    if encoding == "lifted":
+        n = len(task.blocks)
+        return steps * n * (4 + len(task.sets) * n) <= LIFTED_VALIDATION_MAX
+    return True
+
+
 DIRECT_ENGINES = ("fast-downward", "fast-downward-opt")  # run on relscene's own PDDL text (pddl.fastdownward), grounded encoding
 ENCODINGS = ("grounded", "lifted")
 
@@ -428,9 +445,9 @@ def plan_unloading(
 
     Fast Downward (the default) on the grounded encoding gets relscene's own
     PDDL text (pddl.fastdownward); other engines and the lifted encoding go
-    through unified-planning. Plans of up to UP_VALIDATION_MAX removals are
-    validated by unified-planning's validator and grounded_valid, longer ones
-    by grounded_valid alone.
+    through unified-planning. Plans of up to UP_VALIDATION_MAX removals (fewer
+    with the lifted encoding: up_validates) are validated by unified-planning's
+    validator and grounded_valid, longer ones by grounded_valid alone.
 
     reuse: the blocks an earlier plan's planner removed (UnloadingPlan.chosen),
     of a task this one follows (relscene.session). For a full unloading with
@@ -509,7 +526,7 @@ def plan_unloading(
             progress("validation")
             checked = task.with_goal(order) if refused else sub  # an order that stops short is validated against its own goal
             valid = grounded_valid(checked, order)
-            if valid and up_validation and len(order) <= UP_VALIDATION_MAX:
+            if valid and up_validation and up_validates(checked, encoding, len(order)):
                 problem, _, actions_of = _encode(checked, names, encoding)
                 from relscene.pddl.planners import validate
 
@@ -690,8 +707,8 @@ def _plan_cell(
                 task = replace(task, extra_groups=extra)
             t1 = time.perf_counter()
             progress("validation")
-            valid = not step_violations(task, steps)  # linear; unified-planning's validator too, up to UP_VALIDATION_MAX steps
-            if valid and up_validation and len(steps) <= UP_VALIDATION_MAX:
+            valid = not step_violations(task, steps)  # linear; unified-planning's validator too where up_validates
+            if valid and up_validation and up_validates(task, encoding, len(steps)):
                 if problem is None or set(taken) != set(reachable) or extra:
                     problem, steps_of, actions_of = _encode_cell(task.with_goal(taken), names, encoding)
                 from relscene.pddl.planners import validate

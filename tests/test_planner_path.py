@@ -296,3 +296,44 @@ def test_the_papers_task_with_support_sets_goes_to_unified_planning_as_the_keepe
     plan = plan_unloading(task, "fast-downward", encoding="lifted", up_validation=False)
     assert len(encoded) == 1
     assert plan.status == "solved" and len(plan.plan) == 100 and grounded_valid(task, plan.plan) and plan.pddl_valid
+
+
+def test_unified_planning_validates_lifted_plans_while_its_quantifiers_stay_cheap():
+    from relscene.pddl.unloading import LIFTED_VALIDATION_MAX, UP_VALIDATION_MAX, up_validates
+
+    t = UnloadingTask("t", tuple(f"b{i}" for i in range(10)), frozenset(), (), ())
+    assert up_validates(t, "grounded", UP_VALIDATION_MAX) and not up_validates(t, "grounded", UP_VALIDATION_MAX + 1)
+    # 10 blocks, no sets: 10 x (4 + 0) units per step; 50 000 units are 1250 steps, so the 200-step cap decides
+    assert up_validates(t, "lifted", UP_VALIDATION_MAX)
+    sets = tuple(((f"b{i}", f"b{i + 1}"), f"b{i + 2}") for i in range(7))
+    t = UnloadingTask("t", t.blocks, frozenset(), (), (), sets=sets)
+    # with 7 sets a step costs 10 x (4 + 7 x 10) = 740 units: 67 steps fit in 50 000, 68 do not
+    assert LIFTED_VALIDATION_MAX == 50_000
+    assert up_validates(t, "lifted", 67) and not up_validates(t, "lifted", 68) and up_validates(t, "grounded", 68)
+
+
+@pytest.mark.parametrize("scene,validator_calls", [("container-20", 0), ("plank-on-three", 1)])
+def test_lifted_plans_with_support_sets_skip_the_validator_only_where_it_would_take_long(monkeypatch, scene, validator_calls):
+    """A 20-carton container with support sets of up to 3: unified-planning's validator took 12.7 s of the lifted plan's
+    13 s (189 s at 40 cartons); the linear check alone validates it. A five-block example still gets both."""
+    from pathlib import Path
+
+    import relscene.pddl.planners as planners
+    from relscene.analysis import analyze
+    from relscene.container import container_scene
+    from relscene.planning import plan_of
+    from relscene.relations.loader import load_scene
+
+    calls = []
+    real = planners.validate
+
+    def recording(*args, **kwargs):
+        calls.append(1)
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(planners, "validate", recording)
+    s = container_scene(20, 0) if scene == "container-20" else load_scene(Path(__file__).parent.parent / "examples" / f"{scene}.yaml")
+    plan, _ = plan_of(analyze(s, support_sets=3, jobs=1), encoding="lifted")
+    assert plan.pddl_valid and len(calls) == validator_calls
+    if scene == "container-20":  # stable by construction: every carton goes
+        assert plan.status == "solved" and len(plan.plan) == 20

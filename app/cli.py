@@ -209,7 +209,7 @@ def cmd_analyze(args) -> int:
     a = _analysis(args)
     scene = a.scene
     if args.format == "graphml":
-        text = graph_to_graphml(graph(a))
+        text = graph_to_graphml(graph(a), scene.name)
     elif args.format == "dot":
         text = graph_to_dot(graph(a), scene.name)
     elif args.json or args.format == "json":

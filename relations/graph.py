@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import io
 from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:
@@ -35,12 +34,33 @@ def graph_to_json(g: nx.MultiDiGraph) -> dict:
     return nx.node_link_data(g, edges="links")
 
 
-def graph_to_graphml(g: nx.MultiDiGraph) -> str:
-    buf = io.BytesIO()
-    import networkx as nx
+GRAPHML_NS = "http://graphml.graphdrawing.org/xmlns"
 
-    nx.write_graphml(g, buf, encoding="utf-8")
-    return buf.getvalue().decode("utf-8")
+
+def graph_to_graphml(g: nx.MultiDiGraph, name: str = "relations") -> str:
+    """GraphML text of the relation graph: node data ``static`` (boolean), edge data ``relation`` ("act" or "supp").
+
+    Written here rather than by networkx's writer, which wrote booleans as Python's True/False (XML Schema's
+    boolean is true/false) and used each edge's multigraph key ("act", "supp") as its id, the same for many edges;
+    edge ids are now e0, e1, ... in the graph's edge order. The key ids (d0, d1) are networkx's, as before.
+    """
+    from xml.sax.saxutils import escape, quoteattr
+
+    lines = [
+        "<?xml version='1.0' encoding='utf-8'?>",
+        f'<graphml xmlns="{GRAPHML_NS}" xmlns:xsi="http://www.w3.org/2001/XMLSchema-instance" '
+        f'xsi:schemaLocation="{GRAPHML_NS} {GRAPHML_NS}/1.0/graphml.xsd">',
+        '  <key id="d0" for="node" attr.name="static" attr.type="boolean" />',
+        '  <key id="d1" for="edge" attr.name="relation" attr.type="string" />',
+        f'  <graph id={quoteattr(name)} edgedefault="directed">',
+    ]
+    for n, data in g.nodes(data=True):
+        lines.append(f'    <node id={quoteattr(n)}><data key="d0">{"true" if data.get("static") else "false"}</data></node>')
+    for k, (u, v, data) in enumerate(g.edges(data=True)):
+        text = escape(data["relation"])
+        lines.append(f'    <edge id="e{k}" source={quoteattr(u)} target={quoteattr(v)}><data key="d1">{text}</data></edge>')
+    lines += ["  </graph>", "</graphml>"]
+    return "\n".join(lines) + "\n"
 
 
 def _dot_id(text: str) -> str:

@@ -21,6 +21,31 @@ def test_relation_graph_edges_and_exports():
     assert dot.startswith('digraph "t" {') and '"B" -> "A" [style=dashed' in dot and '"A" -> "B" [label="ACT"]' in dot
 
 
+def test_graphml_is_valid_graphml_with_escaped_ids_and_unique_edge_ids():
+    import xml.etree.ElementTree as ET
+
+    odd = 'a&b <"c">'
+    g = relation_graph([(odd, False), ("B", False), ("ground", True)], [(odd, "B"), ("B", "ground")], [("B", odd), (odd, "B")])
+    text = graph_to_graphml(g, "scene & co")
+    ns = {"g": "http://graphml.graphdrawing.org/xmlns"}
+    root = ET.fromstring(text.encode())  # the standard library's parser: the text is well-formed XML
+    graph = root.find("g:graph", ns)
+    assert graph.get("id") == "scene & co" and graph.get("edgedefault") == "directed"
+    statics = {n.get("id"): n.find("g:data", ns).text for n in graph.findall("g:node", ns)}
+    assert statics == {odd: "false", "B": "false", "ground": "true"}  # XML Schema booleans, not Python's True/False
+    edges = graph.findall("g:edge", ns)
+    assert [e.get("id") for e in edges] == ["e0", "e1", "e2", "e3"]  # unique, where networkx wrote "act" or "supp"
+    # A -> B twice (ACT and SUPP): two edges, each with its relation; networkx's reader gets the same multigraph back
+    assert sorted((e.get("source"), e.get("target"), e.find("g:data", ns).text) for e in edges) == sorted(
+        [(odd, "B", "act"), ("B", "ground", "act"), ("B", odd, "supp"), (odd, "B", "supp")]
+    )
+    back = nx.parse_graphml(text, force_multigraph=True)
+    assert back.nodes[odd]["static"] is False and back.nodes["ground"]["static"] is True
+    assert sorted((u, v, d["relation"]) for u, v, d in back.edges(data=True)) == sorted(
+        (u, v, d["relation"]) for u, v, d in g.edges(data=True)
+    )
+
+
 def test_wall_is_static_deterministic_and_layered():
     a, b = wall_scene(60, 7, jitter=0.0004), wall_scene(60, 7, jitter=0.0004)
     assert all(np.array_equal(x.p_WB, y.p_WB) and np.array_equal(x.R_WB, y.R_WB) for x, y in zip(a.blocks, b.blocks, strict=True))

@@ -52,6 +52,22 @@ class Analysis:
 PRELOADS = ("auto", "overlap", "equilibrium", "none")
 
 
+def check_camera_options(preload: str, samples: int, sample_seed: int, supp_threshold: float, elastic_solver: str) -> None:
+    """ValueError naming the option, for a bad pre-load, sample count or seed, threshold or elastic solver (analyze, Session)."""
+    from relscene.solvers.supp import ELASTIC_SOLVERS
+
+    if isinstance(samples, bool) or not isinstance(samples, int) or samples < 0:
+        raise ValueError(f"samples: expected a non-negative integer, got {samples!r}")
+    if isinstance(sample_seed, bool) or not isinstance(sample_seed, int):
+        raise ValueError(f"sample_seed: expected an integer, got {sample_seed!r}")
+    if isinstance(supp_threshold, bool) or not isinstance(supp_threshold, (int, float)) or not 0 < supp_threshold <= 1:
+        raise ValueError(f"supp_threshold: expected a number in (0, 1], got {supp_threshold!r}")
+    if preload not in PRELOADS:
+        raise ValueError(f"preload: expected one of {', '.join(PRELOADS)}, got {preload!r}")
+    if elastic_solver not in ELASTIC_SOLVERS:
+        raise ValueError(f"elastic_solver: expected one of {', '.join(ELASTIC_SOLVERS)}, got {elastic_solver!r}")
+
+
 def preload_mode(scene: Scene, preload: str = "auto") -> str:
     """The elastic model's pre-load for a scene: "auto" reads it from the scene (solvers.elastic, "Pre-load").
 
@@ -104,6 +120,7 @@ def analyze(
     pairs with p >= supp_threshold (support sets stay the observed scene's).
     elastic_solver: solvers.supp.ELASTIC_SOLVERS, how the elastic model is solved.
     """
+    check_camera_options(preload, samples, sample_seed, supp_threshold, elastic_solver)
     settings = resolve(
         profile,
         model=model,

@@ -153,22 +153,12 @@ class Session:
         supp_threshold: float = 0.25,
         elastic_solver: str = "batch",
     ):
-        from relscene.analysis import PRELOADS
+        from relscene.analysis import check_camera_options
         from relscene.profiles import resolve
-        from relscene.solvers.supp import ELASTIC_SOLVERS
 
         if isinstance(together, bool) or not isinstance(together, int) or together < 1:
             raise ValueError(f"together: expected a positive integer, got {together!r}")
-        if isinstance(samples, bool) or not isinstance(samples, int) or samples < 0:
-            raise ValueError(f"samples: expected a non-negative integer, got {samples!r}")
-        if isinstance(sample_seed, bool) or not isinstance(sample_seed, int):
-            raise ValueError(f"sample_seed: expected an integer, got {sample_seed!r}")
-        if isinstance(supp_threshold, bool) or not isinstance(supp_threshold, (int, float)) or not 0 < supp_threshold <= 1:
-            raise ValueError(f"supp_threshold: expected a number in (0, 1], got {supp_threshold!r}")
-        if preload not in PRELOADS:
-            raise ValueError(f"preload: expected one of {', '.join(PRELOADS)}, got {preload!r}")
-        if elastic_solver not in ELASTIC_SOLVERS:
-            raise ValueError(f"elastic_solver: expected one of {', '.join(ELASTIC_SOLVERS)}, got {elastic_solver!r}")
+        check_camera_options(preload, samples, sample_seed, supp_threshold, elastic_solver)
 
         self.profile = profile or "paper"
         self.settings = resolve(

@@ -193,6 +193,9 @@ def test_a_scene_from_a_camera_plans_as_the_cli_does_before_and_after_a_pick(nam
 
 
 def test_the_sampling_options_are_checked():
+    from relscene.analysis import analyze
+    from relscene.relations.loader import load_scene
+
     path = str(EXAMPLES / "stack.yaml")
     for bad, match in [
         ({"samples": -1}, "samples"),
@@ -205,6 +208,8 @@ def test_the_sampling_options_are_checked():
     ]:
         with pytest.raises(ValueError, match=match):
             Session(path, **bad)
+        with pytest.raises(ValueError, match=match):  # analyze's API callers get the same check
+            analyze(load_scene(path), **bad)
 
 
 def test_an_update_that_leaves_a_group_in_the_air_is_refused():

@@ -243,10 +243,30 @@ def _processes_mentioning(text: str) -> list[int]:
     return found
 
 
+SEARCHING_THROUGH_UP = """
+from relscene.analysis import analyze
+from relscene.cli import exit_on_sigterm
+from relscene.container import container_scene
+from relscene.pddl.names import pddl_names
+from relscene.pddl.planners import solve
+from relscene.pddl.unloading import _encode
+from relscene.planning import task_of
+
+exit_on_sigterm()
+task = task_of(analyze(container_scene(200, 0), support_sets=3, jobs=1), reach=False)
+problem, _, _ = _encode(task, pddl_names(task.blocks), "lifted")
+print("planning", flush=True)
+solve(problem, "fast-downward")  # through unified-planning, the sets as they are: a search of minutes
+"""
+
+
 @pytest.mark.parametrize("how", ["SIGTERM", "SIGINT"])
-def test_a_stopped_plan_leaves_no_search_running(how, tmp_path):
+@pytest.mark.parametrize("script", ["direct", "unified-planning"])
+def test_a_stopped_plan_leaves_no_search_running(how, script, tmp_path):
     """Stopped while Fast Downward searches (kill, timeout(1), Ctrl-C), relscene kills the driver and the search binary
-    it started, and removes its temporary folder; before, the search went on (7 GB for an hour)."""
+    it started, and removes its temporary folder; before, the search went on (7 GB for an hour). The same through
+    unified-planning, which starts the planner in a session of its own (no terminal's Ctrl-C reaches it): it goes
+    when relscene goes."""
     import os
     import signal
     import subprocess
@@ -254,7 +274,8 @@ def test_a_stopped_plan_leaves_no_search_running(how, tmp_path):
     import time
 
     env = {**os.environ, "TMPDIR": str(tmp_path)}  # the planner's folder, so its processes are told by their command lines
-    proc = subprocess.Popen([sys.executable, "-c", SEARCHING], stdout=subprocess.PIPE, text=True, env=env)
+    code = SEARCHING if script == "direct" else SEARCHING_THROUGH_UP
+    proc = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True, env=env)
     assert proc.stdout.readline().strip() == "planning"
     for _ in range(300):  # the driver and then the search binary start; their command lines name the folder
         if len(_processes_mentioning(str(tmp_path))) >= 2:

@@ -20,8 +20,10 @@ balance its weight:
     sum over its contact points of J_bi^T f_i(delta) = (0, 0, m_b g, 0, 0, 0)
 
 scaled by m_b g, and solved in the least-squares sense (Levenberg-Marquardt,
-analytic Jacobian) from the pre-loaded rest position and from a small
-settle.
+analytic Jacobian) from the pre-loaded rest position and from a small settle;
+without pre-load (no compliance, as in a container), also from the settle of
+a stack of vertical springs (_stack_settle: there every spring starts at its
+kink, and from the first two starts only the bottom tier bears).
 No zero residual means some free block cannot stay.
 
 Stiffness. As in solvers.elastic, a point yields ``compliance`` metres per
@@ -139,6 +141,31 @@ def _touching(free: list, rows: list, P: _Points) -> list[tuple[tuple[str, ...],
     for i in rows:
         parts[group_of[P.a[i] if P.a[i] in group_of else P.b[i]]].append(i)
     return [(tuple(c), tuple(part)) for c, part in zip(groups, parts, strict=True)]
+
+
+def _stack_settle(n, ia, ib, k_pt, weight) -> np.ndarray:
+    """A start where every block has sunk as a stack of vertical springs would: (6 len(weight),), vertical entries only.
+
+    The points whose plane is within 60 degrees of horizontal are taken as vertical springs of stiffness k_pt n_z^2,
+    all compressed; the blocks' vertical displacements z then solve the linear balance K z = -weight (least squares
+    where a block bears on nothing). Without pre-load every spring of a stack starts at its kink (no force, no
+    stiffness): from zero, or from every block sunk alike, only the bottom tier's springs bear, and the search stalled
+    with containers of 40 cartons needing their whole weight as help. From this start every bearing spring is loaded.
+    """
+    nb = len(weight)
+    up = np.abs(n[:, 2]) > 0.5
+    kz = np.where(up, np.where(np.isfinite(k_pt), k_pt, 0.0) * n[:, 2] ** 2, 0.0)
+    K = np.zeros((nb, nb))
+    for i, j in ((ia, ia), (ib, ib)):
+        on = i >= 0
+        np.add.at(K, (i[on], j[on]), kz[on])
+    on = (ia >= 0) & (ib >= 0)
+    np.add.at(K, (ia[on], ib[on]), -kz[on])
+    np.add.at(K, (ib[on], ia[on]), -kz[on])
+    z = np.linalg.lstsq(K, -weight, rcond=None)[0]
+    x = np.zeros(6 * nb)
+    x[2::6] = z
+    return x
 
 
 def _largest(per_body: dict) -> dict[str, float]:
@@ -344,6 +371,8 @@ class Assembly:
         settle = np.zeros(nv)
         settle[2::6] = -1.0
         starts = [np.zeros(nv), settle]
+        if not p0.any():  # no pre-load: every spring starts at its kink, and a stack bears from its own settle
+            starts.append(_stack_settle(n, ia, ib, k_pt, weight))
         if x0 is not None:
             starts.insert(0, x0)
         for x0 in starts:

@@ -212,3 +212,37 @@ def test_plan_cli_says_whom_the_check_helped(capsys):
         "pile check: removals refused on the way: 0; helped as observed (the model cannot balance them; "
         "share of the weight): X 0.012, Z 0.012\n"
     ) in capsys.readouterr().out
+
+
+def test_a_stack_settles_as_its_vertical_springs_share_the_weight():
+    """Block 0 (weight 1) on the ground on 4 points, block 1 (weight 1) on it on 4 points. The ground's springs have the
+    reduced weight of 0 and the ground, 1; those between 0 and 1 have 1 * 1 / (1 + 1) = 0.5. So K = [[4 + 2, -2], [-2, 2]]
+    and K z = -(1, 1): z0 = -0.5 (4 springs x 0.5 = both weights), z1 = -1.0 (compressed 0.5 x stiffness 2 = block 1's
+    weight). A side contact (horizontal normal) bears nothing vertically and is left out."""
+    import numpy as np
+
+    from relscene.solvers.assembly import _stack_settle
+
+    up, side = [0.0, 0.0, 1.0], [1.0, 0.0, 0.0]
+    n = np.array([up] * 8 + [side] * 2)
+    ia = np.array([-1] * 4 + [0] * 4 + [-1] * 2)  # the a side: the ground (not free), then block 0; a wall beside 1
+    ib = np.array([0] * 4 + [1] * 4 + [1] * 2)
+    k_pt = np.array([1.0] * 4 + [0.5] * 4 + [1.0] * 2)
+    x = _stack_settle(n, ia, ib, k_pt, np.array([1.0, 1.0]))
+    assert x.shape == (12,) and np.allclose(x[2::6], [-0.5, -1.0]) and not np.any(np.delete(x, [2, 8]))
+
+
+def test_a_container_stands_in_the_pile_check_and_its_top_cartons_may_go():
+    """A generated container is stable by construction: every carton rests on what is below it with its centroid over
+    its support (relscene.container). Without pre-load every spring starts at its kink; from the old starts the search
+    stalled and 40 cartons needed up to their whole weight as help, and the plan took 4 of 40."""
+    from relscene.container import container_scene
+
+    a = analyze(container_scene(40, 0), profile="perceived", jobs=1)
+    check = PileCheck(a)
+    assert check.observed.helped == {}
+    # Fig. 7b: 1 (x in [-0.29, -0.01]) and 2 ([-0.01, 0.29]) rest wholly on 3 ([-0.3, 0.3]), 3 on 0, 0 on the ground:
+    # it stands as observed (from the old starts the search left 1 needing 0.36 of its weight)
+    assert PileCheck(analyze(load_scene(EXAMPLES / "two-on-one.yaml"), profile="perceived", jobs=1)).observed.helped == {}
+    plan, checks = plan_of(a)
+    assert plan.status == "solved" and len(plan.plan) == 40 and checks.pile.refusals == 0

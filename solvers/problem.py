@@ -68,11 +68,24 @@ class TargetProblem:
         return tuple([g.other for g in self.groups if g.removable])
 
 
+# Gap springs (an experiment, off: docs/perception.md, "Anatomy of the elastic model's errors"). None: a point open
+# by a gap within the tolerance starts unloaded, a spring from a closed gap (what is measured everywhere). A number g
+# (m): a point open by more than g starts at -gap / compliance, so it pushes only once the target has moved into it.
+GAP_SPRINGS: float | None = None
+
+
 def preload_of(c: Contact, compliance: float | None) -> np.ndarray:
     """Per-point pre-load (target weights): each point a spring of stiffness 1 / compliance, pressed by its overlap."""
     if not compliance:
         return np.zeros(len(c.p_WC))
-    return np.maximum(c.overlap, 0.0) / compliance
+    return _pressed(c.overlap) / compliance
+
+
+def _pressed(overlap: np.ndarray) -> np.ndarray:
+    """The overlap a point's spring starts with (GAP_SPRINGS): the overlap where it is > 0, else 0 or the gap."""
+    if GAP_SPRINGS is None:
+        return np.maximum(overlap, 0.0)
+    return np.where(overlap < -GAP_SPRINGS, overlap, np.maximum(overlap, 0.0))
 
 
 def _kind(x: str, y: str, acts: set) -> GroupKind:
@@ -117,7 +130,8 @@ def target_problems(scene: Scene, contacts: tuple[Contact, ...], act, preload: s
     at = {bid: scene.block(bid).p_WB for bid in movable}
     compliance = scene.compliance if preload == "overlap" else None
     if compliance:
-        push = np.maximum(np.concatenate([c.overlap for c in contacts]), 0.0) / compliance
+        o = np.concatenate([c.overlap for c in contacts])
+        push = _pressed(o) / compliance
     else:
         push = np.zeros(m)
     # side 0: target a, neighbour b (normal into a: -n); side 1: target b, neighbour a (n); rows k and n + k of the sides

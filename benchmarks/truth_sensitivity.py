@@ -121,7 +121,7 @@ def verdicts(out: dict, alone: dict) -> dict:
 
 
 def checks(folder: str, seeds) -> None:
-    tot = {"pairs": 0, "supp": 0, "border": 0, "flips": dict.fromkeys(CHECKS[1:], 0), "err": 0, "err_border": 0}
+    tot = {"pairs": 0, "supp": 0, "border": 0, "border_supp": 0, "flips": dict.fromkeys(CHECKS[1:], 0), "err": 0, "err_border": 0}
     errors = []
     per = {c: [0] * 7 for c in CHECKS}  # model TP/FP/FN and the 2 s truth's TP/FP/FN against each check's truth
     for s in seeds:
@@ -149,6 +149,7 @@ def checks(folder: str, seeds) -> None:
         tot["pairs"] += len(kept)
         tot["supp"] += len(truth)
         tot["border"] += len(border)
+        tot["border_supp"] += len(border & truth)
         tot["err"] += len(errs)
         tot["err_border"] += len(border & set(errs))
         print(f"seed {s}: {len(kept)} pairs, {len(truth)} SUPP, {len(border)} borderline, {len(errs)} model errors", flush=True)
@@ -174,6 +175,14 @@ def checks(folder: str, seeds) -> None:
         f"total: {tot['pairs']} pairs, {tot['supp']} SUPP, borderline {tot['border']}, flips per check {tot['flips']};"
         f" model errors {tot['err']} (FP {fp}, FN {tot['err'] - fp}), of them borderline {tot['err_border']}"
         f" (FP {sum(1 for e in errors if e[2] == 'FP' and e[4])}, FN {sum(1 for e in errors if e[2] == 'FN' and e[4])})"
+    )
+    bs, bn = tot["border_supp"], tot["border"] - tot["border_supp"]
+    bfp = sum(1 for e in errors if e[2] == "FP" and e[4])
+    bfn = sum(1 for e in errors if e[2] == "FN" and e[4])
+    print(
+        f"borderline: {bs} SUPP, {bn} not; right on every other pair and wrong on every borderline one:"
+        f" F1 {_f1(tot['supp'] - bs, bn, bs):.3f}; the model's robust errors fixed, its borderline ones kept:"
+        f" F1 {_f1(tot['supp'] - bfn, bfp, bfn):.3f}"
     )
 
 

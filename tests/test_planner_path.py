@@ -16,6 +16,22 @@ from relscene.pddl.task import UnloadingTask
 from relscene.pddl.unloading import blocked_by_sets, grounded_valid, order_removals, plan_unloading, with_keepers
 
 
+def record_calls(monkeypatch, module, name: str, check=None) -> list:
+    """Wrap module.name (the real function, still called) to record each call's first argument; check(arg, calls) runs
+    at the call, before the real function: an assertion there stops a search of minutes at once."""
+    calls = []
+    real = getattr(module, name)
+
+    def recording(*args, **kwargs):
+        calls.append(args[0] if args else None)
+        if check is not None:
+            check(args[0], calls)
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(module, name, recording)
+    return calls
+
+
 @st.composite
 def tasks_and_orders(draw):
     """A random task of 2-5 movable blocks and a static one (pairs as SUPP, maybe support sets), and orders of its blocks."""
@@ -163,15 +179,10 @@ def test_a_container_with_support_sets_is_planned_on_the_keepers_task(monkeypatc
     from relscene.container import container_scene
     from relscene.planning import plan_of, task_of
 
-    given_tasks = []
-    real = fd.solve_grounded
+    def without_sets(task, _):
+        assert not task.sets, "Fast Downward got the task with its sets' disjunctions"
 
-    def recording(task, *args, **kwargs):
-        given_tasks.append(task)
-        assert not task.sets, "Fast Downward got the task with its sets' disjunctions"  # at once: that search ran minutes
-        return real(task, *args, **kwargs)
-
-    monkeypatch.setattr(fd, "solve_grounded", recording)
+    given_tasks = record_calls(monkeypatch, fd, "solve_grounded", without_sets)
     a = analyze(container_scene(200, 0), support_sets=3, jobs=1)
     task = task_of(a)
     assert task.sets and task.reach
@@ -198,15 +209,10 @@ def test_group_steps_with_support_sets_are_planned_on_the_keepers_task(monkeypat
     from relscene.container import container_scene
     from relscene.planning import plan_of
 
-    encoded = []
-    real = unloading._encode_cell
+    def planner_without_sets(_, calls):
+        assert calls[0].sets == (), "the planner got the task with its sets' disjunctions"
 
-    def recording(task, *args, **kwargs):
-        encoded.append(task)
-        assert encoded[0].sets == (), "the planner got the task with its sets' disjunctions"  # at once: that ran minutes
-        return real(task, *args, **kwargs)
-
-    monkeypatch.setattr(unloading, "_encode_cell", recording)
+    encoded = record_calls(monkeypatch, unloading, "_encode_cell", planner_without_sets)
     a = analyze(container_scene(100, 0), support_sets=3, jobs=1)
     plan, _ = plan_of(a, together=2)
     assert len(encoded) == 2 and encoded[1].sets  # the planner's task, then the validation's: with the sets
@@ -302,15 +308,10 @@ def test_the_papers_task_with_support_sets_goes_to_unified_planning_as_the_keepe
     from relscene.container import container_scene
     from relscene.planning import task_of
 
-    encoded = []
-    real = unloading._encode
+    def without_sets(task, _):
+        assert not task.sets, "the planner got the task with its sets' disjunctions"
 
-    def recording(task, *args, **kwargs):
-        encoded.append(task)
-        assert not task.sets, "the planner got the task with its sets' disjunctions"  # at once: that search ran minutes
-        return real(task, *args, **kwargs)
-
-    monkeypatch.setattr(unloading, "_encode", recording)
+    encoded = record_calls(monkeypatch, unloading, "_encode", without_sets)
     a = analyze(container_scene(100, 0), support_sets=3, jobs=1)
     task = task_of(a, reach=False)
     assert task.sets and not task.reach and not task.groups
@@ -345,14 +346,7 @@ def test_lifted_plans_with_support_sets_skip_the_validator_only_where_it_would_t
     from relscene.planning import plan_of
     from relscene.relations.loader import load_scene
 
-    calls = []
-    real = planners.validate
-
-    def recording(*args, **kwargs):
-        calls.append(1)
-        return real(*args, **kwargs)
-
-    monkeypatch.setattr(planners, "validate", recording)
+    calls = record_calls(monkeypatch, planners, "validate")
     s = container_scene(20, 0) if scene == "container-20" else load_scene(Path(__file__).parent.parent / "examples" / f"{scene}.yaml")
     plan, _ = plan_of(analyze(s, support_sets=3, jobs=1), encoding="lifted")
     assert plan.pddl_valid and len(calls) == validator_calls

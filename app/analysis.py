@@ -52,9 +52,15 @@ class Analysis:
 PRELOADS = ("auto", "overlap", "equilibrium", "none")
 
 
-def check_camera_options(preload: str, samples: int, sample_seed: int, supp_threshold: float, elastic_solver: str) -> None:
-    """ValueError naming the option, for a bad pre-load, sample count or seed, threshold or elastic solver (analyze, Session)."""
+def check_options(preload: str, samples: int, sample_seed: int, supp_threshold: float, elastic_solver: str, mu_max=None, jobs=None) -> None:
+    """ValueError naming the option, for a bad pre-load, sample count or seed, threshold, elastic solver, friction factor
+    or worker count (analyze and Session: what the CLI's arguments refuse)."""
     from relscene.solvers.supp import ELASTIC_SOLVERS
+
+    if mu_max is not None and (isinstance(mu_max, bool) or not isinstance(mu_max, (int, float)) or not 0 < mu_max < float("inf")):
+        raise ValueError(f"mu_max: expected a positive number, got {mu_max!r}")
+    if jobs is not None and (isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1):
+        raise ValueError(f"jobs: expected a positive integer, got {jobs!r}")
 
     if isinstance(samples, bool) or not isinstance(samples, int) or samples < 0:
         raise ValueError(f"samples: expected a non-negative integer, got {samples!r}")
@@ -120,7 +126,7 @@ def analyze(
     pairs with p >= supp_threshold (support sets stay the observed scene's).
     elastic_solver: solvers.supp.ELASTIC_SOLVERS, how the elastic model is solved.
     """
-    check_camera_options(preload, samples, sample_seed, supp_threshold, elastic_solver)
+    check_options(preload, samples, sample_seed, supp_threshold, elastic_solver, mu_max, jobs)
     settings = resolve(
         profile,
         model=model,

@@ -153,12 +153,12 @@ class Session:
         supp_threshold: float = 0.25,
         elastic_solver: str = "batch",
     ):
-        from relscene.analysis import check_camera_options
+        from relscene.analysis import check_options
         from relscene.profiles import resolve
 
         if isinstance(together, bool) or not isinstance(together, int) or together < 1:
             raise ValueError(f"together: expected a positive integer, got {together!r}")
-        check_camera_options(preload, samples, sample_seed, supp_threshold, elastic_solver)
+        check_options(preload, samples, sample_seed, supp_threshold, elastic_solver, mu_max, jobs)
 
         self.profile = profile or "paper"
         self.settings = resolve(

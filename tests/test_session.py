@@ -192,7 +192,7 @@ def test_a_scene_from_a_camera_plans_as_the_cli_does_before_and_after_a_pick(nam
     assert _strip(session.plan()) == _strip(json.loads(capsys.readouterr().out))
 
 
-def test_the_sampling_options_are_checked():
+def test_the_options_are_checked_as_the_cli_checks_them():
     from relscene.analysis import analyze
     from relscene.relations.loader import load_scene
 
@@ -205,6 +205,9 @@ def test_the_sampling_options_are_checked():
         ({"preload": "overlaps"}, "preload"),
         ({"elastic_solver": "newton"}, "elastic_solver"),
         ({"sample_seed": "0"}, "sample_seed"),
+        ({"mu_max": -1}, "mu_max"),  # the CLI's --mu-max refuses it too
+        ({"mu_max": 0.0}, "mu_max"),
+        ({"jobs": 0}, "jobs"),
     ]:
         with pytest.raises(ValueError, match=match):
             Session(path, **bad)

@@ -317,6 +317,11 @@ def cmd_plan(args) -> int:
         text = dumps(doc)
     else:
         lines = [f"profile {a.profile}: {a.settings.describe()}", *_plan_text(plan, checks)]
+        if a.supp and a.supp.inconsistent:
+            lines.append(
+                f"warning: {len(a.supp.inconsistent)} blocks without an equilibrium as observed in the model (their relations"
+                " are the cone model's, or unknown; `analyze` says why): " + ", ".join(t for t, _ in a.supp.inconsistent)
+            )
         if plan.status != "solved":
             if plan.cycles:  # with support sets, blocks can also hold each other without a cycle
                 lines.append("support cycles: " + "; ".join(" <-> ".join(c) for c in plan.cycles))

@@ -236,6 +236,9 @@ def plan_document(a: Analysis, plan, checks: RemovalChecks | None = None) -> dic
         "checks": checks.names,
         "steps": [{"remove": list(g), "via": via, **({"together": True} if len(g) > 1 else {})} for g, via in plan.steps],
     }
+    # targets the model could not balance as observed (decided with the cone model, or not at all): the plan holds,
+    # but its relations about them rest on a pose the model doubts (analyze's "inconsistent", the same entries)
+    doc["inconsistent"] = [{"block": t, "reason": r} for t, r in a.supp.inconsistent] if a.supp else []
     if plan.status != "solved":
         doc["blocked"] = list(plan.blocked)
         doc["cycles"] = [list(c) for c in plan.cycles]

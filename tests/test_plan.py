@@ -229,3 +229,28 @@ def test_order_with_sets_backs_out_of_a_dead_end():
     assert order_removals(t, {"b", "c", "x", "y"}) == ("b", "y", "x", "c")
     with pytest.raises(ValueError, match="no safe order of the removals"):
         order_removals(t, {"c", "x"})
+
+
+def test_plan_says_which_blocks_the_model_could_not_balance(tmp_path, capsys):
+    """A 20-carton container without its bottom carton 0: carton 7 above the hole bears on nothing that can push it up
+    (geometry's rule 1), and its side neighbours' friction does not hold it either (cone model infeasible). The plan
+    JSON lists it as analyze does, and the text warns; before, `plan` printed "solved" and said nothing."""
+    from dataclasses import replace
+
+    from relscene.container import container_scene
+    from relscene.relations.loader import dump_scene
+
+    s = container_scene(20, 0)
+    path = tmp_path / "hole.yaml"
+    path.write_text(dump_scene(replace(s, blocks=tuple(b for b in s.blocks if b.id != "0"))))
+    assert main(["analyze", str(path), "--json"]) == 0
+    analysed = json.loads(capsys.readouterr().out)["inconsistent"]
+    assert [e["block"] for e in analysed] == ["7"] and "no contact left can push the target up" in analysed[0]["reason"]
+    main(["plan", str(path), "--json"])
+    assert json.loads(capsys.readouterr().out)["inconsistent"] == analysed
+    main(["plan", str(path)])
+    out = capsys.readouterr().out
+    warning = [line for line in out.splitlines() if line.startswith("warning: ")]
+    assert warning == [warning[0]] and "1 blocks without an equilibrium as observed" in warning[0] and warning[0].endswith("): 7")
+    assert main(["plan", str(EXAMPLES / "stack.yaml"), "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["inconsistent"] == []  # a stack that stands: nothing to say

@@ -95,8 +95,10 @@ def perturbed(scene: Scene, rng: np.random.Generator, draw, *, tolerance: float 
         except SceneError as exc:
             named = [b for b in getattr(exc, "blocks", ()) if steps.get(b) is not None]
             if not named or redraws >= MAX_REDRAWS:
+                why = exc.message.removesuffix(": not a static configuration")  # the scene as given is; its samples are not
+                hint = "the pose uncertainty is large for the scene's tolerance: raise `tolerance` (docs/perception.md)"
                 raise SceneError(
-                    scene.source, exc.key, f"no perturbed poses within the tolerance after {redraws} redraws: {exc.message}"
+                    scene.source, exc.key, f"no perturbed poses within the tolerance after {redraws} redraws: {why}; {hint}"
                 ) from None
             for b in named:  # the named blocks are drawn again from their original poses
                 redraws += 1

@@ -196,3 +196,24 @@ def test_perception_study_counts_every_pair_of_the_clean_truth(tmp_path):
     assert next(r for r in rows if r["level"] == "clean" and r["model"] == "elastic")["preload"] == "overlap"
     assert next(r for r in rows if r["level"] == "3mm-0.7deg" and r["model"] == "elastic")["preload"] == "equilibrium"
     assert totals[("clean", "cone")]["piles"] == 1
+
+
+def test_uncertainty_too_large_for_the_tolerance_says_to_raise_the_tolerance(tmp_path, capsys):
+    """A 0.4 m box between two static walls, touching both, with 5 cm of position noise and the default 2 mm
+    tolerance: a draw is valid only if it moves the box by under 2 mm along x (and keeps it on the ground), about 3 % of
+    draws per axis, so 200 redraws find none. The scene as given is static: the error says what to change."""
+    path = tmp_path / "squeezed.yaml"
+    path.write_text(
+        "uncertainty: {position: 0.05}\n"
+        "blocks:\n"
+        "  - {id: L, size: [0.2, 1.0, 1.0], position: [-0.3, 0, 0.5], static: true}\n"
+        "  - {id: R, size: [0.2, 1.0, 1.0], position: [0.3, 0, 0.5], static: true}\n"
+        "  - {id: A, size: [0.4, 0.4, 0.4], position: [0, 0, 0.2]}\n"
+    )
+    assert main(["analyze", str(path), "--samples", "0"]) == 0  # the scene itself stands
+    capsys.readouterr()
+    assert main(["analyze", str(path)]) == 2
+    out, err = capsys.readouterr()
+    assert out == "" and len(err.strip().splitlines()) == 1
+    assert "no perturbed poses within the tolerance after 200 redraws" in err and "raise `tolerance`" in err
+    assert "not a static configuration" not in err

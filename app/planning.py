@@ -225,7 +225,8 @@ def plan_document(a: Analysis, plan, checks: RemovalChecks | None = None) -> dic
     doc = {
         "scene": a.scene.name,
         "profile": a.profile,
-        "settings": settings_document(a, checks),  # with the checks the plan was made with
+        # with the checks the plan was made with, the group size and the encoding
+        "settings": {**settings_document(a, checks), "together": plan.together, "encoding": plan.encoding},
         "status": plan.status,
         "plan": list(plan.plan),
         "goal": list(plan.goal),

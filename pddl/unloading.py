@@ -79,6 +79,8 @@ class UnloadingPlan:
     planner_called: bool = False  # False where no planner was needed or its earlier answer was reused (plan_unloading's reuse)
     steps: tuple = ()  # ((blocks removed at once, corridor), ...): the plan's steps (pddl.cell)
     left: dict = field(default_factory=dict, compare=False)  # block left -> why (pddl.cell.left_reasons), with corridors or groups
+    together: int = 1  # the most blocks a step may take (the task's)
+    encoding: str = "grounded"  # what the planner got (ENCODINGS)
 
     @property
     def validated(self) -> bool:
@@ -552,6 +554,8 @@ def plan_unloading(
         refused=refused,
         chosen=tuple(sorted(chosen, key=id_key)),
         planner_called=called,
+        together=task.together,
+        encoding=encoding,
     )
 
 
@@ -734,4 +738,6 @@ def _plan_cell(
         left={b: r for b, r in left.items() if b in need} if missing else {},
         chosen=tuple(sorted(chosen, key=id_key)),
         planner_called=called,
+        together=task.together,
+        encoding=encoding,
     )

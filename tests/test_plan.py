@@ -254,3 +254,11 @@ def test_plan_says_which_blocks_the_model_could_not_balance(tmp_path, capsys):
     assert warning == [warning[0]] and "1 blocks without an equilibrium as observed" in warning[0] and warning[0].endswith("): 7")
     assert main(["plan", str(EXAMPLES / "stack.yaml"), "--json"]) == 0
     assert json.loads(capsys.readouterr().out)["inconsistent"] == []  # a stack that stands: nothing to say
+
+
+def test_plan_settings_say_the_group_size_and_the_encoding(capsys):
+    scene = str(EXAMPLES / "counterweight.yaml")
+    for argv, together, encoding in ((["--together", "2"], 2, "grounded"), (["--encoding", "lifted"], 1, "lifted"), ([], 1, "grounded")):
+        main(["plan", scene, "--json", *argv])
+        settings = json.loads(capsys.readouterr().out)["settings"]
+        assert (settings["together"], settings["encoding"]) == (together, encoding)

@@ -208,6 +208,35 @@ def bench_container(
     return rows
 
 
+def interleaved_ratio(sizes=(100, 2000), seed: int = 0, shift: float = 0.0, carton_size=None, jobs=1, rounds: int = 7):
+    """time(largest) / time(smallest) of the analysis, the two sizes analysed in turn: (ratio, rounds, small runs per round).
+
+    The machine's own speed drifts by half within seconds (docs/benchmarks.md): measured one after the other, the two
+    sizes saw different machines and the ratio of their least CPU times moved between 17 and 30 from run to run. Here
+    each round analyses the small container as often as one large analysis lasts, then the large one once, so both
+    sizes see the same stretches; the ratio is of the least CPU time of each over all rounds.
+    """
+    from relscene.analysis import analyze
+    from relscene.container import CartonSizes, container_scene
+
+    sizes_of = CartonSizes() if carton_size is None else CartonSizes.uniform(*carton_size)
+    small_n, large_n = min(sizes), max(sizes)
+    small, large = (container_scene(n, seed, shift=shift, sizes=sizes_of) for n in (small_n, large_n))
+
+    def cpu(scene) -> float:
+        c0 = time.process_time()
+        analyze(scene, jobs=jobs)
+        return time.process_time() - c0
+
+    cpu(small), cpu(large)  # warm-up
+    per_round = max(1, round(cpu(large) / max(cpu(small), 1e-6)))
+    best_small = best_large = float("inf")
+    for _ in range(max(1, rounds)):
+        best_small = min(best_small, *(cpu(small) for _ in range(per_round)))
+        best_large = min(best_large, cpu(large))
+    return best_large / best_small, max(1, rounds), per_round
+
+
 def ratio_text(rows, key: str = "analyze_s") -> str:
     """time(largest) / time(smallest) of a bench's rows, as one line."""
     if len(rows) < 2:

@@ -737,14 +737,14 @@ def cmd_bench(args) -> int:
         except ValueError as exc:  # cartons that do not fit, a shift out of range
             print(f"relscene: bench container: {exc}", file=sys.stderr)
             return 2
-        _emit(
-            bench.table(rows)
-            + "\n"
-            + bench.ratio_text(rows)
-            + bench.ratio_text(rows, "analyze_cpu_s")
-            + bench.ratio_text(rows, "analyze_cpu_min_s"),
-            args.output,
-        )
+        text = bench.table(rows) + "\n" + bench.ratio_text(rows) + bench.ratio_text(rows, "analyze_cpu_s")
+        text += bench.ratio_text(rows, "analyze_cpu_min_s")
+        if len(rows) >= 2:
+            sizes = (rows[0]["blocks"], rows[-1]["blocks"])
+            ratio, rounds, per = bench.interleaved_ratio(sizes, args.seed, args.shift, args.size, args.jobs or 1, args.repeats)
+            text += f"interleaved, {rounds} rounds of {per} x {sizes[0]} and 1 x {sizes[1]}: "
+            text += f"analyze_cpu_min_s({sizes[1]}) / analyze_cpu_min_s({sizes[0]}) = {ratio:.1f}\n"
+        _emit(text, args.output)
         return 0
     else:
         sizes = args.sizes or [20, 50, 100, 200]

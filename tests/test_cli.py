@@ -133,8 +133,12 @@ def test_bench_container_runs_small(capsys):
     lines = out.splitlines()
     assert code == 0 and lines[0].split()[:6] == ["blocks", "contacts", "supp", "inconsistent", "programs", "geometry"]
     assert [line.split()[0] for line in lines[1:3]] == ["20", "40"]  # increasing sizes
-    assert lines[-3].startswith("analyze_s(40) / analyze_s(20) = ")
-    assert lines[-1].startswith("analyze_cpu_min_s(40) / analyze_cpu_min_s(20) = ")
+    assert lines[-4].startswith("analyze_s(40) / analyze_s(20) = ")
+    assert lines[-2].startswith("analyze_cpu_min_s(40) / analyze_cpu_min_s(20) = ")
+    # the default 5 repeats are 5 rounds, each with as many 20-carton analyses as one 40-carton analysis lasts
+    head, ratio = lines[-1].split(": analyze_cpu_min_s(40) / analyze_cpu_min_s(20) = ")
+    assert head.startswith("interleaved, 5 rounds of ") and head.endswith(" x 20 and 1 x 40") and float(ratio) > 0
+    assert int(head.removeprefix("interleaved, 5 rounds of ").split()[0]) >= 1
     code, out, _ = run(capsys, "bench", "container", "--sizes", "20", "--repeats", "3", "--min-seconds", "0")
     head, row = out.splitlines()[:2]
     cells = dict(zip(head.split(), row.split(), strict=True))

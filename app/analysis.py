@@ -61,7 +61,6 @@ def check_options(preload: str, samples: int, sample_seed: int, supp_threshold: 
         raise ValueError(f"mu_max: expected a positive number, got {mu_max!r}")
     if jobs is not None and (isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1):
         raise ValueError(f"jobs: expected a positive integer, got {jobs!r}")
-
     if isinstance(samples, bool) or not isinstance(samples, int) or samples < 0:
         raise ValueError(f"samples: expected a non-negative integer, got {samples!r}")
     if isinstance(sample_seed, bool) or not isinstance(sample_seed, int):

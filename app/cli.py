@@ -311,7 +311,15 @@ def cmd_plan(args) -> int:
     if args.output:
         check_output_file(args.output)
     a = _analysis(args)
-    plan, checks = plan_of(a, args.goal or (), args.planner, args.encoding, together=args.together, progress=sys.stderr.isatty())
+    plan, checks = plan_of(
+        a,
+        args.goal or (),
+        args.planner,
+        args.encoding,
+        together=args.together,
+        progress=sys.stderr.isatty(),
+        relations_check=args.relations_check,
+    )
     doc = plan_document(a, plan, checks)
     if args.json:
         text = dumps(doc)
@@ -331,6 +339,8 @@ def cmd_plan(args) -> int:
                 lines.append("refused by the removal checks: " + ", ".join(plan.refused))
             if plan.left:
                 lines.append(_left_text(plan.left))
+        if checks.relations is not None:
+            lines.append(f"relations check: removals refused on the way: {checks.relations.refusals}")
         if checks.pile is not None:
             pile = checks.pile
             lines.append(
@@ -798,6 +808,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("-o", "--output", help="write to this file instead of standard output (default: standard output)")
     _add_model_options(p)
     _add_checks(p)
+    p.add_argument(
+        "--relations-check",
+        action="store_true",
+        help="also check each removal by the relations of the scene it leaves: every present neighbour must still "
+        "stand in the model with every block gone so far removed (the relations are the scene's as given; default off)",
+    )
     _add_together(p)
     p.set_defaults(func=cmd_plan)
 

@@ -103,6 +103,56 @@ class PileCheck:
         return stays
 
 
+class RelationsCheck:
+    """A removal must leave every present movable neighbour standing in the scene left, by the analysis's own model.
+
+    SUPP is decided on the scene as given: a carton that side neighbours' friction holds can need the one below once
+    those neighbours are gone (a new user found 6 such removals in a 300-carton plan). This asks the model of each
+    movable neighbour of the blocks taken whether it still stands with them and every block gone so far removed
+    (the target's program with those groups left out, as SUPP and support sets ask it), so an order is safe by the
+    relations of each scene it passes through, as re-planning after every pick is. A stay only by the tolerance
+    counts as a support, as in the plan's task; targets the model could not balance as observed are not asked.
+    Called as accept(present, block) by pddl.unloading.plan_unloading.
+    """
+
+    def __init__(self, a: Analysis):
+        from relscene.analysis import _problems
+
+        problems = _problems(a.scene, a.contacts, a.act, a.preload, a.mu_supp)
+        self.problems = {p.target: p for p in problems}
+        self.near: dict[str, list[str]] = {}  # block -> the targets it is a movable neighbour of
+        for p in problems:
+            for z in p.removable:
+                self.near.setdefault(z, []).append(p.target)
+        self.skip = {t for t, _ in a.supp.inconsistent} if a.supp else set()
+        self.model, self.mu = a.model, a.mu_supp
+        self._targets: dict = {}
+        self.refusals = 0  # removals refused, over every step the order reached
+        self.questions = 0  # neighbours asked
+
+    def _stands(self, x: str, removed: frozenset) -> bool:
+        target = self._targets.get(x)
+        if target is None:
+            from relscene.solvers.supp import _model_target
+
+            target = self._targets[x] = _model_target(self.model, self.problems[x], self.mu)
+        self.questions += 1
+        ok, _, _, marginal = target.feasible(removed)
+        return ok is True and not marginal
+
+    def __call__(self, present, block) -> bool:
+        gone = {block} if isinstance(block, str) else set(block)
+        present = set(present)
+        for x in sorted({x for z in gone for x in self.near.get(z, ())}, key=id_key):
+            if x in gone or x not in present or x in self.skip:
+                continue
+            removed = frozenset(y for y in self.problems[x].removable if y in gone or y not in present)
+            if not self._stands(x, removed):
+                self.refusals += 1
+                return False
+        return True
+
+
 @dataclass
 class RemovalChecks:
     """The removal checks a plan is made with, each None unless asked for; called as one check, the pile's first.
@@ -114,17 +164,18 @@ class RemovalChecks:
 
     pile: PileCheck | None = None
     physics: PhysicsCheck | None = None
+    relations: RelationsCheck | None = None  # asked first: the cheapest
 
     def __bool__(self) -> bool:
-        return self.pile is not None or self.physics is not None
+        return self.pile is not None or self.physics is not None or self.relations is not None
 
     @property
     def names(self) -> list[str]:
         """The checks applied, as the plan JSON's "checks" lists them."""
-        return [n for n, c in (("pile", self.pile), ("physics", self.physics)) if c is not None]
+        return [n for n, c in (("relations", self.relations), ("pile", self.pile), ("physics", self.physics)) if c is not None]
 
     def __call__(self, present, block) -> bool:
-        return all(check(present, block) for check in (self.pile, self.physics) if check is not None)
+        return all(check(present, block) for check in (self.relations, self.pile, self.physics) if check is not None)
 
     @property
     def order_dependent(self) -> bool:
@@ -150,12 +201,14 @@ def plan_of(
     progress: bool = False,
     search: int | None = None,
     up_validation: bool = True,
+    relations_check: bool = False,
 ) -> tuple:
     """(the unloading plan of an analysis, its RemovalChecks); a check left None is the analysis's setting (its profile's).
 
     search: checks per removal a physics-checked order may spend looking back (pddl.unloading.plan_unloading).
 
-    together: blocks a group step may take at once. reuse, up_validation: see pddl.unloading.plan_unloading. progress: bars on stderr
+    together: blocks a group step may take at once. reuse, up_validation: see pddl.unloading.plan_unloading.
+    relations_check: check each removal by the relations of the scene it leaves (RelationsCheck). progress: bars on stderr
     (relscene.progress): the plan's stages by name, and with removal checks the longest order they let through.
     """
     from dataclasses import replace
@@ -171,6 +224,8 @@ def plan_of(
         s.part("task and corridors")
         task = task_of(a, goal, together)
         checks, times = RemovalChecks(), {}
+        if relations_check:
+            checks.relations = RelationsCheck(a)
         if pile_check:
             s.part("pile check: the pile as observed")
             t0 = time.perf_counter()
@@ -226,7 +281,12 @@ def plan_document(a: Analysis, plan, checks: RemovalChecks | None = None) -> dic
         "scene": a.scene.name,
         "profile": a.profile,
         # with the checks the plan was made with, the group size and the encoding
-        "settings": {**settings_document(a, checks), "together": plan.together, "encoding": plan.encoding},
+        "settings": {
+            **settings_document(a, checks),
+            "relations_check": checks.relations is not None,
+            "together": plan.together,
+            "encoding": plan.encoding,
+        },
         "status": plan.status,
         "plan": list(plan.plan),
         "goal": list(plan.goal),
@@ -247,6 +307,8 @@ def plan_document(a: Analysis, plan, checks: RemovalChecks | None = None) -> dic
             doc["left"] = {b: plan.left[b] for b in sorted(plan.left, key=id_key)}
     if checks:
         doc["refused"] = list(plan.refused)
+    if checks.relations is not None:
+        doc["relations_check"] = {"refusals": checks.relations.refusals, "questions": checks.relations.questions}
     if checks.pile is not None:
         doc["pile_check"] = {"helped": {b: round(h, 4) for b, h in checks.pile.helped.items()}, "refusals": checks.pile.refusals}
     if checks.physics is not None:

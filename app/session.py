@@ -102,7 +102,7 @@ class Session:
     names: model ("paper", "cone", "elastic"), mu_max, jobs (worker processes
     for the first analysis; updates decide in this process), support_sets,
     friction_margin, goal (block ids), planner, encoding ("grounded",
-    "lifted"), pile_check, physics_check, together, and the options for poses
+    "lifted"), pile_check, physics_check, relations_check, together, and the options for poses
     from a camera with the CLI's defaults: preload ("auto"), samples (32),
     sample_seed (0), supp_threshold (0.25), elastic_solver ("batch").
 
@@ -152,6 +152,7 @@ class Session:
         sample_seed: int = 0,
         supp_threshold: float = 0.25,
         elastic_solver: str = "batch",
+        relations_check: bool = False,
     ):
         from relscene.analysis import check_options
         from relscene.profiles import resolve
@@ -175,6 +176,7 @@ class Session:
         self.support_sets, self.friction_margin = int(support_sets), float(friction_margin)
         self.goal, self.planner, self.encoding = tuple(goal), planner, encoding
         self.pile_check, self.physics_check = bool(pile_check), bool(physics_check)
+        self.relations_check = bool(relations_check)
         self.together = together  # blocks a group step may take at once (plan --together)
         self.poses = {  # the options for poses from a camera, as relscene.analysis.analyze takes them
             "preload": preload,
@@ -487,6 +489,7 @@ class Session:
             self.together,
             reuse=self._chosen,
             up_validation=False,  # the linear check alone: it accepts what unified-planning's validator accepts (tests)
+            relations_check=self.relations_check,
         )
         if plan.planner_called:
             self.planner_calls += 1

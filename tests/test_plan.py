@@ -262,3 +262,46 @@ def test_plan_settings_say_the_group_size_and_the_encoding(capsys):
         main(["plan", scene, "--json", *argv])
         settings = json.loads(capsys.readouterr().out)["settings"]
         assert (settings["together"], settings["encoding"]) == (together, encoding)
+
+
+def test_the_relations_check_asks_the_neighbours_in_the_scene_left():
+    """The plank P on legs L (x = -0.8), M (0) and R (0.8), its centroid at x = 0 (examples/plank-on-three.yaml): any one
+    leg can go (pairwise SUPP of P: none), but with L gone M cannot (P would rest on R alone, its centroid 0.65 m
+    beyond R's edge), while R can (P stays on M, its centroid over M's top face [-0.15, 0.15])."""
+    from relscene.planning import RelationsCheck
+
+    check = RelationsCheck(analyze(load_scene(EXAMPLES / "plank-on-three.yaml"), jobs=1))
+    assert check({"L", "M", "R", "P"}, "L") and check({"L", "M", "R", "P"}, "M") and check({"L", "M", "R", "P"}, "R")
+    assert not check({"M", "R", "P"}, "M") and check({"M", "R", "P"}, "R")
+    assert not check({"L", "R", "P"}, "L") and not check({"L", "R", "P"}, "R")
+    assert check({"M", "R"}, "M") and check({"L", "M", "R", "P"}, ("L", "R"))  # nothing on M; P stays on M alone
+    assert not check({"L", "M", "R", "P"}, ("L", "M"))  # the support set {L, M} at once
+    assert check.refusals == 4
+
+
+def test_a_relations_checked_plan_is_safe_by_the_relations_of_every_scene_it_leaves():
+    """A 150-carton container (seed 0): the plan from the relations of the scene as given removes carton 23 at step 77
+    while carton 31 rests on it, which relscene's own analysis of the scene left (analyze on the remaining blocks,
+    independent of the check) calls SUPP. With the relations check no removal is such, and every carton still goes."""
+    from dataclasses import replace
+
+    from relscene.container import container_scene
+    from relscene.planning import plan_of
+
+    s = container_scene(150, 0)
+    a = analyze(s, jobs=1)
+
+    def unsafe(plan):
+        present, found = list(s.blocks), []
+        for g, _ in plan.steps:
+            left = analyze(replace(s, blocks=tuple(present)), jobs=1)
+            held = set(left.supp.supp) | set(left.supp.marginal)
+            found += [(z, x) for z, x in held if z in g and x not in g]
+            present = [b for b in present if b.id not in g]
+        return found
+
+    plain, _ = plan_of(a)
+    assert unsafe(plain) == [("23", "31")]
+    checked, checks = plan_of(a, relations_check=True)
+    assert checked.status == "solved" and len(checked.plan) == 150 and unsafe(checked) == []
+    assert checks.names == ["relations"] and checks.relations.refusals >= 1

@@ -61,6 +61,7 @@ def test_a_profile_equals_its_flags_spelled_out(capsys):
         "friction_margin": 0.3,
         "pile_check": True,
         "physics_check": False,
+        "relations_check": False,
         "together": 1,
         "encoding": "grounded",
     }

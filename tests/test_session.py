@@ -241,3 +241,17 @@ def test_a_session_validates_by_the_linear_check_alone(monkeypatch):
     assert len(calls) == 1  # the CLI's plan: the linear check and unified-planning's validator
     doc = Session(container_scene(30, 1), jobs=1).plan()
     assert len(calls) == 1 and _strip(doc) == _strip(cli) and doc["pddl_valid"]
+
+
+def test_a_session_with_the_relations_check_plans_as_the_cli_does(tmp_path, capsys):
+    from relscene.relations.loader import dump_scene
+
+    path = tmp_path / "c40.yaml"
+    path.write_text(dump_scene(container_scene(40, 0)))
+    assert main(["plan", str(path), "--json", "--relations-check"]) == 0
+    cli = json.loads(capsys.readouterr().out)
+    doc = Session(str(path), jobs=1, relations_check=True).plan()
+    for d in (cli, doc):
+        d.pop("time_s")
+    assert doc == cli and doc["checks"] == ["relations"] and doc["settings"]["relations_check"] is True
+    assert doc["relations_check"]["questions"] > 0

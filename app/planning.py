@@ -155,11 +155,12 @@ class RelationsCheck:
 
 @dataclass
 class RemovalChecks:
-    """The removal checks a plan is made with, each None unless asked for; called as one check, the pile's first.
+    """The removal checks a plan is made with, each None unless asked for; called as one check, the cheapest first.
 
+    relations: the present neighbours by the model, in the scene left (RelationsCheck);
     pile: the compliant model of every present block at once (PileCheck);
     physics: the removal simulated in MuJoCo (physics.check.PhysicsCheck),
-    asked only about removals the pile check accepts.
+    asked only about removals the checks before it accept.
     """
 
     pile: PileCheck | None = None

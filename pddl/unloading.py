@@ -494,18 +494,19 @@ def plan_unloading(
     called = False
     if reachable:
         sub = task.with_goal(reachable)
+        keep, witness = bool(task.sets) and not explicit, lambda: _order_with_sets(task, reachable)
         progress(f"planner ({planner})")
         if reuse is not None and not explicit and not task.sets and set(reuse) & set(task.blocks) == set(reachable):
             chosen = list(reachable)
         elif planner in DIRECT_ENGINES and encoding == "grounded":
             from relscene.pddl.fastdownward import solve_grounded
 
-            status, chosen, times["planner_s"] = solve_grounded(_keepers_task(task, sub, reachable, explicit), names, planner)
+            status, chosen, times["planner_s"] = solve_grounded(_keepers_task(sub, keep, witness), names, planner)
             chosen, called, optimal = list(chosen), True, planner == "fast-downward-opt"
             if status != "solved":
                 raise PlannerError(f"planner '{planner}' found no plan for blocks that no support cycle holds (a bug)")
         else:
-            problem, block_of, actions_of = _encode(_keepers_task(task, sub, reachable, explicit), names, encoding)
+            problem, block_of, actions_of = _encode(_keepers_task(sub, keep, witness), names, encoding)
             from relscene.pddl.planners import solve
 
             outcome = solve(problem, planner, optimal=explicit)
@@ -559,18 +560,18 @@ def plan_unloading(
     )
 
 
-def _keepers_task(task: UnloadingTask, sub: UnloadingTask, reachable, explicit: bool) -> UnloadingTask:
-    """The task the planner gets for sub (task with the goal reachable): with support sets and a full unloading, the
-    keepers of relscene's own order (with_keepers), whose plans are all plans of sub; else sub itself.
+def _keepers_task(sub: UnloadingTask, restrict: bool, witness) -> UnloadingTask:
+    """The task the planner gets for sub (the task with its goal): where restrict (support sets and a full unloading),
+    the keepers of relscene's own safe order witness() (with_keepers), whose plans are all plans of sub; else sub.
 
     A planner given the sets' disjunctions can take a wrong member into a dead end its heuristics do not see (lama-first
-    ran over 5 minutes on a 200-carton container, docs/method.md); every planner, direct or through unified-planning,
-    gets the keepers' task, and the order it returns is validated against the task with its sets.
+    ran over 5 minutes on a 200-carton container, docs/method.md); the planners of plan_unloading and _plan_cell get
+    the keepers' task, and the order they return is validated against the task with its sets.
     """
-    if not task.sets or explicit:
+    if not restrict:
         return sub
     try:
-        return with_keepers(sub, _order_with_sets(task, reachable)) or sub
+        return with_keepers(sub, witness()) or sub
     except ValueError:  # no order of relscene's own: the planner gets the sets as they are
         return sub
 
@@ -657,9 +658,9 @@ def _plan_cell(
     if reachable:
         problem = None
         progress(f"planner ({planner})")
-        planned = task.with_goal(reachable)
-        if task.sets and not explicit and encoding == "grounded":  # a full unloading: the keepers of cell_order's steps
-            planned = with_keepers(planned, [g for g, _ in possible]) or planned
+        # a full unloading with the grounded encoding: the keepers of cell_order's steps
+        keep = bool(task.sets) and not explicit and encoding == "grounded"
+        planned = _keepers_task(task.with_goal(reachable), keep, lambda: [g for g, _ in possible])
         direct = planner in DIRECT_ENGINES and encoding == "grounded" and not task.groups and not planned.groups
         if reuse is not None and not explicit and not task.sets and not task.groups and set(reuse) & set(task.blocks) == set(reachable):
             chosen = reachable  # as in plan_unloading: without sets or groups every full plan removes exactly these

@@ -134,6 +134,13 @@ def _peak_rss_mb() -> float:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
 
 
+def _carton_sizes(carton_size):
+    """The generator's mixed carton sizes, or every edge in carton_size (min, max)."""
+    from relscene.container import CartonSizes
+
+    return CartonSizes() if carton_size is None else CartonSizes.uniform(*carton_size)
+
+
 def bench_container(
     sizes=(100, 500, 2000),
     seed: int = 0,
@@ -164,9 +171,9 @@ def bench_container(
     for the imports and the solvers' first calls. The last row gives time(largest) / time(smallest) of the whole analysis.
     """
     from relscene.analysis import analyze
-    from relscene.container import CartonSizes, container_scene
+    from relscene.container import container_scene
 
-    sizes_of = CartonSizes() if carton_size is None else CartonSizes.uniform(*carton_size)
+    sizes_of = _carton_sizes(carton_size)
     analyze(container_scene(20, seed, shift=shift, sizes=sizes_of), jobs=jobs)  # warm-up: imports and first solves not in the rows
     rows = []
     steps = bar(len(sizes) * (max(1, repeats) + plan), "bench container", "run", progress)  # progress: a bar over the runs
@@ -217,9 +224,9 @@ def interleaved_ratio(sizes=(100, 2000), seed: int = 0, shift: float = 0.0, cart
     sizes see the same stretches; the ratio is of the least CPU time of each over all rounds.
     """
     from relscene.analysis import analyze
-    from relscene.container import CartonSizes, container_scene
+    from relscene.container import container_scene
 
-    sizes_of = CartonSizes() if carton_size is None else CartonSizes.uniform(*carton_size)
+    sizes_of = _carton_sizes(carton_size)
     small_n, large_n = min(sizes), max(sizes)
     small, large = (container_scene(n, seed, shift=shift, sizes=sizes_of) for n in (small_n, large_n))
 

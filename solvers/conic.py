@@ -40,7 +40,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from relscene.relations.contacts import plane_basis
-from relscene.solvers.problem import GroupKind, TargetProblem
+from relscene.solvers.problem import GroupKind, TargetProblem, ray_direction
 from relscene.solvers.tolerances import CONSISTENCY_CUT, FIRM_MARGIN, MARGINAL_TOL, RESIDUAL_TOL
 
 if TYPE_CHECKING:
@@ -136,7 +136,7 @@ class ConicProgram:
             if coulomb:
                 M = np.column_stack([g.n, e1, e2])
             else:
-                M = (GRAVITY_W if g.kind == GroupKind.Y_ACTS else g.n)[:, None]
+                M = ray_direction(g)[:, None]
             k, m = len(g.r), M.shape[1]
             torque = cross(g.r[:, None, :], M.T[None, :, :])  # (k, m, 3)
             cols = np.empty((6, k * m))

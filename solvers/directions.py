@@ -24,7 +24,7 @@ import math
 import numpy as np
 
 from relscene.solvers.conic import GRAVITY_W, _basis, cross, residual
-from relscene.solvers.problem import GroupKind, TargetProblem
+from relscene.solvers.problem import GroupKind, TargetProblem, ray_direction
 from relscene.solvers.tolerances import CONSISTENCY_CUT, FIRM_MARGIN, RESIDUAL_TOL
 
 SECTORS = 4  # the first cover of [0, 2 pi): quarter turns
@@ -71,7 +71,7 @@ def _solve(problem: TargetProblem, mu_max: float, removed: frozenset[str], fixed
                 else:
                     kind = ("cone",)
         else:
-            M, kind = (GRAVITY_W if g.kind == GroupKind.Y_ACTS else g.n)[:, None], ("ray",)
+            M, kind = ray_direction(g)[:, None], ("ray",)
         k = len(g.r)
         torque = cross(g.r[:, None, :], M.T[None, :, :])
         block = np.empty((6, k * M.shape[1]))

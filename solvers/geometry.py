@@ -9,14 +9,15 @@ relaxation and the cone model (solvers.conic), whose force sets per point are:
   cone model): n fn + t, fn >= 0, |t| <= mu fn; one friction direction per
   group in the paper's program.
 * case (b), the paper model and relaxation: a vertical push (0, 0, -w), w >= 0.
-* case (c), the paper model and relaxation: a normal push n fn, fn >= 0.
+* case (c), the paper model and relaxation: a horizontal push h fn, fn >= 0,
+  h the plane normal made horizontal (solvers.problem.ray_direction).
 
 Every force is a free variable bounded below by zero: a neighbour above may
 push, never has to.
 
 Rule 1, no upward push (SUPP). The largest upward component a unit of a
-group's force can have is n_z + mu sqrt(1 - n_z^2) for a Coulomb group, n_z
-for a normal ray and -1 for the vertical ray of case (b). If no group left
+group's force can have is n_z + mu sqrt(1 - n_z^2) for a Coulomb group, 0
+for the horizontal ray of case (c) and -1 for the vertical ray of case (b). If no group left
 after the removal has a positive one, the vertical equation sum f_z = weight
 has no solution: the row (0, 0, 1, 0, 0, 0) is a Farkas certificate
 (y . f <= 0 for every admissible force, y . b = 1 > 0). No equilibrium.
@@ -319,8 +320,7 @@ def _flags(groups, mu_max: float, model: str) -> tuple:
     coulomb = np.ones(m, dtype=bool) if model == "cone" else x_acts
     nz = np.array([g.n for g in groups], dtype=float).reshape(-1, 3)[:, 2]  # one list of the normals, no call per group
     horizontal = np.sqrt(np.maximum(0.0, 1.0 - nz * nz))
-    no_act = kind == 2
-    up = np.where(coulomb, nz + mu_max * horizontal > 0, no_act & (nz > 0))
+    up = coulomb & (nz + mu_max * horizontal > 0)  # a ray (problem.ray_direction) is down or horizontal: never up
     bearing = coulomb & (nz > 0) & (horizontal <= mu_max * nz)
     # groups that may push straight down: case (b) in the paper's model; in the cone model a plane facing down
     # within the friction angle

@@ -35,7 +35,7 @@ import casadi as ca
 import numpy as np
 
 from relscene.solvers.conic import GRAVITY_W, RESIDUAL_TOL, _basis
-from relscene.solvers.problem import GroupKind, TargetProblem
+from relscene.solvers.problem import GroupKind, TargetProblem, ray_direction
 from relscene.solvers.tolerances import MARGINAL_TOL
 
 MU_MIN = 1e-6  # the paper's 0 < mu: a strict bound made closed
@@ -105,7 +105,7 @@ class PaperProgram:
                     points.append((i_fn, i_ft, i_mu))
                 self.layout.append((g, ia, points))
             else:
-                d = GRAVITY_W if g.kind == GroupKind.Y_ACTS else g.n
+                d = ray_direction(g)
                 for j, r in enumerate(g.r):
                     f, i_f = var(f"f{gi}_{j}", 0.0, np.inf)
                     force_terms.append((r, f * d))
@@ -158,7 +158,7 @@ class PaperProgram:
                     x[i_fn], x[i_ft] = a, b
                     x[i_mu] = float(np.clip(b / a if a > 0 else self.mu_max, MU_MIN, self.mu_max))
             else:
-                d = GRAVITY_W if g.kind == GroupKind.Y_ACTS else g.n
+                d = ray_direction(g)
                 for (i_f,), f in zip(points, F @ d, strict=True):
                     x[i_f] = max(0.0, float(f))
         x[self.n_forces :] = np.abs(np.array(self.residual_fn(x)).ravel())

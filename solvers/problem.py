@@ -9,6 +9,7 @@ weight, lengths in metres, torques about X's centroid.
 from __future__ import annotations
 
 import functools
+import math
 from dataclasses import dataclass
 from enum import StrEnum
 
@@ -23,7 +24,7 @@ class GroupKind(StrEnum):
 
     X_ACTS = "x-acts"  # (a) X acts on Y: normal + bounded friction, one friction angle per group
     Y_ACTS = "y-acts"  # (b) Y acts on X: a vertical weight (0, 0, -w) per point
-    NO_ACT = "no-act"  # (c) vertical separating plane: normal forces only
+    NO_ACT = "no-act"  # (c) vertical separating plane: horizontal normal forces only (ray_direction)
 
 
 @dataclass(frozen=True, eq=False)
@@ -66,6 +67,26 @@ class TargetProblem:
     def removable(self) -> tuple[str, ...]:
         """The movable neighbours, in group order (asked for every question of the target: computed once)."""
         return tuple([g.other for g in self.groups if g.removable])
+
+
+DOWN = np.array([0.0, 0.0, -1.0])
+
+
+def ray_direction(g: ForceGroup) -> np.ndarray:
+    """(3,) the direction of the one force per point of a case-(b) or case-(c) group (a ray, fn >= 0).
+
+    Case (b), Y acts on X: straight down. Case (c), no ACT: the plane counts as
+    vertical (Proposition 1 with relations.tolerances' vertical_deg), and the
+    paper's push across a plane perpendicular to the ground is horizontal: the
+    plane normal with its vertical part taken out. Taking the tilted normal
+    instead lets two side neighbours whose faces lean by a hundredth of a degree
+    wedge a carton up with pushes of a thousand weights (docs/method.md,
+    "Pushes across vertical planes"): a lift no camera sees.
+    """
+    if g.kind == GroupKind.Y_ACTS:
+        return DOWN
+    h = np.array([g.n[0], g.n[1], 0.0])
+    return h / math.hypot(g.n[0], g.n[1])
 
 
 # Gap springs (an experiment, off: docs/perception.md, "Anatomy of the elastic model's errors"). None: a point open

@@ -137,18 +137,24 @@ def _check_paper_witness(program: PaperProgram, x: np.ndarray, removed: frozense
                 f = fn * g.n + ft * t
                 F, tau = F + f, tau + np.cross(r, f)
         else:
-            d = np.array([0.0, 0.0, -1.0]) if g.kind == GroupKind.Y_ACTS else g.n
+            d = np.array([0.0, 0.0, -1.0]) if g.kind == GroupKind.Y_ACTS else _horizontal(g.n)
             for r, (i_f,) in zip(g.r, points, strict=True):
                 assert x[i_f] >= -1e-12 and (g.other not in removed or x[i_f] == 0)
                 F, tau = F + x[i_f] * d, tau + np.cross(r, x[i_f] * d)
     return float(np.abs(np.concatenate([F, tau / program.problem.scale])).max())
 
 
+def _horizontal(n: np.ndarray) -> np.ndarray:
+    """Case (c)'s push: across a plane that counts as vertical, the normal's horizontal part, made unit."""
+    h = np.array([n[0], n[1], 0.0])
+    return h / np.linalg.norm(h)
+
+
 def _check_paper_forces(problem, forces: dict, mu_max: float, removed: frozenset[str]) -> float:
     """Verify per-point forces lie in the paper's sets, from the forces alone; returns the residual (independent sums).
 
     Case (a): normal part >= 0, every point's tangential part a non-negative multiple of one unit vector per group,
-    its length at most mu_max times the normal part; (b): straight down; (c): along the normal, pushing.
+    its length at most mu_max times the normal part; (b): straight down; (c): along the normal's horizontal part, pushing.
     """
     F = np.array([0.0, 0.0, -1.0])
     tau = np.zeros(3)
@@ -166,7 +172,7 @@ def _check_paper_forces(problem, forces: dict, mu_max: float, removed: frozenset
             u = t[int(np.argmax(lengths))] / max(lengths.max(), 1e-300)
             assert np.allclose(t, np.outer(t @ u, u), atol=1e-12) and (t @ u >= -1e-12).all()  # one direction per group
         else:
-            d = np.array([0.0, 0.0, -1.0]) if g.kind == GroupKind.Y_ACTS else g.n
+            d = np.array([0.0, 0.0, -1.0]) if g.kind == GroupKind.Y_ACTS else _horizontal(g.n)
             assert np.allclose(f, np.outer(f @ d, d), atol=1e-12) and (f @ d >= -1e-12).all()
         F, tau = F + f.sum(axis=0), tau + np.cross(g.r, f).sum(axis=0)
     return float(np.abs(np.concatenate([F, tau / problem.scale])).max())
@@ -178,7 +184,10 @@ def test_fixed_friction_directions_certify_where_the_relaxation_is_not_coherent(
     each group's friction fixed to its resultant direction (conic.aligned_forces) has a solution, which lies in the
     paper's sets (checked here from the forces): the pair is certified and Ipopt never runs. Before, these two
     questions took Ipopt 1 run each (the second 251 iterations, 60-180 ms in bench fig6). Ipopt on the paper's
-    program, warm-started from the relaxation, reaches the same answer, and the independent outer LP agrees."""
+    program, warm-started from those forces, returns a solution that lies in the paper's sets, and the independent
+    outer LP agrees. (Warm-started from the relaxation's coherent forces instead, Ipopt's answer on path b flips to
+    Infeasible_Problem_Detected when group 7's normal turns by 3e-7 rad, as making case (c)'s push horizontal did:
+    which start Ipopt needs is no property of the certificate.)"""
     sc = load_scene(DATA / f"{name}.yaml")
     problem = problems(sc)[target]
     removed = frozenset([supporter])
@@ -192,7 +201,7 @@ def test_fixed_friction_directions_certify_where_the_relaxation_is_not_coherent(
     assert (d.supp, d.decided_by, d.marginal) == (False, "certificate", False) and outcome.ipopt_solves == 0
     # Ipopt's answer is checked on its solution: one friction direction per group, bounds, equilibrium
     program = PaperProgram(problem, sc.mu_max)
-    warm = program.solve(removed, program.from_forces(coherent_friction(problem, rel.forces)))
+    warm = program.solve(removed, program.from_forces(forces))
     assert warm.feasible is True
     assert _check_paper_witness(program, warm.solution, removed) <= RESIDUAL_TOL
     # and the independent outer LP agrees that forces exist
@@ -221,7 +230,7 @@ def fixed_direction_lp(problem, mu, removed, other, alpha) -> float:
                     d = g.n + mu * (math.cos(t) * a + math.sin(t) * b)
                     cols.append(np.concatenate([d, np.cross(r, d) / problem.scale]))
         else:
-            d = np.array([0.0, 0.0, -1.0]) if g.kind == GroupKind.Y_ACTS else g.n
+            d = np.array([0.0, 0.0, -1.0]) if g.kind == GroupKind.Y_ACTS else _horizontal(g.n)
             cols += [np.concatenate([d, np.cross(r, d) / problem.scale]) for r in g.r]
     A = np.array(cols).T
     k = A.shape[1]
@@ -309,7 +318,7 @@ def polygonal_lp(problem, mu, model, removed, *, outer: bool, eps: float, sides:
             th = 2 * math.pi * np.arange(sides) / sides
             dirs = g.n[None] + reach * (np.cos(th)[:, None] * u[None] + np.sin(th)[:, None] * v[None])
         else:
-            dirs = (np.array([0.0, 0.0, -1.0]) if g.kind == GroupKind.Y_ACTS else g.n)[None]
+            dirs = (np.array([0.0, 0.0, -1.0]) if g.kind == GroupKind.Y_ACTS else _horizontal(g.n))[None]
         for r in g.r:
             for d in dirs:
                 cols.append(np.concatenate([d, np.cross(r, d) / problem.scale]))
@@ -422,3 +431,53 @@ def test_sector_search_on_the_ramp_by_hand(factor, stays):
         assert _check_paper_forces(X, forces, mu, frozenset(["Z"])) <= RESIDUAL_TOL
     else:
         assert forces is None and programs == 4
+
+
+# -- case (c): pushes across planes that count as vertical are horizontal ---------------------------------
+
+
+def _leaning_v(lean_deg: float):
+    """Carton X2 (0.4 x 0.4 x 0.3) on carton Z, between static cartons X1 and X3 turned by -lean and +lean about x:
+    their faces towards X2 lean so that the gap closes at the bottom (a V), each touching X2's side along its
+    bottom edge; X1 at +y, X3 at -y."""
+    t = math.radians(lean_deg)
+    half = np.array([0.2, 0.2, 0.15])
+    corners = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)]) * half
+
+    def rot_x(a):
+        c, s = math.cos(a), math.sin(a)
+        return np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
+
+    dy = 0.2 - float((corners @ rot_x(-t).T)[:, 1].min())  # X1's lowest-y corner on X2's face y = 0.2
+    return scene(
+        box("Z", (0.4, 1.2, 0.3), (0.0, 0.0, 0.15)),
+        box("X1", (0.4, 0.4, 0.3), (0.0, dy, 0.45), rot_x(-t), static=True),
+        box("X2", (0.4, 0.4, 0.3), (0.0, 0.0, 0.45)),
+        box("X3", (0.4, 0.4, 0.3), (0.0, -dy, 0.45), rot_x(t), static=True),
+    )
+
+
+@pytest.mark.parametrize("model", ["paper", "cone"])
+def test_a_v_of_side_neighbours_leaning_below_the_vertical_bound_does_not_wedge_a_carton_up(model):
+    """The side planes lean 0.05 deg (under the 1 deg within which a plane is vertical and carries no ACT), so the
+    paper's case (c) pushes across them horizontally: nothing but Z can push X2 up, and removing Z leaves it without
+    equilibrium (rule 1's Farkas row). A face-on-face plane bisects the two faces (relations.contacts), so each plane
+    leans by half the lean: along the tilted normals each side's push had a vertical part sin(0.025 deg) = 4.4e-4 of
+    it, and pushes of 1 / (2 x 4.4e-4) = 1146 weights from both sides wedged X2 up: no SUPP (the old code).
+    The cone model gives every plane friction, so two side pushes and friction can hold X2 (it has no SUPP either way:
+    the clamp of a rigid model)."""
+    sc = _leaning_v(0.05)
+    cs = contact_network(sc)
+    into_x2 = {(c.a if c.b == "X2" else c.b): (c.n_W if c.b == "X2" else -c.n_W) for c in cs if "X2" in (c.a, c.b)}
+    lift = math.sin(math.radians(0.025))
+    for side in ("X1", "X3"):  # the V: both planes' normals into X2 lean up by half the lean
+        assert abs(into_x2[side][2] - lift) < 1e-9
+    assert ("X1", "X2") not in act_relations(cs) and ("X2", "X1") not in act_relations(cs)
+    a = analyze(sc, model=model, jobs=1)
+    assert (("Z", "X2") in a.supp.supp) is (model == "paper")
+    if model == "paper":
+        d = {(d.supporter, d.target): d for d in a.supp.decisions}[("Z", "X2")]
+        assert d.decided_by == "geometry"
+    # the paper's program agrees with its certificate when asked directly: X2 without Z is infeasible
+    problem = {p.target: p for p in target_problems(sc, cs, act_relations(cs))}["X2"]
+    assert (ConicProgram(problem, "relaxation", sc.mu_max).solve(frozenset(["Z"])).status == Status.FEASIBLE) is False

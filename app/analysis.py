@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import time
+from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field, replace
 from functools import cached_property
 
@@ -15,7 +16,7 @@ from relscene.relations.cpsn import contact_network
 from relscene.relations.scene import Scene
 from relscene.solvers.carried import carried_load
 from relscene.solvers.problem import target_problems
-from relscene.solvers.supp import SuppResult, decide_supp, decide_supp_scenes
+from relscene.solvers.supp import SuppResult, decide_supp, decide_supp_scenes, default_jobs
 
 
 @dataclass(frozen=True, eq=False)
@@ -157,20 +158,11 @@ def analyze(
 
             with stage("pile equilibrium", progress and mode == "equilibrium" and SAMPLE_LOAD == "carried"):
                 observed_load = _pile_load(scene, contacts, mode, mu_supp) if SAMPLE_LOAD == "carried" else None
-
-            def analyse(scenes):
-                sets = []
-                with bar(len(scenes), "samples: contacts", "sample", progress) as b:
-                    for s in scenes:
-                        cs = contact_network(s)
-                        load = None if observed_load is None else carried_load(observed_load, contacts, cs)
-                        sets.append(_problems(s, cs, act_relations(cs, s.tolerances), mode, mu_supp, load))
-                        b.update(1)
-                with stage(f"samples: SUPP of {len(scenes)}", progress):
-                    return decide_supp_scenes(sets, model, mu_supp, 1, elastic_solver)
-
             t3 = time.perf_counter()
-            prob, cost = supp_probability(result, scene, analyse, samples, sample_seed)
+            outcomes = _sample_outcomes(
+                scene, samples, sample_seed, model, mode, mu_supp, elastic_solver, contacts, observed_load, jobs, progress
+            )
+            prob, cost = supp_probability(result, outcomes, samples)
             timing["sampling_s"] = time.perf_counter() - t3
             chosen = set(thresholded(prob, supp_threshold))
             result = replace(result, supp=tuple(p for p in ((z, x) for z, x, _ in prob) if p in chosen))
@@ -190,6 +182,55 @@ def analyze(
         preload=mode,
         **extra,
     )
+
+
+def _sample_outcomes(scene, samples, seed, model, mode, mu_supp, elastic_solver, contacts, observed_load, jobs, progress):
+    """Every pose sample's outcome (relscene.sampling.outcome), in sample order.
+
+    The elastic model's batch solver decides all samples in one solve (their
+    problems held at once); every other model decides one sample at a time, so
+    only one sample's problems are alive, in jobs worker processes (default:
+    every core) when more than one, each drawing its samples itself from their
+    seeds. The outcomes do not depend on which process decided a sample.
+    """
+    from relscene.sampling import draw_sample, outcome
+
+    if model == "elastic" and elastic_solver == "batch":
+        drawn, sets = [], []
+        with bar(samples, "samples: contacts", "sample", progress) as b:
+            for k in range(samples):
+                s, cs, redraws = draw_sample(scene, k, seed)
+                load = None if observed_load is None else carried_load(observed_load, contacts, cs)
+                sets.append(_problems(s, cs, act_relations(cs, s.tolerances), mode, mu_supp, load))
+                drawn.append(redraws)
+                b.update(1)
+        with stage(f"samples: SUPP of {samples}", progress):
+            results = decide_supp_scenes(sets, model, mu_supp, 1, elastic_solver)
+        return [outcome(r, redraws) for r, redraws in zip(results, drawn, strict=True)]
+    task = (scene, seed, model, mode, mu_supp, elastic_solver)
+    jobs = min(samples, default_jobs() if jobs is None else jobs)
+    out = []
+    with bar(samples, "samples", "sample", progress) as b:
+        if observed_load is not None or jobs <= 1:  # the observed pile's load stays in this process
+            for k in range(samples):
+                out.append(_sample_outcome(*task, k, contacts, observed_load))
+                b.update(1)
+        else:
+            with ProcessPoolExecutor(max_workers=jobs) as pool:
+                for o in pool.map(_sample_outcome, *zip(*[(*task, k) for k in range(samples)], strict=True)):
+                    out.append(o)
+                    b.update(1)
+    return out
+
+
+def _sample_outcome(scene, seed, model, mode, mu_supp, elastic_solver, k, contacts=None, observed_load=None):
+    """One pose sample drawn and decided (a worker's task): relscene.sampling.outcome of its SuppResult."""
+    from relscene.sampling import draw_sample, outcome
+
+    s, cs, redraws = draw_sample(scene, k, seed)
+    load = None if observed_load is None else carried_load(observed_load, contacts, cs)
+    problems = _problems(s, cs, act_relations(cs, s.tolerances), mode, mu_supp, load)
+    return outcome(decide_supp(problems, model, mu_supp, 1, 1, elastic_solver), redraws)
 
 
 def _supp(

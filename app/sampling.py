@@ -7,7 +7,10 @@ ACT, SUPP in the chosen model), and P(SUPP(Z, X)) is the share of samples in
 which Z supports X. A sample in which blocks interpenetrate beyond the
 tolerance, or a block touches nothing, has those blocks drawn again
 (relations.noise.perturbed). Sample k is drawn from numpy's generator seeded
-with (seed, k), so the output is byte-identical from run to run.
+with (seed, k), so the output is byte-identical from run to run, and the same
+whichever process decides which sample (relscene.analysis decides them one at
+a time, in worker processes with jobs > 1, or all at once for the elastic
+model's batch solver).
 
 Pairs reported: every (Z, X) that is a decision in the observed scene or in
 some sample, with its probability (0 where no sample has it). A pair that a
@@ -21,35 +24,48 @@ from dataclasses import replace
 
 import numpy as np
 
-from relscene.relations.noise import normal_draw, perturbed
+from relscene.relations.noise import normal_draw, perturbed_network
 from relscene.relations.scene import Scene, id_key
+
+
+def draw_sample(scene: Scene, k: int, seed: int = 0):
+    """Sample k of the scene's poses: (its Scene, its contact network, blocks drawn again), from the generator (seed, k).
+
+    The contacts are the ones drawing it computed to check it (relations.noise.perturbed_network), not computed again.
+    """
+    s, contacts, redraws = perturbed_network(scene, np.random.default_rng([int(seed), int(k)]), normal_draw(scene))
+    return replace(s, name=f"{scene.name}-sample{k}"), contacts, redraws
 
 
 def sample_scenes(scene: Scene, samples: int, seed: int = 0):
     """The samples' scenes, and how many blocks had to be drawn again in all."""
-    draw = normal_draw(scene)
     out, redraws = [], 0
     for k in range(samples):
-        s, r = perturbed(scene, np.random.default_rng([int(seed), k]), draw)
-        out.append(replace(s, name=f"{scene.name}-sample{k}"))
+        s, _, r = draw_sample(scene, k, seed)
+        out.append(s)
         redraws += r
     return out, redraws
 
 
-def supp_probability(observed, scene: Scene, analyse, samples: int, seed: int = 0) -> tuple[tuple[tuple[str, str, float], ...], dict]:
+def outcome(result, redraws: int) -> tuple[tuple, tuple, int]:
+    """What P(SUPP) keeps of one sample's SuppResult: (the pairs it decided, the pairs with SUPP, blocks drawn again)."""
+    return tuple([(d.supporter, d.target) for d in result.decisions]), tuple(result.supp), redraws
+
+
+def supp_probability(observed, outcomes, samples: int) -> tuple[tuple[tuple[str, str, float], ...], dict]:
     """((supporter, target, p), ...) sorted by (supporter, target), and what it cost.
 
-    observed: the observed scene's SuppResult; analyse(scenes) -> the SuppResults
-    of the samples' scenes, in order (the same model, friction and pre-load;
-    all at once, so that the elastic model solves them in one batch).
+    observed: the observed scene's SuppResult; outcomes: the samples' outcome()s,
+    in any order (the counts are sums).
     """
     count: dict[tuple[str, str], int] = {(d.supporter, d.target): 0 for d in observed.decisions}
-    scenes, redraws = sample_scenes(scene, samples, seed)
-    for result in analyse(scenes):
-        for d in result.decisions:
-            count.setdefault((d.supporter, d.target), 0)
-        for z, x in result.supp:
-            count[(z, x)] += 1
+    redraws = 0
+    for decided, supp, r in outcomes:
+        for pair in decided:
+            count.setdefault(pair, 0)
+        for pair in supp:
+            count[pair] += 1
+        redraws += r
     pairs = sorted(count, key=lambda p: (id_key(p[0]), id_key(p[1])))
     return tuple((z, x, count[(z, x)] / samples) for z, x in pairs), {"samples": samples, "redraws": redraws}
 

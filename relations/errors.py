@@ -25,6 +25,9 @@ class SceneError(RelsceneError):
         where = f"{self.path}: {key}: " if key else f"{self.path}: "
         super().__init__(where + message)
 
+    def __reduce__(self):  # pickled by its own arguments (and attributes such as `blocks`): it crosses worker processes
+        return type(self), (self.path, self.key, self.message), self.__dict__
+
 
 class OutputError(RelsceneError):
     """An output path (``-o``) cannot take what relscene would write there.
@@ -38,6 +41,9 @@ class OutputError(RelsceneError):
         self.option = option
         self.message = message
         super().__init__(f"{self.path}: {option}: {message}")
+
+    def __reduce__(self):
+        return type(self), (self.path, self.option, self.message), self.__dict__
 
 
 class SolverError(RelsceneError):

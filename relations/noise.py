@@ -82,6 +82,12 @@ def perturbed(scene: Scene, rng: np.random.Generator, draw, *, tolerance: float 
     tolerance: the perturbed scene's contact tolerance (default: the scene's).
     Raises SceneError when MAX_REDRAWS redraws do not give a static configuration.
     """
+    moved, _, redraws = perturbed_network(scene, rng, draw, tolerance=tolerance)
+    return moved, redraws
+
+
+def perturbed_network(scene: Scene, rng: np.random.Generator, draw, *, tolerance: float | None = None):
+    """perturbed(), and the perturbed scene's contact network, which checking it computed: (Scene, contacts, redraws)."""
     tol = scene.tolerances if tolerance is None else replace(scene.tolerances, distance=float(tolerance))
     original = {b.id: b for b in scene.blocks}
     steps = {b.id: draw(rng, b) for b in scene.blocks}
@@ -90,8 +96,7 @@ def perturbed(scene: Scene, rng: np.random.Generator, draw, *, tolerance: float 
     while True:
         candidate = replace(scene, blocks=tuple(blocks[b.id] for b in scene.blocks), tolerances=tol)
         try:
-            contact_network(candidate)
-            return candidate, redraws
+            return candidate, contact_network(candidate), redraws
         except SceneError as exc:
             named = [b for b in getattr(exc, "blocks", ()) if steps.get(b) is not None]
             if not named or redraws >= MAX_REDRAWS:

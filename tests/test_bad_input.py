@@ -244,3 +244,25 @@ def test_every_loader_message_is_in_the_table():
     expected += " | file larger than"  # test_a_scene_file_too_large_is_refused
     missing = sorted(m for m in starts if m not in expected)
     assert len(starts) >= 20 and missing == [], missing
+
+
+def test_errors_cross_process_boundaries_whole():
+    """A SceneError or OutputError raised in a worker process (pose samples, batch tasks) comes back as itself: the
+    same message, key and attributes (a SceneError's `blocks`, which the redraws read). Exceptions with their own
+    __init__ arguments do not unpickle by default (the first worker pool of P(SUPP) died of it)."""
+    import pickle
+
+    from relscene.relations.errors import OutputError, SceneError
+
+    e = SceneError("pile.yaml", "blocks[3]", "interpenetrates")
+    e.blocks = ("3", "4")
+    back = pickle.loads(pickle.dumps(e))
+    assert (type(back), str(back), back.key, back.message, back.blocks) == (
+        SceneError,
+        "pile.yaml: blocks[3]: interpenetrates",
+        "blocks[3]",
+        "interpenetrates",
+        ("3", "4"),
+    )
+    o = pickle.loads(pickle.dumps(OutputError("out/x.txt", "-o", "no folder")))
+    assert (type(o), str(o), o.option) == (OutputError, "out/x.txt: -o: no folder", "-o")

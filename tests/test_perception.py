@@ -217,3 +217,52 @@ def test_uncertainty_too_large_for_the_tolerance_says_to_raise_the_tolerance(tmp
     assert out == "" and len(err.strip().splitlines()) == 1
     assert "no perturbed poses within the tolerance after 200 redraws" in err and "raise `tolerance`" in err
     assert "not a static configuration" not in err
+
+
+def _resting_on_one(scene) -> dict[str, str]:
+    """target -> its one carton below, for cartons whose bottom face rests on exactly one carton (from box extents alone:
+    the carton's bottom at another's top, their footprints overlapping by more than a millimetre each way)."""
+    movable = [b for b in scene.blocks if not b.static]
+    lo = {b.id: b.p_WB - b.half for b in movable}
+    hi = {b.id: b.p_WB + b.half for b in movable}
+    out = {}
+    for x in movable:
+        if lo[x.id][2] < 1e-6:
+            continue  # on the floor
+        under = [
+            z.id
+            for z in movable
+            if z.id != x.id
+            and abs(hi[z.id][2] - lo[x.id][2]) < 1e-6
+            and all(min(hi[z.id][i], hi[x.id][i]) - max(lo[z.id][i], lo[x.id][i]) > 1e-3 for i in (0, 1))
+        ]
+        if len(under) == 1:
+            out[x.id] = under[0]
+    return out
+
+
+def test_p_supp_of_a_carton_on_one_carton_is_one_under_camera_noise():
+    """An 80-carton container (stable by construction, axis-aligned) seen with 0.5 mm / 0.1 deg uncertainty: a carton
+    whose bottom rests on one carton Z has nothing else to push it up, since its side planes stay within 1 deg of
+    vertical in every sample and pushes across them are horizontal (case (c)). So P(SUPP(Z, X)) = 1 for all 26 of
+    them. Along the samples' tilted side normals, two of them had p = 0.875 (8 samples): a V of side faces leaning
+    by hundredths of a degree wedged them up."""
+    from relscene.container import CartonSizes, container_scene
+
+    sc = container_scene(80, 0, sizes=CartonSizes())
+    sc = replace(sc, uncertainty=Uncertainty(0.0005, 0.1), tolerances=replace(sc.tolerances, distance=0.005))
+    single = _resting_on_one(sc)
+    assert len(single) == 26
+    a = analyze(sc, model="paper", jobs=1, samples=8)
+    p = {(z, x): q for z, x, q in a.supp_probability}
+    assert {x: p.get((z, x)) for x, z in single.items()} == {x: 1.0 for x in single}
+
+
+def test_p_supp_is_the_same_from_worker_processes():
+    """Samples decided in two worker processes (each drawing its samples from their seeds) give the same P(SUPP),
+    redraws and supp as one process: the counts are sums over samples, whoever decided them."""
+    sc = uncertain("counterweight", 0.002, 0.5)
+    one = analyze(sc, model="paper", jobs=1, samples=6, sample_seed=3)
+    two = analyze(sc, model="paper", jobs=2, samples=6, sample_seed=3)
+    assert one.supp_probability and one.supp_probability == two.supp_probability
+    assert one.sampling == two.sampling and one.supp.supp == two.supp.supp

@@ -30,6 +30,20 @@ def _refuse(args, message: str):
     OneLineParser(prog=f"relscene {args.command}").error(message)
 
 
+def _did_you_mean(parser: argparse.ArgumentParser, command: str, extra: list[str]) -> str:
+    """' (did you mean --model?)' for the first unrecognized option close to one of the command's, else ''."""
+    import difflib
+
+    sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction)).choices[command]
+    options = sorted(o for o in sub._option_string_actions if o.startswith("--"))
+    for word in extra:
+        if word.startswith("--"):
+            close = difflib.get_close_matches(word.split("=", 1)[0], options, n=1)
+            if close:
+                return f" (did you mean {close[0]}?)"
+    return ""
+
+
 def _emit(text: str, out: str | None, say: bool = True) -> None:
     """The command's output on stdout, or written to out (then 'wrote OUT' on stdout, unless say is False)."""
     from relscene.progress import done
@@ -1017,9 +1031,10 @@ def main(argv=None) -> int:
 
 
 def _main(argv=None) -> int:
-    args, extra = build_parser().parse_known_args(argv)
+    parser = build_parser()
+    args, extra = parser.parse_known_args(argv)
     if extra:  # named by the command they were given to, not by the top-level parser
-        _refuse(args, f"unrecognized arguments: {' '.join(extra)}")
+        _refuse(args, f"unrecognized arguments: {' '.join(extra)}{_did_you_mean(parser, args.command, extra)}")
     from relscene.progress import stage
 
     try:

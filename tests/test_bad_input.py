@@ -197,6 +197,16 @@ def test_argparse_errors_name_the_command_and_point_to_its_help(capsys):
     assert err == "relscene analyze: error: argument --jobs: expected a positive integer, got '0' (see relscene analyze --help)\n"
 
 
+def test_a_mistyped_option_gets_the_closest_one_named(capsys):
+    code, _, err = run_main(capsys, ["analyze", RAMP, "--modle", "cone"])
+    assert code == 2
+    assert err == "relscene analyze: error: unrecognized arguments: --modle cone (did you mean --model?) (see relscene analyze --help)\n"
+    code, _, err = run_main(capsys, ["plan", RAMP, "--suport-sets=2"])
+    assert code == 2 and "(did you mean --support-sets?)" in err
+    code, _, err = run_main(capsys, ["analyze", RAMP, "--zzzzzz"])
+    assert code == 2 and "did you mean" not in err  # nothing close: no guess
+
+
 def test_a_scene_file_too_large_is_refused(tmp_path, capsys, monkeypatch):
     from relscene.relations import loader
 

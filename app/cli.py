@@ -119,7 +119,7 @@ def _add_model_options(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--jobs",
         type=_positive_int,
-        help="worker processes for SUPP (default: 1 for the paper and cone models with pairwise SUPP, else all cores; all cores for pose samples)",
+        help="worker processes for SUPP (default: 1 for the paper and cone models with pairwise SUPP; else, and for samples, all cores)",
     )
     _add_support_sets(p)
     _add_friction_margin(p)

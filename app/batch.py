@@ -43,7 +43,13 @@ BATCH_KEYS = (
     "goal",
     "scheduler",
     "together",
+    "preload",
+    "samples",
+    "sample_seed",
+    "supp_threshold",
+    "elastic_solver",
 )
+POSE_KEYS = ("preload", "samples", "sample_seed", "supp_threshold", "elastic_solver")  # scenes with `uncertainty`, as analyze's options
 COLUMNS = (
     "scene",
     "blocks",
@@ -75,8 +81,25 @@ class BatchOptions:
     pile_check: bool = False
     physics_check: bool = False
     together: int = 1
+    # poses from a camera (docs/perception.md), with relscene analyze's and plan's defaults
+    preload: str = "auto"
+    samples: int = 32
+    sample_seed: int = 0
+    supp_threshold: float = 0.25
+    elastic_solver: str = "batch"
 
-    def as_dict(self) -> dict:
+    def poses(self) -> dict:
+        """The options for poses from a camera, as relscene.analysis.analyze takes them."""
+        return {k: getattr(self, k) for k in POSE_KEYS}
+
+    def as_dict(self, uncertain: bool = False) -> dict:
+        """The options as the outputs' stamp records them; uncertain: for a scene whose file names `uncertainty`.
+
+        The options for camera poses are recorded where they differ from their defaults, and all of them for a scene
+        that may carry `uncertainty` (its P(SUPP) depends on them): the outputs of other scenes written before batches
+        took these options stay complete, and those of camera scenes, written without P(SUPP), are redone.
+        """
+        defaults = BatchOptions().poses()
         return {
             "profile": self.profile,
             **({"together": self.together} if self.together > 1 else {}),  # absent at 1: earlier outputs stay complete
@@ -89,6 +112,7 @@ class BatchOptions:
             "planner": self.planner,
             "encoding": self.encoding,
             "goal": list(self.goal),
+            **{k: v for k, v in self.poses().items() if uncertain or v != defaults[k]},
         }
 
 
@@ -160,12 +184,42 @@ def read_batch(path: str) -> Batch:
     if not isinstance(together, int) or isinstance(together, bool) or together < 1:
         c.fail("together", f"expected a whole number >= 1, got {together!r}")
     options = BatchOptions(
-        profile, model, mu_max, planner, tuple(str(g) for g in goal), encoding, support_sets, margin, pile_check, physics_check, together
+        profile,
+        model,
+        mu_max,
+        planner,
+        tuple(str(g) for g in goal),
+        encoding,
+        support_sets,
+        margin,
+        pile_check,
+        physics_check,
+        together,
+        **_poses(c, data),
     )
     scheduler = data.get("scheduler")
     if scheduler is not None and not scheduler_ok(scheduler):
         c.fail("scheduler", f"expected {SCHEDULER_EXPECTED}, got {scheduler!r}")
     return _checked(Batch(tuple(scenes), options, scheduler), path)
+
+
+def _poses(c: Checker, data: dict) -> dict:
+    """The batch file's options for camera poses (BatchOptions' defaults where absent), each checked as the CLI checks it."""
+    from relscene.analysis import PRELOADS
+    from relscene.solvers.supp import ELASTIC_SOLVERS
+
+    poses = {**BatchOptions().poses(), **{k: data[k] for k in POSE_KEYS if k in data}}
+    for key, choices in (("preload", PRELOADS), ("elastic_solver", ELASTIC_SOLVERS)):
+        if poses[key] not in choices:
+            c.fail(key, f"expected one of {', '.join(choices)}, got {poses[key]!r}")
+    for key, least in (("samples", 0), ("sample_seed", None)):
+        value = poses[key]
+        if not isinstance(value, int) or isinstance(value, bool) or (least is not None and value < least):
+            c.fail(key, f"expected a whole number{'' if least is None else f' >= {least}'}, got {value!r}")
+    p = poses["supp_threshold"]
+    if isinstance(p, bool) or not isinstance(p, (int, float)) or not 0 < p <= 1:
+        c.fail("supp_threshold", f"expected a number in (0, 1], got {p!r}")
+    return {**poses, "supp_threshold": float(p)}
 
 
 def stem(path: str) -> str:
@@ -182,12 +236,14 @@ def _checked(batch: Batch, path: str) -> Batch:
     return batch
 
 
-def _digest(path: str) -> str | None:
+def _fingerprint(path: str) -> tuple[str | None, bool]:
+    """(the scene file's sha256, whether its text names `uncertainty`: the camera options then decide its outputs)."""
     try:
         with open(path, "rb") as f:
-            return hashlib.sha256(f.read()).hexdigest()
+            data = f.read()
     except OSError:
-        return None
+        return None, False
+    return hashlib.sha256(data).hexdigest(), b"uncertainty" in data
 
 
 def _row_from_outputs(name: str, relations: dict, plan: dict) -> dict:
@@ -245,6 +301,7 @@ def scene_task(name: str, scene_path: str, text: str, stamp: dict, options: Batc
             jobs=1,
             support_sets=options.support_sets,
             friction_margin=options.friction_margin,
+            **options.poses(),
         )
         task = task_of(a, options.goal, options.together)
         files = export_files(a, task)
@@ -286,7 +343,8 @@ def run_batch(batch_path: str, out_root: str, *, jobs: int | None = None, progre
     todo = []  # (name, path, text, stamp) of each scene to run; the others are complete or unreadable
     for s in batch.scenes:
         name = stem(s)
-        stamp = {"options": batch.options.as_dict(), "scene_sha256": _digest(s)}
+        digest, uncertain = _fingerprint(s)
+        stamp = {"options": batch.options.as_dict(uncertain), "scene_sha256": digest}
         saved = _complete(os.path.join(out_root, name), stamp)
         if saved:
             rows[name] = {**_row_from_outputs(name, *saved), "resumed": True}

@@ -210,3 +210,110 @@ def test_an_output_that_cannot_be_written_is_the_scenes_row_and_the_batch_goes_o
     (out / "a-stack" / "plan.json").rmdir()
     assert main(["batch", str(scenes), "-o", str(out), "--jobs", "1"]) == 0
     assert rows(out)["a-stack"]["status"] == "solved"
+
+
+CAMERA = "tolerance: 0.006\nuncertainty: {position: 0.002, angle_deg: 0.5}\n"  # +-2 mm, 0.5 deg; the tolerance raised
+
+
+def camera_scene(folder, example: str):
+    """An example scene as a camera sees it (its `uncertainty`, a raised tolerance, as tests/test_perception.py does)."""
+    folder.mkdir(parents=True, exist_ok=True)
+    text = (EXAMPLES / f"{example}.yaml").read_text()
+    assert text.count("\nmu_max: 0.5\n") == 1
+    path = folder / f"{example}.yaml"
+    path.write_text(text.replace("\nmu_max: 0.5\n", f"\nmu_max: 0.5\n{CAMERA}"))
+    return path
+
+
+def cli_documents(scene, flags, capsys):
+    """(relscene analyze --json, relscene plan --json) of a scene with flags, timings removed: what a batch must write."""
+    capsys.readouterr()
+    assert main(["analyze", str(scene), "--json", "--jobs", "1", *flags]) == 0
+    relations = json.loads(capsys.readouterr().out)
+    assert relations.pop("timing")
+    assert main(["plan", str(scene), "--json", "--jobs", "1", *flags]) in (0, 3)
+    plan = json.loads(capsys.readouterr().out)
+    assert plan.pop("time_s")
+    return relations, plan
+
+
+def batch_documents(out):
+    """(relations.json, plan.json) of a batch's scene folder, without what `analyze` and `plan` do not write: the PDDL
+    names (export's), the timings and the batch's stamp."""
+    relations = json.loads((out / "relations.json").read_text())
+    plan = json.loads((out / "plan.json").read_text())
+    assert relations.pop("pddl_names") and plan.pop("time_s") and plan.pop("batch")
+    return relations, plan
+
+
+# Every key away from its default, each changing the documents: the elastic model without its pre-load (relations.json
+# "preload"), MINPACK (its decisions' details), 16 samples of seed 3 (P(SUPP) and redraws), and a threshold of 0.9,
+# which drops both slabs' SUPP from the plan (their p is under 1), so it has an order where the unsampled scene has a
+# support cycle.
+LEANING_KEYS = "model: elastic\npreload: none\nelastic_solver: minpack\nsamples: 16\nsample_seed: 3\nsupp_threshold: 0.9\n"
+LEANING_FLAGS = ["--model", "elastic", "--preload", "none", "--elastic-solver", "minpack", "--samples", "16", "--sample-seed", "3"]
+LEANING_FLAGS += ["--supp-threshold", "0.9"]
+
+
+def test_a_camera_scene_s_batch_outputs_are_analyze_s_and_plan_s(tmp_path, capsys):
+    scene = camera_scene(tmp_path / "s", "leaning-pair")
+    (tmp_path / "batch.yaml").write_text(f"scenes: [s/*.yaml]\n{LEANING_KEYS}")
+    assert main(["batch", str(tmp_path / "batch.yaml"), "-o", str(tmp_path / "out"), "--jobs", "1"]) == 0
+    relations, plan = cli_documents(scene, LEANING_FLAGS, capsys)
+    assert batch_documents(tmp_path / "out" / "leaning-pair") == (relations, plan)
+    assert relations["samples"] == 16 and relations["supp_threshold"] == 0.9 and relations["preload"] == "none"
+    unsampled = cli_documents(scene, [*LEANING_FLAGS, "--samples", "0"], capsys)[1]
+    assert (plan["status"], unsampled["status"]) == ("solved", "no-safe-sequence")  # the options make a plan of their own
+
+
+def test_a_batch_takes_the_cli_s_camera_defaults_and_keeps_earlier_stamps(tmp_path, capsys):
+    """No camera keys: a camera scene's outputs are the CLI's with its defaults (32 samples, threshold 0.25, ...); the
+    stamp of a scene without `uncertainty` is what it was before batches took these keys, so its outputs stay
+    complete, while a camera scene written then (without P(SUPP)) is redone."""
+    scene = camera_scene(tmp_path / "s", "stack")
+    shutil.copy(EXAMPLES / "bridge.yaml", tmp_path / "s" / "bridge.yaml")
+    (tmp_path / "batch.yaml").write_text("scenes: [s/*.yaml]\nmodel: cone\n")
+    out = tmp_path / "out"
+    assert main(["batch", str(tmp_path / "batch.yaml"), "-o", str(out), "--jobs", "1"]) == 0
+    relations, plan = cli_documents(scene, ["--model", "cone"], capsys)
+    assert batch_documents(out / "stack") == (relations, plan) and relations["samples"] == 32
+    assert batch_documents(out / "bridge") == cli_documents(tmp_path / "s" / "bridge.yaml", ["--model", "cone"], capsys)
+
+    before = ["profile", "model", "mu_max", "friction_margin", "support_sets", "pile_check", "physics_check", "planner"]
+    before += ["encoding", "goal"]  # the stamp's options before the camera keys
+    bridge = json.loads((out / "bridge" / "plan.json").read_text())["batch"]["options"]
+    assert sorted(bridge) == sorted(before)
+    from relscene.cli import build_parser
+
+    args = build_parser().parse_args(["analyze", str(scene)])
+    camera = {k: getattr(args, k) for k in ("preload", "samples", "sample_seed", "supp_threshold", "elastic_solver")}
+    stamped = json.loads((out / "stack" / "plan.json").read_text())
+    assert stamped["batch"]["options"] == {**bridge, **camera}
+
+    stamped["batch"]["options"] = bridge  # as the camera scene's plan.json was stamped before
+    (out / "stack" / "plan.json").write_text(json.dumps(stamped))
+    kept = (out / "bridge" / "plan.json").stat().st_mtime_ns
+    assert main(["batch", str(tmp_path / "batch.yaml"), "-o", str(out), "--jobs", "1"]) == 0
+    assert (out / "bridge" / "plan.json").stat().st_mtime_ns == kept
+    assert json.loads((out / "stack" / "plan.json").read_text())["batch"]["options"] == {**bridge, **camera}  # redone
+
+
+def test_camera_keys_re_run_a_scene_and_bad_values_are_refused(tmp_path, capsys):
+    out = one_scene_batch(tmp_path, "stack.yaml", "stack", "")  # no uncertainty: a camera key is stamped where it is set
+    done = (out / "plan.json").stat().st_mtime_ns
+    assert one_scene_batch(tmp_path, "stack.yaml", "stack", "samples: 8\n") == out  # the same output folder, other options
+    assert (out / "plan.json").stat().st_mtime_ns != done  # redone
+    assert json.loads((out / "plan.json").read_text())["batch"]["options"]["samples"] == 8
+    bad = {
+        "samples": (("-1", "1.5", "true", "many"), "expected a whole number >= 0"),
+        "sample_seed": (("0.5", "false", "[1]"), "expected a whole number"),
+        "supp_threshold": (("0", "1.5", "-0.25", "half", "true"), "expected a number in (0, 1]"),
+        "preload": (("guess", "1"), "expected one of auto, overlap, equilibrium, none"),
+        "elastic_solver": (("scipy",), "expected one of batch, minpack"),
+    }
+    for key, (values, expected) in bad.items():
+        for i, value in enumerate(values):
+            capsys.readouterr()
+            assert one_scene_batch(tmp_path / f"{key}{i}", "stack.yaml", "stack", f"{key}: {value}\n") is None
+            err = capsys.readouterr().err.splitlines()
+            assert len(err) == 1 and f"batch.yaml: {key}: {expected}, got " in err[0], (key, value, err)

@@ -50,6 +50,7 @@ BATCH_KEYS = (
     "elastic_solver",
 )
 POSE_KEYS = ("preload", "samples", "sample_seed", "supp_threshold", "elastic_solver")  # scenes with `uncertainty`, as analyze's options
+ANALYSIS_TIMES = ("contacts_s", "act_s", "supp_s", "sampling_s")  # plan.json's time_s entries of the analysis; the rest, the plan's
 COLUMNS = (
     "scene",
     "blocks",
@@ -260,8 +261,8 @@ def _row_from_outputs(name: str, relations: dict, plan: dict) -> dict:
         "inconsistent": len(relations["inconsistent"]),
         "status": plan["status"],
         "plan_length": len(plan["plan"]),
-        "analysis_s": round(sum(v for k, v in time_s.items() if k in ("contacts_s", "act_s", "supp_s")), 6),
-        "plan_s": round(sum(v for k, v in time_s.items() if k not in ("contacts_s", "act_s", "supp_s")), 6),
+        "analysis_s": round(sum(v for k, v in time_s.items() if k in ANALYSIS_TIMES), 6),
+        "plan_s": round(sum(v for k, v in time_s.items() if k not in ANALYSIS_TIMES), 6),
         "message": "",
     }
 

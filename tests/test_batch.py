@@ -264,6 +264,11 @@ def test_a_camera_scene_s_batch_outputs_are_analyze_s_and_plan_s(tmp_path, capsy
     assert relations["samples"] == 16 and relations["supp_threshold"] == 0.9 and relations["preload"] == "none"
     unsampled = cli_documents(scene, [*LEANING_FLAGS, "--samples", "0"], capsys)[1]
     assert (plan["status"], unsampled["status"]) == ("solved", "no-safe-sequence")  # the options make a plan of their own
+    times = json.loads((tmp_path / "out" / "leaning-pair" / "plan.json").read_text())["time_s"]
+    analysis = ("contacts_s", "act_s", "supp_s", "sampling_s")  # the pose samples are the analysis's, not the plan's
+    row = rows(tmp_path / "out")["leaning-pair"]
+    assert float(row["analysis_s"]) == round(sum(times[k] for k in analysis), 6) and "sampling_s" in times
+    assert float(row["plan_s"]) == round(sum(v for k, v in times.items() if k not in analysis), 6)
 
 
 def test_a_batch_takes_the_cli_s_camera_defaults_and_keeps_earlier_stamps(tmp_path, capsys):

@@ -7,12 +7,14 @@ Two models share this code:
   normal), whatever the ACT label.
 * ``relaxation`` -- the convex hull of the paper's model, point by point: the
   Coulomb cone for case (a), the vertical ray (0, 0, -w), w >= 0, for case (b),
-  the normal ray for case (c). Dropping only the paper's one-friction-angle-per-
+  the horizontal ray for case (c) (the plane normal made horizontal,
+  solvers.problem.ray_direction). Dropping only the paper's one-friction-angle-per-
   group coupling, its feasible set contains the paper's: its infeasibility
   proves that the paper's program has no solution.
 
 Where the two models differ: the cone contains the paper's forces for (a) always,
-for (c) always (a normal force is in its cone), and for (b) only where the
+for (c) whenever mu_max >= tan 1 deg (the horizontal push is within 1 deg of
+the normal, the bound within which a plane counts as vertical), and for (b) only where the
 plane is within atan(mu_max) of horizontal, since a vertical push on a plane
 tilted more steeply lies outside its friction cone. So the plain cone model is a
 certificate for the paper's model only without steep (b) planes; the relaxation

@@ -7,7 +7,8 @@ Variables, per force group of the target X (see solvers.problem.GroupKind):
   angle alpha in [0, 2 pi] per group. Force = Fn n + Ft (cos a e1 + sin a e2),
   constrained by Ft <= mu Fn.
 * (b) Y acts on X: per point a vertical weight (0, 0, -w), w >= 0.
-* (c) no ACT: per point a normal force Fn n, Fn >= 0.
+* (c) no ACT: per point a horizontal normal force Fn h, Fn >= 0, h the plane
+  normal made horizontal (solvers.problem.ray_direction).
 
 Smooth objective. The paper minimises |Fx|+|Fy|+|Fz|+|tx|+|ty|+|tz| while also
 requiring each term to vanish. Here the absolute values become slack variables:

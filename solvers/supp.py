@@ -53,6 +53,7 @@ it as a supporter, since for safety the doubt counts against removal.
 from __future__ import annotations
 
 import itertools
+import multiprocessing
 import os
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
@@ -385,6 +386,10 @@ def _decide_chunk(args):
 
 
 def default_jobs() -> int:
+    """The cores this process may use; 1 inside a daemonic process (a Dask or multiprocessing worker), which may not
+    start processes of its own."""
+    if multiprocessing.current_process().daemon:
+        return 1
     return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
 
 

@@ -266,3 +266,27 @@ def test_p_supp_is_the_same_from_worker_processes():
     two = analyze(sc, model="paper", jobs=2, samples=6, sample_seed=3)
     assert one.supp_probability and one.supp_probability == two.supp_probability
     assert one.sampling == two.sampling and one.supp.supp == two.supp.supp
+
+
+def _analyse_in_daemon(queue):
+    sc = uncertain("counterweight", 0.002, 0.5)
+    try:
+        a = analyze(sc, model="paper", samples=4, sample_seed=3)  # jobs left to the default
+        queue.put(a.supp_probability)
+    except BaseException as exc:  # noqa: BLE001 - the test reports whatever went wrong in the child
+        queue.put(f"{type(exc).__name__}: {exc}")
+
+
+def test_pose_samples_in_a_daemonic_worker_run_in_that_worker():
+    """A Dask or multiprocessing worker is a daemonic process, which may not start processes: there the samples'
+    default (all cores) is one process, and the answer is the one of a single process (before, the pool refused to
+    start: 'daemonic processes are not allowed to have children')."""
+    import multiprocessing
+
+    queue = multiprocessing.get_context("fork").Queue()
+    child = multiprocessing.get_context("fork").Process(target=_analyse_in_daemon, args=(queue,), daemon=True)
+    child.start()
+    got = queue.get(timeout=120)
+    child.join(timeout=30)
+    sc = uncertain("counterweight", 0.002, 0.5)
+    assert got == analyze(sc, model="paper", jobs=1, samples=4, sample_seed=3).supp_probability

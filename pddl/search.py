@@ -34,7 +34,7 @@ prefix of the current order).
 
 from __future__ import annotations
 
-from relscene.pddl.cell import Step, group_steps
+from relscene.pddl.cell import Step, flat, group_steps
 from relscene.pddl.task import UnloadingTask
 from relscene.relations.scene import id_key
 
@@ -60,19 +60,21 @@ def _went_alone(block: str, alone: set[str], after: list, waiting: dict) -> None
 
 
 def search_order(
-    task: UnloadingTask, removals, accept, budget: int, refused_steps: list | None = None
+    task: UnloadingTask, removals, accept, budget: int, refused_steps: list | None = None, start=()
 ) -> tuple[tuple[tuple[Step, ...], tuple[str, ...]], int]:
     """((steps, refused), checks made): the longest order found within budget checks (module docstring).
 
     refused: at the state the order ends in, the blocks the relations allow (alone or in a group) that the check refused;
     refused_steps: a list given is filled with the steps refused there (tuples of ids, in the order asked).
+    start: steps taken first and never taken back (an order the check accepted): the search is of what follows them.
     """
     removals = set(removals) - set(task.static)
-    present = set(task.blocks)
+    present = set(task.blocks) - set(flat(start))
     seen: set[frozenset[str]] = {frozenset(present)}
     best: tuple = ((), ())
     asked = 0
-    path: list[Step] = []
+    path: list[Step] = list(start)
+    base = len(path)
     refused: list[set[str]] = [set()]  # per state of the path: the blocks the check refused there
     steps_refused: list[list[tuple[str, ...]]] = [[]]  # per state of the path: the steps refused there
     best_refused: list[tuple[str, ...]] = []
@@ -95,7 +97,7 @@ def search_order(
             stack.pop()  # back one step
             for per_state in (refused, steps_refused, alone, after, waiting):
                 per_state.pop()
-            if path:
+            if len(path) > base:
                 present.update(path.pop()[0])
             continue
         group, via = step
@@ -108,7 +110,7 @@ def search_order(
         if not accept(frozenset(present), group[0] if len(group) == 1 else group):
             refused[-1].update(group)
             steps_refused[-1].append(group)
-            if len(group) == 1 and path and len(path[-1][0]) < task.together:  # suggest the last step with it, from before it
+            if len(group) == 1 and len(path) > base and len(path[-1][0]) < task.together:  # suggest the last step with it, from before it
                 pair = tuple(sorted({*path[-1][0], group[0]}, key=id_key))
                 if group[0] in alone[-2]:
                     after[-2].append(pair)

@@ -230,6 +230,22 @@ def with_partners(task: UnloadingTask, group, moved) -> list[tuple[str, ...]]:
     return [tuple(sorted({*group, *c}, key=id_key)) for c in combinations(extra, room)]
 
 
+def checked_groups(task: UnloadingTask, steps) -> tuple[int, ...]:
+    """The positions of the group steps taken together because of a removal check: a member the relations let go alone there.
+
+    cell_order tries a group only where no single removal is both allowed and accepted; a group with a member the
+    relations allow alone (its support kept, a corridor free) was taken because the check refused that member alone.
+    A support cycle's members, each of which drops the other, are not such.
+    """
+    present = set(task.blocks)
+    out = []
+    for t, (group, _) in enumerate(steps):
+        if len(group) > 1 and any(not task.dropped_by(b, present) and task.via((b,), present) is not None for b in group):
+            out.append(t)
+        present -= set(group)
+    return tuple(out)
+
+
 def flat(steps) -> tuple[str, ...]:
     """The blocks of steps in removal order (a group's in id order)."""
     return tuple(b for group, _ in steps for b in group)
@@ -301,10 +317,10 @@ def _corridor_held(task: UnloadingTask, steps) -> dict[tuple[int, str], list[str
     return {k: sorted(v, key=id_key) for k, v in out.items()}
 
 
-def left_reasons(task: UnloadingTask, steps, refused=(), refused_steps=None, budget_spent: bool = False) -> dict[str, dict]:
+def left_reasons(task: UnloadingTask, steps, refused=(), refused_steps=None, budget_spent: bool = False, waits=()) -> dict[str, dict]:
     """Why each movable block the steps leave stays: refused by a check, a support cycle, a blocked corridor, or what it holds.
 
-    id -> {"why": "refused" | "support-cycle" | "corridor" | "supports" | "support-set" | "budget",
+    id -> {"why": "refused" | "support-cycle" | "corridor" | "supports" | "support-set" | "budget" | "waits",
     "with": the blocks concerned, sorted}. A cycle larger than task.together
     is "support-cycle"; "supports": it holds a block left behind. "refused":
     a check refused the block's own removal; given refused_steps (the steps
@@ -312,7 +328,9 @@ def left_reasons(task: UnloadingTask, steps, refused=(), refused_steps=None, bud
     member of group steps has "with": the other members of those groups.
     budget_spent: the order is a search's that ran out of checks where it
     ends; a block the relations allow there (alone or in a group) that the
-    check was not asked about is "budget".
+    check was not asked about is "budget". waits: the (y, b) pairs the order
+    was made with (pddl.restarts): a block left only because it waits for
+    blocks left is "waits", "with" them.
     """
     import networkx as nx
 
@@ -343,6 +361,8 @@ def left_reasons(task: UnloadingTask, steps, refused=(), refused_steps=None, bud
             out[b] = {"why": "supports", "with": sorted({x for z, x in task.supp if z == b and x in present}, key=id_key)}
         elif task.dropped_by(b, present):
             out[b] = {"why": "support-set", "with": sorted({x for _, x in task.dropped_by(b, present)}, key=id_key)}
+        elif any(y == b and z in present for y, z in waits) and task.via((b,), present) is not None:
+            out[b] = {"why": "waits", "with": sorted({z for y, z in waits if y == b and z in present}, key=id_key)}
         else:
             held = {y for c in task.corridors for y in task.blockers.get((b, c), ()) if y in present}
             out[b] = {"why": "corridor", "with": sorted(held, key=id_key)}

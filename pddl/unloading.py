@@ -31,12 +31,14 @@ from __future__ import annotations
 import heapq
 import time
 from dataclasses import dataclass, field, replace
+from operator import itemgetter
 
 import networkx as nx
 
-from relscene.pddl.cell import cell_order, flat, left_reasons, step_violations
+from relscene.pddl.cell import cell_order, checked_groups, flat, left_reasons, step_violations
 from relscene.pddl.fastdownward import DEFAULT_OPTIMAL_PLANNER, DEFAULT_PLANNER
 from relscene.pddl.names import pddl_names
+from relscene.pddl.restarts import order_again, search_back
 from relscene.pddl.task import UnloadingTask
 from relscene.relations.errors import PlannerError
 from relscene.relations.scene import id_key
@@ -81,6 +83,10 @@ class UnloadingPlan:
     left: dict = field(default_factory=dict, compare=False)  # block left -> why (pddl.cell.left_reasons), with corridors or groups
     together: int = 1  # the most blocks a step may take (the task's)
     encoding: str = "grounded"  # what the planner got (ENCODINGS)
+    waits: tuple[tuple[str, str], ...] = ()  # (y, b): y waited for b in the order kept, learned from a check's refusals (pddl.restarts)
+    orders: int = 1  # orders the checks made (pddl.restarts: again where one got stuck)
+    searched: int = 0  # checks made by the search back from where those orders stopped (pddl.restarts.search_back)
+    by_check: tuple[int, ...] = ()  # the group steps (their positions in steps) taken together because a check refused a member alone
 
     @property
     def validated(self) -> bool:
@@ -490,6 +496,7 @@ def plan_unloading(
     optimal = False
     valid = True  # the empty plan
     refused: tuple[str, ...] = ()
+    waits, orders, searched = (), 1, 0  # what ordering again learned, the orders made, the checks of its search (pddl.restarts)
     chosen: list[str] = []
     called = False
     if reachable:
@@ -523,6 +530,16 @@ def plan_unloading(
         if accept is not None:
             progress("removal checks")
             order, refused = checked_order(task, chosen, accept)
+            if getattr(accept, "waits", None) is not None and len(order) < len(chosen):
+                progress("removal checks: order again")
+                run = lambda t: checked_order(t, chosen, accept)  # noqa: E731
+                (order, refused), waits, orders = order_again(task, chosen, run, itemgetter(0), (order, refused), accept.waits)
+                budget = (SEARCH_CHECKS if search is None else search) * len(chosen)
+                if budget and len(order) < len(chosen):  # its last steps searched again, without the waits
+                    found, searched = search_back(task, chosen, accept, [((b,), "any") for b in order], budget)
+                    if found is not None:
+                        order = flat(found[0])
+                        refused = tuple(sorted(set(chosen) - set(order), key=id_key))  # as checked_order's
             times["check_s"] = time.perf_counter() - t1
         if order:
             t1 = time.perf_counter()
@@ -557,6 +574,9 @@ def plan_unloading(
         planner_called=called,
         together=task.together,
         encoding=encoding,
+        waits=waits,
+        orders=orders,
+        searched=searched,
     )
 
 
@@ -653,6 +673,7 @@ def _plan_cell(
     optimal, valid, refused = False, True, ()
     refused_steps: list = []  # the steps the check refused where the order ends (pddl.cell.left_reasons)
     budget_spent = False  # the order is a search's that ran out of checks where it ends
+    waits, orders, searched = (), 1, 0  # what ordering again learned, the orders made, the checks of its search (pddl.restarts)
     chosen: tuple[str, ...] = ()
     called = False
     if reachable:
@@ -691,6 +712,19 @@ def _plan_cell(
         else:
             progress("removal checks" if accept is not None else "order")
             steps, refused = cell_order(task, chosen, accept, refused_steps)
+            if getattr(accept, "waits", None) is not None and len(flat(steps)) < len(chosen):
+                progress("removal checks: order again")
+
+                def run(t):
+                    found_refused: list = []
+                    return (*cell_order(t, chosen, accept, found_refused), found_refused)
+
+                first = (steps, refused, list(refused_steps))
+                (steps, refused, refused_steps), waits, orders = order_again(task, chosen, run, lambda r: flat(r[0]), first, accept.waits)
+                if search and len(flat(steps)) < len(chosen):  # its last steps searched again, without the waits
+                    found, searched = search_back(task, chosen, accept, steps, search * len(chosen))
+                    if found is not None:
+                        steps, refused, refused_steps = found
         looks_back = accept is not None and search and getattr(accept, "order_dependent", False)
         if looks_back and len(flat(steps)) < len(chosen):  # the greedy order stopped: look back (pddl.search)
             from relscene.pddl.search import search_order
@@ -723,7 +757,7 @@ def _plan_cell(
     taken = set(flat(steps))
     missing = [b for b in goal if b not in taken]
     need = must_go_first(task, goal) if missing or not can_go >= set(task.movable) else set()
-    left = left_reasons(task, steps, refused, refused_steps, budget_spent) if missing else {}
+    left = left_reasons(task, steps, refused, refused_steps, budget_spent, waits) if missing else {}
     return UnloadingPlan(
         status="solved" if not missing else "no-safe-sequence",
         plan=flat(steps),
@@ -741,4 +775,8 @@ def _plan_cell(
         planner_called=called,
         together=task.together,
         encoding=encoding,
+        waits=waits,
+        orders=orders,
+        searched=searched,
+        by_check=checked_groups(task, steps) if accept is not None else (),
     )

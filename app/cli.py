@@ -287,6 +287,9 @@ def _plan_text(plan, checks) -> list[str]:
     lines.append("safe unloading order (first removed first): " + (", ".join(plan.plan) or "nothing to remove"))
     if any(len(g) > 1 or via == "door" for g, via in plan.steps):  # by the top, one at a time: the order says it all
         lines.append("steps: " + "; ".join(f"{' + '.join(g)} by {via}" for g, via in plan.steps))
+    if plan.by_check:
+        groups = "; ".join(" + ".join(plan.steps[t][0]) for t in plan.by_check)
+        lines.append(f"taken together because a removal check refused a member alone: {groups}")
     return lines
 
 
@@ -298,6 +301,7 @@ def _left_text(left: dict) -> str:
         "support-set": "last of a support set of {}",
         "corridor": "every corridor blocked by {}",
         "budget": "allowed, but the search had no checks left to ask",
+        "waits": "waits for {} (the relations check's order)",
     }
     refused_with = "refused by the removal checks, taken out with {}"  # refused only as a member of group steps
     text = {b: (refused_with if r["why"] == "refused" and "with" in r else why[r["why"]]) for b, r in left.items()}
@@ -340,7 +344,11 @@ def cmd_plan(args) -> int:
             if plan.left:
                 lines.append(_left_text(plan.left))
         if checks.relations is not None:
-            lines.append(f"relations check: removals refused on the way: {checks.relations.refusals}")
+            relations = f"relations check: removals refused on the way: {checks.relations.refusals}"
+            if plan.orders > 1:
+                waits = ", ".join(f"{y} after {b}" for y, b in plan.waits) or "none kept"
+                relations += f"; orders made: {plan.orders} (where one got stuck; kept with {waits})"
+            lines.append(relations)
         if checks.pile is not None:
             pile = checks.pile
             lines.append(

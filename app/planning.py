@@ -112,7 +112,13 @@ class RelationsCheck:
     (the target's program with those groups left out, as SUPP and support sets ask it), so an order is safe by the
     relations of each scene it passes through, as re-planning after every pick is. A stay only by the tolerance
     counts as a support, as in the plan's task; targets the model could not balance as observed are not asked.
-    Called as accept(present, block) by pddl.unloading.plan_unloading.
+    Called as accept(present, block) by pddl.unloading.plan_unloading; an answer depends on the present blocks only
+    (not on the order they were left in), so each question is answered once.
+
+    Where an order gets stuck, two things tell the plan how to go on (pddl.restarts, pddl.cell.group_steps):
+    waits(present, block), the blocks gone whose presence would have let what the refused block drops stand without
+    it (they should have waited for it), and partners(step), what a refused step drops (to take with it, with
+    --together).
     """
 
     def __init__(self, a: Analysis):
@@ -127,30 +133,65 @@ class RelationsCheck:
         self.skip = {t for t, _ in a.supp.inconsistent} if a.supp else set()
         self.model, self.mu = a.model, a.mu_supp
         self._targets: dict = {}
+        self._answers: dict[tuple[str, frozenset], bool] = {}  # (target, neighbours removed) -> stands
+        self._refused_at: dict[tuple[str, ...], frozenset] = {}  # step -> the present blocks it was last refused in
         self.refusals = 0  # removals refused, over every step the order reached
-        self.questions = 0  # neighbours asked
+        self.questions = 0  # questions the model answered (each (neighbour, blocks removed) once)
 
     def _stands(self, x: str, removed: frozenset) -> bool:
+        ok = self._answers.get((x, removed))
+        if ok is not None:
+            return ok
         target = self._targets.get(x)
         if target is None:
             from relscene.solvers.supp import _model_target
 
             target = self._targets[x] = _model_target(self.model, self.problems[x], self.mu)
         self.questions += 1
-        ok, _, _, marginal = target.feasible(removed)
-        return ok is True and not marginal
+        stays, _, _, marginal = target.feasible(removed)
+        ok = self._answers[(x, removed)] = stays is True and not marginal
+        return ok
 
-    def __call__(self, present, block) -> bool:
+    def _removed(self, x: str, gone, present) -> frozenset:
+        """x's movable neighbours that are gone or go now."""
+        return frozenset(y for y in self.problems[x].removable if y in gone or y not in present)
+
+    def dropped(self, present, block, first: bool = False) -> list[str]:
+        """The present movable neighbours that removing block (an id, or a group of ids) now would leave unable to stand."""
         gone = {block} if isinstance(block, str) else set(block)
-        present = set(present)
+        out = []
         for x in sorted({x for z in gone for x in self.near.get(z, ())}, key=id_key):
             if x in gone or x not in present or x in self.skip:
                 continue
-            removed = frozenset(y for y in self.problems[x].removable if y in gone or y not in present)
-            if not self._stands(x, removed):
-                self.refusals += 1
-                return False
+            if not self._stands(x, self._removed(x, gone, present)):
+                out.append(x)
+                if first:
+                    break
+        return out
+
+    def __call__(self, present, block) -> bool:
+        if self.dropped(present, block, first=True):
+            self.refusals += 1
+            self._refused_at[(block,) if isinstance(block, str) else tuple(block)] = frozenset(present)
+            return False
         return True
+
+    def partners(self, group) -> tuple[str, ...]:
+        """What the last refusal of group (a tuple of ids) would have dropped: the blocks to take out with it (pddl.cell)."""
+        present = self._refused_at.get(tuple(group))
+        return () if present is None else tuple(self.dropped(present, tuple(group)))
+
+    def waits(self, present, block: str) -> list[tuple[str, str]]:
+        """(y, block) for each gone block y with which a neighbour that removing block now drops would stand without it.
+
+        The neighbour x falls without block and the blocks gone; with y back it stands: an order that had taken block
+        while y was present could have gone on, so y should have waited for block (pddl.restarts).
+        """
+        out = []
+        for x in self.dropped(present, block):
+            removed = self._removed(x, {block}, present)
+            out += [(y, block) for y in sorted(removed - {block}, key=id_key) if self._stands(x, removed - {y})]
+        return sorted(set(out), key=lambda p: (id_key(p[0]), id_key(p[1])))
 
 
 @dataclass
@@ -184,10 +225,17 @@ class RemovalChecks:
         return self.physics is not None
 
     def partners(self, group) -> tuple[str, ...]:
-        """What the physics check's last trial of group (a tuple of ids) moved: the blocks to take out with it (pddl.cell)."""
-        if self.physics is None:
-            return ()
-        return self.physics.moved_by.get("+".join(group), ())
+        """The blocks to take out with group (a tuple of ids), by its last refusal (pddl.cell): what the physics check's
+        last trial of it moved, and what the relations check found it would drop."""
+        found = self.physics.moved_by.get("+".join(group), ()) if self.physics is not None else ()
+        if self.relations is not None:
+            found = tuple(dict.fromkeys([*found, *self.relations.partners(group)]))
+        return found
+
+    @property
+    def waits(self):
+        """The relations check's waits (pddl.restarts: orders again where one gets stuck), or None without it."""
+        return self.relations.waits if self.relations is not None else None
 
 
 def plan_of(
@@ -252,6 +300,7 @@ def plan_of(
                 return ok
 
             accept.partners, accept.order_dependent = checks.partners, checks.order_dependent  # what pddl.cell and pddl.search ask
+            accept.waits = checks.waits  # and pddl.restarts
         try:
             plan = plan_unloading(
                 task,
@@ -278,6 +327,7 @@ def names_of(task: UnloadingTask) -> dict[str, str]:
 def plan_document(a: Analysis, plan, checks: RemovalChecks | None = None) -> dict:
     """The plan JSON document; with removal checks, what they refused, and per check what it did."""
     checks = checks or RemovalChecks()
+    by_check = set(plan.by_check)
     doc = {
         "scene": a.scene.name,
         "profile": a.profile,
@@ -296,7 +346,11 @@ def plan_document(a: Analysis, plan, checks: RemovalChecks | None = None) -> dic
         "pddl_valid": plan.pddl_valid,
         "validated": plan.pddl_valid,  # deprecated alias of pddl_valid, kept one release
         "checks": checks.names,
-        "steps": [{"remove": list(g), "via": via, **({"together": True} if len(g) > 1 else {})} for g, via in plan.steps],
+        # by_check: taken together because a removal check refused a member alone (pddl.cell.checked_groups)
+        "steps": [
+            {"remove": list(g), "via": via, **({"together": True} if len(g) > 1 else {}), **({"by_check": True} if t in by_check else {})}
+            for t, (g, via) in enumerate(plan.steps)
+        ],
     }
     # targets the model could not balance as observed (decided with the cone model, or not at all): the plan holds,
     # but its relations about them rest on a pose the model doubts (analyze's "inconsistent", the same entries)
@@ -309,7 +363,12 @@ def plan_document(a: Analysis, plan, checks: RemovalChecks | None = None) -> dic
     if checks:
         doc["refused"] = list(plan.refused)
     if checks.relations is not None:
-        doc["relations_check"] = {"refusals": checks.relations.refusals, "questions": checks.relations.questions}
+        doc["relations_check"] = {
+            "refusals": checks.relations.refusals,
+            "questions": checks.relations.questions,
+            "orders": plan.orders,  # orders made: again where one got stuck (pddl.restarts)
+            "waits": [list(p) for p in plan.waits],  # [y, b]: y waited for b in the order kept
+        }
     if checks.pile is not None:
         doc["pile_check"] = {"helped": {b: round(h, 4) for b, h in checks.pile.helped.items()}, "refusals": checks.pile.refusals}
     if checks.physics is not None:

@@ -23,7 +23,9 @@ block), that a removal must pass besides the relations (relscene's pile check:
 the compliant model of every present block at once, solvers.assembly). The
 order is then the preferred removal at each step that the relations allow and
 the check accepts; where the check refuses every removal left, the order stops
-there and the blocks not taken are *refused*.
+there and the blocks not taken are *refused*. A check that can say which blocks
+gone should have waited (accept.waits: the relations check) has the order made
+again with them, then its last steps searched again (pddl.restarts).
 """
 
 from __future__ import annotations

@@ -97,31 +97,33 @@ def _make_room(graph: nx.DiGraph, y: str, z: str, learned: list, supp: set) -> b
     return True
 
 
-BACK = 8  # steps the first search goes back from where the order stops (then 4 times as many, up to the whole order)
+BACKS = (8, 32, 128)  # steps the searches go back from where the order stops, in turn
 
 
-def search_back(task: UnloadingTask, removals, accept, steps, budget: int):
+def search_back(task: UnloadingTask, removals, accept, steps, checks: int):
     """((steps, refused, refused steps) of a longer order, or None; checks made): a search (pddl.search) of what
-    follows the order steps less its last BACK steps, then 4 times as many, up to the whole order, on the task itself,
-    with at most budget checks in all; the first longer order found that takes every removal, else the longest.
+    follows the order steps less its last 8 steps, then 32, then 128 (BACKS), on the task itself, each with at most
+    checks per step it goes back; the first that takes every removal, else the longest (the first of equal length).
 
     The waits that made the order can be wrong near its end (a block kept for one it needs gone first): a search of
-    the last steps without them goes on where the order stopped.
+    the last steps without them goes on where the order stopped. Its cost does not grow with the scene: at most
+    checks x 168 checks in all.
     """
     from relscene.pddl.cell import flat
     from relscene.pddl.search import search_order
 
     removals = set(removals) - set(task.static)
-    best, spent, back = None, 0, BACK
+    best, spent = None, 0
     longest = len(flat(steps))
-    while spent < budget and longest < len(removals):
+    for back in BACKS:
+        if longest >= len(removals):
+            break
         found_refused: list = []
         start = steps[: max(0, len(steps) - back)]
-        (found, refused), asked = search_order(task, removals, accept, budget - spent, found_refused, start=start)
+        (found, refused), asked = search_order(task, removals, accept, checks * back, found_refused, start=start)
         spent += asked
         if len(flat(found)) > longest:
             best, longest = (found, refused, found_refused), len(flat(found))
         if back >= len(steps):
             break
-        back *= 4
     return best, spent

@@ -468,7 +468,10 @@ def plan_unloading(
     search: with a check whose answers depend on the order (accept.order_dependent:
     the physics check) and corridors or group steps, an order the greedy one
     leaves short looks back (pddl.search) with at most this many checks per
-    planned removal (None: SEARCH_CHECKS, 0: the greedy order of pddl.cell).
+    planned removal (None: SEARCH_CHECKS, 0: the greedy order of pddl.cell). With a
+    check that names waits (the relations check), an order made again that still
+    stops short has its last steps searched (pddl.restarts.search_back) with at
+    most this many checks per step searched back (0: not searched).
 
     progress: None, or told the name of each part as it starts ("support cycles",
     "planner", "removal checks", "search back", "validation"), for a progress bar.
@@ -536,9 +539,9 @@ def plan_unloading(
                 progress("removal checks: order again")
                 run = lambda t: checked_order(t, chosen, accept)  # noqa: E731
                 (order, refused), waits, orders = order_again(task, chosen, run, itemgetter(0), (order, refused), accept.waits)
-                budget = (SEARCH_CHECKS if search is None else search) * len(chosen)
-                if budget and len(order) < len(chosen):  # its last steps searched again, without the waits
-                    found, searched = search_back(task, chosen, accept, [((b,), "any") for b in order], budget)
+                per_step = SEARCH_CHECKS if search is None else search
+                if per_step and len(order) < len(chosen):  # its last steps searched again, without the waits
+                    found, searched = search_back(task, chosen, accept, [((b,), "any") for b in order], per_step)
                     if found is not None:
                         order = flat(found[0])
                         refused = tuple(sorted(set(chosen) - set(order), key=id_key))  # as checked_order's
@@ -724,7 +727,7 @@ def _plan_cell(
                 first = (steps, refused, list(refused_steps))
                 (steps, refused, refused_steps), waits, orders = order_again(task, chosen, run, lambda r: flat(r[0]), first, accept.waits)
                 if search and len(flat(steps)) < len(chosen):  # its last steps searched again, without the waits
-                    found, searched = search_back(task, chosen, accept, steps, search * len(chosen))
+                    found, searched = search_back(task, chosen, accept, steps, search)
                     if found is not None:
                         steps, refused, refused_steps = found
         looks_back = accept is not None and search and getattr(accept, "order_dependent", False)

@@ -37,3 +37,19 @@ def write(tmp_path):
         return str(p)
 
     return _write
+
+
+def unsafe_removals(scene, plan) -> list:
+    """(removed, still present) pairs that relscene's own analysis of the scene left before each step of plan calls SUPP
+    (or marginal): the plan's removals judged by a fresh analysis at every step, independent of any removal check."""
+    from dataclasses import replace
+
+    from relscene.analysis import analyze
+
+    present, found = list(scene.blocks), []
+    for g, _ in plan.steps:
+        left = analyze(replace(scene, blocks=tuple(present)), jobs=1)
+        held = set(left.supp.supp) | set(left.supp.marginal)
+        found += [(z, x) for z, x in held if z in g and x not in g]
+        present = [b for b in present if b.id not in g]
+    return found

@@ -3,7 +3,7 @@
 import json
 
 import pytest
-from conftest import EXAMPLES
+from conftest import EXAMPLES, unsafe_removals
 
 from relscene.analysis import analyze
 from relscene.cli import main
@@ -283,7 +283,6 @@ def test_a_relations_checked_plan_is_safe_by_the_relations_of_every_scene_it_lea
     """A 150-carton container (seed 0): the plan from the relations of the scene as given removes carton 23 at step 77
     while carton 31 rests on it, which relscene's own analysis of the scene left (analyze on the remaining blocks,
     independent of the check) calls SUPP. With the relations check no removal is such, and every carton still goes."""
-    from dataclasses import replace
 
     from relscene.container import container_scene
     from relscene.planning import plan_of
@@ -292,13 +291,7 @@ def test_a_relations_checked_plan_is_safe_by_the_relations_of_every_scene_it_lea
     a = analyze(s, jobs=1)
 
     def unsafe(plan):
-        present, found = list(s.blocks), []
-        for g, _ in plan.steps:
-            left = analyze(replace(s, blocks=tuple(present)), jobs=1)
-            held = set(left.supp.supp) | set(left.supp.marginal)
-            found += [(z, x) for z, x in held if z in g and x not in g]
-            present = [b for b in present if b.id not in g]
-        return found
+        return unsafe_removals(s, plan)
 
     plain, _ = plan_of(a)
     assert unsafe(plain) == [("23", "31")]

@@ -18,7 +18,7 @@ import json
 from dataclasses import replace
 
 import pytest
-from conftest import ROOT
+from conftest import ROOT, unsafe_removals
 
 from relscene.analysis import analyze
 from relscene.cli import main
@@ -34,17 +34,6 @@ def _analysis():
     return analyze(load_scene(SCENE), jobs=1)
 
 
-def _unsafe(scene, plan):
-    """(removed, still present) pairs that relscene's analysis of the scene left before each step calls SUPP (or marginal)."""
-    present, found = list(scene.blocks), []
-    for g, _ in plan.steps:
-        left = analyze(replace(scene, blocks=tuple(present)), jobs=1)
-        held = set(left.supp.supp) | set(left.supp.marginal)
-        found += [(z, x) for z, x in held if z in g and x not in g]
-        present = [b for b in present if b.id not in g]
-    return found
-
-
 def test_the_scene_relations_are_as_derived():
     a = _analysis()
     assert sorted(a.supp.supp) == [("C", "K"), ("D", "C"), ("W", "A")]
@@ -53,11 +42,11 @@ def test_the_scene_relations_are_as_derived():
 def test_a_stuck_checked_order_is_made_again_with_the_block_that_should_have_waited():
     a = _analysis()
     plain, _ = plan_of(a)
-    assert plain.plan == ("A", "K", "C", "W", "D") and _unsafe(a.scene, plain) == [("K", "C")]
+    assert plain.plan == ("A", "K", "C", "W", "D") and unsafe_removals(a.scene, plain) == [("K", "C")]
     plan, checks = plan_of(a, relations_check=True)
     assert plan.status == "solved" and plan.plan == ("K", "C", "A", "W", "D")
     assert plan.waits == (("A", "K"),) and plan.orders == 2 and plan.by_check == ()
-    assert _unsafe(a.scene, plan) == []
+    assert unsafe_removals(a.scene, plan) == []
     # refused: K after A in the first order; A after K in the second (until C is gone)
     assert checks.relations.refusals >= 2
 
@@ -77,7 +66,7 @@ def test_with_together_the_refused_block_goes_with_what_it_drops_and_the_step_sa
     a = _analysis()
     plan, _ = plan_of(a, relations_check=True, together=2)
     assert plan.status == "solved" and [g for g, _ in plan.steps] == [("A",), ("W",), ("C", "K"), ("D",)]
-    assert plan.by_check == (2,) and _unsafe(a.scene, plan) == []
+    assert plan.by_check == (2,) and unsafe_removals(a.scene, plan) == []
     assert main(["plan", str(SCENE), "--relations-check", "--together", "2", "--json"]) == 0
     steps = json.loads(capsys.readouterr().out)["steps"]
     assert [s.get("by_check", False) for s in steps] == [False, False, True, False]

@@ -35,7 +35,7 @@ class Analysis:
     preload: str = "none"  # the elastic model's pre-load as used: "overlap", "equilibrium" or "none" (preload_mode)
     supp_probability: tuple = ()  # (supporter, target, p) from pose samples (relscene.sampling); () when not sampled
     supp_threshold: float | None = None  # supp holds the pairs with p >= this, when sampled
-    sampling: dict = field(default_factory=dict)  # samples drawn, blocks drawn again
+    sampling: dict = field(default_factory=dict)  # samples drawn, blocks drawn again, the samples' seed
 
     @property
     def mu_supp(self) -> float:
@@ -166,7 +166,7 @@ def analyze(
             timing["sampling_s"] = time.perf_counter() - t3
             chosen = set(thresholded(prob, supp_threshold))
             result = replace(result, supp=tuple(p for p in ((z, x) for z, x, _ in prob) if p in chosen))
-            extra = {"supp_probability": prob, "supp_threshold": float(supp_threshold), "sampling": cost}
+            extra = {"supp_probability": prob, "supp_threshold": float(supp_threshold), "sampling": {**cost, "seed": sample_seed}}
     return Analysis(
         scene,
         contacts,

@@ -43,6 +43,7 @@ BATCH_KEYS = (
     "goal",
     "scheduler",
     "together",
+    "relations_check",
     "preload",
     "samples",
     "sample_seed",
@@ -82,6 +83,7 @@ class BatchOptions:
     pile_check: bool = False
     physics_check: bool = False
     together: int = 1
+    relations_check: bool = False  # plan --relations-check
     # poses from a camera (docs/perception.md), with relscene analyze's and plan's defaults
     preload: str = "auto"
     samples: int = 32
@@ -104,6 +106,7 @@ class BatchOptions:
         return {
             "profile": self.profile,
             **({"together": self.together} if self.together > 1 else {}),  # absent at 1: earlier outputs stay complete
+            **({"relations_check": True} if self.relations_check else {}),  # absent when off, as together
             "model": self.model,
             "mu_max": self.mu_max,
             "friction_margin": self.friction_margin,
@@ -184,6 +187,9 @@ def read_batch(path: str) -> Batch:
     together = data.get("together", 1)
     if not isinstance(together, int) or isinstance(together, bool) or together < 1:
         c.fail("together", f"expected a whole number >= 1, got {together!r}")
+    relations_check = data.get("relations_check", False)
+    if not isinstance(relations_check, bool):
+        c.fail("relations_check", f"expected true or false, got {relations_check!r}")
     options = BatchOptions(
         profile,
         model,
@@ -196,6 +202,7 @@ def read_batch(path: str) -> Batch:
         pile_check,
         physics_check,
         together,
+        relations_check,
         **_poses(c, data),
     )
     scheduler = data.get("scheduler")
@@ -307,7 +314,14 @@ def scene_task(name: str, scene_path: str, text: str, stamp: dict, options: Batc
         task = task_of(a, options.goal, options.together)
         files = export_files(a, task)
         plan, checks = plan_of(
-            a, options.goal, options.planner, options.encoding, options.pile_check, options.physics_check, options.together
+            a,
+            options.goal,
+            options.planner,
+            options.encoding,
+            options.pile_check,
+            options.physics_check,
+            options.together,
+            relations_check=options.relations_check,
         )
         plan_doc = {**plan_document(a, plan, checks), "batch": stamp}
     except (RelsceneError, Exception) as exc:  # a bad scene never stops the batch

@@ -95,6 +95,8 @@ def settings_document(a: Analysis, checks=None) -> dict:
         "support_sets": a.support_sets,
         "friction_margin": stable_number(a.friction_margin),
     }
+    if a.supp_threshold is not None:  # P(SUPP) from pose samples: how many, their seed, the p the plans take
+        doc.update(samples=a.sampling["samples"], sample_seed=a.sampling["seed"], supp_threshold=stable_number(a.supp_threshold))
     if checks is not None:
         doc.update(pile_check=checks.pile is not None, physics_check=checks.physics is not None)
     return doc
@@ -122,14 +124,17 @@ def summary(a: Analysis) -> str:
     ]
     if a.supp is not None:
         mu = f"mu_max {a.mu_max:g}" + (f", decided with {a.mu_supp:g} (friction margin {a.friction_margin:g})" if a.friction_margin else "")
+        # sampled: the pairs the plans take (p >= supp_threshold, the JSON's supp_planned), said so; the JSON's supp is p >= 0.5
+        planned = f", p >= {a.supp_threshold:g} of P(SUPP), as the plans take them" if a.supp_threshold is not None else ""
         lines.append(
-            f"SUPP (supporter -> supported, {a.model} model, {mu}): " + (", ".join(f"{z}->{x}" for z, x in _pairs(a.supp.supp)) or "none")
+            f"SUPP (supporter -> supported, {a.model} model, {mu}{planned}): "
+            + (", ".join(f"{z}->{x}" for z, x in _pairs(a.supp.supp)) or "none")
         )
         if a.supp_threshold is not None:
             lines.append(
                 f"P(SUPP) from {a.sampling['samples']} pose samples: "
                 + (", ".join(f"{z}->{x} {p:.2f}" for z, x, p in a.supp_probability if p > 0) or "none")
-                + f" (SUPP: p >= {a.supp_threshold:g})"
+                + f" (the JSON's supp: p >= 0.5; supp_planned: p >= {a.supp_threshold:g})"
             )
         if a.support_sets > 1:
             lines.append(

@@ -322,3 +322,34 @@ def test_camera_keys_re_run_a_scene_and_bad_values_are_refused(tmp_path, capsys)
             assert one_scene_batch(tmp_path / f"{key}{i}", "stack.yaml", "stack", f"{key}: {value}\n") is None
             err = capsys.readouterr().err.splitlines()
             assert len(err) == 1 and f"batch.yaml: {key}: {expected}, got " in err[0], (key, value, err)
+
+
+def test_relations_check_as_a_batch_key(tmp_path, capsys):
+    """`relations_check: true` plans as `plan --relations-check` does: on the prop and counterweight (tests/data, its
+    orders derived in tests/test_relations_check.py) K, C, A, W, D where the plain plan is A, K, C, W, D; the stamp
+    records it, so turning it on re-runs the scene; a non-boolean value is refused with one line."""
+    (tmp_path / "s").mkdir()
+    scene = tmp_path / "s" / "prop.yaml"
+    shutil.copy(ROOT / "tests" / "data" / "prop-and-counterweight.yaml", scene)
+    (tmp_path / "plain.yaml").write_text("scenes: [s/*.yaml]\n")
+    assert main(["batch", str(tmp_path / "plain.yaml"), "-o", str(tmp_path / "out"), "--jobs", "1"]) == 0
+    plain = json.loads((tmp_path / "out" / "prop" / "plan.json").read_text())
+    (tmp_path / "checked.yaml").write_text("scenes: [s/*.yaml]\nrelations_check: true\n")
+    assert main(["batch", str(tmp_path / "checked.yaml"), "-o", str(tmp_path / "out"), "--jobs", "1"]) == 0
+    checked = json.loads((tmp_path / "out" / "prop" / "plan.json").read_text())
+    assert (plain["plan"], checked["plan"]) == (["A", "K", "C", "W", "D"], ["K", "C", "A", "W", "D"])
+    assert checked["settings"]["relations_check"] is True and checked["batch"]["options"]["relations_check"] is True
+    assert "relations_check" not in plain["batch"]["options"]
+    capsys.readouterr()
+    assert main(["plan", str(scene), "--json", "--jobs", "1", "--relations-check"]) == 0
+    cli = json.loads(capsys.readouterr().out)
+    for doc in (checked, cli):
+        doc.pop("time_s")
+    checked.pop("batch")
+    assert checked == cli
+    (tmp_path / "bad.yaml").write_text("scenes: [s/*.yaml]\nrelations_check: yes please\n")
+    capsys.readouterr()
+    assert main(["batch", str(tmp_path / "bad.yaml"), "-o", str(tmp_path / "out2"), "--jobs", "1"]) == 2
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1 and "relations_check: expected true or false" in err
+    assert not (tmp_path / "out2").exists()

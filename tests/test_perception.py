@@ -290,3 +290,26 @@ def test_pose_samples_in_a_daemonic_worker_run_in_that_worker():
     child.join(timeout=30)
     sc = uncertain("counterweight", 0.002, 0.5)
     assert got == analyze(sc, model="paper", jobs=1, samples=4, sample_seed=3).supp_probability
+
+
+def test_the_text_says_which_p_its_supp_line_holds_and_the_settings_carry_the_sampling(tmp_path, capsys):
+    """Sampled, the text's SUPP line lists the pairs the plans take (p >= --supp-threshold: the JSON's supp_planned) and
+    says so, where the JSON's supp is p >= 0.5; analyze's and plan's JSON settings name the samples, their seed and the
+    threshold (a plan's document did not say it was made from P(SUPP))."""
+    path = tmp_path / "stack.yaml"
+    text = (EXAMPLES / "stack.yaml").read_text()
+    path.write_text(text.replace("mu_max: 0.5", "mu_max: 0.5\ntolerance: 0.006\nuncertainty: {position: 0.001, angle_deg: 0.3}"))
+    flags = ["--model", "cone", "--jobs", "1", "--samples", "4", "--sample-seed", "2", "--supp-threshold", "0.9"]
+    assert main(["analyze", str(path), *flags]) == 0
+    line = next(x for x in capsys.readouterr().out.splitlines() if x.startswith("SUPP"))
+    assert "p >= 0.9 of P(SUPP), as the plans take them" in line and line.endswith(": 0->1, 1->2")
+    assert main(["analyze", str(path), "--json", *flags]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["supp_planned"] == [["0", "1"], ["1", "2"]]
+    want = {"samples": 4, "sample_seed": 2, "supp_threshold": 0.9}
+    assert {k: doc["settings"][k] for k in want} == want
+    assert main(["plan", str(path), "--json", *flags]) == 0
+    plan = json.loads(capsys.readouterr().out)
+    assert {k: plan["settings"][k] for k in want} == want
+    assert main(["analyze", str(path), "--json", "--samples", "0"]) == 0
+    assert "samples" not in json.loads(capsys.readouterr().out)["settings"]  # not sampled: nothing said

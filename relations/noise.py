@@ -101,13 +101,37 @@ def perturbed_network(scene: Scene, rng: np.random.Generator, draw, *, tolerance
             named = [b for b in getattr(exc, "blocks", ()) if steps.get(b) is not None]
             if not named or redraws >= MAX_REDRAWS:
                 why = exc.message.removesuffix(": not a static configuration")  # the scene as given is; its samples are not
-                hint = "the pose uncertainty is large for the scene's tolerance: raise `tolerance` (docs/perception.md)"
+                hint = f"the pose uncertainty is large for the scene's tolerance: {_tolerance_hint(scene)} (docs/perception.md)"
                 raise SceneError(
                     scene.source, exc.key, f"no perturbed poses within the tolerance after {redraws} redraws: {why}; {hint}"
                 ) from None
             for b in named:  # the named blocks are drawn again from their original poses
                 redraws += 1
                 blocks[b] = _moved(original[b], draw(rng, original[b]))
+
+
+def sampled_tolerance(scene: Scene) -> float:
+    """The README's rule for a scene with `uncertainty`: two neighbours each one standard deviation off along the
+    normal and turned by one about their centroids, 2 x position + 2 x half edge x angle (rad), the largest over the
+    uncertain blocks (h their largest half edge); in whole millimetres. Samples beyond it are drawn again."""
+    need = 0.0
+    for b in scene.blocks:
+        u = scene.uncertainty_of(b.id)
+        if not u.exact:
+            need = max(need, 2 * u.position + 2 * float(b.half.max()) * np.radians(u.angle_deg))
+    return float(np.ceil(need * 1000 - 1e-9) / 1000)
+
+
+def _tolerance_hint(scene: Scene) -> str:
+    """What to do about it: the tolerance sampled_tolerance names, if one above the scene's and within relscene's bound."""
+    from relscene.relations.units import MAX_TOLERANCE_M
+
+    need = sampled_tolerance(scene)
+    if need > MAX_TOLERANCE_M:
+        return f"no tolerance relscene takes (at most {MAX_TOLERANCE_M:g} m) suits it: lower `uncertainty`"
+    if need > scene.tolerances.distance:
+        return f"raise `tolerance` to {need:g} m or more (2 x position + 2 x half edge x angle)"
+    return "raise `tolerance` above the rule's 2 x position + 2 x half edge x angle"
 
 
 def noise_tolerance(scene: Scene, a: float, d_deg: float) -> float:

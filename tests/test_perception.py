@@ -215,8 +215,24 @@ def test_uncertainty_too_large_for_the_tolerance_says_to_raise_the_tolerance(tmp
     assert main(["analyze", str(path)]) == 2
     out, err = capsys.readouterr()
     assert out == "" and len(err.strip().splitlines()) == 1
-    assert "no perturbed poses within the tolerance after 200 redraws" in err and "raise `tolerance`" in err
+    assert "no perturbed poses within the tolerance after 200 redraws" in err
+    assert "no tolerance relscene takes (at most 0.05 m) suits it: lower `uncertainty`" in err  # the rule asks for 0.1 m
     assert "not a static configuration" not in err
+
+
+def test_the_redraw_error_names_the_tolerance_the_rule_asks_for():
+    """README's rule, 2 x position + 2 x largest half edge x angle (rad), in whole millimetres: the stack's block 0 has
+    the largest half edge (0.25 m); with 2 mm and 0.5 deg, 0.004 + 2 x 0.25 x 0.008727 = 0.00836 m -> 9 mm; a block's
+    own uncertainty counts where larger (5 mm on block 0: 0.010 + 0.00436 -> 15 mm)."""
+    from relscene.relations.noise import _tolerance_hint, sampled_tolerance
+
+    sc = uncertain("stack", 0.002, 0.5)
+    assert sampled_tolerance(sc) == 0.009
+    assert _tolerance_hint(replace(sc, tolerances=replace(sc.tolerances, distance=0.002))).startswith(
+        "raise `tolerance` to 0.009 m or more"
+    )
+    one = replace(sc, blocks=(replace(sc.blocks[0], uncertainty=Uncertainty(0.005, 0.5)), *sc.blocks[1:]))
+    assert sampled_tolerance(one) == 0.015
 
 
 def _resting_on_one(scene) -> dict[str, str]:

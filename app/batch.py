@@ -145,7 +145,9 @@ def read_batch(path: str) -> Batch:
     base = os.path.dirname(os.path.abspath(path))
     scenes: list[str] = []
     for i, pattern in enumerate(raw):
-        full = pattern if os.path.isabs(pattern) else os.path.join(base, pattern)
+        full = os.path.normpath(
+            pattern if os.path.isabs(pattern) else os.path.join(base, pattern)
+        )  # messages name a/b.yaml, not a/x/../b.yaml
         matches = sorted(glob.glob(full)) if glob.has_magic(full) else [full]
         if not matches:
             c.fail(f"scenes[{i}]", f"no file matches {pattern!r}")
@@ -396,7 +398,17 @@ def run_batch(batch_path: str, out_root: str, *, jobs: int | None = None, progre
     ordered = [rows[stem(s)] for s in batch.scenes]
     write_atomic(os.path.join(out_root, "summary.csv"), summary_csv(sorted(ordered, key=lambda r: r["scene"])))
     statuses = {r["status"] for r in ordered}
-    return 2 if statuses & {"bad-input", "bad-output"} else 1 if statuses & {"planner-failed", "error"} else 0
+    return 2 if statuses & {"bad-input", "bad-output"} else 1 if statuses & FAILED - {"bad-input", "bad-output"} else 0
+
+
+FAILED = frozenset({"bad-input", "bad-output", "planner-failed", "error"})  # summary statuses of scenes without outputs
+
+
+def failed_scenes(out_root: str) -> tuple[int, int]:
+    """(scenes in OUT/summary.csv, those of them that failed: no folder of outputs), as the batch just wrote it."""
+    with open(os.path.join(out_root, "summary.csv"), encoding="utf-8", newline="") as f:
+        rows = list(csv.DictReader(f))
+    return len(rows), sum(1 for r in rows if r["status"] in FAILED)
 
 
 def _report(row: dict, bar) -> None:

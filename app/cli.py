@@ -408,11 +408,15 @@ def _add_scheduler(p: argparse.ArgumentParser, which: str = "") -> None:
 
 
 def cmd_batch(args) -> int:
-    from relscene.batch import run_batch
+    from relscene.batch import failed_scenes, run_batch
 
     check_output_folder(args.output)
     code = run_batch(args.batch, args.output, jobs=args.jobs, progress=sys.stderr.isatty(), scheduler=args.scheduler)
-    _emit(f"wrote {os.path.join(args.output, 'summary.csv')} and a folder per scene in {args.output}\n", None)
+    total, failed = failed_scenes(args.output)
+    folders = (
+        "a folder per scene" if not failed else f"the folders of {total - failed} of {total} scenes ({failed} failed, see summary.csv)"
+    )
+    _emit(f"wrote {os.path.join(args.output, 'summary.csv')} and {folders} in {args.output}\n", None)
     return code
 
 

@@ -29,9 +29,11 @@ def test_batch_with_a_broken_file_in_the_middle(tmp_path, capsys):
     shutil.copy(EXAMPLES / "counterweight.yaml", scenes / "c-counterweight.yaml")
     out = tmp_path / "out"
     code = main(["batch", str(scenes), "-o", str(out), "--jobs", "2"])
-    err = capsys.readouterr().err.splitlines()
+    said = capsys.readouterr()
+    err = said.err.splitlines()
     assert code == 2
     assert len(err) == 1 and "b-broken.yaml: blocks[0].size: expected 3 positive numbers" in err[0]
+    assert said.out == f"wrote {out / 'summary.csv'} and the folders of 2 of 3 scenes (1 failed, see summary.csv) in {out}\n"
     r = rows(out)
     assert r["a-stack"]["status"] == "solved" and r["a-stack"]["plan_length"] == "3" and r["a-stack"]["supp"] == "2"
     assert r["b-broken"]["status"] == "bad-input" and "blocks[0].size" in r["b-broken"]["message"]
@@ -39,6 +41,16 @@ def test_batch_with_a_broken_file_in_the_middle(tmp_path, capsys):
     assert sorted(os.listdir(out)) == ["a-stack", "c-counterweight", "summary.csv"]
     assert sorted(os.listdir(out / "a-stack")) == ["domain.pddl", "plan.json", "problem.pddl", "relations.json"]
     assert json.loads((out / "a-stack" / "plan.json").read_text())["plan"] == ["2", "1", "0"]
+
+
+def test_batch_messages_name_scene_files_by_their_normalised_paths(tmp_path, capsys):
+    (tmp_path / "scenes").mkdir()
+    (tmp_path / "other").mkdir()
+    (tmp_path / "scenes" / "neg.yaml").write_text("blocks:\n  - {id: A, size: [1, 1], position: [0, 0, 0.5]}\n")
+    (tmp_path / "other" / "batch.yaml").write_text("scenes: [../scenes/neg.yaml]\n")
+    assert main(["batch", str(tmp_path / "other" / "batch.yaml"), "-o", str(tmp_path / "out"), "--jobs", "1"]) == 2
+    err = capsys.readouterr().err
+    assert f"{tmp_path / 'scenes' / 'neg.yaml'}: blocks[0].size" in err and ".." not in err
 
 
 def test_batch_file_with_globs_and_options(tmp_path):

@@ -23,6 +23,9 @@ DPI = 100  # so a picture is 800 x 600 pixels
 _FACES = [[0, 1, 3, 2], [4, 5, 7, 6], [0, 1, 5, 4], [2, 3, 7, 6], [0, 2, 6, 4], [1, 3, 7, 5]]
 
 
+LABEL_LIMIT = 80  # movable blocks up to which a picture labels each (a 300-carton container's labels were unreadable)
+
+
 def label_anchors(scene: Scene, view_W: np.ndarray) -> dict[str, np.ndarray | None]:
     """Movable block -> where its label shows (centre of a face turned to the viewer, seen by no other block), or None.
 
@@ -127,7 +130,8 @@ def draw_scene(a: Analysis, path: str, order=None, steps=None) -> tuple:
     labels.update({b: f"#{k}{arrow}" for b, (k, arrow) in via.items()})
     many = len(labels) > 30
     size = 8 if many else 10
-    anchors = label_anchors(a.scene, view_W(ELEV, AZIM))
+    unlabelled = len(labels) > LABEL_LIMIT  # hundreds of labels hide the scene and one another: none, and a note
+    anchors = {} if unlabelled else label_anchors(a.scene, view_W(ELEV, AZIM))
     box = {"boxstyle": "round,pad=0.15", "facecolor": "white", "edgecolor": "none", "alpha": 0.8}
     hidden = []
     for b, q in anchors.items():
@@ -170,6 +174,9 @@ def draw_scene(a: Analysis, path: str, order=None, steps=None) -> tuple:
     fig.suptitle(title, x=0.01, y=0.985, ha="left", va="top", fontsize=12)
     if hidden:
         fig.text(0.01, 0.935, "labels beside the scene: blocks hidden behind others", fontsize=8, color="#555555", va="top")
+    if unlabelled:
+        note = f"no labels above {LABEL_LIMIT} blocks ({len(labels)} here): relscene show --html names each on hover"
+        fig.text(0.01, 0.935, note, fontsize=8, color="#555555", va="top")
     fig.savefig(path, dpi=DPI)
     plt.close(fig)
     return extent

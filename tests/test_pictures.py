@@ -66,3 +66,27 @@ def test_ticks_and_axis_labels_stay_in_the_picture(scene, tmp_path, monkeypatch)
     if scene == "wall":  # the zoom of before, kept whatever the scene: the tall wall's x ticks below the bottom edge
         monkeypatch.setattr(pictures, "ZOOMS", (1.1,))
         assert draw_scene(a, str(tmp_path / "p.png"))[1] < 0
+
+
+def test_a_picture_of_hundreds_of_blocks_says_it_has_no_labels(tmp_path):
+    """Above LABEL_LIMIT movable blocks a picture draws no labels (at 300 cartons they hid the scene and one another)
+    and says so; up to it, each block is labelled. Read back from the SVG with its text kept as text (matplotlib's
+    svg.fonttype 'none')."""
+    import matplotlib
+
+    from relscene.container import container_scene
+    from relscene.pictures import LABEL_LIMIT
+
+    def texts(a):
+        out = tmp_path / "c.svg"
+        with matplotlib.rc_context({"svg.fonttype": "none"}):
+            draw_scene(a, str(out))
+        return out.read_text()
+
+    big = analyze(container_scene(LABEL_LIMIT + 20, 0), jobs=1)
+    svg = texts(big)
+    assert f"no labels above {LABEL_LIMIT} blocks ({LABEL_LIMIT + 20} here)" in svg
+    assert ">57<" not in svg and ">0<" not in svg  # no block's id as a label
+    small = analyze(container_scene(20, 0), jobs=1)
+    svg = texts(small)
+    assert "no labels above" not in svg and all(f">{b}<" in svg for b in small.scene.movable_ids)

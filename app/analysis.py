@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import time
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field, replace
@@ -193,43 +194,54 @@ def _sample_outcomes(scene, samples, seed, model, mode, mu_supp, elastic_solver,
     every core) when more than one, each drawing its samples itself from their
     seeds. The outcomes do not depend on which process decided a sample.
     """
-    from relscene.sampling import draw_sample, outcome
+    from relscene.sampling import outcome
 
+    # the observed contacts go along only with a load to carry over (which keeps the samples in this process)
+    drawn = functools.partial(_sample_problems, scene, seed, mode, mu_supp, None if observed_load is None else contacts, observed_load)
     if model == "elastic" and elastic_solver == "batch":
-        drawn, sets = [], []
+        sets, redraws = [], []
         with bar(samples, "samples: contacts", "sample", progress) as b:
             for k in range(samples):
-                s, cs, redraws = draw_sample(scene, k, seed)
-                load = None if observed_load is None else carried_load(observed_load, contacts, cs)
-                sets.append(_problems(s, cs, act_relations(cs, s.tolerances), mode, mu_supp, load))
-                drawn.append(redraws)
+                problems, r = drawn(k)
+                sets.append(problems)
+                redraws.append(r)
                 b.update(1)
         with stage(f"samples: SUPP of {samples}", progress):
             results = decide_supp_scenes(sets, model, mu_supp, 1, elastic_solver)
-        return [outcome(r, redraws) for r, redraws in zip(results, drawn, strict=True)]
-    task = (scene, seed, model, mode, mu_supp, elastic_solver)
+        return [outcome(res, r) for res, r in zip(results, redraws, strict=True)]
+    decide = functools.partial(_sample_outcome, drawn, model, mu_supp, elastic_solver)
     jobs = min(samples, default_jobs() if jobs is None else jobs)
     out = []
     with bar(samples, "samples", "sample", progress) as b:
         if observed_load is not None or jobs <= 1:  # the observed pile's load stays in this process
-            for k in range(samples):
-                out.append(_sample_outcome(*task, k, contacts, observed_load))
+            for o in map(decide, range(samples)):
+                out.append(o)
                 b.update(1)
         else:
             with ProcessPoolExecutor(max_workers=jobs) as pool:
-                for o in pool.map(_sample_outcome, *zip(*[(*task, k) for k in range(samples)], strict=True)):
+                for o in pool.map(decide, range(samples)):
                     out.append(o)
                     b.update(1)
     return out
 
 
-def _sample_outcome(scene, seed, model, mode, mu_supp, elastic_solver, k, contacts=None, observed_load=None):
-    """One pose sample drawn and decided (a worker's task): relscene.sampling.outcome of its SuppResult."""
-    from relscene.sampling import draw_sample, outcome
+def _sample_problems(scene, seed, mode, mu_supp, contacts, observed_load, k):
+    """Pose sample k drawn (relscene.sampling.draw_sample) and its target problems: (problems, blocks drawn again).
+
+    observed_load: the observed scene's pile load to carry over to the sample (with contacts, the observed scene's), or None.
+    """
+    from relscene.sampling import draw_sample
 
     s, cs, redraws = draw_sample(scene, k, seed)
     load = None if observed_load is None else carried_load(observed_load, contacts, cs)
-    problems = _problems(s, cs, act_relations(cs, s.tolerances), mode, mu_supp, load)
+    return _problems(s, cs, act_relations(cs, s.tolerances), mode, mu_supp, load), redraws
+
+
+def _sample_outcome(drawn, model, mu_supp, elastic_solver, k):
+    """One pose sample drawn (drawn(k): _sample_problems) and decided, a worker's task: relscene.sampling.outcome."""
+    from relscene.sampling import outcome
+
+    problems, redraws = drawn(k)
     return outcome(decide_supp(problems, model, mu_supp, 1, 1, elastic_solver), redraws)
 
 

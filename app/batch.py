@@ -51,6 +51,8 @@ BATCH_KEYS = (
     "elastic_solver",
 )
 POSE_KEYS = ("preload", "samples", "sample_seed", "supp_threshold", "elastic_solver")  # scenes with `uncertainty`, as analyze's options
+BAD = frozenset({"bad-input", "bad-output"})  # summary statuses of a user's mistake (exit 2)
+FAILED = BAD | {"planner-failed", "error"}  # summary statuses of scenes without outputs (exit 1 where none is BAD)
 ANALYSIS_TIMES = ("contacts_s", "act_s", "supp_s", "sampling_s")  # plan.json's time_s entries of the analysis; the rest, the plan's
 COLUMNS = (
     "scene",
@@ -398,10 +400,7 @@ def run_batch(batch_path: str, out_root: str, *, jobs: int | None = None, progre
     ordered = [rows[stem(s)] for s in batch.scenes]
     write_atomic(os.path.join(out_root, "summary.csv"), summary_csv(sorted(ordered, key=lambda r: r["scene"])))
     statuses = {r["status"] for r in ordered}
-    return 2 if statuses & {"bad-input", "bad-output"} else 1 if statuses & FAILED - {"bad-input", "bad-output"} else 0
-
-
-FAILED = frozenset({"bad-input", "bad-output", "planner-failed", "error"})  # summary statuses of scenes without outputs
+    return 2 if statuses & BAD else 1 if statuses & FAILED else 0
 
 
 def failed_scenes(out_root: str) -> tuple[int, int]:

@@ -100,7 +100,8 @@ class Session:
     Session(scene, **options): scene is a scene file's path or a loaded
     relscene.relations.scene.Scene; the options are the CLI's, by the same
     names: model ("paper", "cone", "elastic"), mu_max, jobs (worker processes
-    for the first analysis; updates decide in this process), support_sets,
+    for the first analysis and for pose samples, which every update of a scene
+    with uncertainty draws again; other updates decide in this process), support_sets,
     friction_margin, goal (block ids), planner, encoding ("grounded",
     "lifted"), pile_check, physics_check, relations_check, together, and the options for poses
     from a camera with the CLI's defaults: preload ("auto"), samples (32),

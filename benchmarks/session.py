@@ -1,13 +1,17 @@
 """Re-planning between picks: a Session on a container, updated and re-planned after each of a sequence of picks.
 
     python benchmarks/session.py [--blocks 2000] [--picks 20] [--seed 1] [--shift 0.01] [--jobs 2]
+                                 [--uncertainty POS_M ANGLE_DEG --tolerance M]
 
 Each step removes the carton the last plan takes first and moves two other
 cartons by 3 mm (more than the 2 mm tolerance) along x or y, where that
 leaves a valid scene; then times Session.update(scene) followed by
 Session.plan(), in wall seconds and in CPU seconds of this process (the
 figure that a loaded machine disturbs least). The first analysis and plan
-(the planner's only call) are timed apart. Prints one line per pick and a summary; figures in docs/container.md.
+(the planner's only call) are timed apart. With --uncertainty the container's poses are a camera's (the scene's
+`uncertainty`, standard deviations; --tolerance to suit), so every update samples them again (P(SUPP), 32
+samples, in --jobs processes: their CPU is not this process's). Prints one line per pick and a summary; figures in
+docs/container.md.
 """
 
 from __future__ import annotations
@@ -15,6 +19,7 @@ from __future__ import annotations
 import argparse
 import statistics
 import time
+from dataclasses import replace
 
 import numpy as np
 
@@ -22,11 +27,11 @@ from relscene import Session
 from relscene.container import container_scene
 from relscene.relations.cpsn import contact_network
 from relscene.relations.errors import SceneError
-from relscene.relations.scene import Block, Scene
+from relscene.relations.scene import Block, Scene, Uncertainty
 
 
 def _with(scene: Scene, blocks) -> Scene:
-    return Scene(tuple(blocks), scene.ground_z, scene.mu_max, scene.tolerances, scene.name, scene.source, scene.open_side, scene.compliance)
+    return replace(scene, blocks=tuple(blocks))  # every other setting of the scene kept (its uncertainty too)
 
 
 def next_scene(scene: Scene, picked: str, rng, n_moves: int = 2, step: float = 0.003) -> tuple[Scene, list[str]]:
@@ -57,8 +62,14 @@ def main(argv=None) -> None:
     p.add_argument("--seed", type=int, default=1)
     p.add_argument("--shift", type=float, default=0.01)
     p.add_argument("--jobs", type=int, default=2)
+    p.add_argument("--uncertainty", type=float, nargs=2, metavar=("POS_M", "ANGLE_DEG"), help="poses from a camera")
+    p.add_argument("--tolerance", type=float, help="the scene's contact tolerance (m; default the generator's)")
     args = p.parse_args(argv)
     scene = container_scene(args.blocks, args.seed, shift=args.shift)
+    if args.uncertainty:
+        scene = replace(scene, uncertainty=Uncertainty(*args.uncertainty))
+    if args.tolerance:
+        scene = replace(scene, tolerances=replace(scene.tolerances, distance=args.tolerance))
     t0 = time.perf_counter()
     session = Session(scene, jobs=args.jobs)
     t1 = time.perf_counter()

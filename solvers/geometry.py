@@ -61,7 +61,7 @@ import math
 
 import numpy as np
 
-from relscene.solvers.problem import GroupKind, TargetProblem
+from relscene.solvers.problem import KIND_CODE, TargetProblem
 from relscene.solvers.tolerances import MARGINAL_TOL
 
 RULE_1 = "geometry: no contact left can push the target up"
@@ -143,12 +143,12 @@ class GeometryTarget:
         (the per-question path as it was; the tests compare both ways).
         """
         self.problem, self.quick = problem, quick
-        groups = problem.groups
-        up, bearing, pressing, extents = _flags(groups, mu_max, model) if flags is None else flags
+        up, bearing, pressing, extents = _flags(problem.groups, mu_max, model) if flags is None else flags
+        others = problem.others
         # comprehensions, not generators: a generator step per group was most of this constructor's time
-        self.up = frozenset([g.other for g, u in zip(groups, up, strict=True) if u])
-        self.bearing = tuple([(i, g.other) for i, (g, b) in enumerate(zip(groups, bearing, strict=True)) if b])
-        self.pressing = tuple([(i, g.other) for i, (g, q) in enumerate(zip(groups, pressing, strict=True)) if q])
+        self.up = frozenset([o for o, u in zip(others, up, strict=True) if u])
+        self.bearing = tuple([(i, o) for i, (o, b) in enumerate(zip(others, bearing, strict=True)) if b])
+        self.pressing = tuple([(i, o) for i, (o, q) in enumerate(zip(others, pressing, strict=True)) if q])
         self._extents = extents  # per group (points, min x, max x, min y, max y, [(x, y)...] or None) of its force points
         self._memo: dict = {}
         self._lever_memo: dict = {}
@@ -166,6 +166,22 @@ class GeometryTarget:
             if not (removed & self._sets):  # the bearing and pressing sets of nothing removed: its rules 2 and 3
                 return self._asked[frozenset()]
         return self._decide(removed)
+
+    def singles(self, zs) -> list[tuple[bool | None, str]]:
+        """decide(frozenset([z])) of each z in zs, in one comprehension: the pairwise questions of decide_target.
+
+        Once answer_pairwise has run, each answer is a lookup by neighbour id (no frozenset, no call per question).
+        """
+        if self._asked is None:
+            return [self.decide(frozenset([z])) for z in zs]
+        rule_1 = (False, RULE_1)
+        if not self.up:
+            return [rule_1] * len(zs)
+        lone = next(iter(self.up)) if len(self.up) == 1 else None  # up <= {z} only for this z
+        asked, sets = self._asked, self._sets
+        by_z = {next(iter(r)): hit for r, hit in asked.items() if r}
+        rest = asked[frozenset()]  # what a removal outside the bearing and pressing sets leaves
+        return [rule_1 if z == lone else by_z.get(z) or (self._decide(frozenset([z])) if z in sets else rest) for z in zs]
 
     def _decide(self, removed: frozenset[str]) -> tuple[bool | None, str]:
         """decide's rules 2 and 3, rule 1 not applying."""
@@ -200,7 +216,7 @@ class GeometryTarget:
             ty = sum(w * pts[i][1] for i, w in found) / self.problem.scale
             tx = sum(w * pts[i][0] for i, w in found) / self.problem.scale
             return max(abs(fz), abs(ty), abs(tx)) <= MARGINAL_TOL  # an exact solution: not a stay by the tolerance
-        r = np.concatenate([self.problem.groups[i].r for i in groups])
+        r = np.concatenate([self.problem.points(i) for i in groups])
         lam = barycentric_weights(r[:, :2])
         if lam is None:
             return False
@@ -224,9 +240,9 @@ class GeometryTarget:
 
     def _lever_gens(self, up: tuple[int, ...], down: tuple[int, ...]) -> np.ndarray:
         """Rule 3's generators (k, 3): (1, b) over the bearing hull's vertices b, (-1, -t) over the pressing hull's t."""
-        G = self.problem.groups
-        B = np.concatenate([G[i].r[:, :2] for i in up])
-        T = np.concatenate([G[i].r[:, :2] for i in down])
+        points = self.problem.points
+        B = np.concatenate([points(i)[:, :2] for i in up])
+        T = np.concatenate([points(i)[:, :2] for i in down])
         B = B[_hull(B.tolist())] if len(B) >= 3 else B
         T = T[_hull(T.tolist())] if len(T) >= 3 else T
         return np.vstack([np.column_stack([np.ones(len(B)), B]), np.column_stack([-np.ones(len(T)), -T])])  # (k, 3)
@@ -311,14 +327,34 @@ LEVER_CHUNK = 256  # lever questions per numpy call (bounds the (q, t, 3, 3) arr
 def _flags(groups, mu_max: float, model: str) -> tuple:
     """Per group: may push up (rule 1), bears (rule 2), may press down (rule 3), and its points' extents; one numpy pass.
 
-    groups may be the groups of many targets: geometry_targets computes every target's flags at once.
+    groups may be the groups of many targets (the tests' path; geometry_targets reads a GroupTable's columns instead).
     """
-    m = len(groups)
-    code = {GroupKind.X_ACTS: 0, GroupKind.Y_ACTS: 1, GroupKind.NO_ACT: 2}
-    kind = np.array([code[g.kind] for g in groups], dtype=int)
+    code = np.array([KIND_CODE[g.kind] for g in groups], dtype=int)
+    nz = np.array([g.n for g in groups], dtype=float).reshape(-1, 3)[:, 2]  # one list of the normals, no call per group
+    counts = np.array([len(g.r) for g in groups], dtype=int)
+    if len(groups) and counts.min() > 0:
+        return _flags_of(code, nz, counts, np.concatenate([g.r for g in groups])[:, :2], mu_max, model)
+    return _flags_of(code, nz, counts, None, mu_max, model, [g.r[:, :2].tolist() for g in groups])
+
+
+def _table_flags(table, rows: np.ndarray, mu_max: float, model: str) -> tuple:
+    """_flags of a GroupTable's groups rows (solvers.problem), from its columns: no ForceGroup is made."""
+    start, end = table.start[rows], table.end[rows]
+    counts = end - start
+    if len(rows) and counts.min() > 0:
+        first = np.cumsum(counts) - counts
+        at = np.repeat(start - first, counts) + np.arange(int(counts.sum()))  # every group's point rows, in group order
+        return _flags_of(table.code[rows], table.n[rows, 2], counts, table.R[at, :2], mu_max, model)
+    pts = [table.R[s:e, :2].tolist() for s, e in zip(start.tolist(), end.tolist(), strict=True)]
+    return _flags_of(table.code[rows], table.n[rows, 2], counts, None, mu_max, model, pts)
+
+
+def _flags_of(kind, nz, counts, xy, mu_max: float, model: str, points=None) -> tuple:
+    """_flags from the groups' kind codes (m,), normals' z (m,), point counts (m,) and their points' x, y joined
+    (sum counts, 2); xy None (a group without points): points, each group's list of (x, y), gives the extents."""
+    m = len(kind)
     x_acts = kind == 0
     coulomb = np.ones(m, dtype=bool) if model == "cone" else x_acts
-    nz = np.array([g.n for g in groups], dtype=float).reshape(-1, 3)[:, 2]  # one list of the normals, no call per group
     horizontal = np.sqrt(np.maximum(0.0, 1.0 - nz * nz))
     up = coulomb & (nz + mu_max * horizontal > 0)  # a ray (problem.ray_direction) is down or horizontal: never up
     bearing = coulomb & (nz > 0) & (horizontal <= mu_max * nz)
@@ -328,9 +364,7 @@ def _flags(groups, mu_max: float, model: str) -> tuple:
         pressing = (nz < 0) & (horizontal <= mu_max * -nz)
     else:
         pressing = kind == 1
-    counts = np.array([len(g.r) for g in groups], dtype=int)
-    if m and counts.min() > 0:
-        xy = np.concatenate([g.r for g in groups])[:, :2]  # whole point arrays joined, then x, y (no slice per group)
+    if xy is not None:
         at = np.concatenate([[0], np.cumsum(counts)[:-1]])
         lo, hi = np.minimum.reduceat(xy, at, axis=0), np.maximum.reduceat(xy, at, axis=0)
         pts: list = [None] * m  # point lists of the bearing groups only: rule 2 looks at no other
@@ -341,7 +375,7 @@ def _flags(groups, mu_max: float, model: str) -> tuple:
                 pts[i], k = flat[k : k + n], k + n
         extents = list(zip(counts.tolist(), lo[:, 0].tolist(), hi[:, 0].tolist(), lo[:, 1].tolist(), hi[:, 1].tolist(), pts, strict=True))
     else:
-        extents = [_extent(g.r[:, :2].tolist()) for g in groups]  # a group without points: neutral extents
+        extents = [_extent(p) for p in points]  # a group without points: neutral extents
     return up.tolist(), bearing.tolist(), pressing.tolist(), extents
 
 
@@ -357,10 +391,19 @@ def geometry_targets(problems, mu_max: float, model: str, pairwise: bool = True)
     pairwise: answer the pairwise questions' rules ahead (answer_pairwise), the levers in batches.
     """
     problems = list(problems)
-    up, bearing, pressing, extents = _flags([g for p in problems for g in p.groups], mu_max, model)
+    table = getattr(problems[0], "table", None) if problems else None
+    if table is not None and all(getattr(p, "table", None) is table for p in problems):  # one build's TableProblems
+        lo = np.array([p.lo for p in problems], dtype=int)
+        sizes = [p.hi - p.lo for p in problems]
+        first = np.cumsum(sizes) - sizes
+        rows = np.repeat(lo - first, sizes) + np.arange(int(sum(sizes)))  # the problems' rows, in problem order
+        up, bearing, pressing, extents = _table_flags(table, rows, mu_max, model)
+    else:
+        up, bearing, pressing, extents = _flags([g for p in problems for g in p.groups], mu_max, model)
+        sizes = [len(p.groups) for p in problems]
     out, k = [], 0
-    for p in problems:
-        e = k + len(p.groups)
+    for p, size in zip(problems, sizes, strict=True):
+        e = k + size
         out.append(GeometryTarget(p, mu_max, model, (up[k:e], bearing[k:e], pressing[k:e], extents[k:e])))
         k = e
     if pairwise:

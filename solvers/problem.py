@@ -27,6 +27,10 @@ class GroupKind(StrEnum):
     NO_ACT = "no-act"  # (c) vertical separating plane: horizontal normal forces only (ray_direction)
 
 
+KINDS = (GroupKind.X_ACTS, GroupKind.Y_ACTS, GroupKind.NO_ACT)  # by GroupTable.code
+KIND_CODE = {k: i for i, k in enumerate(KINDS)}
+
+
 @dataclass(frozen=True, eq=False)
 class ForceGroup:
     """Forces neighbour ``other`` may exert on the target.
@@ -67,6 +71,77 @@ class TargetProblem:
     def removable(self) -> tuple[str, ...]:
         """The movable neighbours, in group order (asked for every question of the target: computed once)."""
         return tuple([g.other for g in self.groups if g.removable])
+
+    @functools.cached_property
+    def others(self) -> tuple[str, ...]:
+        """The neighbour of each group, in group order."""
+        return tuple([g.other for g in self.groups])
+
+    def points(self, i: int) -> np.ndarray:
+        """(k, 3) group i's force points (its r)."""
+        return self.groups[i].r
+
+
+@dataclass(frozen=True, eq=False)
+class GroupTable:
+    """The force groups of many targets as arrays, rows in (target, neighbour id, contact) order (target_problems).
+
+    The columns a question of geometry's rules reads (solvers.geometry._table_flags), for all groups at once;
+    the ForceGroup objects are made only for the targets a program is solved for (TableProblem.groups).
+    other : neighbour ids (g,); code : (g,) int, the GroupKind (KINDS[code]);
+    n : (g, 3) normals into the target; removable : (g,) bool; start, end : (g,) int, each group's rows of
+    R (m, 3), its force points about the target's centroid, and of L (m,), their pre-load.
+    """
+
+    other: list
+    code: np.ndarray
+    n: np.ndarray
+    removable: np.ndarray
+    start: np.ndarray
+    end: np.ndarray
+    R: np.ndarray
+    L: np.ndarray
+
+
+class TableProblem(TargetProblem):
+    """A TargetProblem whose groups are rows lo:hi of a GroupTable, made into ForceGroups when first asked for.
+
+    Equal to the TargetProblem of the same groups for every use; pickled as that TargetProblem (a worker
+    process receives its target's groups, not the whole table).
+    """
+
+    def __reduce__(self):
+        return (TargetProblem, (self.target, self.groups, self.scale))
+
+    @functools.cached_property
+    def groups(self) -> tuple[ForceGroup, ...]:
+        t, lo, hi, new, out = self.table, self.lo, self.hi, object.__new__, []
+        columns = (t.other[lo:hi], t.code[lo:hi].tolist(), t.start[lo:hi].tolist(), t.end[lo:hi].tolist(), t.removable[lo:hi].tolist())
+        rows = zip(*columns, strict=True)
+        for i, (other, code, s, e, removable) in enumerate(rows, lo):
+            g = new(ForceGroup)  # the fields the dataclass __init__ would set, no checks
+            g.__dict__.update(other=other, kind=KINDS[code], r=t.R[s:e], n=t.n[i], removable=removable, preload=t.L[s:e], preload_t=None)
+            out.append(g)
+        return tuple(out)
+
+    @functools.cached_property
+    def removable(self) -> tuple[str, ...]:
+        t = self.table
+        return tuple([o for o, r in zip(t.other[self.lo : self.hi], t.removable[self.lo : self.hi].tolist(), strict=True) if r])
+
+    @functools.cached_property
+    def others(self) -> tuple[str, ...]:
+        return tuple(self.table.other[self.lo : self.hi])
+
+    def points(self, i: int) -> np.ndarray:
+        t = self.table
+        return t.R[int(t.start[self.lo + i]) : int(t.end[self.lo + i])]
+
+
+def _table_problem(target: str, scale: float, table: GroupTable, lo: int, hi: int) -> TableProblem:
+    p = object.__new__(TableProblem)
+    p.__dict__.update(target=target, scale=scale, table=table, lo=lo, hi=hi)
+    return p
 
 
 DOWN = np.array([0.0, 0.0, -1.0])
@@ -128,17 +203,19 @@ def target_problems(scene: Scene, contacts: tuple[Contact, ...], act, preload: s
     pile's own compliant equilibrium, normal and tangential.
 
     The force points of all contacts are shifted to their targets' centroids in
-    one numpy operation per side; each group takes a slice (a view) of them
-    (target_problems_reference builds them one contact at a time). The groups
-    are ordered by one lexsort over integer ranks of the ids, not sorted per
-    target, and their kinds looked up once per contact.
+    one numpy operation per side; the groups are rows of one GroupTable, each
+    a slice of them (target_problems_reference builds them one contact at a
+    time), and a target's ForceGroups are made only when asked for
+    (TableProblem): geometry's rules read the table's columns, and most targets
+    are decided by them alone. The groups are ordered by one lexsort over
+    integer ranks of the ids, not sorted per target, and their kinds looked up
+    once per contact.
     """
     if preload == "equilibrium" and load is None:
         raise ValueError("the equilibrium pre-load needs the pile's load")
     if preload == "equilibrium" or not contacts:
         return target_problems_reference(scene, contacts, act, preload, load)
     acts = set(act)
-    static = scene.static_ids
     movable = scene.movable_ids
     n = len(contacts)
     A, B = [c.a for c in contacts], [c.b for c in contacts]
@@ -147,48 +224,56 @@ def target_problems(scene: Scene, contacts: tuple[Contact, ...], act, preload: s
     P = np.concatenate([c.p_WC for c in contacts])  # (m, 3) every contact point
     N = np.array([c.n_W for c in contacts], dtype=float).reshape(-1, 3)  # (n, 3)
     m = len(P)
-    zero = np.zeros(3)
-    at = {bid: scene.block(bid).p_WB for bid in movable}
     compliance = scene.compliance if preload == "overlap" else None
     if compliance:
         o = np.concatenate([c.overlap for c in contacts])
         push = _pressed(o) / compliance
     else:
         push = np.zeros(m)
-    # side 0: target a, neighbour b (normal into a: -n); side 1: target b, neighbour a (n); rows k and n + k of the sides
-    R = np.concatenate([P - np.repeat(np.array([at.get(x, zero) for x in xs]), counts, axis=0) for xs in (A, B)])
-    normals = list(np.concatenate([-N, N]))  # row views
-    L = np.concatenate([push, push])
-    starts2 = np.concatenate([ends - counts, ends - counts + m]).tolist()
-    ends2 = np.concatenate([ends, ends + m]).tolist()
-    target_of = {bid: i for i, bid in enumerate(movable)}
-    keys = {}
-    for i in A + B:
-        if i not in keys:
-            keys[i] = id_key(i)
-    distinct = sorted(set(keys.values()))
+    # every id once: its index, and by index its rank among the id keys, its target number (-1: static) and its centroid
+    index: dict[str, int] = {}
+    ia = [index.setdefault(x, len(index)) for x in A]
+    ib = [index.setdefault(x, len(index)) for x in B]
+    ids = list(index)
+    keys = [id_key(i) for i in ids]
+    distinct = sorted(set(keys))
     at_rank = dict(zip(distinct, range(len(distinct)), strict=True))
-    rank = {i: at_rank[k] for i, k in keys.items()}
-    others = B + A
-    target = np.array([target_of.get(x, -1) for x in A + B], dtype=int)
-    other_rank = np.array([rank[y] for y in others], dtype=int)
-    kinds = _kinds(A + B, others, acts)
-    removable = [y not in static for y in others]
+    rank = np.array([at_rank[k] for k in keys], dtype=int)
+    target_of = {bid: i for i, bid in enumerate(movable)}
+    number = np.array([target_of.get(x, -1) for x in ids], dtype=int)
+    static = scene.static_ids
+    fixed = np.array([x in static for x in ids], dtype=bool)
+    centre = np.array([scene.block(x).p_WB if t >= 0 else np.zeros(3) for x, t in zip(ids, number.tolist(), strict=True)]).reshape(-1, 3)
+    # side 0: target a, neighbour b (normal into a: -n); side 1: target b, neighbour a (n); rows k and n + k of the sides
+    side_x, side_y = np.array(ia + ib, dtype=int), np.array(ib + ia, dtype=int)  # (2n,) the target's and the neighbour's index
+    R = np.concatenate([P, P]) - np.repeat(centre[side_x], np.concatenate([counts, counts]), axis=0)
+    L = np.concatenate([push, push])
+    starts2 = np.concatenate([ends - counts, ends - counts + m])
+    ends2 = np.concatenate([ends, ends + m])
+    # the paper's case of each side: (a, b) in ACT makes side 0 x-acts and side 1 y-acts, (b, a) the other way round
+    ab = np.array([(a, b) in acts for a, b in zip(A, B, strict=True)], dtype=bool)
+    ba = np.array([(b, a) in acts for a, b in zip(A, B, strict=True)], dtype=bool)
+    code = np.concatenate([np.where(ab, 0, np.where(ba, 1, 2)), np.where(ba, 0, np.where(ab, 1, 2))])
+    target = number[side_x]
     # groups in (target, neighbour's id key, contact) order: each target's groups together, sorted by neighbour id
     # as the reference's stable sort of the contact-ordered groups leaves them; ids of equal keys share a rank
     keep = np.flatnonzero(target >= 0)
-    order = keep[np.lexsort((keep % n, other_rank[keep], target[keep]))].tolist()
+    order = keep[np.lexsort((keep % n, rank[side_y[keep]], target[keep]))]
     per_target = np.bincount(target[keep], minlength=len(movable)).tolist()
-    new = object.__new__
-    groups = []  # each ForceGroup filled in directly: its fields are what the dataclass __init__ would set, no checks
-    for j in order:
-        g = new(ForceGroup)
-        s, e = starts2[j], ends2[j]
-        g.__dict__.update(other=others[j], kind=kinds[j], r=R[s:e], n=normals[j], removable=removable[j], preload=L[s:e], preload_t=None)
-        groups.append(g)
+    neighbour = side_y[order]
+    table = GroupTable(
+        other=np.array(ids, dtype=object)[neighbour].tolist(),
+        code=code[order],
+        n=np.concatenate([-N, N])[order],
+        removable=~fixed[neighbour],
+        start=starts2[order],
+        end=ends2[order],
+        R=R,
+        L=L,
+    )
     out, k = [], 0
     for x, c in zip(movable, per_target, strict=True):
-        out.append(TargetProblem(x, tuple(groups[k : k + c]), float(np.linalg.norm(scene.block(x).half))))
+        out.append(_table_problem(x, float(np.linalg.norm(scene.block(x).half)), table, k, k + c))
         k += c
     return tuple(out)
 

@@ -345,8 +345,16 @@ def decide_target(problem: TargetProblem, model: str, mu_max: float, max_set: in
     else:
         decisions = []
         new, x = object.__new__, problem.target
-        for z in problem.removable:
-            ok, how, detail, marginal = target.feasible(frozenset([z]))
+        zs = problem.removable
+        rules = None if fallback else target.geometry
+        known = rules.singles(zs) if rules is not None else [(None, "")] * len(zs)
+        geometric = 0
+        for z, (ok, detail) in zip(zs, known, strict=True):
+            if ok is not None:  # the rules' answer, as feasible would give it, without its calls
+                how, marginal = "geometry", False
+                geometric += 1
+            else:
+                ok, how, detail, marginal = target.feasible(frozenset([z]))
             if fallback and how in ("certificate", "geometry"):
                 how = "cone-fallback"  # the cone model's answer (its detail says how), for a model that could not balance the scene
             # Decision(z, x, ...) filled in directly: the frozen dataclass's __init__ (a call and seven
@@ -362,6 +370,7 @@ def decide_target(problem: TargetProblem, model: str, mu_max: float, max_set: in
                 marginal=bool(marginal and ok),
             )
             decisions.append(d)
+        target.geometry_decisions += geometric
         if max_set > 1:
             sets = support_sets(target, problem.removable, {d.supporter for d in decisions if d.supp}, max_set)
     answered = {id(primary): primary, id(target): target}.values()
@@ -371,8 +380,8 @@ def decide_target(problem: TargetProblem, model: str, mu_max: float, max_set: in
         tuple(decisions),
         getattr(primary, "ipopt_solves", 0),
         sets,
-        sum(t.solves for t in answered),
-        sum(t.geometry_decisions for t in answered),
+        sum([t.solves for t in answered]),
+        sum([t.geometry_decisions for t in answered]),
     )
 
 

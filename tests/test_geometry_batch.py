@@ -28,24 +28,29 @@ from relscene.wall import wall_scene
 
 
 def _same_problems(scene, mode: str = "none"):
+    """(the vectorised build's problems, the reference's), checked equal group by group; the vectorised ones as
+    decide_supp gets them: their groups not yet made (solvers.problem.TableProblem), compared on fresh copies."""
     contacts = contact_network(scene)
     act = act_relations(contacts, scene.tolerances)
     new, ref = target_problems(scene, contacts, act, mode), target_problems_reference(scene, contacts, act, mode)
     assert [p.target for p in new] == [p.target for p in ref]
-    for a, b in zip(new, ref, strict=True):
-        assert a.scale == b.scale and len(a.groups) == len(b.groups)
+    for a, b in zip(target_problems(scene, contacts, act, mode), ref, strict=True):
+        assert a.scale == b.scale
+        assert a.others == b.others and a.removable == b.removable  # from the table's columns, before any group is made
+        assert all(np.array_equal(a.points(i), g.r) for i, g in enumerate(b.groups))
+        assert len(a.groups) == len(b.groups)
         for g, h in zip(a.groups, b.groups, strict=True):
             assert (g.other, g.kind, g.removable) == (h.other, h.kind, h.removable)
             assert np.array_equal(g.r, h.r) and np.array_equal(g.n, h.n) and np.array_equal(g.preload, h.preload)
             assert g.preload_t is None and h.preload_t is None
-    return ref
+    return new, ref
 
 
 def _same_decisions(scene, model: str):
-    problems = _same_problems(scene)
+    batched, problems = _same_problems(scene)
     mu = scene.mu_max
     gm = "cone" if model == "cone" else "relaxation"
-    new = decide_supp(problems, model, mu, jobs=1)
+    new = decide_supp(batched, model, mu, jobs=1)
     ref = _result([decide_target(p, model, mu, 1, None, GeometryTarget(p, mu, gm, quick=False)) for p in problems])
     assert new.supp == ref.supp and new.marginal == ref.marginal and new.inconsistent == ref.inconsistent
     assert new.decisions == ref.decisions  # supporter, target, supp, decided_by, detail, marginal of every pair
@@ -90,7 +95,7 @@ def test_overlap_preload_built_the_same():
     # a compliant scene (1 mm per target weight) with overlaps (a 2 mm shift presses cartons together): the
     # overlap pre-load of every group equals the per-contact build's, and some of it is not zero
     scene = dataclasses.replace(container_scene(30, 1, shift=0.002), compliance=0.001)
-    ref = _same_problems(scene, "overlap")
+    _, ref = _same_problems(scene, "overlap")
     assert any(np.any(g.preload > 0) for p in ref for g in p.groups)
 
 
@@ -193,3 +198,32 @@ def test_levers_of_a_container_in_one_batch(monkeypatch):
     ref = _result([decide_target(p, "paper", mu, 1, None, GeometryTarget(p, mu, "relaxation", quick=False)) for p in problems])
     assert new.decisions == ref.decisions
     assert len(calls) == sum(calls) > 1  # the reference: one question per call
+
+
+def test_groups_are_made_only_for_targets_a_program_is_solved_for():
+    # geometry's rules read the GroupTable's columns; a target's ForceGroup objects are made when a program needs them
+    scene = container_scene(200, 0)
+    contacts = contact_network(scene)
+    problems = target_problems(scene, contacts, act_relations(contacts, scene.tolerances))
+    result = decide_supp(problems, "paper", scene.mu_max, jobs=1)
+    made = sum("groups" in vars(p) for p in problems)
+    assert result.solves > 0
+    assert 0 < made <= result.solves < len(problems) / 4
+
+
+def test_a_table_problem_pickles_as_its_target_problem_alone():
+    import pickle
+
+    from relscene.solvers.problem import TargetProblem
+
+    scene = container_scene(60, 2)
+    contacts = contact_network(scene)
+    problems = target_problems(scene, contacts, act_relations(contacts, scene.tolerances))
+    p = problems[len(problems) // 2]
+    q = pickle.loads(pickle.dumps(p))
+    assert type(q) is TargetProblem and (q.target, q.scale, q.others, q.removable) == (p.target, p.scale, p.others, p.removable)
+    for g, h in zip(p.groups, q.groups, strict=True):
+        assert (g.other, g.kind, g.removable) == (h.other, h.kind, h.removable)
+        assert np.array_equal(g.r, h.r) and np.array_equal(g.n, h.n) and np.array_equal(g.preload, h.preload)
+    # its own groups go to a worker, not the table of every target's
+    assert len(pickle.dumps(p)) * 10 < len(pickle.dumps(p.table))

@@ -65,10 +65,15 @@ def test_supp_calls_its_own_code_once_per_question():
     contacts = contact_network(WALL)
     problems = target_problems(WALL, contacts, act_relations(contacts, WALL.tolerances))
     result, counts = _calls(lambda: decide_supp(problems, "paper", WALL.mu_max, jobs=1))
-    questions = len(result.decisions) + len(problems)  # every removal, and each target as observed
     own = {k: v for k, v in counts.items() if k.startswith("relscene.solvers.supp.")}
-    # per question only the model's feasible(); Decision objects are filled in without a constructor call and the
-    # decisions sorted on precomputed keys (before branch speed4: Decision.__init__ and a sort-key lambda per decision,
-    # twice this bound); everything else of supp.py is per target (its outcome, model, rules, sums of counts)
-    assert own.get("relscene.solvers.supp._PaperTarget.feasible") == questions
-    assert sum(own.values()) <= questions + 10 * len(problems) + 100, sorted(own.items(), key=lambda kv: -kv[1])[:5]
+    # the model's feasible() once per target as observed and once per removal geometry's rules leave open: a removal
+    # they answer is looked up in the target's rules (GeometryTarget.singles), with no call (before 2026-12-16 feasible()
+    # and GeometryTarget.decide ran for every question). Decision objects are filled in without a constructor call and
+    # the decisions sorted on precomputed keys (before branch speed4: Decision.__init__ and a sort-key lambda per
+    # decision); everything else of supp.py is per target (its outcome, model, rules, sums of counts)
+    open_questions = sum(d.decided_by != "geometry" for d in result.decisions)
+    assert open_questions < len(result.decisions) / 10
+    assert own.get("relscene.solvers.supp._PaperTarget.feasible") == len(problems) + open_questions
+    assert sum(own.values()) <= 10 * len(problems) + 100, sorted(own.items(), key=lambda kv: -kv[1])[:5]
+    geometry = {k: v for k, v in counts.items() if k.startswith("relscene.solvers.geometry.GeometryTarget.")}
+    assert geometry.get("relscene.solvers.geometry.GeometryTarget.decide", 0) <= len(problems) + open_questions

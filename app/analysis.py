@@ -54,25 +54,49 @@ class Analysis:
 PRELOADS = ("auto", "overlap", "equilibrium", "none")
 
 
+@dataclass(frozen=True)
+class PoseOptions:
+    """The options for poses from a camera (docs/perception.md), with the defaults of ``relscene analyze``, ``plan``,
+    Session and batch files (analyze() itself samples only when asked: its samples default to 0)."""
+
+    preload: str = "auto"
+    samples: int = 32
+    sample_seed: int = 0
+    supp_threshold: float = 0.25
+    elastic_solver: str = "batch"
+
+
+POSE_DEFAULTS = PoseOptions()
+
+
+def pose_option_problem(preload, samples, sample_seed, supp_threshold, elastic_solver) -> tuple[str, str] | None:
+    """(key, what is wrong) of the first bad camera option, or None: what the CLI's arguments refuse, in the words
+    analyze, Session and batch files report it with."""
+    from relscene.solvers.supp import ELASTIC_SOLVERS
+
+    if preload not in PRELOADS:
+        return "preload", f"expected one of {', '.join(PRELOADS)}, got {preload!r}"
+    if elastic_solver not in ELASTIC_SOLVERS:
+        return "elastic_solver", f"expected one of {', '.join(ELASTIC_SOLVERS)}, got {elastic_solver!r}"
+    if isinstance(samples, bool) or not isinstance(samples, int) or samples < 0:
+        return "samples", f"expected a whole number >= 0, got {samples!r}"
+    if isinstance(sample_seed, bool) or not isinstance(sample_seed, int):
+        return "sample_seed", f"expected a whole number, got {sample_seed!r}"
+    if isinstance(supp_threshold, bool) or not isinstance(supp_threshold, (int, float)) or not 0 < supp_threshold <= 1:
+        return "supp_threshold", f"expected a number in (0, 1], got {supp_threshold!r}"
+    return None
+
+
 def check_options(preload: str, samples: int, sample_seed: int, supp_threshold: float, elastic_solver: str, mu_max=None, jobs=None) -> None:
     """ValueError naming the option, for a bad pre-load, sample count or seed, threshold, elastic solver, friction factor
     or worker count (analyze and Session: what the CLI's arguments refuse)."""
-    from relscene.solvers.supp import ELASTIC_SOLVERS
-
     if mu_max is not None and (isinstance(mu_max, bool) or not isinstance(mu_max, (int, float)) or not 0 < mu_max < float("inf")):
         raise ValueError(f"mu_max: expected a positive number, got {mu_max!r}")
     if jobs is not None and (isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1):
         raise ValueError(f"jobs: expected a positive integer, got {jobs!r}")
-    if isinstance(samples, bool) or not isinstance(samples, int) or samples < 0:
-        raise ValueError(f"samples: expected a non-negative integer, got {samples!r}")
-    if isinstance(sample_seed, bool) or not isinstance(sample_seed, int):
-        raise ValueError(f"sample_seed: expected an integer, got {sample_seed!r}")
-    if isinstance(supp_threshold, bool) or not isinstance(supp_threshold, (int, float)) or not 0 < supp_threshold <= 1:
-        raise ValueError(f"supp_threshold: expected a number in (0, 1], got {supp_threshold!r}")
-    if preload not in PRELOADS:
-        raise ValueError(f"preload: expected one of {', '.join(PRELOADS)}, got {preload!r}")
-    if elastic_solver not in ELASTIC_SOLVERS:
-        raise ValueError(f"elastic_solver: expected one of {', '.join(ELASTIC_SOLVERS)}, got {elastic_solver!r}")
+    problem = pose_option_problem(preload, samples, sample_seed, supp_threshold, elastic_solver)
+    if problem is not None:
+        raise ValueError(": ".join(problem))
 
 
 def preload_mode(scene: Scene, preload: str = "auto") -> str:

@@ -22,6 +22,7 @@ import os
 import sys
 from dataclasses import dataclass, field
 
+from relscene.analysis import POSE_DEFAULTS
 from relscene.files import make_folder, write_all, write_atomic
 from relscene.profiles import friction_margin_ok
 from relscene.relations.errors import OutputError, PlannerError, RelsceneError, SceneError
@@ -87,11 +88,11 @@ class BatchOptions:
     together: int = 1
     relations_check: bool = False  # plan --relations-check
     # poses from a camera (docs/perception.md), with relscene analyze's and plan's defaults
-    preload: str = "auto"
-    samples: int = 32
-    sample_seed: int = 0
-    supp_threshold: float = 0.25
-    elastic_solver: str = "batch"
+    preload: str = POSE_DEFAULTS.preload
+    samples: int = POSE_DEFAULTS.samples
+    sample_seed: int = POSE_DEFAULTS.sample_seed
+    supp_threshold: float = POSE_DEFAULTS.supp_threshold
+    elastic_solver: str = POSE_DEFAULTS.elastic_solver
 
     def poses(self) -> dict:
         """The options for poses from a camera, as relscene.analysis.analyze takes them."""
@@ -217,21 +218,13 @@ def read_batch(path: str) -> Batch:
 
 def _poses(c: Checker, data: dict) -> dict:
     """The batch file's options for camera poses (BatchOptions' defaults where absent), each checked as the CLI checks it."""
-    from relscene.analysis import PRELOADS
-    from relscene.solvers.supp import ELASTIC_SOLVERS
+    from relscene.analysis import pose_option_problem
 
     poses = {**BatchOptions().poses(), **{k: data[k] for k in POSE_KEYS if k in data}}
-    for key, choices in (("preload", PRELOADS), ("elastic_solver", ELASTIC_SOLVERS)):
-        if poses[key] not in choices:
-            c.fail(key, f"expected one of {', '.join(choices)}, got {poses[key]!r}")
-    for key, least in (("samples", 0), ("sample_seed", None)):
-        value = poses[key]
-        if not isinstance(value, int) or isinstance(value, bool) or (least is not None and value < least):
-            c.fail(key, f"expected a whole number{'' if least is None else f' >= {least}'}, got {value!r}")
-    p = poses["supp_threshold"]
-    if isinstance(p, bool) or not isinstance(p, (int, float)) or not 0 < p <= 1:
-        c.fail("supp_threshold", f"expected a number in (0, 1], got {p!r}")
-    return {**poses, "supp_threshold": float(p)}
+    problem = pose_option_problem(**poses)
+    if problem is not None:
+        c.fail(*problem)
+    return {**poses, "supp_threshold": float(poses["supp_threshold"])}
 
 
 def stem(path: str) -> str:

@@ -19,7 +19,15 @@ from relscene.solvers.supp import MODELS
 
 
 class OneLineParser(argparse.ArgumentParser):
-    """An ArgumentParser whose errors are one line: 'relscene CMD: error: ... (see relscene CMD --help)', exit 2."""
+    """An ArgumentParser whose errors are one line: 'relscene CMD: error: ... (see relscene CMD --help)', exit 2.
+
+    Options are taken only as written in full: an abbreviation (``--samp``) is refused with the option it is close
+    to, so that a script's options do not change meaning when an option is added.
+    """
+
+    def __init__(self, *args, **kwargs):
+        kwargs.setdefault("allow_abbrev", False)
+        super().__init__(*args, **kwargs)
 
     def error(self, message: str):
         self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
@@ -131,37 +139,40 @@ _probability = _number_arg(float, lambda v: 0 < v <= 1, "a number in (0, 1]")
 
 def _add_uncertain_poses(p: argparse.ArgumentParser) -> None:
     """Options for scenes whose poses come from a camera (issue 21, docs/perception.md)."""
+    from relscene.analysis import POSE_DEFAULTS as D
     from relscene.analysis import PRELOADS
+    from relscene.solvers.supp import ELASTIC_SOLVERS
 
     p.add_argument(
         "--preload",
         choices=PRELOADS,
-        default="auto",
+        default=D.preload,
         help="elastic model's pre-load: overlap (poses exact, compliance), equilibrium (the pile's own), none; "
-        "auto: overlap for a scene with compliance and no uncertainty, equilibrium with uncertainty, else none (default: auto)",
+        f"auto: overlap for a scene with compliance and no uncertainty, equilibrium with uncertainty, else none (default: {D.preload})",
     )
     p.add_argument(
         "--samples",
         type=_nonnegative_int,
-        default=32,
+        default=D.samples,
         metavar="N",
-        help="scene with uncertainty: pose samples for P(SUPP) (default 32; 0: none)",
+        help=f"scene with uncertainty: pose samples for P(SUPP) (default {D.samples}; 0: none)",
     )
-    p.add_argument("--sample-seed", type=int, default=0, metavar="S", help="seed of the pose samples (default 0)")
+    seed = D.sample_seed
+    p.add_argument("--sample-seed", type=int, default=seed, metavar="S", help=f"seed of the pose samples (default {seed})")
     p.add_argument(
         "--supp-threshold",
         type=_probability,
-        default=0.25,
+        default=D.supp_threshold,
         metavar="P",
-        help="sampled scenes: the PDDL and plans take SUPP where P(SUPP) >= P (default 0.25, measured in docs/perception.md; "
-        "the JSON's supp is always p >= 0.5)",
+        help=f"sampled scenes: the PDDL and plans take SUPP where P(SUPP) >= P (default {D.supp_threshold:g}, measured in "
+        "docs/perception.md; the JSON's supp is always p >= 0.5)",
     )
     p.add_argument(
         "--elastic-solver",
-        choices=("batch", "minpack"),
-        default="batch",
+        choices=ELASTIC_SOLVERS,
+        default=D.elastic_solver,
         help="how the elastic model's equations are solved: batch (every question of a scene in one vectorised solve) "
-        "or minpack (scipy per question, the solver before; docs/perception.md compares them) (default: batch)",
+        f"or minpack (scipy per question, the solver before; docs/perception.md compares them) (default: {D.elastic_solver})",
     )
 
 
@@ -790,6 +801,8 @@ def cmd_bench(args) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
+    from relscene.analysis import POSE_DEFAULTS
+
     parser = OneLineParser(
         prog="relscene",
         description="Contacts, ACT/SUPP relations and safe unloading plans for scenes of boxes.",
@@ -968,9 +981,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--samples",
         type=_nonnegative_int,
-        default=32,
+        default=POSE_DEFAULTS.samples,
         metavar="N",
-        help="agreement --noise: pose samples for P(SUPP) (default 32; 0: none)",
+        help=f"agreement --noise: pose samples for P(SUPP) (default {POSE_DEFAULTS.samples}; 0: none)",
     )
     p.add_argument("--configs", type=_positive_int, help="fig6: configurations per N (default 20); agreement: piles (default 100)")
     p.add_argument(

@@ -32,7 +32,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from relscene.analysis import Analysis, merge_supp
+from relscene.analysis import POSE_DEFAULTS, Analysis, merge_supp
 from relscene.collector import paused
 from relscene.relations.act import act_relations
 from relscene.relations.contacts import Box, Contact, Interpenetration, contacts_between
@@ -148,11 +148,11 @@ class Session:
         pile_check: bool | None = None,
         physics_check: bool | None = None,
         together: int = 1,
-        preload: str = "auto",
-        samples: int = 32,
-        sample_seed: int = 0,
-        supp_threshold: float = 0.25,
-        elastic_solver: str = "batch",
+        preload: str = POSE_DEFAULTS.preload,
+        samples: int = POSE_DEFAULTS.samples,
+        sample_seed: int = POSE_DEFAULTS.sample_seed,
+        supp_threshold: float = POSE_DEFAULTS.supp_threshold,
+        elastic_solver: str = POSE_DEFAULTS.elastic_solver,
         relations_check: bool = False,
     ):
         from relscene.analysis import check_options

@@ -207,6 +207,16 @@ def test_a_mistyped_option_gets_the_closest_one_named(capsys):
     assert code == 2 and "did you mean" not in err  # nothing close: no guess
 
 
+def test_an_abbreviated_option_is_refused_with_the_option_it_is_close_to(capsys, tmp_path):
+    # argparse's default takes --samp for --samples: a script's meaning would change once a --sample-x is added
+    out = tmp_path / "out.json"
+    code, _, err = run_main(capsys, ["analyze", RAMP, "--samp", "3", "-o", str(out)])
+    assert code == 2 and not out.exists()
+    assert err == "relscene analyze: error: unrecognized arguments: --samp 3 (did you mean --samples?) (see relscene analyze --help)\n"
+    code, _, err = run_main(capsys, ["plan", RAMP, "--relations"])
+    assert code == 2 and "unrecognized arguments: --relations (did you mean --relations-check?)" in err
+
+
 def test_a_scene_file_too_large_is_refused(tmp_path, capsys, monkeypatch):
     from relscene.relations import loader
 

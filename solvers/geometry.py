@@ -327,7 +327,8 @@ LEVER_CHUNK = 256  # lever questions per numpy call (bounds the (q, t, 3, 3) arr
 def _flags(groups, mu_max: float, model: str) -> tuple:
     """Per group: may push up (rule 1), bears (rule 2), may press down (rule 3), and its points' extents; one numpy pass.
 
-    groups may be the groups of many targets (the tests' path; geometry_targets reads a GroupTable's columns instead).
+    groups may be the groups of many targets (a GeometryTarget built on its own: the cone fallback's, the tests'); geometry_targets
+    reads a GroupTable's columns instead.
     """
     code = np.array([KIND_CODE[g.kind] for g in groups], dtype=int)
     nz = np.array([g.n for g in groups], dtype=float).reshape(-1, 3)[:, 2]  # one list of the normals, no call per group

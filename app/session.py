@@ -36,7 +36,7 @@ from relscene.analysis import POSE_DEFAULTS, Analysis, merge_supp
 from relscene.collector import paused
 from relscene.relations.act import act_relations
 from relscene.relations.contacts import Box, Contact, Interpenetration, contacts_between
-from relscene.relations.cpsn import check_grounded, contact_network
+from relscene.relations.cpsn import check_grounded, contact_network, interpenetration_error
 from relscene.relations.errors import SceneError
 from relscene.relations.scene import Block, Scene, id_key
 from relscene.solvers.problem import target_problems
@@ -397,12 +397,7 @@ class Session:
         try:
             found = contacts_between([box(a) for a, _ in pairs], [box(b) for _, b in pairs], scene.tolerances)
         except Interpenetration as exc:
-            raise SceneError(
-                scene.source,
-                f"{_block_key(scene, exc.a)}, {_block_key(scene, exc.b)}",
-                f"blocks '{exc.a}' and '{exc.b}' interpenetrate by {exc.depth * 1000:.1f} mm "
-                f"(tolerance {scene.tolerances.distance * 1000:.1f} mm): not a static configuration",
-            ) from None
+            raise interpenetration_error(scene, exc.a, exc.b, exc.depth) from None
         t1 = time.perf_counter()
 
         contacts = dict(self._contacts)

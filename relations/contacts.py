@@ -222,6 +222,19 @@ def contacts_of_pairs(boxes: list[Box], pairs: np.ndarray, tol: Tolerances = Tol
     return out
 
 
+def separations(p: np.ndarray, R: np.ndarray, h: np.ndarray, pairs: np.ndarray) -> np.ndarray:
+    """(m,) the separating-axis test's largest separation of each pair (i, j) of pairs (m, 2) of boxes with centres p
+    (n, 3), axes R (n, 3, 3) and half sizes h (n, 3): below -tol.distance, the depth by which contacts_of_pairs finds
+    them interpenetrating. Row by row, as contacts_of_pairs computes it."""
+    if len(pairs) == 0:
+        return np.zeros(0)
+    out = []
+    for at in range(0, len(pairs), PAIR_CHUNK):
+        ia, ib = pairs[at : at + PAIR_CHUNK, 0], pairs[at : at + PAIR_CHUNK, 1]
+        out.append(_sat(p[ia], R[ia], h[ia], p[ib], R[ib], h[ib])[0].max(axis=1))
+    return np.concatenate(out)
+
+
 # pairs per batch of contacts_of_pairs: the arrays of a batch (15 axes and 8 corners per pair, 4-8 points per contact)
 # stay within the 2 MB L2 cache of a core, and no batch's temporaries are large enough to be mapped fresh from the
 # OS (10 000 page faults per 2000-carton container unbatched); a 100-carton container is one batch

@@ -30,29 +30,11 @@ def contact_network(scene: Scene, *, require_support: bool = True) -> tuple[Cont
     blocks = scene.all_blocks()
     boxes = [Box.of(b) for b in blocks]
     tol = scene.tolerances
-    if len(boxes) < 2:
-        pairs = np.zeros((0, 2), dtype=int)
-    else:
-        lo, hi = aabbs(np.stack([b.V for b in boxes]), tol.distance / 2 + 1e-9)
-        pairs = overlapping_pairs(lo, hi)
-    static = np.array([b.static for b in blocks], dtype=bool)
-    pairs = pairs[~(static[pairs[:, 0]] & static[pairs[:, 1]])]  # walls vs floor: no relation
-    # each pair as (a, b) with a before b in natural id order, the pairs in (a, b) order: the contacts come out sorted
-    rank = np.empty(len(blocks), dtype=int)
-    rank[sorted(range(len(blocks)), key=lambda i: id_key(blocks[i].id))] = np.arange(len(blocks))
-    swap = rank[pairs[:, 0]] > rank[pairs[:, 1]]
-    pairs = np.where(swap[:, None], pairs[:, ::-1], pairs)
+    pairs, rank = candidate_pairs(blocks, boxes, tol)
     try:
         found = contacts_of_pairs(boxes, pairs, tol)
     except Interpenetration as exc:
-        err = SceneError(
-            scene.source,
-            f"{_block_key(scene, exc.a)}, {_block_key(scene, exc.b)}",
-            f"blocks '{exc.a}' and '{exc.b}' interpenetrate by {exc.depth * 1000:.1f} mm "
-            f"(tolerance {tol.distance * 1000:.1f} mm): not a static configuration",
-        )
-        err.blocks = (exc.a, exc.b)  # for callers that redraw the blocks (relations.noise)
-        raise err from None
+        raise interpenetration_error(scene, exc.a, exc.b, exc.depth) from None
     in_id_order = np.lexsort((rank[pairs[:, 1]], rank[pairs[:, 0]])).tolist()
     contacts = [found[k] for k in in_id_order if found[k] is not None]
     if require_support:
@@ -66,6 +48,36 @@ def contact_network(scene: Scene, *, require_support: bool = True) -> tuple[Cont
                 raise err
         check_grounded(scene, blocks, contacts)
     return tuple(contacts)
+
+
+def candidate_pairs(blocks, boxes, tol) -> tuple[np.ndarray, np.ndarray]:
+    """(pairs (m, 2), rank (n,)): index pairs of the blocks whose boxes, grown by half the tolerance, overlap (not two
+    static ones), each as (a, b) with a before b in natural id order (rank: each block's place in it), in the order of
+    relations.broadphase.overlapping_pairs (by the lower index, then the higher): the order contacts are checked in."""
+    if len(boxes) < 2:
+        pairs = np.zeros((0, 2), dtype=int)
+    else:
+        lo, hi = aabbs(np.stack([b.V for b in boxes]), tol.distance / 2 + 1e-9)
+        pairs = overlapping_pairs(lo, hi)
+    static = np.array([b.static for b in blocks], dtype=bool)
+    pairs = pairs[~(static[pairs[:, 0]] & static[pairs[:, 1]])]  # walls vs floor: no relation
+    # each pair as (a, b) with a before b in natural id order, the pairs in (a, b) order: the contacts come out sorted
+    rank = np.empty(len(blocks), dtype=int)
+    rank[sorted(range(len(blocks)), key=lambda i: id_key(blocks[i].id))] = np.arange(len(blocks))
+    swap = rank[pairs[:, 0]] > rank[pairs[:, 1]]
+    return np.where(swap[:, None], pairs[:, ::-1], pairs), rank
+
+
+def interpenetration_error(scene: Scene, a: str, b: str, depth: float) -> SceneError:
+    """The SceneError of blocks a and b overlapping by depth (m), beyond the tolerance; its .blocks are (a, b)."""
+    err = SceneError(
+        scene.source,
+        f"{_block_key(scene, a)}, {_block_key(scene, b)}",
+        f"blocks '{a}' and '{b}' interpenetrate by {depth * 1000:.1f} mm "
+        f"(tolerance {scene.tolerances.distance * 1000:.1f} mm): not a static configuration",
+    )
+    err.blocks = (a, b)  # for callers that redraw the blocks (relations.noise)
+    return err
 
 
 def check_grounded(scene: Scene, blocks, contacts) -> None:

@@ -23,11 +23,13 @@ from dataclasses import replace
 
 import numpy as np
 
-from relscene.relations.cpsn import contact_network
+from relscene.relations.broadphase import aabbs
+from relscene.relations.contacts import Box, separations
+from relscene.relations.cpsn import candidate_pairs, contact_network, interpenetration_error
 from relscene.relations.errors import SceneError
 from relscene.relations.scene import Block, Scene
 
-MAX_REDRAWS = 200  # blocks drawn again before a scene is given up on
+MAX_REDRAWS = 200  # redraws before a scene is given up on, or one per block drawn where more (redraw_limit)
 
 
 def rotation(axis_angle: np.ndarray) -> np.ndarray:
@@ -80,34 +82,121 @@ def perturbed(scene: Scene, rng: np.random.Generator, draw, *, tolerance: float 
     """The scene with every block moved by draw(rng, block) (None: kept), and how many blocks were drawn again.
 
     tolerance: the perturbed scene's contact tolerance (default: the scene's).
-    Raises SceneError when MAX_REDRAWS redraws do not give a static configuration.
+    Raises SceneError when redraw_limit redraws do not give a static configuration.
     """
     moved, _, redraws = perturbed_network(scene, rng, draw, tolerance=tolerance)
     return moved, redraws
 
 
 def perturbed_network(scene: Scene, rng: np.random.Generator, draw, *, tolerance: float | None = None):
-    """perturbed(), and the perturbed scene's contact network, which checking it computed: (Scene, contacts, redraws)."""
+    """perturbed(), and the perturbed scene's contact network, which checking it computed: (Scene, contacts, redraws).
+
+    A draw that breaks the static configuration has the blocks its first violation names drawn again, one violation
+    at a time, in the order relations.cpsn.contact_network finds them; after the first, the interpenetrations are
+    followed by _Overlaps (only the pairs of blocks drawn again are tested again), so a redraw costs a few pairs, not
+    the whole network (a 2000-carton container with a 2 mm tolerance needs about 175 a sample). Gives up after
+    redraw_limit(scene) redraws.
+    """
     tol = scene.tolerances if tolerance is None else replace(scene.tolerances, distance=float(tolerance))
     original = {b.id: b for b in scene.blocks}
     steps = {b.id: draw(rng, b) for b in scene.blocks}
     blocks = {k: (original[k] if s is None else _moved(original[k], s)) for k, s in steps.items()}
-    redraws = 0
+    redraws, limit = 0, redraw_limit(scene, steps)
+    overlaps, named = None, []
     while True:
         candidate = replace(scene, blocks=tuple(blocks[b.id] for b in scene.blocks), tolerances=tol)
         try:
+            if overlaps is not None:
+                overlaps.follow(candidate, named)
+                deep = overlaps.first_deep()
+                if deep is not None:
+                    raise interpenetration_error(candidate, *deep)
             return candidate, contact_network(candidate), redraws
         except SceneError as exc:
             named = [b for b in getattr(exc, "blocks", ()) if steps.get(b) is not None]
-            if not named or redraws >= MAX_REDRAWS:
+            if not named or redraws >= limit:
                 why = exc.message.removesuffix(": not a static configuration")  # the scene as given is; its samples are not
                 hint = f"the pose uncertainty is large for the scene's tolerance: {_tolerance_hint(scene)} (docs/perception.md)"
                 raise SceneError(
                     scene.source, exc.key, f"no perturbed poses within the tolerance after {redraws} redraws: {why}; {hint}"
                 ) from None
+            if overlaps is None:
+                overlaps = _Overlaps(candidate)
             for b in named:  # the named blocks are drawn again from their original poses
                 redraws += 1
                 blocks[b] = _moved(original[b], draw(rng, original[b]))
+
+
+def redraw_limit(scene: Scene, steps: dict) -> int:
+    """Redraws a perturbed scene may take: MAX_REDRAWS, or one per block drawn (steps: id -> draw or None) where that
+    is more, so that a large scene is not given up on for its size (a 2000-carton container with 0.5 mm / 0.1 deg
+    against a 2 mm tolerance needs about 175 a sample, 1000 cartons against 1.5 mm about 500) while a tolerance far
+    below what the uncertainty draws still ends soon, with the error that says so."""
+    return max(MAX_REDRAWS, sum(s is not None for s in steps.values()))
+
+
+class _Overlaps:
+    """The separating-axis separation of every candidate pair of a perturbed scene, kept as blocks are drawn again.
+
+    The pairs and their separations are relations.cpsn.contact_network's (candidate_pairs, contacts.separations,
+    row by row), so first_deep names the interpenetration it would raise first; follow() tests again only the pairs
+    of the blocks drawn again, and of the ground where it changed (it grows with the scene).
+    """
+
+    def __init__(self, scene: Scene):
+        self.tol = scene.tolerances
+        blocks = scene.all_blocks()
+        self.ids = [b.id for b in blocks]
+        self.index = {b: i for i, b in enumerate(self.ids)}
+        self.ground = scene.ground_block()
+        boxes = [Box.of(b) for b in blocks]
+        self.pairs, self.rank = candidate_pairs(blocks, boxes, self.tol)
+        self.static = np.array([b.static for b in blocks], dtype=bool)
+        self.p, self.R, self.h, V = (np.stack([getattr(b, f) for b in boxes]) for f in "pRhV")
+        self.lo, self.hi = aabbs(V, self.tol.distance / 2 + 1e-9)
+        self.sep = separations(self.p, self.R, self.h, self.pairs)
+
+    def follow(self, scene: Scene, redrawn) -> None:
+        """Take the scene's poses: the same blocks as before, those with ids in redrawn drawn again."""
+        changed = [self.index[b] for b in dict.fromkeys(redrawn)]
+        ground = scene.ground_block()
+        if ground is not None and not _same_box(ground, self.ground):
+            changed.append(self.index[ground.id])
+        self.ground = ground
+        if not changed:
+            return
+        at = np.array(changed)
+        every = scene.all_blocks()  # in the same order as the ids
+        boxes = [Box.of(every[i]) for i in changed]
+        self.p[at], self.R[at], self.h[at], V = (np.stack([getattr(b, f) for b in boxes]) for f in "pRhV")
+        self.lo[at], self.hi[at] = aabbs(V, self.tol.distance / 2 + 1e-9)
+        moved = np.zeros(len(self.ids), dtype=bool)
+        moved[at] = True
+        keep = ~(moved[self.pairs[:, 0]] | moved[self.pairs[:, 1]])
+        # the changed blocks' pairs again: every box overlapping one (overlapping_pairs' test), as (lower, higher) index
+        near = np.all(self.lo[None] <= self.hi[at, None], axis=2) & np.all(self.hi[None] >= self.lo[at, None], axis=2)
+        ci, cj = np.nonzero(near)
+        i, j = at[ci], cj
+        fresh = np.unique(np.stack([np.minimum(i, j), np.maximum(i, j)], axis=1)[i != j], axis=0)
+        fresh = fresh[~(self.static[fresh[:, 0]] & self.static[fresh[:, 1]])]
+        swap = self.rank[fresh[:, 0]] > self.rank[fresh[:, 1]]
+        fresh = np.where(swap[:, None], fresh[:, ::-1], fresh)
+        pairs = np.concatenate([self.pairs[keep], fresh])
+        sep = np.concatenate([self.sep[keep], separations(self.p, self.R, self.h, fresh)])
+        order = np.lexsort((pairs.max(axis=1), pairs.min(axis=1)))  # overlapping_pairs' order
+        self.pairs, self.sep = pairs[order], sep[order]
+
+    def first_deep(self) -> tuple[str, str, float] | None:
+        """(a, b, depth) of the first pair in contact_network's order that interpenetrates beyond the tolerance."""
+        deep = np.flatnonzero(self.sep < -self.tol.distance)
+        if not len(deep):
+            return None
+        a, b = self.pairs[deep[0]].tolist()
+        return self.ids[a], self.ids[b], -float(self.sep[deep[0]])
+
+
+def _same_box(a: Block, b: Block) -> bool:
+    return np.array_equal(a.p_WB, b.p_WB) and np.array_equal(a.R_WB, b.R_WB) and np.array_equal(a.size, b.size)
 
 
 def sampled_tolerance(scene: Scene) -> float:

@@ -143,7 +143,7 @@ class Scene:
         if self.ground_z is None:
             return None
         if self.blocks:
-            corners = np.vstack([b.vertices_W for b in self.blocks])
+            corners = np.concatenate([b.vertices_W for b in self.blocks])  # (8 n, 3); vstack checked each (8, 3) again
             lo, hi = corners.min(axis=0)[:2], corners.max(axis=0)[:2]
         else:
             lo = hi = np.zeros(2)

@@ -2,7 +2,8 @@
 
 Every problem in a file raises :class:`SceneError` naming the file, the key path
 and what was expected. YAML is read with a safe loader that also refuses
-aliases, so a few hundred bytes cannot expand into gigabytes.
+aliases, so a few hundred bytes cannot expand into gigabytes, and keys given
+twice in one mapping (YAML would keep the last one silently).
 """
 
 from __future__ import annotations
@@ -221,15 +222,58 @@ def scene_from_data(data, path: str = "<scene>") -> Scene:
 _FAST_LOADER = getattr(yaml, "CSafeLoader", None)  # libyaml: a 2000-carton scene in 0.2 s instead of 4 s
 
 
+def _key_path(frames: list) -> str:
+    """The key path (``blocks[0].position``) of the node the open collections lead to."""
+    parts = [f"[{f[1]}]" if f[0] == "seq" else "." + str(f[3]) for f in frames]
+    return "".join(parts).lstrip(".")
+
+
+def _check_events(events, path: str) -> None:
+    """Refuse aliases and keys given twice in one mapping, from the parser's events.
+
+    A frame per open collection: ``["seq", index]`` or ``["map", keys seen, expecting a key, current key]``.
+    """
+    frames: list = []
+
+    def node_done():
+        if frames:
+            top = frames[-1]
+            if top[0] == "seq":
+                top[1] += 1
+            else:
+                top[2] = not top[2]
+
+    for event in events:
+        if isinstance(event, yaml.AliasEvent):
+            raise yaml.composer.ComposerError(None, None, "aliases (*name) are not allowed in scene files", event.start_mark)
+        if isinstance(event, (yaml.ScalarEvent, yaml.MappingStartEvent, yaml.SequenceStartEvent)):
+            top = frames[-1] if frames else None
+            if top is not None and top[0] == "map" and top[2]:
+                key = event.value if isinstance(event, yaml.ScalarEvent) else None  # a collection as key: not compared
+                if key is not None and key in top[1]:
+                    mark = event.start_mark
+                    raise SceneError(
+                        path,
+                        _key_path(frames[:-1] + [[*top[:3], key]]),
+                        f"duplicate key (line {mark.line + 1}, column {mark.column + 1}): give each key once",
+                    )
+                top[1].add(key)
+                top[3] = key
+            if isinstance(event, yaml.ScalarEvent):
+                node_done()
+            else:
+                frames.append(["seq", 0] if isinstance(event, yaml.SequenceStartEvent) else ["map", set(), True, None])
+        elif isinstance(event, (yaml.MappingEndEvent, yaml.SequenceEndEvent)):
+            frames.pop()
+            node_done()
+
+
 def parse_yaml(text: str, path: str):
-    """Parse YAML text safely (no tags beyond the standard ones, no aliases)."""
+    """Parse YAML text safely (no tags beyond the standard ones, no aliases, no key twice)."""
     try:
-        if _FAST_LOADER is None:
-            return yaml.load(text, Loader=_NoAliasLoader)  # noqa: S506 - a SafeLoader subclass
-        for event in yaml.parse(text, Loader=_FAST_LOADER):  # libyaml composes in C: aliases are refused here first
-            if isinstance(event, yaml.AliasEvent):
-                raise yaml.composer.ComposerError(None, None, "aliases (*name) are not allowed in scene files", event.start_mark)
-        return yaml.load(text, Loader=_FAST_LOADER)  # noqa: S506 - libyaml's SafeLoader
+        loader = _NoAliasLoader if _FAST_LOADER is None else _FAST_LOADER
+        _check_events(yaml.parse(text, Loader=loader), path)  # libyaml composes in C: aliases are refused here first
+        return yaml.load(text, Loader=loader)  # noqa: S506 - a SafeLoader (subclass) or libyaml's
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f"line {mark.line + 1}, column {mark.column + 1}" if mark else "YAML"

@@ -149,6 +149,13 @@ BAD = [
     ("!!python/object/apply:os.system ['echo hacked']\n", r": line \d+, column \d+: invalid YAML"),
     ("blocks: !!python/name:os.system\n", r"invalid YAML"),
     ("a: &x [1]\nblocks: *x\n", r"aliases \(\*name\) are not allowed"),
+    # a key given twice: YAML keeps the last silently (the block would stand at x = 5, not 0)
+    (
+        blocks("{id: A, size: [0.4, 0.4, 0.4], position: [0, 0, 0.2], position: [5, 0, 0.2]}"),
+        r": blocks\[0\]\.position: duplicate key \(line 2, column 59\)",
+    ),
+    ("mu_max: 0.5\nmu_max: 0.2\n" + blocks(BLOCK), r": mu_max: duplicate key \(line 2, column 1\)"),
+    ("ground: {z: 0, z: 1}\n" + blocks(BLOCK), r": ground\.z: duplicate key \(line 1, column 16\)"),
     (
         blocks(BLOCK, "{id: B, size: [0.4, 0.4, 0.4], position: [0, 0, 0.59]}"),
         r": blocks\[0\], blocks\[1\]: blocks 'A' and 'B' interpenetrate by 10\.0 mm \(tolerance 2\.0 mm\)",

@@ -11,6 +11,7 @@ from __future__ import annotations
 import difflib
 import math
 import os
+import re
 from typing import Any
 
 import numpy as np
@@ -219,7 +220,21 @@ def scene_from_data(data, path: str = "<scene>") -> Scene:
     )
 
 
+# YAML 1.1 reads a float with an exponent and no point (2e-3, 1E-17, as printf's %g writes them) as a string;
+# YAML 1.2 reads it as a number, and so do these loaders.
+_EXPONENT_FLOAT = re.compile(r"^[-+]?[0-9]+[eE][-+]?[0-9]+$")
+
+
+def _with_exponent_floats(loader):
+    """A subclass of the loader that also reads 2e-3 as a float."""
+    cls = type(loader.__name__ + "Exp", (loader,), {})
+    cls.add_implicit_resolver("tag:yaml.org,2002:float", _EXPONENT_FLOAT, list("-+0123456789"))
+    return cls
+
+
+_NoAliasLoader = _with_exponent_floats(_NoAliasLoader)
 _FAST_LOADER = getattr(yaml, "CSafeLoader", None)  # libyaml: a 2000-carton scene in 0.2 s instead of 4 s
+_FAST_LOADER = _FAST_LOADER and _with_exponent_floats(_FAST_LOADER)
 
 
 def _key_path(frames: list) -> str:

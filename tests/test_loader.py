@@ -38,6 +38,15 @@ def test_good_scene_loads(write):
     assert sc.block("ground").static and sc.block("ground").p_WB[2] + 0.5 == pytest.approx(0.1)
 
 
+def test_exponent_without_a_point_is_a_number(write):
+    # YAML 1.1 (PyYAML) reads 2e-3 as the string '2e-3'; printf's %g and many tools write floats so
+    text = "tolerance: 2e-3\ncompliance: 3e-6\nblocks:\n  - {id: A, size: [4e-1, 0.4, 0.4], position: [0, -1E-17, 2e-1]}\n"
+    sc = load_scene(write(text))
+    assert sc.tolerances.distance == 0.002 and sc.compliance == 3e-06
+    assert sc.blocks[0].size[0] == 0.4 and sc.blocks[0].p_WB[1] == -1e-17 and sc.blocks[0].p_WB[2] == 0.2
+    assert parse_yaml("a: 1e3\nb: '1e3'\nc: 12\nd: 1.5e+2\n", "t") == {"a": 1000.0, "b": "1e3", "c": 12, "d": 150.0}
+
+
 def test_defaults_and_no_ground(write):
     sc = load_scene(write(f"ground: none\nblocks:\n  - {BLOCK}\n", "plain.yaml"))
     assert sc.name == "plain" and sc.mu_max == 0.5 and sc.tolerances.distance == 0.002 and sc.ground_z is None

@@ -1,0 +1,10 @@
+# Top box 1.5 mm above the lower one (tolerance 2 mm). Hand: lo->hi. All agree.
+# made by hand (helper 'explore', 2026-12-16); run: relscene analyze / plan / validate --plan
+name: 09a-gap-1p5mm
+blocks:
+- id: lo
+  size: [0.4, 0.4, 0.3]
+  position: [0, 0, 0.15]
+- id: hi
+  size: [0.3, 0.3, 0.2]
+  position: [0, 0, 0.4015]

@@ -600,7 +600,7 @@ def cmd_validate(args) -> int:
         text = dumps(doc)
     else:
         lines = [
-            f"scene {doc['scene']}: {doc['pairs'] // 2} pairs of movable blocks in contact ({doc['pairs']} (Z, X) questions), "
+            f"scene {doc['scene']}: {doc['pairs']} (Z, X) question{'' if doc['pairs'] == 1 else 's'} between movable blocks in contact, "
             + "physics SUPP: "
             + (", ".join(f"{z}->{x}" for z, x in doc["physics_supp"]) or "none")
         ]

@@ -229,4 +229,14 @@ def test_every_command_that_writes_a_file_says_so(tmp_path, capsys):
         assert code == 0 and printed == f"wrote {out}\n" and out.read_text(), argv
     code, printed, _ = run(capsys, "validate", str(EXAMPLES / "counterweight.yaml"))
     # A-B and B-D touch (the ground is static): 2 pairs, each asked both ways
-    assert "counterweight: 2 pairs of movable blocks in contact (4 (Z, X) questions)" in printed
+    assert "counterweight: 4 (Z, X) questions between movable blocks in contact, physics SUPP: " in printed
+
+
+def test_validate_counts_the_questions_left_when_a_target_falls_anyway(capsys):
+    """It said '0 pairs of movable blocks in contact (1 (Z, X) questions)' where one pair touches."""
+    # a 0.3 square yawed 45 deg on a 0.3 square base, its centroid 2 mm beyond the base's edge: it tips with the base
+    # present, so (base, top) is left out and only (top, base) is asked
+    code, printed, _ = run(capsys, "validate", str(ROOT / "tests" / "data" / "explore" / "14b-diamond-out.yaml"))
+    assert code == 0
+    assert "14b-diamond-out: 1 (Z, X) question between movable blocks in contact, physics SUPP: none\n" in printed
+    assert "moving in physics even with every neighbour present (left out): top\n" in printed

@@ -38,6 +38,15 @@ def test_good_scene_loads(write):
     assert sc.block("ground").static and sc.block("ground").p_WB[2] + 0.5 == pytest.approx(0.1)
 
 
+def test_exponent_without_a_point_is_a_number(write):
+    # YAML 1.1 (PyYAML) reads 2e-3 as the string '2e-3'; printf's %g and many tools write floats so
+    text = "tolerance: 2e-3\ncompliance: 3e-6\nblocks:\n  - {id: A, size: [4e-1, 0.4, 0.4], position: [0, -1E-17, 2e-1]}\n"
+    sc = load_scene(write(text))
+    assert sc.tolerances.distance == 0.002 and sc.compliance == 3e-06
+    assert sc.blocks[0].size[0] == 0.4 and sc.blocks[0].p_WB[1] == -1e-17 and sc.blocks[0].p_WB[2] == 0.2
+    assert parse_yaml("a: 1e3\nb: '1e3'\nc: 12\nd: 1.5e+2\n", "t") == {"a": 1000.0, "b": "1e3", "c": 12, "d": 150.0}
+
+
 def test_defaults_and_no_ground(write):
     sc = load_scene(write(f"ground: none\nblocks:\n  - {BLOCK}\n", "plain.yaml"))
     assert sc.name == "plain" and sc.mu_max == 0.5 and sc.tolerances.distance == 0.002 and sc.ground_z is None
@@ -149,6 +158,13 @@ BAD = [
     ("!!python/object/apply:os.system ['echo hacked']\n", r": line \d+, column \d+: invalid YAML"),
     ("blocks: !!python/name:os.system\n", r"invalid YAML"),
     ("a: &x [1]\nblocks: *x\n", r"aliases \(\*name\) are not allowed"),
+    # a key given twice: YAML keeps the last silently (the block would stand at x = 5, not 0)
+    (
+        blocks("{id: A, size: [0.4, 0.4, 0.4], position: [0, 0, 0.2], position: [5, 0, 0.2]}"),
+        r": blocks\[0\]\.position: duplicate key \(line 2, column 59\)",
+    ),
+    ("mu_max: 0.5\nmu_max: 0.2\n" + blocks(BLOCK), r": mu_max: duplicate key \(line 2, column 1\)"),
+    ("ground: {z: 0, z: 1}\n" + blocks(BLOCK), r": ground\.z: duplicate key \(line 1, column 16\)"),
     (
         blocks(BLOCK, "{id: B, size: [0.4, 0.4, 0.4], position: [0, 0, 0.59]}"),
         r": blocks\[0\], blocks\[1\]: blocks 'A' and 'B' interpenetrate by 10\.0 mm \(tolerance 2\.0 mm\)",

@@ -1060,6 +1060,8 @@ def _main(argv=None) -> int:
     args, extra = parser.parse_known_args(argv)
     if extra:  # named by the command they were given to, not by the top-level parser
         _refuse(args, f"unrecognized arguments: {' '.join(extra)}{_did_you_mean(parser, args.command, extra)}")
+    if getattr(args, "output", None) == "":  # '' is no path: analyze printed to stdout, export said ": No such file"
+        _refuse(args, "argument -o/--output: expected a path, got ''")
     from relscene.progress import stage
 
     try:

@@ -217,6 +217,13 @@ def test_an_abbreviated_option_is_refused_with_the_option_it_is_close_to(capsys,
     assert code == 2 and "unrecognized arguments: --relations (did you mean --relations-check?)" in err
 
 
+def test_an_empty_output_path_is_refused(capsys):
+    for argv in (["analyze", RAMP, "-o", ""], ["export", RAMP, "-o", ""], ["plan", RAMP, "--output="]):
+        code, out, err = run_main(capsys, argv)
+        assert code == 2 and out == ""
+        assert err == f"relscene {argv[0]}: error: argument -o/--output: expected a path, got '' (see relscene {argv[0]} --help)\n"
+
+
 def test_a_scene_file_too_large_is_refused(tmp_path, capsys, monkeypatch):
     from relscene.relations import loader
 

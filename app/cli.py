@@ -1060,8 +1060,9 @@ def _main(argv=None) -> int:
     args, extra = parser.parse_known_args(argv)
     if extra:  # named by the command they were given to, not by the top-level parser
         _refuse(args, f"unrecognized arguments: {' '.join(extra)}{_did_you_mean(parser, args.command, extra)}")
-    if getattr(args, "output", None) == "":  # '' is no path: analyze printed to stdout, export said ": No such file"
-        _refuse(args, "argument -o/--output: expected a path, got ''")
+    for dest, option in (("output", "-o/--output"), ("truth", "--truth")):
+        if getattr(args, dest, None) == "":  # '' is no path: analyze wrote to stdout, export said ": No such file"
+            _refuse(args, f"argument {option}: expected a path, got ''")
     from relscene.progress import stage
 
     try:

@@ -222,6 +222,8 @@ def test_an_empty_output_path_is_refused(capsys):
         code, out, err = run_main(capsys, argv)
         assert code == 2 and out == ""
         assert err == f"relscene {argv[0]}: error: argument -o/--output: expected a path, got '' (see relscene {argv[0]} --help)\n"
+    code, out, err = run_main(capsys, ["validate", RAMP, "--truth", ""])  # was taken as no --truth: judged by its own physics
+    assert code == 2 and out == "" and "argument --truth: expected a path, got ''" in err
 
 
 def test_a_scene_file_too_large_is_refused(tmp_path, capsys, monkeypatch):

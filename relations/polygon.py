@@ -70,7 +70,10 @@ def clip_batch(subject: np.ndarray, clip: np.ndarray):
         Q = _next(Pr, cr)
         dq = _cross2(er, Q - ar)
         keep = valid & (dpr >= 0)
-        crossing = valid & ((dpr >= 0) != (dq >= 0))
+        # an edge crosses where its ends lie strictly on either side: an end on the line is itself the crossing
+        # (kept if it is this vertex, kept at its own turn if it is the next), and emitting it again overflowed
+        # MAX_VERTICES where several vertices of grid-aligned polygons lie on the clip lines
+        crossing = valid & (((dpr > 0) & (dq < 0)) | ((dpr < 0) & (dq > 0)))
         with np.errstate(divide="ignore", invalid="ignore"):
             t = np.where(crossing, dpr / np.where(crossing, dpr - dq, 1.0), 0.0)
         X = Pr + t[..., None] * (Q - Pr)

@@ -121,7 +121,8 @@ def test_surely_wider_by_hand():
 
 
 def _clip_every_row(subject, clip):
-    """clip_batch as it was before branch speed4: every polygon through every clip edge (the reference)."""
+    """clip_batch as it was before branch speed4: every polygon through every clip edge (the reference; its crossing
+    rule as clip_batch's since 2026-12-16)."""
     from relscene.relations.polygon import MAX_VERTICES, _compact, _cross2, _next
 
     m, k, _ = subject.shape
@@ -135,7 +136,7 @@ def _clip_every_row(subject, clip):
         Q = _next(P, count)
         dp, dq = _cross2(edge, P - a), _cross2(edge, Q - a)
         keep = valid & (dp >= 0)
-        crossing = valid & ((dp >= 0) != (dq >= 0))
+        crossing = valid & (((dp > 0) & (dq < 0)) | ((dp < 0) & (dq > 0)))  # ends strictly on either side
         with np.errstate(divide="ignore", invalid="ignore"):
             t = np.where(crossing, dp / np.where(crossing, dp - dq, 1.0), 0.0)
         X = P + t[..., None] * (Q - P)
@@ -167,6 +168,78 @@ def test_clip_of_changed_rows_only_equals_clipping_every_row(seed, grid):
     assert np.array_equal(count, ref_count)
     valid = np.arange(P.shape[1])[None, :] < count[:, None]
     assert np.array_equal(P[valid], Q[valid])  # the same vertices, bit for bit, in the same order
+
+
+def _intersection_by_brute_force(S, C):
+    """The vertices of the intersection of convex CCW polygons S and C (k, 2), (c, 2), found without clipping: every
+    vertex of one inside the other and every crossing of two edges, then their convex hull (scipy), duplicates
+    within 1e-9 merged. An independent computation for clip_batch."""
+    from scipy.spatial import ConvexHull, QhullError
+
+    def inside(p, poly):
+        e = np.roll(poly, -1, axis=0) - poly
+        return np.all(e[:, 0] * (p[1] - poly[:, 1]) - e[:, 1] * (p[0] - poly[:, 0]) >= -1e-12)
+
+    pts = [p for p in S if inside(p, C)] + [p for p in C if inside(p, S)]
+    for a, b in zip(S, np.roll(S, -1, axis=0), strict=True):
+        for c, d in zip(C, np.roll(C, -1, axis=0), strict=True):
+            r, q = b - a, d - c
+            den = r[0] * q[1] - r[1] * q[0]
+            if abs(den) < 1e-15:
+                continue
+            t = ((c - a)[0] * q[1] - (c - a)[1] * q[0]) / den
+            u = ((c - a)[0] * r[1] - (c - a)[1] * r[0]) / den
+            if -1e-12 <= t <= 1 + 1e-12 and -1e-12 <= u <= 1 + 1e-12:
+                pts.append(a + t * r)
+    merged = []
+    for p in pts:
+        if all(np.linalg.norm(p - m) > 1e-9 for m in merged):
+            merged.append(p)
+    if len(merged) < 3:
+        return np.array(merged).reshape(-1, 2)
+    try:
+        hull = ConvexHull(np.array(merged))
+    except QhullError:  # collinear: a segment or a point
+        return np.array(merged)
+    return np.array(merged)[hull.vertices]
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.integers(0, 2**32 - 1))
+def test_clip_of_grid_aligned_polygons_is_their_intersection(seed):
+    # quadrilaterals on a 5 cm grid share vertices and put vertices on each other's edges: Sutherland-Hodgman's
+    # degenerate cases (seed 1747021 of the test above overflowed MAX_VERTICES before: an IndexError)
+    from relscene.relations.polygon import ccw_order_batch, clean_batch, clip_batch
+
+    rng = np.random.default_rng(seed)
+    m = 60
+    th = np.sort(rng.uniform(0, 2 * np.pi, (2 * m, 4)), axis=1)
+    r = rng.uniform(0.05, 0.3, (2 * m, 1, 2))
+    P = ccw_order_batch(np.round((rng.uniform(-0.2, 0.2, (2 * m, 1, 2)) + r * np.stack([np.cos(th), np.sin(th)], axis=2)) * 20) / 20)
+    S, C = P[:m], P[m:]
+    C[: m // 4] = S[: m // 4]
+    out, count = clean_batch(*clip_batch(S, C), 1e-9)
+    compared = 0
+    for i in range(m):
+        if not (_convex(S[i]) and _convex(C[i])):
+            continue  # grid rounding can make a quadrilateral concave or degenerate: box faces are convex
+        want = _intersection_by_brute_force(S[i], C[i])
+        if len(want) < 3:
+            continue  # a segment or point of contact: clip_batch's output there is not a polygon to compare
+        got = out[i, : count[i]]
+        assert sorted(map(tuple, np.round(got, 9))) == sorted(map(tuple, np.round(want, 9))), (i, S[i].tolist(), C[i].tolist())
+        compared += 1
+    assert compared >= 5  # of the 60 pairs; the identical ones are most of them
+
+
+def _convex(P):
+    """Whether CCW polygon P (k, 2) is strictly convex: every turn left."""
+    e = np.roll(P, -1, axis=0) - P
+    return bool(np.all(e[:, 0] * np.roll(e, -1, axis=0)[:, 1] - e[:, 1] * np.roll(e, -1, axis=0)[:, 0] > 1e-12))
+
+
+def test_clip_of_the_seed_that_overflowed():
+    test_clip_of_changed_rows_only_equals_clipping_every_row.hypothesis.inner_test(1747021, True)
 
 
 def _clean_every_row(P, count, eps):

@@ -80,8 +80,8 @@ def pose_option_problem(preload, samples, sample_seed, supp_threshold, elastic_s
         return "elastic_solver", f"expected one of {', '.join(ELASTIC_SOLVERS)}, got {elastic_solver!r}"
     if isinstance(samples, bool) or not isinstance(samples, int) or samples < 0:
         return "samples", f"expected a whole number >= 0, got {samples!r}"
-    if isinstance(sample_seed, bool) or not isinstance(sample_seed, int):
-        return "sample_seed", f"expected a whole number, got {sample_seed!r}"
+    if isinstance(sample_seed, bool) or not isinstance(sample_seed, int) or sample_seed < 0:  # numpy's seeds are >= 0
+        return "sample_seed", f"expected a whole number >= 0, got {sample_seed!r}"
     if isinstance(supp_threshold, bool) or not isinstance(supp_threshold, (int, float)) or not 0 < supp_threshold <= 1:
         return "supp_threshold", f"expected a number in (0, 1], got {supp_threshold!r}"
     return None

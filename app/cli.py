@@ -158,7 +158,7 @@ def _add_uncertain_poses(p: argparse.ArgumentParser) -> None:
         help=f"scene with uncertainty: pose samples for P(SUPP) (default {D.samples}; 0: none)",
     )
     seed = D.sample_seed
-    p.add_argument("--sample-seed", type=int, default=seed, metavar="S", help=f"seed of the pose samples (default {seed})")
+    p.add_argument("--sample-seed", type=_nonnegative_int, default=seed, metavar="S", help=f"seed of the pose samples (default {seed})")
     p.add_argument(
         "--supp-threshold",
         type=_probability,

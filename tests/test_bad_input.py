@@ -23,6 +23,7 @@ from test_loader import BAD as LOADER_BAD
 from relscene.cli import main
 
 RAMP = str(EXAMPLES / "chocked-on-ramp.yaml")
+NOISY = str(EXAMPLES.parent / "tests" / "data" / "noisy-pile-12-0.yaml")  # a scene with uncertainty
 GOOD = "blocks:\n  - {id: A, size: [0.4, 0.4, 0.4], position: [0, 0, 0.2]}\n"
 
 
@@ -286,3 +287,12 @@ def test_errors_cross_process_boundaries_whole():
     )
     o = pickle.loads(pickle.dumps(OutputError("out/x.txt", "-o", "no folder")))
     assert (type(o), str(o), o.option) == (OutputError, "out/x.txt: -o: no folder", "-o")
+
+
+def test_a_negative_sample_seed_is_refused_in_one_line(capsys, tmp_path):
+    # sample k is seeded with (seed, k) and numpy's seed sequence takes no negative entropy: it was a traceback from
+    # the first sample (a worker's, with jobs > 1) after the observed scene had been analysed
+    out = tmp_path / "out.json"
+    code, _, err = run_main(capsys, ["analyze", NOISY, "--sample-seed", "-1", "-o", str(out)])
+    assert code == 2 and not out.exists()
+    assert err == "relscene analyze: error: argument --sample-seed: expected an integer >= 0, got '-1' (see relscene analyze --help)\n"

@@ -323,7 +323,7 @@ def test_camera_keys_re_run_a_scene_and_bad_values_are_refused(tmp_path, capsys)
     assert json.loads((out / "plan.json").read_text())["batch"]["options"]["samples"] == 8
     bad = {
         "samples": (("-1", "1.5", "true", "many"), "expected a whole number >= 0"),
-        "sample_seed": (("0.5", "false", "[1]"), "expected a whole number"),
+        "sample_seed": (("0.5", "false", "[1]", "-1"), "expected a whole number >= 0"),
         "supp_threshold": (("0", "1.5", "-0.25", "half", "true"), "expected a number in (0, 1]"),
         "preload": (("guess", "1"), "expected one of auto, overlap, equilibrium, none"),
         "elastic_solver": (("scipy",), "expected one of batch, minpack"),

@@ -205,6 +205,7 @@ def test_the_options_are_checked_as_the_cli_checks_them():
         ({"preload": "overlaps"}, "preload"),
         ({"elastic_solver": "newton"}, "elastic_solver"),
         ({"sample_seed": "0"}, "sample_seed"),
+        ({"sample_seed": -1}, "sample_seed"),  # numpy's seed sequence refuses it: a traceback at the first sample
         ({"mu_max": -1}, "mu_max"),  # the CLI's --mu-max refuses it too
         ({"mu_max": 0.0}, "mu_max"),
         ({"jobs": 0}, "jobs"),

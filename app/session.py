@@ -36,8 +36,7 @@ from relscene.analysis import POSE_DEFAULTS, Analysis, merge_supp
 from relscene.collector import paused
 from relscene.relations.act import act_relations
 from relscene.relations.contacts import Box, Contact, Interpenetration, contacts_between
-from relscene.relations.cpsn import check_grounded, contact_network, interpenetration_error
-from relscene.relations.errors import SceneError
+from relscene.relations.cpsn import check_grounded, contact_network, interpenetration_error, touches_nothing_error
 from relscene.relations.scene import Block, Scene, id_key
 from relscene.solvers.problem import target_problems
 from relscene.solvers.supp import SuppResult, decide_supp
@@ -85,13 +84,6 @@ def _same_contact(a: Contact, b: Contact) -> bool:
         and np.array_equal(a.n_W, b.n_W)
         and np.array_equal(a.overlap, b.overlap)
     )
-
-
-def _block_key(scene: Scene, block_id: str) -> str:
-    for i, b in enumerate(scene.blocks):
-        if b.id == block_id:
-            return f"blocks[{i}]"
-    return block_id
 
 
 class Session:
@@ -427,9 +419,7 @@ class Session:
         in_contact = {x for key in contacts for x in key}
         for x in targets:
             if x not in in_contact:
-                raise SceneError(
-                    scene.source, _block_key(scene, x), f"block '{x}' touches nothing: a movable block in the air cannot be static"
-                )
+                raise touches_nothing_error(scene, x)
         ordered = tuple(sorted(contacts.values(), key=lambda c: (id_key(c.a), id_key(c.b))))
         if changed or removed:  # a pick can leave a group of blocks that touch only each other: refused as the CLI does
             check_grounded(scene, scene.all_blocks(), ordered)

@@ -12,7 +12,8 @@ from relscene.relations.errors import SceneError
 from relscene.relations.scene import Scene, id_key
 
 
-def _block_key(scene: Scene, block_id: str) -> str:
+def block_key(scene: Scene, block_id: str) -> str:
+    """The key path of a block in its scene file (``blocks[3]``), or its id for the ground."""
     for i, b in enumerate(scene.blocks):
         if b.id == block_id:
             return f"blocks[{i}]"
@@ -39,13 +40,9 @@ def contact_network(scene: Scene, *, require_support: bool = True) -> tuple[Cont
     contacts = [found[k] for k in in_id_order if found[k] is not None]
     if require_support:
         touched = {c.a for c in contacts} | {c.b for c in contacts}
-        for i, b in enumerate(scene.blocks):
+        for b in scene.blocks:
             if not b.static and b.id not in touched:
-                err = SceneError(
-                    scene.source, f"blocks[{i}]", f"block '{b.id}' touches nothing: a movable block in the air cannot be static"
-                )
-                err.blocks = (b.id,)
-                raise err
+                raise touches_nothing_error(scene, b.id)
         check_grounded(scene, blocks, contacts)
     return tuple(contacts)
 
@@ -72,11 +69,20 @@ def interpenetration_error(scene: Scene, a: str, b: str, depth: float) -> SceneE
     """The SceneError of blocks a and b overlapping by depth (m), beyond the tolerance; its .blocks are (a, b)."""
     err = SceneError(
         scene.source,
-        f"{_block_key(scene, a)}, {_block_key(scene, b)}",
+        f"{block_key(scene, a)}, {block_key(scene, b)}",
         f"blocks '{a}' and '{b}' interpenetrate by {depth * 1000:.1f} mm "
         f"(tolerance {scene.tolerances.distance * 1000:.1f} mm): not a static configuration",
     )
     err.blocks = (a, b)  # for callers that redraw the blocks (relations.noise)
+    return err
+
+
+def touches_nothing_error(scene: Scene, block_id: str) -> SceneError:
+    """The SceneError of a movable block in contact with nothing; its .blocks are (block_id,)."""
+    err = SceneError(
+        scene.source, block_key(scene, block_id), f"block '{block_id}' touches nothing: a movable block in the air cannot be static"
+    )
+    err.blocks = (block_id,)  # for callers that redraw the blocks (relations.noise)
     return err
 
 
@@ -100,7 +106,7 @@ def check_grounded(scene: Scene, blocks, contacts) -> None:
         names = ", ".join(f"'{g}'" for g in sorted(group, key=id_key))
         err = SceneError(
             scene.source,
-            _block_key(scene, min(group, key=id_key)),
+            block_key(scene, min(group, key=id_key)),
             f"blocks {names} touch only each other, nothing static: movable blocks in the air cannot be static",
         )
         err.blocks = tuple(sorted(group, key=id_key))

@@ -36,7 +36,7 @@ from relscene.analysis import POSE_DEFAULTS, Analysis, merge_supp
 from relscene.collector import paused
 from relscene.relations.act import act_relations
 from relscene.relations.contacts import Box, Contact, Interpenetration, contacts_between
-from relscene.relations.cpsn import check_grounded, contact_network, interpenetration_error, touches_nothing_error
+from relscene.relations.cpsn import check_grounded, contact_margin, contact_network, interpenetration_error, touches_nothing_error
 from relscene.relations.scene import Block, Scene, id_key
 from relscene.solvers.problem import target_problems
 from relscene.solvers.supp import SuppResult, decide_supp
@@ -368,7 +368,7 @@ class Session:
         every = scene.all_blocks()
         index = {b.id: i for i, b in enumerate(every)}
         V = np.stack([b.vertices_W for b in every])
-        margin = scene.tolerances.distance / 2 + 1e-9
+        margin = contact_margin(scene.tolerances)
         lo, hi = V.min(axis=1) - margin, V.max(axis=1) + margin
         redo = sorted((index[x] for x in changed | ({ground.id} if ground_moved else set())), key=lambda i: id_key(every[i].id))
         pairs = set()

@@ -47,22 +47,33 @@ def contact_network(scene: Scene, *, require_support: bool = True) -> tuple[Cont
     return tuple(contacts)
 
 
+def contact_margin(tol) -> float:
+    """How far each block's axis-aligned box is grown for the broad phase: half the contact tolerance (two blocks
+    within it of each other have overlapping boxes), and a nanometre against rounding."""
+    return tol.distance / 2 + 1e-9
+
+
 def candidate_pairs(blocks, boxes, tol) -> tuple[np.ndarray, np.ndarray]:
-    """(pairs (m, 2), rank (n,)): index pairs of the blocks whose boxes, grown by half the tolerance, overlap (not two
+    """(pairs (m, 2), rank (n,)): index pairs of the blocks whose boxes, grown by contact_margin, overlap (not two
     static ones), each as (a, b) with a before b in natural id order (rank: each block's place in it), in the order of
     relations.broadphase.overlapping_pairs (by the lower index, then the higher): the order contacts are checked in."""
     if len(boxes) < 2:
         pairs = np.zeros((0, 2), dtype=int)
     else:
-        lo, hi = aabbs(np.stack([b.V for b in boxes]), tol.distance / 2 + 1e-9)
+        lo, hi = aabbs(np.stack([b.V for b in boxes]), contact_margin(tol))
         pairs = overlapping_pairs(lo, hi)
     static = np.array([b.static for b in blocks], dtype=bool)
-    pairs = pairs[~(static[pairs[:, 0]] & static[pairs[:, 1]])]  # walls vs floor: no relation
-    # each pair as (a, b) with a before b in natural id order, the pairs in (a, b) order: the contacts come out sorted
     rank = np.empty(len(blocks), dtype=int)
     rank[sorted(range(len(blocks)), key=lambda i: id_key(blocks[i].id))] = np.arange(len(blocks))
+    return oriented_pairs(pairs, static, rank), rank
+
+
+def oriented_pairs(pairs: np.ndarray, static: np.ndarray, rank: np.ndarray) -> np.ndarray:
+    """The index pairs (m, 2) without those of two static blocks (walls against the floor: no relation), each as (a, b)
+    with a before b in natural id order (rank), in the same order: the contacts come out sorted."""
+    pairs = pairs[~(static[pairs[:, 0]] & static[pairs[:, 1]])]
     swap = rank[pairs[:, 0]] > rank[pairs[:, 1]]
-    return np.where(swap[:, None], pairs[:, ::-1], pairs), rank
+    return np.where(swap[:, None], pairs[:, ::-1], pairs)
 
 
 def interpenetration_error(scene: Scene, a: str, b: str, depth: float) -> SceneError:

@@ -25,7 +25,7 @@ import numpy as np
 
 from relscene.relations.broadphase import aabbs
 from relscene.relations.contacts import Box, separations
-from relscene.relations.cpsn import candidate_pairs, contact_network, interpenetration_error
+from relscene.relations.cpsn import candidate_pairs, contact_margin, contact_network, interpenetration_error, oriented_pairs
 from relscene.relations.errors import SceneError
 from relscene.relations.scene import Block, Scene
 
@@ -153,7 +153,7 @@ class _Overlaps:
         self.pairs, self.rank = candidate_pairs(blocks, boxes, self.tol)
         self.static = np.array([b.static for b in blocks], dtype=bool)
         self.p, self.R, self.h, V = (np.stack([getattr(b, f) for b in boxes]) for f in "pRhV")
-        self.lo, self.hi = aabbs(V, self.tol.distance / 2 + 1e-9)
+        self.lo, self.hi = aabbs(V, contact_margin(self.tol))
         self.sep = separations(self.p, self.R, self.h, self.pairs)
 
     def follow(self, scene: Scene, redrawn) -> None:
@@ -169,7 +169,7 @@ class _Overlaps:
         every = scene.all_blocks()  # in the same order as the ids
         boxes = [Box.of(every[i]) for i in changed]
         self.p[at], self.R[at], self.h[at], V = (np.stack([getattr(b, f) for b in boxes]) for f in "pRhV")
-        self.lo[at], self.hi[at] = aabbs(V, self.tol.distance / 2 + 1e-9)
+        self.lo[at], self.hi[at] = aabbs(V, contact_margin(self.tol))
         moved = np.zeros(len(self.ids), dtype=bool)
         moved[at] = True
         keep = ~(moved[self.pairs[:, 0]] | moved[self.pairs[:, 1]])
@@ -178,9 +178,7 @@ class _Overlaps:
         ci, cj = np.nonzero(near)
         i, j = at[ci], cj
         fresh = np.unique(np.stack([np.minimum(i, j), np.maximum(i, j)], axis=1)[i != j], axis=0)
-        fresh = fresh[~(self.static[fresh[:, 0]] & self.static[fresh[:, 1]])]
-        swap = self.rank[fresh[:, 0]] > self.rank[fresh[:, 1]]
-        fresh = np.where(swap[:, None], fresh[:, ::-1], fresh)
+        fresh = oriented_pairs(fresh, self.static, self.rank)
         pairs = np.concatenate([self.pairs[keep], fresh])
         sep = np.concatenate([self.sep[keep], separations(self.p, self.R, self.h, fresh)])
         order = np.lexsort((pairs.max(axis=1), pairs.min(axis=1)))  # overlapping_pairs' order

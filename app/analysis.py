@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import time
 from concurrent.futures import ProcessPoolExecutor
@@ -235,17 +236,12 @@ def _sample_outcomes(scene, samples, seed, model, mode, mu_supp, elastic_solver,
         return [outcome(res, r) for res, r in zip(results, redraws, strict=True)]
     decide = functools.partial(_sample_outcome, drawn, model, mu_supp, elastic_solver)
     jobs = min(samples, default_jobs() if jobs is None else jobs)
+    here = observed_load is not None or jobs <= 1  # the observed pile's load stays in this process
     out = []
-    with bar(samples, "samples", "sample", progress) as b:
-        if observed_load is not None or jobs <= 1:  # the observed pile's load stays in this process
-            for o in map(decide, range(samples)):
-                out.append(o)
-                b.update(1)
-        else:
-            with ProcessPoolExecutor(max_workers=jobs) as pool:
-                for o in pool.map(decide, range(samples)):
-                    out.append(o)
-                    b.update(1)
+    with bar(samples, "samples", "sample", progress) as b, contextlib.nullcontext() if here else ProcessPoolExecutor(jobs) as pool:
+        for o in (map if here else pool.map)(decide, range(samples)):
+            out.append(o)
+            b.update(1)
     return out
 
 

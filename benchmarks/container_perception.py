@@ -24,7 +24,7 @@ import time
 
 from relscene.analysis import analyze
 from relscene.container import CartonSizes, container_scene
-from relscene.physics.validate import PhysicsTruth, Thresholds, confusion, physics_supp
+from relscene.physics.validate import Confusion, PhysicsTruth, Thresholds, confusion, physics_supp
 from relscene.relations.cpsn import contact_network
 from relscene.relations.noise import perceived
 from relscene.study import NOISE_LEVELS
@@ -80,10 +80,9 @@ def main() -> None:
     shifted = f", shifted in transit by up to {args.shift:g} m" if args.shift else ""
     print(f"containers of {args.blocks} cartons{shifted}, seeds {' '.join(map(str, args.seeds))}; the truth: MuJoCo on the clean container")
     for (level, label), (tp, fp, fn, seconds) in tot.items():
-        pr = tp / (tp + fp) if tp + fp else 1.0
-        rc = tp / (tp + fn) if tp + fn else 1.0
-        f1 = 2 * pr * rc / (pr + rc) if pr + rc else 0.0
-        print(f"{level:>11}  {label:<22} TP {tp:5d} FP {fp:4d} FN {fn:4d}  P {pr:.3f} R {rc:.3f} F1 {f1:.3f}  {seconds:7.1f} s")
+        c = Confusion(tp, fp, fn, 0, (), ())  # the summed counts: its precision, recall and F1
+        scores = f"P {c.precision:.3f} R {c.recall:.3f} F1 {c.f1:.3f}"
+        print(f"{level:>11}  {label:<22} TP {tp:5d} FP {fp:4d} FN {fn:4d}  {scores}  {seconds:7.1f} s")
 
 
 if __name__ == "__main__":

@@ -201,7 +201,7 @@ def sampled_tolerance(scene: Scene) -> float:
     """The README's rule for a scene with `uncertainty`: two neighbours each one standard deviation off along the
     normal and turned by one about their centroids, 2 x position + 2 x half edge x angle (rad), the largest over the
     uncertain blocks (h their largest half edge); in whole millimetres. With a tolerance below it, many samples
-    interpenetrate beyond the tolerance and are drawn again, up to MAX_REDRAWS."""
+    interpenetrate beyond the tolerance and are drawn again, up to redraw_limit."""
     need = 0.0
     for b in scene.blocks:
         u = scene.uncertainty_of(b.id)

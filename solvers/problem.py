@@ -240,9 +240,7 @@ def target_problems(scene: Scene, contacts: tuple[Contact, ...], act, preload: s
     at_rank = dict(zip(distinct, range(len(distinct)), strict=True))
     rank = np.array([at_rank[k] for k in keys], dtype=int)
     target_of = {bid: i for i, bid in enumerate(movable)}
-    number = np.array([target_of.get(x, -1) for x in ids], dtype=int)
-    static = scene.static_ids
-    fixed = np.array([x in static for x in ids], dtype=bool)
+    number = np.array([target_of.get(x, -1) for x in ids], dtype=int)  # every block but a movable one is static
     centre = np.array([scene.block(x).p_WB if t >= 0 else np.zeros(3) for x, t in zip(ids, number.tolist(), strict=True)]).reshape(-1, 3)
     # side 0: target a, neighbour b (normal into a: -n); side 1: target b, neighbour a (n); rows k and n + k of the sides
     side_x, side_y = np.array(ia + ib, dtype=int), np.array(ib + ia, dtype=int)  # (2n,) the target's and the neighbour's index
@@ -265,7 +263,7 @@ def target_problems(scene: Scene, contacts: tuple[Contact, ...], act, preload: s
         other=np.array(ids, dtype=object)[neighbour].tolist(),
         code=code[order],
         n=np.concatenate([-N, N])[order],
-        removable=~fixed[neighbour],
+        removable=number[neighbour] >= 0,
         start=starts2[order],
         end=ends2[order],
         R=R,

@@ -343,11 +343,16 @@ def _table_flags(table, rows: np.ndarray, mu_max: float, model: str) -> tuple:
     start, end = table.start[rows], table.end[rows]
     counts = end - start
     if len(rows) and counts.min() > 0:
-        first = np.cumsum(counts) - counts
-        at = np.repeat(start - first, counts) + np.arange(int(counts.sum()))  # every group's point rows, in group order
+        at = _ranges(start, counts)  # every group's point rows, in group order
         return _flags_of(table.code[rows], table.n[rows, 2], counts, table.R[at, :2], mu_max, model)
     pts = [table.R[s:e, :2].tolist() for s, e in zip(start.tolist(), end.tolist(), strict=True)]
     return _flags_of(table.code[rows], table.n[rows, 2], counts, None, mu_max, model, pts)
+
+
+def _ranges(starts: np.ndarray, counts: np.ndarray) -> np.ndarray:
+    """The ranges starts[i] .. starts[i] + counts[i] - 1 joined, in order, with no Python loop per range."""
+    first = np.cumsum(counts) - counts
+    return np.repeat(starts - first, counts) + np.arange(int(counts.sum()))
 
 
 def _flags_of(kind, nz, counts, xy, mu_max: float, model: str, points=None) -> tuple:
@@ -394,10 +399,8 @@ def geometry_targets(problems, mu_max: float, model: str, pairwise: bool = True)
     problems = list(problems)
     table = getattr(problems[0], "table", None) if problems else None
     if table is not None and all(getattr(p, "table", None) is table for p in problems):  # one build's TableProblems
-        lo = np.array([p.lo for p in problems], dtype=int)
         sizes = [p.hi - p.lo for p in problems]
-        first = np.cumsum(sizes) - sizes
-        rows = np.repeat(lo - first, sizes) + np.arange(int(sum(sizes)))  # the problems' rows, in problem order
+        rows = _ranges(np.array([p.lo for p in problems], dtype=int), np.array(sizes, dtype=int))  # in problem order
         up, bearing, pressing, extents = _table_flags(table, rows, mu_max, model)
     else:
         up, bearing, pressing, extents = _flags([g for p in problems for g in p.groups], mu_max, model)

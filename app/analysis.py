@@ -307,7 +307,17 @@ def merge_supp(results) -> SuppResult:
     inconsistent = tuple(sorted((t for r in results for t in r.inconsistent), key=lambda t: id_key(t[0])))
     sets = tuple(sorted((s for r in results for s in r.sets), key=lambda t: ([id_key(z) for z in t[0]], id_key(t[1]))))
     supp = tuple((d.supporter, d.target) for d in decisions if d.supp)
-    return SuppResult(supp, inconsistent, tuple(decisions), sum(r.ipopt_solves for r in results), sets)
+    marginal = tuple((d.supporter, d.target) for d in decisions if d.marginal)  # the planner counts them as supports
+    return SuppResult(
+        supp,
+        inconsistent,
+        tuple(decisions),
+        sum(r.ipopt_solves for r in results),
+        sets,
+        marginal,
+        sum(r.solves for r in results),
+        sum(r.geometry for r in results),
+    )
 
 
 def _decide_with_bar(problems, model: str, mu_supp: float, jobs, support_sets: int, elastic_solver: str = "batch") -> SuppResult:

@@ -98,6 +98,21 @@ def test_a_marginal_stay_is_planned_as_a_support(tmp_path):
     assert not set(task_of(analyze(replace(sc, mu_max=TAN20 * 1.01), jobs=1), ()).supp)  # with friction to spare: none
 
 
+def test_a_marginal_stay_is_planned_as_a_support_on_a_terminal_and_in_a_session():
+    """The same scene decided in parts under a progress bar (what a terminal gets) and by a Session: the parts'
+    merge kept the decisions but dropped their marginal pairs, so a plan made on a terminal or after a pick could
+    take either crate first (both stay without the other only by the tolerance, see above)."""
+    from relscene.session import Session
+
+    sc = replace(load_scene(EXAMPLES / "chocked-on-ramp.yaml"), mu_max=TAN20 * (1 - 1e-6))
+    both = {("X", "Z"), ("Z", "X")}
+    on_terminal = analyze(sc, jobs=1, progress=True)
+    assert set(on_terminal.supp.marginal) == both and set(task_of(on_terminal, ()).supp) == both
+    assert on_terminal.supp == analyze(sc, jobs=1).supp
+    session = Session(sc, jobs=1).analysis()
+    assert set(session.supp.marginal) == both and set(task_of(session, ()).supp) == both
+
+
 def test_ipopt_residual_rechecks_the_friction_bounds():
     """A solution found with mu_max = tan 20 (1 + 1e-3) judged with mu_max = tan 20 (1 - 1e-3).
 

@@ -79,6 +79,7 @@ def document(a: Analysis, *, timing: bool = True) -> dict:
         doc["supp_planned"] = _pairs(a.supp.supp)
         doc["samples"] = a.sampling["samples"]
         doc["sample_redraws"] = a.sampling["redraws"]
+        doc["sample_undecided"] = a.sampling["undecided"]  # (sample, pair) left out of p: the sample does not decide it
     if a.support_sets > 1:
         doc["support_sets"] = a.support_sets
         doc["supp_sets"] = [{"supporters": list(m), "target": x} for m, x in a.supp.sets] if a.supp else []

@@ -13,9 +13,14 @@ a time, in worker processes with jobs > 1, or all at once for the elastic
 model's batch solver).
 
 Pairs reported: every (Z, X) that is a decision in the observed scene or in
-some sample, with its probability (0 where no sample has it). A pair that a
-sample does not decide (undecided, or its target inconsistent even in the
-cone model) counts as no support in that sample.
+some sample, with its probability (0 where no sample has it). A sample in
+which Z does not touch X counts as no support. A sample that does not decide
+the pair (its target X has no equilibrium even in the cone model there, or the
+question stays open) says nothing about it, so it is left out of that pair's
+share: p is the share of the samples deciding the pair. Counting it as "no
+support" would bias p toward removal, against the planner's safety (a centred
+box on one carton got 0.97 at +-3 mm / 0.5 deg for one edge-contact sample). A
+pair no sample decides keeps the observed scene's verdict (1 or 0).
 """
 
 from __future__ import annotations
@@ -47,27 +52,53 @@ def sample_scenes(scene: Scene, samples: int, seed: int = 0):
     return out, redraws
 
 
-def outcome(result, redraws: int) -> tuple[tuple, tuple, int]:
-    """What P(SUPP) keeps of one sample's SuppResult: (the pairs it decided, the pairs with SUPP, blocks drawn again)."""
-    return tuple([(d.supporter, d.target) for d in result.decisions]), tuple(result.supp), redraws
+def outcome(result, redraws: int) -> tuple[tuple, tuple, int, tuple]:
+    """What P(SUPP) keeps of one sample's SuppResult.
+
+    (the pairs it decided, the pairs with SUPP, blocks drawn again, (the pairs it left open, the targets it cannot
+    balance even in the cone model: every pair of theirs, touching there or not)).
+    """
+    from relscene.solvers.supp import NO_CONE_EQUILIBRIUM
+
+    decided = tuple([(d.supporter, d.target) for d in result.decisions if d.supp is not None])
+    undecided = tuple([(d.supporter, d.target) for d in result.decisions if d.supp is None])
+    unbalanced = tuple(sorted({x for x, reason in result.inconsistent if NO_CONE_EQUILIBRIUM in reason}))
+    return decided, tuple(result.supp), redraws, (undecided, unbalanced)
 
 
 def supp_probability(observed, outcomes, samples: int) -> tuple[tuple[tuple[str, str, float], ...], dict]:
     """((supporter, target, p), ...) sorted by (supporter, target), and what it cost.
 
     observed: the observed scene's SuppResult; outcomes: the samples' outcome()s,
-    in any order (the counts are sums).
+    in any order (the counts are sums). The cost says how many (sample, pair)
+    questions were left undecided ("undecided"), out of each pair's share.
     """
     count: dict[tuple[str, str], int] = {(d.supporter, d.target): 0 for d in observed.decisions}
+    outcomes = list(outcomes)
     redraws = 0
-    for decided, supp, r in outcomes:
-        for pair in decided:
+    for decided, supp, r, (undecided, _) in outcomes:
+        for pair in (*decided, *undecided):
             count.setdefault(pair, 0)
         for pair in supp:
             count[pair] += 1
         redraws += r
+    silent = dict.fromkeys(count, 0)  # samples that say nothing of the pair
+    for _, _, _, (undecided, unbalanced) in outcomes:
+        quiet = set(unbalanced)
+        for pair in undecided:
+            if pair[1] not in quiet:
+                silent[pair] += 1
+        if quiet:
+            for pair in count:
+                if pair[1] in quiet:
+                    silent[pair] += 1
+    seen = set(observed.supp)
     pairs = sorted(count, key=lambda p: (id_key(p[0]), id_key(p[1])))
-    return tuple((z, x, count[(z, x)] / samples) for z, x in pairs), {"samples": samples, "redraws": redraws}
+    prob = []
+    for pair in pairs:
+        deciding = samples - silent[pair]
+        prob.append((*pair, count[pair] / deciding if deciding else float(pair in seen)))
+    return tuple(prob), {"samples": samples, "redraws": redraws, "undecided": sum(silent.values())}
 
 
 def thresholded(probability, threshold: float) -> tuple[tuple[str, str], ...]:

@@ -170,8 +170,8 @@ def ensure_truth(path: str) -> dict:
 
 
 # Part of the kept rows' key: bump it when a row's analysis changes, so that a study does not resume from old rows
-# (2: the elastic model's batch solver and the samples' carried pile load, docs/perception.md).
-_PERCEPTION_VERSION = 2
+# (2: the elastic model's batch solver and the samples' carried pile load, docs/perception.md; 3: P(SUPP) over the deciding samples).
+_PERCEPTION_VERSION = 3
 
 
 def _perception_one(args):

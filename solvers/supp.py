@@ -317,6 +317,7 @@ class _SceneAnswers:
         self.answers.prefetch(self.scene, target, sets)
 
 
+NO_CONE_EQUILIBRIUM = "cone model has no equilibrium as observed"  # in an inconsistent target's reason: nothing decides it
 ELASTIC_SOLVERS = ("batch", "minpack")  # solvers.elastic_batch (default), solvers.elastic (scipy MINPACK per question)
 
 
@@ -337,9 +338,7 @@ def decide_target(problem: TargetProblem, model: str, mu_max: float, max_set: in
         target, used, fallback = _model_target("cone", problem, mu_max), "cone", True
         ok, how, detail, _ = target.feasible(frozenset())
     if ok is not True:
-        reason = (
-            f"cone model has no equilibrium as observed ({detail}): pose noise, or too little friction (mu_max, less any friction margin)"
-        )
+        reason = f"{NO_CONE_EQUILIBRIUM} ({detail}): pose noise, or too little friction (mu_max, less any friction margin)"
         inconsistent = reason if inconsistent is None else inconsistent + "; " + reason
         decisions = [Decision(z, problem.target, None, used, "unknown", "target inconsistent") for z in problem.removable]
     else:

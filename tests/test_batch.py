@@ -262,23 +262,25 @@ def batch_documents(out):
 # "preload"), MINPACK (its decisions' details), 16 samples of seed 3 (P(SUPP) and redraws), and a threshold of 0.9,
 # which drops both slabs' SUPP from the plan (their p is under 1), so it has an order where the unsampled scene has a
 # support cycle.
-LEANING_KEYS = "model: elastic\npreload: none\nelastic_solver: minpack\nsamples: 16\nsample_seed: 3\nsupp_threshold: 0.9\n"
-LEANING_FLAGS = ["--model", "elastic", "--preload", "none", "--elastic-solver", "minpack", "--samples", "16", "--sample-seed", "3"]
-LEANING_FLAGS += ["--supp-threshold", "0.9"]
+# the plank's middle leg M holds it in 2 of these 16 samples (P rests on M and one outer leg only), p = 0.125
+PLANK_KEYS = "model: elastic\npreload: none\nelastic_solver: minpack\nsamples: 16\nsample_seed: 3\nsupp_threshold: 0.1\n"
+PLANK_FLAGS = ["--model", "elastic", "--preload", "none", "--elastic-solver", "minpack", "--samples", "16", "--sample-seed", "3"]
+PLANK_FLAGS += ["--supp-threshold", "0.1"]
 
 
 def test_a_camera_scene_s_batch_outputs_are_analyze_s_and_plan_s(tmp_path, capsys):
-    scene = camera_scene(tmp_path / "s", "leaning-pair")
-    (tmp_path / "batch.yaml").write_text(f"scenes: [s/*.yaml]\n{LEANING_KEYS}")
+    scene = camera_scene(tmp_path / "s", "plank-on-three")
+    (tmp_path / "batch.yaml").write_text(f"scenes: [s/*.yaml]\n{PLANK_KEYS}")
     assert main(["batch", str(tmp_path / "batch.yaml"), "-o", str(tmp_path / "out"), "--jobs", "1"]) == 0
-    relations, plan = cli_documents(scene, LEANING_FLAGS, capsys)
-    assert batch_documents(tmp_path / "out" / "leaning-pair") == (relations, plan)
-    assert relations["samples"] == 16 and relations["supp_threshold"] == 0.9 and relations["preload"] == "none"
-    unsampled = cli_documents(scene, [*LEANING_FLAGS, "--samples", "0"], capsys)[1]
-    assert (plan["status"], unsampled["status"]) == ("solved", "no-safe-sequence")  # the options make a plan of their own
-    times = json.loads((tmp_path / "out" / "leaning-pair" / "plan.json").read_text())["time_s"]
+    relations, plan = cli_documents(scene, PLANK_FLAGS, capsys)
+    assert batch_documents(tmp_path / "out" / "plank-on-three") == (relations, plan)
+    assert relations["samples"] == 16 and relations["supp_threshold"] == 0.1 and relations["preload"] == "none"
+    # the options make relations of their own: a support only possible (p >= 0.1), which the observed scene lacks
+    unsampled = cli_documents(scene, [*PLANK_FLAGS, "--samples", "0"], capsys)[0]
+    assert (relations["supp_planned"], unsampled["supp"]) == ([["M", "P"]], [])
+    times = json.loads((tmp_path / "out" / "plank-on-three" / "plan.json").read_text())["time_s"]
     analysis = ("contacts_s", "act_s", "supp_s", "sampling_s")  # the pose samples are the analysis's, not the plan's
-    row = rows(tmp_path / "out")["leaning-pair"]
+    row = rows(tmp_path / "out")["plank-on-three"]
     assert float(row["analysis_s"]) == round(sum(times[k] for k in analysis), 6) and "sampling_s" in times
     assert float(row["plan_s"]) == round(sum(v for k, v in times.items() if k not in analysis), 6)
 

@@ -189,15 +189,15 @@ def test_the_batch_file_key_and_the_resume_rule_on_the_cluster(cluster, scenes, 
 def test_a_camera_scene_on_the_cluster_gives_the_documents_of_analyze_and_plan(cluster, tmp_path, capsys):
     """The camera keys reach the workers: a scene with `uncertainty` run on the cluster writes what relscene analyze
     --json and plan --json write in this process for the same options (P(SUPP) from 16 samples, the plan by it)."""
-    from test_batch import LEANING_FLAGS, LEANING_KEYS, batch_documents, camera_scene, cli_documents
+    from test_batch import PLANK_FLAGS, PLANK_KEYS, batch_documents, camera_scene, cli_documents
 
-    scene = camera_scene(tmp_path / "s", "leaning-pair")
+    scene = camera_scene(tmp_path / "s", "plank-on-three")
     batch = tmp_path / "batch.yaml"
-    batch.write_text(f"scenes: [s/*.yaml]\n{LEANING_KEYS}scheduler: {cluster.address}\n")
+    batch.write_text(f"scenes: [s/*.yaml]\n{PLANK_KEYS}scheduler: {cluster.address}\n")
     (code, err), names = computed(cluster, lambda: run(["batch", str(batch), "-o", str(tmp_path / "out")]))
-    assert (code, err, names) == (0, [], ["leaning-pair"])
-    relations, plan = batch_documents(tmp_path / "out" / "leaning-pair")
-    assert (relations, plan) == cli_documents(scene, LEANING_FLAGS, capsys) and relations["samples"] == 16
+    assert (code, err, names) == (0, [], ["plank-on-three"])
+    relations, plan = batch_documents(tmp_path / "out" / "plank-on-three")
+    assert (relations, plan) == cli_documents(scene, PLANK_FLAGS, capsys) and relations["samples"] == 16
 
 
 def free_port() -> int:

@@ -14,7 +14,7 @@ from relscene.relations.cpsn import contact_network
 from relscene.relations.loader import load_scene
 from relscene.relations.noise import noise_tolerance, perceived, rotation
 from relscene.relations.scene import Uncertainty
-from relscene.sampling import sample_scenes
+from relscene.sampling import draw_sample, sample_scenes
 from relscene.solvers.assembly import GRAVITY, pile_load
 
 HAND = ("stack", "counterweight", "bridge", "leaning-slab")  # the lean-to: a slab on a block's edge and the ground
@@ -92,6 +92,48 @@ def test_p_supp_is_one_and_zero_where_geometry_leaves_no_doubt():
     # bridge: the plank stands on both legs; either alone does not hold its centre (0.35 m off each leg's middle): p = 1
     b = analyze(uncertain("bridge"), model="cone", jobs=1, samples=8)
     assert {(z, x): v for z, x, v in b.supp_probability} == {("L", "P"): 1.0, ("P", "L"): 0.0, ("P", "R"): 0.0, ("R", "P"): 1.0}
+
+
+def test_a_sample_that_cannot_balance_the_target_says_nothing_of_its_supports():
+    """The bridge at +-3 mm / 0.5 deg (32 samples): in some samples the plank P touches one leg only, the other
+    beyond the tolerance, and has no equilibrium at all, even in the cone model. Such a sample cannot say whether a
+    leg holds P, so it is left out of P's pairs. Every other sample has P on both legs, whose centre is 0.35 m off
+    each leg's middle, so no single leg holds it: P(SUPP(L, P)) = P(SUPP(R, P)) = 1. Before, the samples without
+    an equilibrium counted as "no support", which put p below 1 (toward removal)."""
+    from relscene.relations.cpsn import contact_network as network
+
+    sc = uncertain("bridge", 0.003, 0.5)
+    one_leg = 0  # samples in which P touches a single leg: the ones that cannot balance it
+    for k in range(32):
+        s, _, _ = draw_sample(sc, k, 0)
+        legs = {c.a if c.b == "P" else c.b for c in network(s) if "P" in (c.a, c.b)}
+        one_leg += len(legs) == 1
+    assert one_leg >= 1  # the case this test is about occurs
+    a = analyze(sc, model="cone", jobs=1, samples=32)
+    p = {(z, x): v for z, x, v in a.supp_probability}
+    assert p[("L", "P")] == 1.0 and p[("R", "P")] == 1.0
+    assert a.sampling["undecided"] >= 2 * one_leg  # both of P's pairs, in each such sample
+
+
+def test_p_supp_shares_are_over_the_samples_that_decide_the_pair():
+    """Hand counts over 4 samples. (Z, X): SUPP in samples 0 and 1, X without equilibrium in 2, Z not touching X
+    in 3 (no support there): 2 of 3. (W, X): no SUPP in 0, open in 1, X unbalanced in 2, absent in 3: 0 of 2.
+    (Z, Y): never decided, so the observed scene's verdict (SUPP): 1."""
+    from relscene.sampling import supp_probability
+    from relscene.solvers.supp import Decision, SuppResult
+
+    verdicts = (("W", "X", False), ("Z", "X", True), ("Z", "Y", True))
+    decisions = tuple(Decision(z, x, supp, "cone", "certificate", "") for z, x, supp in verdicts)
+    observed = SuppResult((("Z", "X"), ("Z", "Y")), (), decisions, 0)
+    outcomes = [
+        ((("W", "X"), ("Z", "X")), (("Z", "X"),), 0, ((("Z", "Y"),), ())),
+        ((("Z", "X"),), (("Z", "X"),), 1, ((("W", "X"), ("Z", "Y")), ())),
+        ((), (), 0, ((("W", "X"), ("Z", "X"), ("Z", "Y")), ("X", "Y"))),
+        ((), (), 2, ((("Z", "Y"),), ())),
+    ]
+    prob, cost = supp_probability(observed, outcomes, 4)
+    assert prob == (("W", "X", 0.0), ("Z", "X", 2 / 3), ("Z", "Y", 1.0))
+    assert cost == {"samples": 4, "redraws": 3, "undecided": 2 + 1 + 4}  # W-X: 1, 2; Z-X: 2; Z-Y: 0, 1, 2, 3
 
 
 def test_sampling_is_deterministic_per_seed():

@@ -18,8 +18,9 @@ which Z does not touch X counts as no support. A sample that does not decide
 the pair (its target X has no equilibrium even in the cone model there, or the
 question stays open) says nothing about it, so it is left out of that pair's
 share: p is the share of the samples deciding the pair. Counting it as "no
-support" would bias p toward removal, against the planner's safety (a centred
-box on one carton got 0.97 at +-3 mm / 0.5 deg for one edge-contact sample). A
+support" would bias p toward removal, against the planner's safety (the
+bridge's legs at +-3 mm / 0.5 deg got 0.875 from 32 samples, 4 of which have
+the plank on one leg only, where every sample that balances it needs both). A
 pair no sample decides keeps the observed scene's verdict (1 or 0).
 """
 
@@ -83,15 +84,17 @@ def supp_probability(observed, outcomes, samples: int) -> tuple[tuple[tuple[str,
             count[pair] += 1
         redraws += r
     silent = dict.fromkeys(count, 0)  # samples that say nothing of the pair
+    of_target: dict[str, list] = {}
+    for pair in count:
+        of_target.setdefault(pair[1], []).append(pair)
     for _, _, _, (undecided, unbalanced) in outcomes:
         quiet = set(unbalanced)
         for pair in undecided:
             if pair[1] not in quiet:
                 silent[pair] += 1
-        if quiet:
-            for pair in count:
-                if pair[1] in quiet:
-                    silent[pair] += 1
+        for x in quiet:
+            for pair in of_target.get(x, ()):
+                silent[pair] += 1
     seen = set(observed.supp)
     pairs = sorted(count, key=lambda p: (id_key(p[0]), id_key(p[1])))
     prob = []

@@ -19,7 +19,7 @@ Importing relscene loads nothing heavy: Session and the pipeline are imported
 when first used.
 """
 
-__version__ = "0.1.0"
+__version__ = "0.2.0"
 __all__ = ["Session", "__version__"]
 
 

@@ -22,6 +22,7 @@ import os
 import sys
 from dataclasses import dataclass, field
 
+from relscene import __version__
 from relscene.analysis import POSE_DEFAULTS
 from relscene.files import make_folder, write_all, write_atomic
 from relscene.profiles import friction_margin_ok
@@ -356,7 +357,8 @@ def run_batch(batch_path: str, out_root: str, *, jobs: int | None = None, progre
     for s in batch.scenes:
         name = stem(s)
         digest, uncertain = _fingerprint(s)
-        stamp = {"options": batch.options.as_dict(uncertain), "scene_sha256": digest}
+        # the relscene version: outputs another release wrote (other relations, other keys) are made again, not resumed
+        stamp = {"options": batch.options.as_dict(uncertain), "scene_sha256": digest, "relscene": __version__}
         saved = _complete(os.path.join(out_root, name), stamp)
         if saved:
             rows[name] = {**_row_from_outputs(name, *saved), "resumed": True}

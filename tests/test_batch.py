@@ -317,6 +317,24 @@ def test_a_batch_takes_the_cli_s_camera_defaults_and_keeps_earlier_stamps(tmp_pa
     assert json.loads((out / "stack" / "plan.json").read_text())["batch"]["options"] == {**bridge, **camera}  # redone
 
 
+def test_outputs_of_another_relscene_version_are_made_again(tmp_path):
+    """A site upgrades relscene and re-runs its batch: outputs the older release wrote (0.1.0's P(SUPP) counted
+    undecided samples as no support) are redone, not resumed; the current release's are kept. The stamp names the
+    version (the one `relscene --version` prints)."""
+    from relscene import __version__
+
+    out = one_scene_batch(tmp_path, "stack.yaml", "stack", "")
+    stamped = json.loads((out / "plan.json").read_text())
+    assert stamped["batch"]["relscene"] == __version__ != "0.1.0"
+    kept = (out / "plan.json").stat().st_mtime_ns
+    assert one_scene_batch(tmp_path, "stack.yaml", "stack", "") == out
+    assert (out / "plan.json").stat().st_mtime_ns == kept  # the same release: resumed
+    stamped["batch"]["relscene"] = "0.1.0"  # as the older release would have stamped it
+    (out / "plan.json").write_text(json.dumps(stamped))
+    assert one_scene_batch(tmp_path, "stack.yaml", "stack", "") == out
+    assert json.loads((out / "plan.json").read_text())["batch"]["relscene"] == __version__  # made again
+
+
 def test_camera_keys_re_run_a_scene_and_bad_values_are_refused(tmp_path, capsys):
     out = one_scene_batch(tmp_path, "stack.yaml", "stack", "")  # no uncertainty: a camera key is stamped where it is set
     done = (out / "plan.json").stat().st_mtime_ns

@@ -72,7 +72,9 @@ def test_nothing_of_relscenes_is_top_level(env):
     # every installed file but the console script (../../../bin/relscene) lies under relscene/ or its metadata
     got = _run(python, "import importlib.metadata as m; print(*sorted({f.parts[0] for f in m.files('relscene') if f.parts[0] != '..'}))")
     assert got.returncode == 0, got.stderr
-    assert got.stdout.split() == ["relscene", "relscene-0.1.0.dist-info"]
+    from relscene import __version__
+
+    assert got.stdout.split() == ["relscene", f"relscene-{__version__}.dist-info"]  # pyproject's version is the package's
 
 
 def test_uninstalling_pddl_leaves_relscene_whole(env):

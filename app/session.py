@@ -211,9 +211,11 @@ class Session:
         t1 = time.perf_counter()
         act = act_relations(contacts, scene.tolerances)
         t2 = time.perf_counter()
-        result = decide_supp(target_problems(scene, contacts, act), self.model, self._mu_supp(scene), self.jobs, self.support_sets)
+        mode = self._preload_of(scene)
+        problems = target_problems(scene, contacts, act, mode)
+        result = decide_supp(problems, self.model, self._mu_supp(scene), self.jobs, self.support_sets, self.poses["elastic_solver"])
         t3 = time.perf_counter()
-        self._scene, self._act = scene, act
+        self._scene, self._act, self._preload = scene, act, mode
         self._contacts = {(c.a, c.b): c for c in contacts}
         self._outcomes: dict[str, tuple] = {x: ((), None, ()) for x in scene.movable_ids}
         self._merge(result, scene.movable_ids)
@@ -256,6 +258,12 @@ class Session:
             corridor_pairs_checked=-1,
         )
 
+    def _preload_of(self, scene: Scene) -> str:
+        """The elastic model's pre-load for a scene decided target by target, as analyze takes it ("none" in the other models)."""
+        from relscene.analysis import preload_mode
+
+        return preload_mode(scene, self.poses["preload"]) if self.model == "elastic" else "none"
+
     def _mu_supp(self, scene: Scene) -> float:
         return self._mu(scene) * (1.0 - self.friction_margin)
 
@@ -294,6 +302,7 @@ class Session:
             self.friction_margin,
             self.profile,
             self.settings,
+            preload=self._preload,
         )
         if self._obstructs is not None:
             vars(a)["obstructs"] = dict(self._obstructs)  # Analysis.obstructs is a cached property: the session's pairs are it
@@ -432,8 +441,8 @@ class Session:
         local = Scene(
             tuple(b for b in scene.blocks if b.id in near), scene.ground_z, scene.mu_max, scene.tolerances, compliance=scene.compliance
         )
-        problems = [p for p in target_problems(local, theirs, act) if p.target in target_set]
-        result = decide_supp(problems, self.model, self._mu_supp(scene), 1, self.support_sets)
+        problems = [p for p in target_problems(local, theirs, act, self._preload) if p.target in target_set]
+        result = decide_supp(problems, self.model, self._mu_supp(scene), 1, self.support_sets, self.poses["elastic_solver"])
         t3 = time.perf_counter()
 
         corridor_tests = self._corridors(old, scene, changed, gone)

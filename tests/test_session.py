@@ -256,3 +256,54 @@ def test_a_session_with_the_relations_check_plans_as_the_cli_does(tmp_path, caps
         d.pop("time_s")
     assert doc == cli and doc["checks"] == ["relations"] and doc["settings"]["relations_check"] is True
     assert doc["relations_check"]["questions"] > 0
+
+
+def _wedge() -> Scene:
+    """X (0.2006 m wide) between L and R (inner faces 0.2 m apart): 0.3 mm overlap on each side, S under X."""
+    from conftest import box, scene
+
+    sc = scene(
+        box("L", [0.2, 0.4, 0.4], [-0.2, 0, 0.2]),
+        box("R", [0.2, 0.4, 0.4], [0.2, 0, 0.2]),
+        box("X", [0.2006, 0.4, 0.2], [0.0, 0, 0.3]),
+        box("S", [0.2, 0.4, 0.2], [0.0, 0, 0.1]),
+    )
+    return replace(sc, compliance=4e-4, name="wedge")
+
+
+@pytest.mark.parametrize(("preload", "needs_s"), [("auto", False), ("overlap", False), ("none", True)])
+def test_a_session_decides_with_the_pre_load_it_is_given(preload, needs_s):
+    """The elastic model's pre-load as analyze takes it. With the overlap pre-load (auto: the scene has a compliance and
+    no uncertainty) each side's 4 points push 0.3 mm / 0.4 mm = 0.75 weights, whose friction (mu 0.5) carries 3
+    weights: X stays without S. Without a pre-load nothing presses on X's sides: X falls without S. The session
+    decided with the overlap pre-load whatever it was given, and its analysis said "none" for either."""
+    sc = _wedge()
+    session = Session(sc, model="elastic", preload=preload, jobs=1)
+    a = session.analysis()
+    assert (a.preload, (("S", "X") in a.supp.supp)) == ("none" if preload == "none" else "overlap", needs_s)
+    assert document(a, timing=False) == document(analyze(sc, model="elastic", preload=preload, jobs=1), timing=False)
+    # an update that moves L 1 cm along y (beyond the 2 mm tolerance; the overlap stays 0.3 mm) decides X again
+    moved = _with(sc, [_moved(b, [0, 0.01, 0]) if b.id == "L" else b for b in sc.blocks])
+    stats = session.update(moved)
+    assert not stats.full and "X" in stats.targets
+    assert (("S", "X") in session.analysis().supp.supp) == needs_s
+    assert document(session.analysis(), timing=False) == document(analyze(moved, model="elastic", preload=preload, jobs=1), timing=False)
+
+
+def test_a_session_solves_the_elastic_model_with_the_solver_it_is_given():
+    """elastic_solver "minpack": scipy's solver per question, whose failed solves say their residual, where the batch
+    solver proves that a downward motion opens every contact (stack: box 1 without box 0 under it)."""
+    sc = load_scene_of("stack")
+    details = {}
+    for solver in ("batch", "minpack"):
+        a = Session(sc, model="elastic", elastic_solver=solver, jobs=1).analysis()
+        details[solver] = {(d.supporter, d.target): d.detail for d in a.supp.decisions}[("0", "1")]
+        assert document(a, timing=False) == document(analyze(sc, model="elastic", elastic_solver=solver, jobs=1), timing=False)
+    assert details["batch"].startswith("elastic: no compliant equilibrium (proven")
+    assert details["minpack"].startswith("elastic: no compliant equilibrium (residual")
+
+
+def load_scene_of(name: str) -> Scene:
+    from relscene.relations.loader import load_scene
+
+    return load_scene(EXAMPLES / f"{name}.yaml")

@@ -437,7 +437,10 @@ def decide_supp(
         n_chunks = min(len(problems), jobs * 4)
         chunks = [(problems[i::n_chunks], model, mu_max, max_set, elastic_solver) for i in range(n_chunks)]
         with ProcessPoolExecutor(max_workers=jobs) as pool:
-            outcomes = [o for part in pool.map(_decide_chunk, chunks) for o in part]
+            parts = list(pool.map(_decide_chunk, chunks))
+        # back in the problems' order, as one process meets them: _result's sort keeps ids of equal keys ("1", "01")
+        # in the order it meets them, so the chunks' order would write them otherwise than jobs=1
+        outcomes = [parts[k % n_chunks][k // n_chunks] for k in range(len(problems))]
     return _result(outcomes)
 
 

@@ -113,6 +113,19 @@ def test_a_marginal_stay_is_planned_as_a_support_on_a_terminal_and_in_a_session(
     assert set(session.supp.marginal) == both and set(task_of(session, ()).supp) == both
 
 
+def test_ids_of_equal_keys_keep_the_blocks_order_whatever_the_workers():
+    """ "b1" and "b01" have one sort key, and sorts keep such ids in the blocks' order (tests/test_vectorised.py). SUPP
+    decided in worker processes met the targets in its chunks' order (jobs=2 deals the 11 targets out to 8 chunks, so
+    b01, the 9th, came back in the first chunk, before b1, the 8th) and wrote them the other way round from one
+    process. Ten boxes 0.1 m apart on one base Z: each stands on Z alone (SUPP(Z, box)), Z needs none of them."""
+    ids = ["a1", "a2", "a3", "a4", "a5", "a6", "b1", "b01", "c", "d"]
+    boxes = [box(b, [0.3, 0.3, 0.3], [-1.8 + 0.4 * i, 0.0, 0.55]) for i, b in enumerate(ids)]
+    sc = scene(box("Z", [4.0, 0.4, 0.4], [0.0, 0.0, 0.2]), *boxes)
+    one, two = analyze(sc, model="cone", jobs=1), analyze(sc, model="cone", jobs=2)
+    assert one.supp.supp == two.supp.supp == tuple(("Z", x) for x in ids)
+    assert one.supp.decisions == two.supp.decisions
+
+
 def test_ipopt_residual_rechecks_the_friction_bounds():
     """A solution found with mu_max = tan 20 (1 + 1e-3) judged with mu_max = tan 20 (1 - 1e-3).
 

@@ -104,15 +104,19 @@ def test_a_sample_that_cannot_balance_the_target_says_nothing_of_its_supports():
 
     sc = uncertain("bridge", 0.003, 0.5)
     one_leg = 0  # samples in which P touches a single leg: the ones that cannot balance it
+    on_edge = 0  # legs that stand on one edge of their base (turned beyond the tolerance): nothing balances them either
     for k in range(32):
         s, _, _ = draw_sample(sc, k, 0)
-        legs = {c.a if c.b == "P" else c.b for c in network(s) if "P" in (c.a, c.b)}
+        contacts = network(s)
+        legs = {c.a if c.b == "P" else c.b for c in contacts if "P" in (c.a, c.b)}
         one_leg += len(legs) == 1
-    assert one_leg >= 1  # the case this test is about occurs
+        on_edge += sum(c.type.value != "face-on-face" for c in contacts if "ground" in (c.a, c.b))
+    assert one_leg == 4  # docs/perception.md: 4 of the 32 samples (the old count gave 28 / 32 = 0.875)
     a = analyze(sc, model="cone", jobs=1, samples=32)
     p = {(z, x): v for z, x, v in a.supp_probability}
     assert p[("L", "P")] == 1.0 and p[("R", "P")] == 1.0
-    assert a.sampling["undecided"] >= 2 * one_leg  # both of P's pairs, in each such sample
+    # both of P's pairs in each one-leg sample, and the pair (P, leg) of each leg on an edge
+    assert (on_edge, a.sampling["undecided"]) == (2, 2 * one_leg + on_edge)
 
 
 def test_p_supp_shares_are_over_the_samples_that_decide_the_pair():

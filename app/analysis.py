@@ -37,7 +37,7 @@ class Analysis:
     preload: str = "none"  # the elastic model's pre-load as used: "overlap", "equilibrium" or "none" (preload_mode)
     supp_probability: tuple = ()  # (supporter, target, p) from pose samples (relscene.sampling); () when not sampled
     supp_threshold: float | None = None  # supp holds the pairs with p >= this, when sampled
-    sampling: dict = field(default_factory=dict)  # samples drawn, blocks drawn again, the samples' seed
+    sampling: dict = field(default_factory=dict)  # samples, redraws, undecided (sample, pair) left out of p, seed
 
     @property
     def mu_supp(self) -> float:

@@ -493,8 +493,35 @@ def _check_generate(args) -> None:
             f"argument --jitter: expected at most {MAX_JITTER_SHARE * WALL_TOLERANCE:g} m (a quarter of the wall's "
             f"{WALL_TOLERANCE:g} m contact tolerance: more makes neighbours gap or interpenetrate), got {args.jitter:g}",
         )
+    if args.noise:
+        _check_noise(args)
     if args.output:
         check_output_file(args.output)
+
+
+def _check_noise(args, scene=None) -> None:
+    """Refuse a --noise the perceived file could not carry: its uncertainty (a / sqrt 3, d / sqrt 3) beyond the
+    loader's bounds, or its contact tolerance (relations.noise.noise_tolerance, with the pile's half edges once it
+    exists, else none) beyond MAX_TOLERANCE_M: the file would be written and then refused by every command."""
+    from relscene.relations.loader import MAX_ANGLE_SD, MAX_POSITION_SD
+    from relscene.relations.noise import noise_tolerance
+    from relscene.relations.units import MAX_TOLERANCE_M
+
+    a, d = args.noise
+    max_a = min(MAX_POSITION_SD * 3**0.5, MAX_TOLERANCE_M / 2)  # the tolerance 2 a + ... bounds a before the sd does
+    if a > max_a or d / 3**0.5 > MAX_ANGLE_SD:
+        _refuse(
+            args,
+            f"argument --noise: expected POS_M up to {max_a:g} m and ANGLE_DEG up to {MAX_ANGLE_SD * 3**0.5:.4g} deg "
+            f"(a camera's, in metres and degrees), got {a:g} {d:g}",
+        )
+    need = 2 * a if scene is None else noise_tolerance(scene, a, d)
+    if need > MAX_TOLERANCE_M:
+        _refuse(
+            args,
+            f"argument --noise: {a:g} m and {d:g} deg need a contact tolerance of {need:g} m, above the "
+            f"{MAX_TOLERANCE_M:g} m a scene may have (2 POS_M + 2 x half edge x ANGLE, in metres and radians)",
+        )
 
 
 def _container(args):
@@ -543,9 +570,11 @@ def cmd_generate(args) -> int:
 
             from relscene.relations.noise import perceived
 
+            _check_noise(args, scene)
             clean = _clean_path(args.output)
-            write_atomic(clean, dump_scene(scene))
+            truth = scene
             scene = perceived(replace(scene, source=clean), *args.noise, args.seed)
+            write_atomic(clean, dump_scene(truth))  # after the perceived pile, so that a refused one leaves no file
     _emit(dump_scene(scene), args.output, say=False)
     if args.output:
         print(f"wrote {args.output} ({len(scene.movable_ids)} movable blocks)")

@@ -220,6 +220,30 @@ def test_generate_noise_needs_a_pile_and_an_output(capsys):
     assert capsys.readouterr().err.strip() == "relscene: --noise: needs --kind pile and -o (the clean pile is written beside the output)"
 
 
+@pytest.mark.parametrize(
+    "noise, said",
+    [
+        # millimetres given as metres: 3 m per axis is beyond any camera (POS_M / sqrt 3 would be the file's sd, 1.7 m)
+        (("3", "0.7"), "expected POS_M up to 0.025 m and ANGLE_DEG up to 17.32 deg"),
+        # 70 deg: its sd 70 / sqrt 3 = 40 deg is beyond the loader's 10 deg, so 10 sqrt 3 = 17.32 deg at most
+        (("0.003", "70"), "expected POS_M up to 0.025 m and ANGLE_DEG up to 17.32 deg"),
+        # found after the pile is simulated: 2 x 0.025 m = 0.05 m already, and any turn of a box with a half edge adds
+        # to it, so the tolerance the perceived file would need is above the 0.05 m a scene may have
+        (("0.025", "0.5"), "above the 0.05 m a scene may have"),
+    ],
+)
+def test_generate_noise_a_file_could_not_carry_is_refused_and_writes_nothing(tmp_path, capsys, noise, said):
+    """Until then, --noise 3 0.7 wrote p.clean.yaml and then failed (exit 2) on redraws, and --noise 0.02 2 wrote a
+    perceived file with tolerance 0.054, which every command then refused."""
+    out = tmp_path / "p.yaml"
+    with pytest.raises(SystemExit) as info:
+        main(["generate", "--kind", "pile", "--blocks", "4", "--seed", "2", "--noise", *noise, "-o", str(out)])
+    assert info.value.code == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "argument --noise:" in err[0] and said in err[0]
+    assert list(tmp_path.iterdir()) == []
+
+
 def test_validate_truth_must_have_the_same_blocks(tmp_path, capsys):
     assert main(["validate", str(EXAMPLES / "stack.yaml"), "--truth", str(EXAMPLES / "bridge.yaml")]) == 2
     err = capsys.readouterr().err.strip().splitlines()

@@ -635,7 +635,12 @@ def cmd_validate(args) -> int:
         truth=truth,
         analysis_options=_uncertain_pose_options(args),
     )
-    doc = {"profile": args.profile or "paper", "settings": settings.as_dict(), **doc}
+    settings_doc = settings.as_dict()
+    if args.samples and scene.uncertain:  # P(SUPP) made the relations judged: say how, as analyze's settings do
+        from relscene.relations.loader import stable_number
+
+        settings_doc.update(samples=args.samples, sample_seed=args.sample_seed, supp_threshold=stable_number(args.supp_threshold))
+    doc = {"profile": args.profile or "paper", "settings": settings_doc, **doc}
     if args.json:
         text = dumps(doc)
     else:

@@ -244,6 +244,25 @@ def test_generate_noise_a_file_could_not_carry_is_refused_and_writes_nothing(tmp
     assert list(tmp_path.iterdir()) == []
 
 
+def test_validate_json_names_the_pose_samples_its_relations_came_from(tmp_path, capsys):
+    """validate judges P(SUPP)'s pairs (p >= --supp-threshold) for a scene with uncertainty, and its settings now say
+    so, as analyze's do; they did not, so runs with --supp-threshold 0.25 and 1 gave documents with the same settings.
+    A 0.3 m carton centred on a 0.4 m one: 5 cm from every edge, far beyond 1 mm and 0.3 deg, so B supports A in every
+    sample (p = 1) and in physics, and A does not support B."""
+    scene = tmp_path / "s.yaml"
+    scene.write_text(
+        "tolerance: 0.005\nuncertainty: {position: 0.001, angle_deg: 0.3}\nblocks:\n"
+        "  - {id: B, size: [0.4, 0.4, 0.3], position: [0, 0, 0.15]}\n  - {id: A, size: [0.3, 0.3, 0.2], position: [0, 0, 0.4]}\n"
+    )
+    options = ["--json", "--model", "paper", "--samples", "8", "--sample-seed", "3", "--supp-threshold", "0.5"]
+    assert main(["validate", str(scene), *options]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert (doc["settings"]["samples"], doc["settings"]["sample_seed"], doc["settings"]["supp_threshold"]) == (8, 3, 0.5)
+    assert doc["physics_supp"] == [["B", "A"]] and doc["models"]["paper"]["tp"] == 1 and doc["models"]["paper"]["fp"] == 0
+    assert main(["validate", str(EXAMPLES / "stack.yaml"), "--json", "--model", "paper"]) == 0  # exact poses: nothing sampled
+    assert not {"samples", "sample_seed", "supp_threshold"} & set(json.loads(capsys.readouterr().out)["settings"])
+
+
 def test_validate_truth_must_have_the_same_blocks(tmp_path, capsys):
     assert main(["validate", str(EXAMPLES / "stack.yaml"), "--truth", str(EXAMPLES / "bridge.yaml")]) == 2
     err = capsys.readouterr().err.strip().splitlines()

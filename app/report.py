@@ -136,6 +136,7 @@ def summary(a: Analysis) -> str:
                 f"P(SUPP) from {a.sampling['samples']} pose samples: "
                 + (", ".join(f"{z}->{x} {p:.2f}" for z, x, p in a.supp_probability if p > 0) or "none")
                 + f" (the JSON's supp: p >= 0.5; supp_planned: p >= {a.supp_threshold:g})"
+                + (f"; {a.sampling['undecided']} (sample, pair) questions undecided, left out of p" if a.sampling["undecided"] else "")
             )
         if a.support_sets > 1:
             lines.append(

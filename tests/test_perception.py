@@ -101,6 +101,7 @@ def test_a_sample_that_cannot_balance_the_target_says_nothing_of_its_supports():
     each leg's middle, so no single leg holds it: P(SUPP(L, P)) = P(SUPP(R, P)) = 1. Before, the samples without
     an equilibrium counted as "no support", which put p below 1 (toward removal)."""
     from relscene.relations.cpsn import contact_network as network
+    from relscene.report import summary
 
     sc = uncertain("bridge", 0.003, 0.5)
     one_leg = 0  # samples in which P touches a single leg: the ones that cannot balance it
@@ -117,6 +118,8 @@ def test_a_sample_that_cannot_balance_the_target_says_nothing_of_its_supports():
     assert p[("L", "P")] == 1.0 and p[("R", "P")] == 1.0
     # both of P's pairs in each one-leg sample, and the pair (P, leg) of each leg on an edge
     assert (on_edge, a.sampling["undecided"]) == (2, 2 * one_leg + on_edge)
+    line = next(x for x in summary(a).splitlines() if x.startswith("P(SUPP)"))  # the text says so too
+    assert line.endswith("; 10 (sample, pair) questions undecided, left out of p")
 
 
 def test_p_supp_shares_are_over_the_samples_that_decide_the_pair():

@@ -38,6 +38,7 @@ class Analysis:
     supp_probability: tuple = ()  # (supporter, target, p) from pose samples (relscene.sampling); () when not sampled
     supp_threshold: float | None = None  # supp holds the pairs with p >= this, when sampled
     sampling: dict = field(default_factory=dict)  # samples, redraws, undecided (sample, pair) left out of p, seed
+    refine_poses: float | None = None  # the contact tolerance after the camera's poses were refined (relations.refine)
 
     @property
     def mu_supp(self) -> float:
@@ -65,12 +66,13 @@ class PoseOptions:
     sample_seed: int = 0
     supp_threshold: float = 0.25
     elastic_solver: str = "batch"
+    refine_poses: float | None = None  # a contact tolerance (m): the camera's poses closed onto their contacts first
 
 
 POSE_DEFAULTS = PoseOptions()
 
 
-def pose_option_problem(preload, samples, sample_seed, supp_threshold, elastic_solver) -> tuple[str, str] | None:
+def pose_option_problem(preload, samples, sample_seed, supp_threshold, elastic_solver, refine_poses=None) -> tuple[str, str] | None:
     """(key, what is wrong) of the first bad camera option, or None: what the CLI's arguments refuse, in the words
     analyze, Session and batch files report it with."""
     from relscene.solvers.supp import ELASTIC_SOLVERS
@@ -85,17 +87,25 @@ def pose_option_problem(preload, samples, sample_seed, supp_threshold, elastic_s
         return "sample_seed", f"expected a whole number >= 0, got {sample_seed!r}"
     if isinstance(supp_threshold, bool) or not isinstance(supp_threshold, (int, float)) or not 0 < supp_threshold <= 1:
         return "supp_threshold", f"expected a number in (0, 1], got {supp_threshold!r}"
+    if refine_poses is not None:
+        from relscene.relations.units import MAX_TOLERANCE_M
+
+        number = not isinstance(refine_poses, bool) and isinstance(refine_poses, (int, float))
+        if not number or not 0 < refine_poses <= MAX_TOLERANCE_M:
+            return "refine_poses", f"expected a contact tolerance in metres, in (0, {MAX_TOLERANCE_M:g}], got {refine_poses!r}"
     return None
 
 
-def check_options(preload: str, samples: int, sample_seed: int, supp_threshold: float, elastic_solver: str, mu_max=None, jobs=None) -> None:
+def check_options(
+    preload: str, samples: int, sample_seed: int, supp_threshold: float, elastic_solver: str, mu_max=None, jobs=None, refine_poses=None
+) -> None:
     """ValueError naming the option, for a bad pre-load, sample count or seed, threshold, elastic solver, friction factor
     or worker count (analyze and Session: what the CLI's arguments refuse)."""
     if mu_max is not None and (isinstance(mu_max, bool) or not isinstance(mu_max, (int, float)) or not 0 < mu_max < float("inf")):
         raise ValueError(f"mu_max: expected a positive number, got {mu_max!r}")
     if jobs is not None and (isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1):
         raise ValueError(f"jobs: expected a positive integer, got {jobs!r}")
-    problem = pose_option_problem(preload, samples, sample_seed, supp_threshold, elastic_solver)
+    problem = pose_option_problem(preload, samples, sample_seed, supp_threshold, elastic_solver, refine_poses)
     if problem is not None:
         raise ValueError(": ".join(problem))
 
@@ -134,6 +144,7 @@ def analyze(
     sample_seed: int = 0,
     supp_threshold: float = 0.25,
     elastic_solver: str = "batch",
+    refine_poses: float | None = None,
 ) -> Analysis:
     """Contacts, ACT and (supp=True) SUPP relations of a scene.
 
@@ -151,8 +162,13 @@ def analyze(
     samples (relscene.sampling, seeded with sample_seed), and SUPP is the
     pairs with p >= supp_threshold (support sets stay the observed scene's).
     elastic_solver: solvers.supp.ELASTIC_SOLVERS, how the elastic model is solved.
+    refine_poses: a contact tolerance (m): a scene with ``uncertainty`` has its
+    poses moved to close their contacts first (relations.refine), and is then
+    analysed at that tolerance; so is each pose sample, drawn around the poses
+    as observed. A sample that is no static configuration at that tolerance
+    decides nothing (relscene.sampling). Without uncertainty: no effect.
     """
-    check_options(preload, samples, sample_seed, supp_threshold, elastic_solver, mu_max, jobs)
+    check_options(preload, samples, sample_seed, supp_threshold, elastic_solver, mu_max, jobs, refine_poses)
     settings = resolve(
         profile,
         model=model,
@@ -164,9 +180,15 @@ def analyze(
     model, support_sets, friction_margin = settings.model, settings.support_sets, settings.friction_margin
     mu = scene.mu_max if mu_max is None else float(mu_max)
     timing = {}
+    observed = scene  # the poses as given: the samples are drawn around them
+    refine = refine_poses if refine_poses is not None and scene.uncertain else None
     with stage("contacts, ACT", progress):
         t0 = time.perf_counter()
         contacts = contact_network(scene)
+        if refine is not None:
+            from relscene.relations.refine import refined_scene
+
+            scene, contacts = refined_scene(scene, contacts, refine)
         t1 = time.perf_counter()
         act = act_relations(contacts, scene.tolerances)
         t2 = time.perf_counter()
@@ -186,7 +208,7 @@ def analyze(
                 observed_load = _pile_load(scene, contacts, mode, mu_supp) if SAMPLE_LOAD == "carried" else None
             t3 = time.perf_counter()
             outcomes = _sample_outcomes(
-                scene, samples, sample_seed, model, mode, mu_supp, elastic_solver, contacts, observed_load, jobs, progress
+                observed, samples, sample_seed, model, mode, mu_supp, elastic_solver, contacts, observed_load, jobs, progress, refine
             )
             prob, cost = supp_probability(result, outcomes, samples)
             timing["sampling_s"] = time.perf_counter() - t3
@@ -206,11 +228,12 @@ def analyze(
         profile or "paper",
         settings,
         preload=mode,
+        refine_poses=refine,
         **extra,
     )
 
 
-def _sample_outcomes(scene, samples, seed, model, mode, mu_supp, elastic_solver, contacts, observed_load, jobs, progress):
+def _sample_outcomes(scene, samples, seed, model, mode, mu_supp, elastic_solver, contacts, observed_load, jobs, progress, refine=None):
     """Every pose sample's outcome (relscene.sampling.outcome), in sample order.
 
     The elastic model's batch solver decides all samples in one solve (their
@@ -219,10 +242,10 @@ def _sample_outcomes(scene, samples, seed, model, mode, mu_supp, elastic_solver,
     every core) when more than one, each drawing its samples itself from their
     seeds. The outcomes do not depend on which process decided a sample.
     """
-    from relscene.sampling import outcome
 
     # the observed contacts go along only with a load to carry over (which keeps the samples in this process)
-    drawn = functools.partial(_sample_problems, scene, seed, mode, mu_supp, None if observed_load is None else contacts, observed_load)
+    carried = None if observed_load is None else contacts
+    drawn = functools.partial(_sample_problems, scene, seed, mode, mu_supp, carried, observed_load, refine)
     if model == "elastic" and elastic_solver == "batch":
         sets, redraws = [], []
         with bar(samples, "samples: contacts", "sample", progress) as b:
@@ -232,9 +255,9 @@ def _sample_outcomes(scene, samples, seed, model, mode, mu_supp, elastic_solver,
                 redraws.append(r)
                 b.update(1)
         with stage(f"samples: SUPP of {samples}", progress):
-            results = decide_supp_scenes(sets, model, mu_supp, 1, elastic_solver)
-        return [outcome(res, r) for res, r in zip(results, redraws, strict=True)]
-    decide = functools.partial(_sample_outcome, drawn, model, mu_supp, elastic_solver)
+            results = decide_supp_scenes([p or () for p in sets], model, mu_supp, 1, elastic_solver)
+        return [_outcome_of(p, res, r, scene) for p, res, r in zip(sets, results, redraws, strict=True)]
+    decide = functools.partial(_sample_outcome, drawn, model, mu_supp, elastic_solver, scene)
     jobs = min(samples, default_jobs() if jobs is None else jobs)
     here = observed_load is not None or jobs <= 1  # the observed pile's load stays in this process
     out = []
@@ -245,24 +268,43 @@ def _sample_outcomes(scene, samples, seed, model, mode, mu_supp, elastic_solver,
     return out
 
 
-def _sample_problems(scene, seed, mode, mu_supp, contacts, observed_load, k):
+def _sample_problems(scene, seed, mode, mu_supp, contacts, observed_load, refine, k):
     """Pose sample k drawn (relscene.sampling.draw_sample) and its target problems: (problems, blocks drawn again).
 
     observed_load: the observed scene's pile load to carry over to the sample (with contacts, the observed scene's), or None.
+    refine: the contact tolerance of analyze's refine_poses, or None; the sample is refined as the observed scene is,
+    and where it is no static configuration at that tolerance, problems is None (the sample decides nothing).
     """
+    from relscene.relations.errors import SceneError
     from relscene.sampling import draw_sample
 
     s, cs, redraws = draw_sample(scene, k, seed)
+    if refine is not None:
+        from relscene.relations.refine import refined_scene
+
+        try:
+            s, cs = refined_scene(s, cs, refine)
+        except SceneError:
+            return None, redraws
     load = None if observed_load is None else carried_load(observed_load, contacts, cs)
     return _problems(s, cs, act_relations(cs, s.tolerances), mode, mu_supp, load), redraws
 
 
-def _sample_outcome(drawn, model, mu_supp, elastic_solver, k):
-    """One pose sample drawn (drawn(k): _sample_problems) and decided, a worker's task: relscene.sampling.outcome."""
+def _outcome_of(problems, result, redraws, scene):
+    """relscene.sampling.outcome of a sample, or, for one with no problems (None: not static once refined), a sample
+    that balances no block of the scene: it says nothing of any pair."""
     from relscene.sampling import outcome
 
+    if problems is None:
+        return (), (), redraws, ((), tuple(scene.movable_ids))
+    return outcome(result, redraws)
+
+
+def _sample_outcome(drawn, model, mu_supp, elastic_solver, scene, k):
+    """One pose sample drawn (drawn(k): _sample_problems) and decided, a worker's task: relscene.sampling.outcome."""
     problems, redraws = drawn(k)
-    return outcome(decide_supp(problems, model, mu_supp, 1, 1, elastic_solver), redraws)
+    result = None if problems is None else decide_supp(problems, model, mu_supp, 1, 1, elastic_solver)
+    return _outcome_of(problems, result, redraws, scene)
 
 
 def _supp(

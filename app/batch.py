@@ -51,8 +51,10 @@ BATCH_KEYS = (
     "sample_seed",
     "supp_threshold",
     "elastic_solver",
+    "refine_poses",
 )
-POSE_KEYS = ("preload", "samples", "sample_seed", "supp_threshold", "elastic_solver")  # scenes with `uncertainty`, as analyze's options
+# scenes with `uncertainty`, as analyze's options
+POSE_KEYS = ("preload", "samples", "sample_seed", "supp_threshold", "elastic_solver", "refine_poses")
 BAD = frozenset({"bad-input", "bad-output"})  # summary statuses of a user's mistake (exit 2)
 FAILED = BAD | {"planner-failed", "error"}  # summary statuses of scenes without outputs (exit 1 where none is BAD)
 ANALYSIS_TIMES = ("contacts_s", "act_s", "supp_s", "sampling_s")  # plan.json's time_s entries of the analysis; the rest, the plan's
@@ -94,6 +96,7 @@ class BatchOptions:
     sample_seed: int = POSE_DEFAULTS.sample_seed
     supp_threshold: float = POSE_DEFAULTS.supp_threshold
     elastic_solver: str = POSE_DEFAULTS.elastic_solver
+    refine_poses: float | None = POSE_DEFAULTS.refine_poses
 
     def poses(self) -> dict:
         """The options for poses from a camera, as relscene.analysis.analyze takes them."""
@@ -225,7 +228,8 @@ def _poses(c: Checker, data: dict) -> dict:
     problem = pose_option_problem(**poses)
     if problem is not None:
         c.fail(*problem)
-    return {**poses, "supp_threshold": float(poses["supp_threshold"])}
+    refine = poses["refine_poses"]
+    return {**poses, "supp_threshold": float(poses["supp_threshold"]), "refine_poses": None if refine is None else float(refine)}
 
 
 def stem(path: str) -> str:

@@ -15,6 +15,7 @@ from relscene.profiles import friction_margin_ok
 from relscene.relations.errors import PlannerError, RelsceneError
 from relscene.relations.graph import graph_to_dot, graph_to_graphml
 from relscene.relations.loader import dump_scene, load_scene
+from relscene.relations.units import MAX_TOLERANCE_M
 from relscene.solvers.supp import MODELS
 
 
@@ -135,6 +136,7 @@ def _add_model_options(p: argparse.ArgumentParser) -> None:
 
 
 _probability = _number_arg(float, lambda v: 0 < v <= 1, "a number in (0, 1]")
+_contact_tolerance = _number_arg(float, lambda v: 0 < v <= MAX_TOLERANCE_M, f"a contact tolerance in metres, in (0, {MAX_TOLERANCE_M:g}]")
 
 
 def _add_uncertain_poses(p: argparse.ArgumentParser) -> None:
@@ -168,6 +170,13 @@ def _add_uncertain_poses(p: argparse.ArgumentParser) -> None:
         "docs/perception.md; the JSON's supp is always p >= 0.5)",
     )
     p.add_argument(
+        "--refine-poses",
+        type=_contact_tolerance,
+        metavar="TOL",
+        help="scene with uncertainty: move the camera's poses to close their contacts (relations/refine.py), then take "
+        "contacts within TOL metres, the tolerance of exact poses (docs/perception.md; default: off)",
+    )
+    p.add_argument(
         "--elastic-solver",
         choices=ELASTIC_SOLVERS,
         default=D.elastic_solver,
@@ -183,6 +192,7 @@ def _uncertain_pose_options(args) -> dict:
         "samples": args.samples,
         "sample_seed": args.sample_seed,
         "supp_threshold": args.supp_threshold,
+        "refine_poses": args.refine_poses,
     }
 
 
@@ -505,7 +515,6 @@ def _check_noise(args, scene=None) -> None:
     exists, else none) beyond MAX_TOLERANCE_M: the file would be written and then refused by every command."""
     from relscene.relations.loader import MAX_ANGLE_SD, MAX_POSITION_SD
     from relscene.relations.noise import noise_tolerance
-    from relscene.relations.units import MAX_TOLERANCE_M
 
     a, d = args.noise
     max_a = min(MAX_POSITION_SD * 3**0.5, MAX_TOLERANCE_M / 2)  # the tolerance 2 a + ... bounds a before the sd does

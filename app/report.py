@@ -72,6 +72,19 @@ def document(a: Analysis, *, timing: bool = True) -> dict:
     if a.scene.uncertainty is not None:
         u = a.scene.uncertainty
         doc["uncertainty"] = {"position": stable_number(u.position), "angle_deg": stable_number(u.angle_deg)}
+    if a.refine_poses is not None:  # the relations are of the refined poses, at this contact tolerance: here they are
+        from relscene.relations.rotation import matrix_to_quat_wxyz
+
+        doc["refine_poses"] = stable_number(a.refine_poses)
+        doc["refined_poses"] = [
+            {
+                "id": b.id,
+                "position": [stable_number(v) for v in b.p_WB],
+                "quat_wxyz": [stable_number(v) for v in matrix_to_quat_wxyz(b.R_WB)],
+            }
+            for b in blocks
+            if not b.static
+        ]
     if a.supp_threshold is not None:  # sampled: supp holds p >= 0.5, the PDDL and plans p >= supp_threshold
         doc["supp"] = _pairs((z, x) for z, x, p in a.supp_probability if p >= 0.5)
         doc["supp_probability"] = [{"supporter": z, "target": x, "p": stable_number(p)} for z, x, p in a.supp_probability]
@@ -98,6 +111,8 @@ def settings_document(a: Analysis, checks=None) -> dict:
     }
     if a.supp_threshold is not None:  # P(SUPP) from pose samples: how many, their seed, the p the plans take
         doc.update(samples=a.sampling["samples"], sample_seed=a.sampling["seed"], supp_threshold=stable_number(a.supp_threshold))
+    if a.refine_poses is not None:
+        doc["refine_poses"] = stable_number(a.refine_poses)
     if checks is not None:
         doc.update(pile_check=checks.pile is not None, physics_check=checks.physics is not None)
     return doc

@@ -97,11 +97,12 @@ class Session:
     friction_margin, goal (block ids), planner, encoding ("grounded",
     "lifted"), pile_check, physics_check, relations_check, together, and the options for poses
     from a camera with the CLI's defaults: preload ("auto"), samples (32),
-    sample_seed (0), supp_threshold (0.25), elastic_solver ("batch").
+    sample_seed (0), supp_threshold (0.25), elastic_solver ("batch"), refine_poses (None).
 
     Where the relations depend on every pose at once, an update analyses the
     whole new scene again (UpdateStats.full): when the scene carries
-    ``uncertainty`` and samples > 0 (P(SUPP) samples every block's pose), or
+    ``uncertainty`` and samples > 0 (P(SUPP) samples every block's pose) or refine_poses is set (every pose
+    moves with its neighbours'), or
     when the elastic model takes the pile's equilibrium as its pre-load (one
     solve of the whole pile; preload "auto" chooses it for uncertain scenes).
 
@@ -146,13 +147,14 @@ class Session:
         supp_threshold: float = POSE_DEFAULTS.supp_threshold,
         elastic_solver: str = POSE_DEFAULTS.elastic_solver,
         relations_check: bool = False,
+        refine_poses: float | None = POSE_DEFAULTS.refine_poses,
     ):
         from relscene.analysis import check_options
         from relscene.profiles import resolve
 
         if isinstance(together, bool) or not isinstance(together, int) or together < 1:
             raise ValueError(f"together: expected a positive integer, got {together!r}")
-        check_options(preload, samples, sample_seed, supp_threshold, elastic_solver, mu_max, jobs)
+        check_options(preload, samples, sample_seed, supp_threshold, elastic_solver, mu_max, jobs, refine_poses)
 
         self.profile = profile or "paper"
         self.settings = resolve(
@@ -177,6 +179,7 @@ class Session:
             "sample_seed": sample_seed,
             "supp_threshold": float(supp_threshold),
             "elastic_solver": elastic_solver,
+            "refine_poses": None if refine_poses is None else float(refine_poses),
         }
         self._whole: Analysis | None = None  # the analysis of the whole scene, where the relations depend on every pose
         self.planner_calls = 0  # times .plan() ran the planner (the rest reused its answer)
@@ -194,11 +197,11 @@ class Session:
         return scene.mu_max if self.mu_max is None else float(self.mu_max)
 
     def _global(self, scene: Scene) -> bool:
-        """Whether the scene's relations depend on every pose at once (pose samples, the pile's equilibrium pre-load)."""
+        """Whether the scene's relations depend on every pose at once (pose samples, refined poses, the pile's equilibrium pre-load)."""
         from relscene.analysis import preload_mode
 
-        if self.poses["samples"] and scene.uncertain:
-            return True
+        if (self.poses["samples"] or self.poses["refine_poses"] is not None) and scene.uncertain:
+            return True  # pose samples, or poses refined together (relations.refine)
         return self.model == "elastic" and preload_mode(scene, self.poses["preload"]) == "equilibrium"
 
     @paused()

@@ -305,7 +305,7 @@ def test_a_batch_takes_the_cli_s_camera_defaults_and_keeps_earlier_stamps(tmp_pa
     from relscene.cli import build_parser
 
     args = build_parser().parse_args(["analyze", str(scene)])
-    camera = {k: getattr(args, k) for k in ("preload", "samples", "sample_seed", "supp_threshold", "elastic_solver")}
+    camera = {k: getattr(args, k) for k in ("preload", "samples", "sample_seed", "supp_threshold", "elastic_solver", "refine_poses")}
     stamped = json.loads((out / "stack" / "plan.json").read_text())
     assert stamped["batch"]["options"] == {**bridge, **camera}
 

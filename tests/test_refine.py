@@ -1,0 +1,122 @@
+"""Camera poses closed onto their contacts (relations.refine, --refine-poses)."""
+
+import json
+
+import numpy as np
+import pytest
+
+from relscene.analysis import analyze
+from relscene.cli import main
+from relscene.relations.cpsn import contact_network
+from relscene.relations.loader import load_scene
+from relscene.relations.refine import CLOSE, LET_GO, STEPS, refine_poses
+
+CUBE = """name: cube
+mu_max: 0.5
+tolerance: 0.005
+uncertainty: {position: 0.002, angle_deg: 0.5}
+blocks:
+  - {id: C, size: [0.4, 0.4, 0.4], position: [0.1, -0.2, 0.201]}
+"""
+
+
+def _cube(tmp_path, text=CUBE):
+    path = tmp_path / "cube.yaml"
+    path.write_text(text)
+    return path
+
+
+def _hand_height(g: float, sd: float = 0.002) -> float:
+    """The cube's height above resting after STEPS Gauss-Newton steps, by hand: four corners each open by g, each
+    row pulled with w / CLOSE, w = 1 / (1 + (g / LET_GO)^2); by symmetry only the height moves, and each step solves
+    (4 s^2 + 1 / sd^2) dz = -4 s^2 g - y / sd^2 for the motion so far y (the prior is on the whole motion)."""
+    y = 0.0  # downward motion so far
+    for _ in range(STEPS):
+        gap = g - y
+        s = (1.0 / (1.0 + (gap / LET_GO) ** 2)) / CLOSE
+        dz = (-4 * s * s * gap + y / sd**2) / (4 * s * s + 1 / sd**2)  # upward step
+        y -= dz
+    return g - y
+
+
+def test_a_cube_seen_a_millimetre_high_is_set_down_on_the_ground(tmp_path):
+    scene = load_scene(_cube(tmp_path))
+    moved = refine_poses(scene, contact_network(scene))
+    cube = moved.blocks[0]
+    want = _hand_height(0.001)
+    assert 0 < want < 2e-5  # from 1 mm to some micrometres: the corners nearly closed, the prior holds the rest
+    assert cube.p_WB[2] == pytest.approx(0.2 + want, abs=1e-9)
+    assert np.allclose(cube.p_WB[:2], [0.1, -0.2], atol=1e-12) and np.allclose(cube.R_WB, np.eye(3), atol=1e-12)
+
+
+def test_exact_blocks_and_exact_scenes_do_not_move(tmp_path):
+    exact = load_scene(_cube(tmp_path, CUBE.replace("[0.1, -0.2, 0.201]}", "[0.1, -0.2, 0.201], uncertainty: {position: 0}}")))
+    assert exact.uncertainty_of("C").exact
+    assert np.array_equal(refine_poses(exact, contact_network(exact)).blocks[0].p_WB, exact.blocks[0].p_WB)
+    # a scene without uncertainty: --refine-poses changes nothing (the same document, no refine_poses key)
+    plain = _cube(tmp_path, CUBE.replace("uncertainty: {position: 0.002, angle_deg: 0.5}\n", ""))
+    with_option = analyze(load_scene(plain), refine_poses=0.001)
+    assert with_option.refine_poses is None and with_option.scene.blocks[0].p_WB[2] == 0.201
+
+
+def test_analyze_refines_then_takes_contacts_within_the_new_tolerance(tmp_path, capsys):
+    path = _cube(tmp_path)
+    assert main(["analyze", str(path), "--json", "--refine-poses", "0.001", "--samples", "4", "--jobs", "1"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["refine_poses"] == 0.001 and doc["tolerance"] == 0.001 and doc["settings"]["refine_poses"] == 0.001
+    z = next(b for b in doc["refined_poses"] if b["id"] == "C")["position"][2]
+    assert z == pytest.approx(0.2 + _hand_height(0.001), abs=1e-9)  # the refined pose is what the document holds
+    # the same bytes again, and from two processes
+    assert main(["analyze", str(path), "--json", "--refine-poses", "0.001", "--samples", "4", "--jobs", "2"]) == 0
+    again = json.loads(capsys.readouterr().out)
+    assert {k: v for k, v in again.items() if k != "timing"} == {k: v for k, v in doc.items() if k != "timing"}
+
+
+@pytest.mark.parametrize("value", ["0", "-0.001", "0.2", "four", "nan"])
+def test_bad_refine_poses_values_exit_2(tmp_path, capsys, value):
+    with pytest.raises(SystemExit) as info:
+        main(["analyze", str(_cube(tmp_path)), f"--refine-poses={value}"])
+    assert info.value.code == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--refine-poses" in err[0] and "contact tolerance in metres" in err[0]
+
+
+def test_a_tolerance_the_refined_poses_do_not_meet_is_a_scene_error(tmp_path, capsys):
+    """Refined, the cube's corners are still some micrometres open (above): a tolerance below that leaves it touching
+    nothing, which is refused in one line (exit 2), as a scene whose block floats."""
+    assert main(["analyze", str(_cube(tmp_path)), "--refine-poses", "1e-7"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "touches nothing" in err[0]
+
+
+def test_a_sample_that_is_no_static_configuration_once_refined_says_nothing():
+    """A sample whose refined poses fail the contact check (problems None) balances no block: every pair of the
+    scene is left out of its share, so two samples that say SUPP and one that failed give p = 1."""
+    from relscene.analysis import _outcome_of
+    from relscene.relations.scene import Block, Scene
+    from relscene.sampling import supp_probability
+    from relscene.solvers.supp import Decision, SuppResult
+
+    scene = Scene((Block("Z", np.eye(3), np.zeros(3), np.ones(3) * 0.1), Block("X", np.eye(3), np.ones(3), np.ones(3) * 0.1)))
+    observed = SuppResult((("Z", "X"),), (), (Decision("Z", "X", True, "cone", "certificate", ""),), 0)
+    supp = ((("Z", "X"),), (("Z", "X"),), 0, ((), ()))
+    failed = _outcome_of(None, None, 3, scene)
+    prob, cost = supp_probability(observed, [supp, failed, supp], 3)
+    assert prob == (("Z", "X", 1.0),) and cost["undecided"] == 1 and cost["redraws"] == 3
+
+
+def test_a_batch_and_a_session_take_refine_poses_as_analyze_does(tmp_path, capsys):
+    from relscene.session import Session
+
+    path = _cube(tmp_path)
+    (tmp_path / "batch.yaml").write_text("scenes: [cube.yaml]\nsamples: 4\nrefine_poses: 0.001\n")
+    assert main(["batch", str(tmp_path / "batch.yaml"), "-o", str(tmp_path / "out"), "--jobs", "1"]) == 0
+    relations = json.loads((tmp_path / "out" / "cube" / "relations.json").read_text())
+    assert relations["refine_poses"] == 0.001 and relations["tolerance"] == 0.001
+    (tmp_path / "bad.yaml").write_text("scenes: [cube.yaml]\nrefine_poses: -1\n")
+    assert main(["batch", str(tmp_path / "bad.yaml"), "-o", str(tmp_path / "out2")]) == 2
+    assert "refine_poses" in capsys.readouterr().err and not (tmp_path / "out2").exists()
+    a = analyze(load_scene(path), samples=4, refine_poses=0.001)
+    s = Session(load_scene(path), samples=4, refine_poses=0.001).analysis()
+    assert s.refine_poses == 0.001 and s.supp_probability == a.supp_probability
+    assert np.array_equal(s.scene.blocks[0].p_WB, a.scene.blocks[0].p_WB)

@@ -645,10 +645,12 @@ def cmd_validate(args) -> int:
         analysis_options=_uncertain_pose_options(args),
     )
     settings_doc = settings.as_dict()
-    if args.samples and scene.uncertain:  # P(SUPP) made the relations judged: say how, as analyze's settings do
-        from relscene.relations.loader import stable_number
+    from relscene.relations.loader import stable_number
 
+    if args.samples and scene.uncertain:  # P(SUPP) made the relations judged: say how, as analyze's settings do
         settings_doc.update(samples=args.samples, sample_seed=args.sample_seed, supp_threshold=stable_number(args.supp_threshold))
+    if args.refine_poses is not None and scene.uncertain:  # so did refined poses
+        settings_doc["refine_poses"] = stable_number(args.refine_poses)
     doc = {"profile": args.profile or "paper", "settings": settings_doc, **doc}
     if args.json:
         text = dumps(doc)

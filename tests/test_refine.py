@@ -120,3 +120,9 @@ def test_a_batch_and_a_session_take_refine_poses_as_analyze_does(tmp_path, capsy
     s = Session(load_scene(path), samples=4, refine_poses=0.001).analysis()
     assert s.refine_poses == 0.001 and s.supp_probability == a.supp_probability
     assert np.array_equal(s.scene.blocks[0].p_WB, a.scene.blocks[0].p_WB)
+
+
+def test_validate_says_it_judged_refined_poses(tmp_path, capsys):
+    path = _cube(tmp_path)
+    assert main(["validate", str(path), "--truth", str(path), "--refine-poses", "0.001", "--samples", "2", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["settings"]["refine_poses"] == 0.001

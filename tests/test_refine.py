@@ -126,3 +126,70 @@ def test_validate_says_it_judged_refined_poses(tmp_path, capsys):
     path = _cube(tmp_path)
     assert main(["validate", str(path), "--truth", str(path), "--refine-poses", "0.001", "--samples", "2", "--json"]) == 0
     assert json.loads(capsys.readouterr().out)["settings"]["refine_poses"] == 0.001
+
+
+def _scene(tmp_path, blocks: str):
+    return load_scene(_cube(tmp_path, CUBE.split("blocks:")[0] + "blocks:\n" + blocks))
+
+
+def test_a_box_seen_above_a_static_box_comes_down_on_it_and_the_static_box_stays(tmp_path):
+    """The free box is b of the contact here (n from the static box A up to B): o_new = o - n . v_b. Its four bottom
+    corners are open by 1 mm, as the cube's on the ground, so it comes down by the same hand-derived height."""
+    scene = _scene(
+        tmp_path,
+        "  - {id: A, size: [0.6, 0.6, 0.3], position: [0, 0, 0.15], static: true}\n"
+        "  - {id: B, size: [0.4, 0.4, 0.2], position: [0.05, 0, 0.401]}\n",
+    )
+    (c,) = [c for c in contact_network(scene) if {c.a, c.b} == {"A", "B"}]
+    assert (c.a, c.b) == ("A", "B") and c.n_W[2] > 0.99  # the free block on the b side
+    moved = refine_poses(scene, contact_network(scene))
+    a, b = moved.blocks
+    assert np.array_equal(a.p_WB, scene.blocks[0].p_WB) and np.array_equal(a.R_WB, scene.blocks[0].R_WB)
+    assert b.p_WB[2] == pytest.approx(0.4 + _hand_height(0.001), abs=1e-9)
+    assert np.allclose(b.p_WB[:2], [0.05, 0], atol=1e-12) and np.allclose(b.R_WB, np.eye(3), atol=1e-12)
+
+
+def test_a_box_beside_a_static_wall_moves_to_it_and_down_to_the_ground(tmp_path):
+    """A side contact: the cube's face 1.5 mm from the wall's, its bottom 1 mm above the ground. The four points of
+    each face are symmetric about the cube's centre, so no rotation couples in (sum of the arms' terms zero) and each
+    direction closes as the cube's height does (_hand_height), the wall not moving."""
+    scene = _scene(
+        tmp_path,
+        "  - {id: W, size: [0.1, 0.6, 0.6], position: [-0.2515, 0, 0.3], static: true}\n"
+        "  - {id: C, size: [0.4, 0.4, 0.4], position: [0, 0, 0.201]}\n",
+    )
+    moved = refine_poses(scene, contact_network(scene))
+    w, cube = moved.blocks
+    assert np.array_equal(w.p_WB, scene.blocks[0].p_WB)
+    assert cube.p_WB[0] == pytest.approx(-(0.0015 - _hand_height(0.0015)), abs=1e-9)  # towards the wall
+    assert cube.p_WB[2] == pytest.approx(0.2 + _hand_height(0.001), abs=1e-9)
+    assert cube.p_WB[1] == pytest.approx(0, abs=1e-12) and np.allclose(cube.R_WB, np.eye(3), atol=1e-9)
+
+
+def test_a_box_tilted_on_a_static_box_is_turned_flat(tmp_path):
+    """B tilted 0.3 deg about x on a static box, its lowest corners 0.8 mm above it. One Gauss-Newton step by hand, to
+    first order: corner y = +-h has overlap o = -(c + y sin t - h cos t - top) and arm y cos t + h sin t; with
+    s = w(o) / CLOSE the rows are s (1, arm) for (dz, dtheta_x) (v_z = dz + dtheta_x arm_y), solved with the prior
+    diag(1 / sd^2). The torque's sign is what turns the box back, not further."""
+    from relscene.relations.refine import CLOSE, LET_GO
+
+    t, h, g = np.radians(0.3), 0.15, 0.0008
+    cz = 0.3 + h * np.cos(t) + h * np.sin(t) + g
+    scene = _scene(
+        tmp_path,
+        "  - {id: A, size: [0.6, 0.6, 0.3], position: [0, 0, 0.15], static: true}\n"
+        f"  - {{id: B, size: [0.3, 0.3, 0.3], position: [0, 0, {float(cz)!r}], rpy: [{float(t)!r}, 0, 0]}}\n",
+    )
+    y = np.array([h, h, -h, -h])
+    o = -(cz + y * np.sin(t) - h * np.cos(t) - 0.3)
+    s = np.where(o >= 0, 1.0, 1.0 / (1.0 + (o / LET_GO) ** 2)) / CLOSE
+    rows = np.stack([np.ones(4), y * np.cos(t) + h * np.sin(t)], axis=1) * s[:, None]
+    dz, dtheta = np.linalg.solve(rows.T @ rows + np.diag([1 / 0.002**2, 1 / np.radians(0.5) ** 2]), rows.T @ (s * o))
+    assert dtheta < 0 and dz < 0
+
+    def tilt(block):
+        return np.arctan2(block.R_WB[2, 1], block.R_WB[1, 1])
+
+    one = refine_poses(scene, contact_network(scene), steps=1).blocks[1]
+    assert tilt(one) == pytest.approx(t + dtheta, rel=1e-2) and one.p_WB[2] - cz == pytest.approx(dz, rel=1e-2)
+    assert abs(tilt(refine_poses(scene, contact_network(scene)).blocks[1])) < abs(tilt(one)) < t / 5

@@ -112,10 +112,18 @@ def refined_scene(scene: Scene, contacts, tolerance: float):
 
     contacts: the scene's own network (at its own, camera-raised, tolerance).
     The refined scene must be a static configuration at the new tolerance
-    (relations.cpsn.contact_network checks it), and keeps its uncertainty.
+    (relations.cpsn.contact_network checks it), and keeps its uncertainty. Its
+    SceneError says the poses were refined: the file's own poses, at its own
+    tolerance, may be none of what it names.
     """
     from relscene.relations.cpsn import contact_network
+    from relscene.relations.errors import SceneError
 
     moved = refine_poses(scene, contacts)
     moved = replace(moved, tolerances=replace(moved.tolerances, distance=float(tolerance)))
-    return moved, contact_network(moved)
+    try:
+        return moved, contact_network(moved)
+    except SceneError as err:
+        refined = SceneError(err.path, err.key, f"{err.message}, once the poses are refined (refine_poses {tolerance:g} m)")
+        refined.__dict__.update({k: v for k, v in err.__dict__.items() if k not in refined.__dict__})  # .blocks
+        raise refined from None

@@ -86,7 +86,7 @@ def test_a_tolerance_the_refined_poses_do_not_meet_is_a_scene_error(tmp_path, ca
     nothing, which is refused in one line (exit 2), as a scene whose block floats."""
     assert main(["analyze", str(_cube(tmp_path)), "--refine-poses", "1e-7"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and "touches nothing" in err[0]
+    assert len(err) == 1 and "touches nothing" in err[0] and err[0].endswith("once the poses are refined (refine_poses 1e-07 m)")
 
 
 def test_a_sample_that_is_no_static_configuration_once_refined_says_nothing():

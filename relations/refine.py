@@ -12,10 +12,13 @@ closes its contact points:
 over each block's small displacement v_b(p) = dp_b + dtheta_b x (p - c_b),
 o_i the overlap at contact point p_i of blocks a and b along the normal n_i
 from a to b (relations.contacts: > 0 interpenetration, < 0 gap); w_i = 1 for
-an overlap and 1 / (1 + (o_i / LET_GO)^2) for a gap, so that a wide gap is
-pulled less. Static blocks and blocks with exact poses do not move. Each
-Gauss-Newton step is one sparse solve over every uncertain block; the contacts
-are found again after each step.
+an overlap and 1 / (1 + (o_i / LET_GO)^2) for a gap. w_i is the current gap's,
+found again with the contacts at each step, so a wide gap is pulled less only
+at first: as it narrows its pull grows, and the STEPS steps close a gap of 5 mm
+(2.5 standard deviations of 2 mm) to 0.08 mm, one of 7 mm to 1.3 mm (a box
+beside a wall, tests/test_refine.py). Static blocks and blocks with exact poses
+do not move. Each Gauss-Newton step is one sparse solve over every uncertain
+block; the contacts are found again after each step.
 
 Contacts fix what they can see (heights, tilts against faces below or beside),
 not where along a face a carton lies. What refinement buys is a smaller contact

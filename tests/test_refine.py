@@ -1,6 +1,7 @@
 """Camera poses closed onto their contacts (relations.refine, --refine-poses)."""
 
 import json
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -193,3 +194,19 @@ def test_a_box_tilted_on_a_static_box_is_turned_flat(tmp_path):
     one = refine_poses(scene, contact_network(scene), steps=1).blocks[1]
     assert tilt(one) == pytest.approx(t + dtheta, rel=1e-2) and one.p_WB[2] - cz == pytest.approx(dz, rel=1e-2)
     assert abs(tilt(refine_poses(scene, contact_network(scene)).blocks[1])) < abs(tilt(one)) < t / 5
+
+
+@pytest.mark.parametrize("gap", [0.005, 0.007])
+def test_a_wide_gap_is_pulled_less_only_at_first(tmp_path, gap):
+    """The pull's weight is the current gap's, found again at each step: a box 5 mm (2.5 sd) from a wall, not touching
+    it, is closed to it all the same, as the cube's height by hand (_hand_height: four symmetric points)."""
+    scene = _scene(
+        tmp_path,
+        f"  - {{id: W, size: [0.1, 0.6, 0.6], position: [{-0.25 - gap!r}, 0, 0.3], static: true}}\n"
+        "  - {id: C, size: [0.4, 0.4, 0.4], position: [0, 0, 0.2]}\n",
+    )
+    scene = replace(scene, tolerances=replace(scene.tolerances, distance=0.011))  # a camera's raised tolerance
+    left = _hand_height(gap)
+    assert left < 1e-4 if gap == 0.005 else 1e-3 < left < 2e-3  # 5 mm closed to 0.08 mm, 7 mm to 1.3 mm
+    cube = refine_poses(scene, contact_network(scene)).blocks[1]
+    assert cube.p_WB[0] == pytest.approx(-(gap - left), abs=1e-9)

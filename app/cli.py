@@ -644,14 +644,11 @@ def cmd_validate(args) -> int:
         truth=truth,
         analysis_options=_uncertain_pose_options(args),
     )
-    settings_doc = settings.as_dict()
-    from relscene.relations.loader import stable_number
+    from relscene.report import pose_settings
 
-    if args.samples and scene.uncertain:  # P(SUPP) made the relations judged: say how, as analyze's settings do
-        settings_doc.update(samples=args.samples, sample_seed=args.sample_seed, supp_threshold=stable_number(args.supp_threshold))
-    if args.refine_poses is not None and scene.uncertain:  # so did refined poses
-        settings_doc["refine_poses"] = stable_number(args.refine_poses)
-    doc = {"profile": args.profile or "paper", "settings": settings_doc, **doc}
+    # P(SUPP) and refined poses made the relations judged (a scene with uncertainty): say how, as analyze's settings do
+    camera = (args.samples, args.sample_seed, args.supp_threshold, args.refine_poses) if scene.uncertain else (0, None, None, None)
+    doc = {"profile": args.profile or "paper", "settings": {**settings.as_dict(), **pose_settings(*camera)}, **doc}
     if args.json:
         text = dumps(doc)
     else:

@@ -109,12 +109,21 @@ def settings_document(a: Analysis, checks=None) -> dict:
         "support_sets": a.support_sets,
         "friction_margin": stable_number(a.friction_margin),
     }
-    if a.supp_threshold is not None:  # P(SUPP) from pose samples: how many, their seed, the p the plans take
-        doc.update(samples=a.sampling["samples"], sample_seed=a.sampling["seed"], supp_threshold=stable_number(a.supp_threshold))
-    if a.refine_poses is not None:
-        doc["refine_poses"] = stable_number(a.refine_poses)
+    sampled = a.supp_threshold is not None
+    doc.update(pose_settings(a.sampling["samples"] if sampled else 0, a.sampling.get("seed"), a.supp_threshold, a.refine_poses))
     if checks is not None:
         doc.update(pile_check=checks.pile is not None, physics_check=checks.physics is not None)
+    return doc
+
+
+def pose_settings(samples: int, sample_seed, supp_threshold, refine_poses) -> dict:
+    """The settings that camera poses added to the relations: P(SUPP)'s samples (none: 0), their seed and the p the
+    plans take; the contact tolerance of refined poses (None: not refined)."""
+    doc = {}
+    if samples:
+        doc.update(samples=samples, sample_seed=sample_seed, supp_threshold=stable_number(supp_threshold))
+    if refine_poses is not None:
+        doc["refine_poses"] = stable_number(refine_poses)
     return doc
 
 

@@ -110,6 +110,11 @@ def check_options(
         raise ValueError(": ".join(problem))
 
 
+def model_preload(model: str, scene: Scene, preload: str = "auto") -> str:
+    """The pre-load a model decides the scene with: the elastic model's (preload_mode), "none" in the other models."""
+    return preload_mode(scene, preload) if model == "elastic" else "none"
+
+
 def preload_mode(scene: Scene, preload: str = "auto") -> str:
     """The elastic model's pre-load for a scene: "auto" reads it from the scene (solvers.elastic, "Pre-load").
 
@@ -195,7 +200,7 @@ def analyze(
     timing["contacts_s"] = t1 - t0
     timing["act_s"] = t2 - t1
     result = None
-    mode = preload_mode(scene, preload) if model == "elastic" else "none"
+    mode = model_preload(model, scene, preload)
     mu_supp = mu * (1.0 - friction_margin)
     extra = {}
     if supp:
@@ -242,7 +247,6 @@ def _sample_outcomes(scene, samples, seed, model, mode, mu_supp, elastic_solver,
     every core) when more than one, each drawing its samples itself from their
     seeds. The outcomes do not depend on which process decided a sample.
     """
-
     # the observed contacts go along only with a load to carry over (which keeps the samples in this process)
     carried = None if observed_load is None else contacts
     drawn = functools.partial(_sample_problems, scene, seed, mode, mu_supp, carried, observed_load, refine)

@@ -198,11 +198,9 @@ class Session:
 
     def _global(self, scene: Scene) -> bool:
         """Whether the scene's relations depend on every pose at once (pose samples, refined poses, the pile's equilibrium pre-load)."""
-        from relscene.analysis import preload_mode
-
         if (self.poses["samples"] or self.poses["refine_poses"] is not None) and scene.uncertain:
             return True  # pose samples, or poses refined together (relations.refine)
-        return self.model == "elastic" and preload_mode(scene, self.poses["preload"]) == "equilibrium"
+        return self._preload_of(scene) == "equilibrium"
 
     @paused()
     def _full(self, scene: Scene) -> UpdateStats:
@@ -262,10 +260,10 @@ class Session:
         )
 
     def _preload_of(self, scene: Scene) -> str:
-        """The elastic model's pre-load for a scene decided target by target, as analyze takes it ("none" in the other models)."""
-        from relscene.analysis import preload_mode
+        """The pre-load the session's model decides a scene with, as analyze takes it (relscene.analysis.model_preload)."""
+        from relscene.analysis import model_preload
 
-        return preload_mode(scene, self.poses["preload"]) if self.model == "elastic" else "none"
+        return model_preload(self.model, scene, self.poses["preload"])
 
     def _mu_supp(self, scene: Scene) -> float:
         return self._mu(scene) * (1.0 - self.friction_margin)

@@ -96,6 +96,18 @@ def pose_option_problem(preload, samples, sample_seed, supp_threshold, elastic_s
     return None
 
 
+def pose_values(preload, samples, sample_seed, supp_threshold, elastic_solver, refine_poses=None) -> dict:
+    """Checked camera options (pose_option_problem) as analyze takes them, by name, the numbers as floats."""
+    return {
+        "preload": preload,
+        "samples": samples,
+        "sample_seed": sample_seed,
+        "supp_threshold": float(supp_threshold),
+        "elastic_solver": elastic_solver,
+        "refine_poses": None if refine_poses is None else float(refine_poses),
+    }
+
+
 def check_options(
     preload: str, samples: int, sample_seed: int, supp_threshold: float, elastic_solver: str, mu_max=None, jobs=None, refine_poses=None
 ) -> None:

@@ -222,14 +222,13 @@ def read_batch(path: str) -> Batch:
 
 def _poses(c: Checker, data: dict) -> dict:
     """The batch file's options for camera poses (BatchOptions' defaults where absent), each checked as the CLI checks it."""
-    from relscene.analysis import pose_option_problem
+    from relscene.analysis import pose_option_problem, pose_values
 
     poses = {**BatchOptions().poses(), **{k: data[k] for k in POSE_KEYS if k in data}}
     problem = pose_option_problem(**poses)
     if problem is not None:
         c.fail(*problem)
-    refine = poses["refine_poses"]
-    return {**poses, "supp_threshold": float(poses["supp_threshold"]), "refine_poses": None if refine is None else float(refine)}
+    return pose_values(**poses)
 
 
 def stem(path: str) -> str:

@@ -149,7 +149,7 @@ class Session:
         relations_check: bool = False,
         refine_poses: float | None = POSE_DEFAULTS.refine_poses,
     ):
-        from relscene.analysis import check_options
+        from relscene.analysis import check_options, pose_values
         from relscene.profiles import resolve
 
         if isinstance(together, bool) or not isinstance(together, int) or together < 1:
@@ -173,14 +173,8 @@ class Session:
         self.pile_check, self.physics_check = bool(pile_check), bool(physics_check)
         self.relations_check = bool(relations_check)
         self.together = together  # blocks a group step may take at once (plan --together)
-        self.poses = {  # the options for poses from a camera, as relscene.analysis.analyze takes them
-            "preload": preload,
-            "samples": samples,
-            "sample_seed": sample_seed,
-            "supp_threshold": float(supp_threshold),
-            "elastic_solver": elastic_solver,
-            "refine_poses": None if refine_poses is None else float(refine_poses),
-        }
+        # the options for poses from a camera, as relscene.analysis.analyze takes them
+        self.poses = pose_values(preload, samples, sample_seed, supp_threshold, elastic_solver, refine_poses)
         self._whole: Analysis | None = None  # the analysis of the whole scene, where the relations depend on every pose
         self.planner_calls = 0  # times .plan() ran the planner (the rest reused its answer)
         self.ipopt_solves = 0  # Ipopt solves of every decision this session made

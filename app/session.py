@@ -35,6 +35,7 @@ import numpy as np
 from relscene.analysis import POSE_DEFAULTS, Analysis, merge_supp
 from relscene.collector import paused
 from relscene.relations.act import act_relations
+from relscene.relations.broadphase import aabbs, boxes_overlapping
 from relscene.relations.contacts import Box, Contact, Interpenetration, contacts_between
 from relscene.relations.cpsn import check_grounded, contact_margin, contact_network, interpenetration_error, touches_nothing_error
 from relscene.relations.scene import Block, Scene, id_key
@@ -371,17 +372,13 @@ class Session:
         # contacts of the changed blocks (and of the ground, if it changed) with everything
         every = scene.all_blocks()
         index = {b.id: i for i, b in enumerate(every)}
-        V = np.stack([b.vertices_W for b in every])
-        margin = contact_margin(scene.tolerances)
-        lo, hi = V.min(axis=1) - margin, V.max(axis=1) + margin
+        lo, hi = aabbs(np.stack([b.vertices_W for b in every]), contact_margin(scene.tolerances))
         redo = sorted((index[x] for x in changed | ({ground.id} if ground_moved else set())), key=lambda i: id_key(every[i].id))
         pairs = set()
-        for i in redo:
-            near = np.flatnonzero(np.all(lo <= hi[i], axis=1) & np.all(hi >= lo[i], axis=1))
-            for j in near:
-                if j != i and not (every[i].static and every[j].static):
-                    a, b = (every[i].id, every[j].id) if id_key(every[i].id) < id_key(every[j].id) else (every[j].id, every[i].id)
-                    pairs.add((a, b))
+        for i, j in zip(*(k.tolist() for k in boxes_overlapping(lo, hi, np.array(redo, dtype=int))), strict=True):
+            if j != i and not (every[i].static and every[j].static):
+                a, b = (every[i].id, every[j].id) if id_key(every[i].id) < id_key(every[j].id) else (every[j].id, every[i].id)
+                pairs.add((a, b))
         pairs = sorted(pairs, key=lambda p: (id_key(p[0]), id_key(p[1])))
         boxes = {}
 

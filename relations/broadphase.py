@@ -10,6 +10,16 @@ def aabbs(vertices: np.ndarray, margin: float) -> tuple[np.ndarray, np.ndarray]:
     return vertices.min(axis=1) - margin, vertices.max(axis=1) + margin
 
 
+def boxes_overlapping(lo: np.ndarray, hi: np.ndarray, at: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(i, j): every box j whose [lo, hi] overlaps box i of at (indices), j = i included, by i in at's order, then j.
+
+    The few boxes that moved against all of them (a Session's picks, a sample's redraws), without a sweep.
+    """
+    near = np.all(lo[None] <= hi[at, None], axis=2) & np.all(hi[None] >= lo[at, None], axis=2)
+    row, j = np.nonzero(near)
+    return at[row], j
+
+
 def overlapping_pairs(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
     """Index pairs (m, 2), i < j, whose boxes [lo, hi] overlap on all three axes.
 

@@ -23,7 +23,7 @@ from dataclasses import replace
 
 import numpy as np
 
-from relscene.relations.broadphase import aabbs
+from relscene.relations.broadphase import aabbs, boxes_overlapping
 from relscene.relations.contacts import Box, separations
 from relscene.relations.cpsn import candidate_pairs, contact_margin, contact_network, interpenetration_error, oriented_pairs
 from relscene.relations.errors import SceneError
@@ -174,9 +174,7 @@ class _Overlaps:
         moved[at] = True
         keep = ~(moved[self.pairs[:, 0]] | moved[self.pairs[:, 1]])
         # the changed blocks' pairs again: every box overlapping one (overlapping_pairs' test), as (lower, higher) index
-        near = np.all(self.lo[None] <= self.hi[at, None], axis=2) & np.all(self.hi[None] >= self.lo[at, None], axis=2)
-        ci, cj = np.nonzero(near)
-        i, j = at[ci], cj
+        i, j = boxes_overlapping(self.lo, self.hi, at)
         fresh = np.unique(np.stack([np.minimum(i, j), np.maximum(i, j)], axis=1)[i != j], axis=0)
         fresh = oriented_pairs(fresh, self.static, self.rank)
         pairs = np.concatenate([self.pairs[keep], fresh])
